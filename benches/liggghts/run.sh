@@ -232,4 +232,5 @@ printf '%s\n' "${RESULTS[@]}" | awk -F'|' '
         }
     }'
 echo "particle-steps/s = particles x timed steps / loop time. Compare only figures from the same sitting."
+[ "$WITH_RUST" = 1 ] && echo "dem-core row: Z is the example's own 'coordination=' figure (same definition, 2 Nc / N)."
 [ "$RUST_FAILED" = 0 ] || die "the Rust example did not produce figures (see warnings above)"

@@ -202,3 +202,171 @@ pub(crate) fn closest_point_canonical(
         distance: (p - x[0]).norm(),
     })
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::strategies::{triangle, vector};
+    use approx::assert_relative_eq;
+    use proptest::prelude::*;
+
+    fn unit_right() -> [Vector3<f64>; 3] {
+        [
+            Vector3::new(0.0, 0.0, 0.0),
+            Vector3::new(1.0, 0.0, 0.0),
+            Vector3::new(0.0, 1.0, 0.0),
+        ]
+    }
+
+    #[test]
+    fn hand_cases_face_edge_vertex() {
+        let x = unit_right();
+        // Above the face.
+        let c = closest_point_on_triangle(&Vector3::new(0.25, 0.25, 2.0), &x).unwrap();
+        assert_eq!(c.feature, Feature::Face);
+        assert_relative_eq!(c.point, Vector3::new(0.25, 0.25, 0.0), epsilon = 1e-15);
+        assert_relative_eq!(c.distance, 2.0, epsilon = 1e-15);
+        assert_relative_eq!(c.barycentric[0], 0.5, epsilon = 1e-15);
+        // Below edge 0 (nodes 0-1, the x axis).
+        let c = closest_point_on_triangle(&Vector3::new(0.3, -1.0, 1.0), &x).unwrap();
+        assert_eq!(c.feature, Feature::Edge(0));
+        assert_relative_eq!(c.point, Vector3::new(0.3, 0.0, 0.0), epsilon = 1e-15);
+        assert_relative_eq!(c.distance, 2f64.sqrt(), epsilon = 1e-15);
+        assert_relative_eq!(c.barycentric[1], 0.3, epsilon = 1e-15);
+        // Beyond the hypotenuse (edge 1, nodes 1-2).
+        let c = closest_point_on_triangle(&Vector3::new(1.0, 1.0, 0.0), &x).unwrap();
+        assert_eq!(c.feature, Feature::Edge(1));
+        assert_relative_eq!(c.point, Vector3::new(0.5, 0.5, 0.0), epsilon = 1e-15);
+        // Vertex regions.
+        let c = closest_point_on_triangle(&Vector3::new(-1.0, -2.0, 0.5), &x).unwrap();
+        assert_eq!(c.feature, Feature::Vertex(0));
+        assert_eq!(c.point, x[0]);
+        let c = closest_point_on_triangle(&Vector3::new(3.0, -0.5, 0.0), &x).unwrap();
+        assert_eq!(c.feature, Feature::Vertex(1));
+        let c = closest_point_on_triangle(&Vector3::new(-0.1, 1.5, -3.0), &x).unwrap();
+        assert_eq!(c.feature, Feature::Vertex(2));
+        assert_eq!(c.barycentric, [0.0, 0.0, 1.0]);
+    }
+
+    #[test]
+    fn sphere_contact_overlap_and_normal() {
+        let x = unit_right();
+        let c = sphere_triangle(&Vector3::new(0.2, 0.3, -0.1), 0.25, &x)
+            .unwrap()
+            .unwrap();
+        assert_relative_eq!(c.overlap, 0.15, epsilon = 1e-15);
+        assert_relative_eq!(c.normal, Vector3::new(0.0, 0.0, -1.0), epsilon = 1e-15);
+        // Touching exactly is not a contact; just outside neither.
+        assert!(sphere_triangle(&Vector3::new(0.2, 0.3, 0.25), 0.25, &x).unwrap().is_none());
+        // Edge contact: normal is in the plane of the edge, away from it.
+        let c = sphere_triangle(&Vector3::new(0.5, -0.3, 0.4), 1.0, &x)
+            .unwrap()
+            .unwrap();
+        assert_eq!(c.feature, Feature::Edge(0));
+        assert_relative_eq!(c.normal, Vector3::new(0.0, -0.6, 0.8), epsilon = 1e-15);
+        assert_relative_eq!(c.overlap, 0.5, epsilon = 1e-15);
+        // Centre on the face: the right-hand normal is used.
+        let c = sphere_triangle(&Vector3::new(0.2, 0.2, 0.0), 0.1, &x)
+            .unwrap()
+            .unwrap();
+        assert_eq!(c.normal, Vector3::new(0.0, 0.0, 1.0));
+        assert_relative_eq!(c.overlap, 0.1);
+    }
+
+    #[test]
+    fn bad_inputs_return_named_errors() {
+        let x = unit_right();
+        assert!(matches!(
+            sphere_triangle(&Vector3::zeros(), -1.0, &x),
+            Err(CouplingError::InvalidRadius { radius, .. }) if radius == -1.0
+        ));
+        assert!(matches!(
+            sphere_triangle(&Vector3::zeros(), f64::NAN, &x),
+            Err(CouplingError::InvalidRadius { .. })
+        ));
+        assert!(matches!(
+            sphere_triangle(&Vector3::new(f64::INFINITY, 0.0, 0.0), 1.0, &x),
+            Err(CouplingError::NonFinite { .. })
+        ));
+        let flat = [x[0], x[0], x[1]];
+        assert!(matches!(
+            closest_point_on_triangle(&Vector3::zeros(), &flat),
+            Err(CouplingError::DegenerateTriangle { .. })
+        ));
+    }
+
+    #[test]
+    fn closest_point_is_continuous_across_region_boundaries() {
+        // Walk a point along a line through face, edge and vertex regions in
+        // tiny steps: the closest point must move by at most the step.
+        let x = [
+            Vector3::new(0.1, -0.2, 0.0),
+            Vector3::new(1.3, 0.1, 0.2),
+            Vector3::new(0.2, 0.9, -0.1),
+        ];
+        let a = Vector3::new(-1.0, -1.0, 0.3);
+        let b = Vector3::new(2.0, 1.5, -0.2);
+        let steps = 20_000;
+        let step = (b - a).norm() / steps as f64;
+        let mut prev = closest_point_on_triangle(&a, &x).unwrap().point;
+        let mut seen = std::collections::BTreeSet::new();
+        for i in 1..=steps {
+            let p = a + (b - a) * (i as f64 / steps as f64);
+            let c = closest_point_on_triangle(&p, &x).unwrap();
+            seen.insert(c.feature);
+            assert!((c.point - prev).norm() <= step * (1.0 + 1e-9), "jump at step {i}");
+            prev = c.point;
+        }
+        assert!(seen.len() >= 3, "the walk should cross several regions: {seen:?}");
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig::with_cases(1000))]
+
+        #[test]
+        fn closest_point_is_on_the_triangle_and_no_sampled_point_is_closer(
+            x in triangle(0.01, 0.02, 0.02),
+            p in vector(0.03),
+        ) {
+            let c = closest_point_on_triangle(&p, &x).unwrap();
+            let l = c.barycentric;
+            prop_assert!(l.iter().all(|&v| v >= 0.0));
+            prop_assert!((l[0] + l[1] + l[2] - 1.0).abs() <= 1e-12);
+            let from_bary = x[0] * l[0] + x[1] * l[1] + x[2] * l[2];
+            prop_assert!((from_bary - c.point).norm() <= 1e-15);
+            prop_assert!(((p - c.point).norm() - c.distance).abs() <= 1e-15);
+            match c.feature {
+                Feature::Face => prop_assert!(l.iter().all(|&v| v > 0.0)),
+                Feature::Edge(k) => prop_assert!(l[(k as usize + 2) % 3] == 0.0),
+                Feature::Vertex(k) => prop_assert!(l[k as usize] == 1.0),
+            }
+            let n = 24;
+            for i in 0..=n {
+                for j in 0..=(n - i) {
+                    let u = i as f64 / n as f64;
+                    let v = j as f64 / n as f64;
+                    let q = x[0] * (1.0 - u - v) + x[1] * u + x[2] * v;
+                    prop_assert!(c.distance <= (p - q).norm() + 1e-15,
+                        "sample {q:?} is closer than {:?}", c.point);
+                }
+            }
+        }
+
+        #[test]
+        fn contact_normal_points_to_the_centre_and_overlap_is_consistent(
+            x in triangle(0.01, 0.02, 0.02),
+            p in vector(0.03),
+            r in 0.001..0.05f64,
+        ) {
+            if let Some(c) = sphere_triangle(&p, r, &x).unwrap() {
+                prop_assert!((c.overlap - (r - c.distance)).abs() <= 1e-16);
+                prop_assert!(c.overlap > 0.0);
+                prop_assert!((c.normal.norm() - 1.0).abs() <= 1e-12);
+                prop_assert!((c.point + c.normal * c.distance - p).norm() <= 1e-14);
+            } else {
+                let d = closest_point_on_triangle(&p, &x).unwrap().distance;
+                prop_assert!(d >= r);
+            }
+        }
+    }
+}

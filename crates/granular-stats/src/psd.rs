@@ -1,0 +1,524 @@
+//! Particle size distributions by mass: grading of a set of radii, characteristic
+//! diameters, and reproducible generation of radii that follow a target grading
+//! (SPEC §4.7, §4.9; paper Section 3.1 and Fig. 3).
+//!
+//! # Conventions
+//! - A [`Psd`] is a table of diameters (m, strictly increasing) and cumulative
+//!   percent passing **by mass** (0–100, non-decreasing, last row exactly 100),
+//!   as a sieve analysis gives it. All grains have the same density, so mass is
+//!   proportional to `d^3`.
+//! - Between rows, percent passing is interpolated linearly in `ln d` (the
+//!   semi-log axis a grading curve is drawn and read on). The characteristic
+//!   diameters D10, D30, D50, D60 are read the same way.
+//! - A first row with non-zero passing means that mass fraction sits exactly at
+//!   the first diameter (an empirical PSD built from radii has this form).
+//!
+//! # Generation by mass
+//! The table gives mass fractions, and sampling diameters directly from the mass
+//! CDF would over-represent coarse grains by number (a grain twice as large
+//! weighs eight times as much). [`Psd::generate_radii`] therefore samples the
+//! **number** distribution implied by the mass table: within a segment whose
+//! mass density per unit `ln d` is the constant `c`, the number density is
+//! `c d^-3`, so the segment's number weight is `c (d_a^-3 - d_b^-3) / 3` and a
+//! diameter inside it is drawn by inverting `d^-3 = d_a^-3 - u (d_a^-3 - d_b^-3)`.
+//! The N uniforms are stratified (`u_k = (k + U_k)/N`) so each number quantile is
+//! hit exactly once, then the radii are shuffled with the same generator so
+//! that their order carries no size trend. Everything comes from one
+//! `ChaCha8Rng` seeded with the caller's `u64`: the same seed gives the same bits.
+//!
+//! # Toyoura sand
+//! [`Psd::toyoura`] is the grading of Toyoura sand digitised from Yang & Sze
+//! (2011), *Géotechnique* 61(1) (0.100–0.499 mm), as tabulated in the project's
+//! `reference/toyoura.md`; with specific gravity 2.65 and limit void ratios
+//! 0.977 / 0.597 from Verdugo & Ishihara (1996), *Soils and Foundations*
+//! 36(2):81–91. The paper scales this grading to 4–20 mm spheres (size ratio 5,
+//! like 0.1–0.5 mm): `Psd::toyoura().scaled_to_range(4e-3, 20e-3)`.
+
+use rand::seq::SliceRandom;
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use serde::{Deserialize, Serialize};
+
+use crate::error::{check_finite, check_positive, Result, StatsError};
+use crate::porosity::check_radii;
+
+/// Specific gravity of Toyoura sand grains, Gs (Verdugo & Ishihara 1996).
+pub const TOYOURA_SPECIFIC_GRAVITY: f64 = 2.65;
+/// Grain density of Toyoura sand, kg/m^3 (Gs 2.65 times 1000 kg/m^3).
+pub const TOYOURA_GRAIN_DENSITY: f64 = 2650.0;
+/// Maximum void ratio of Toyoura sand (Verdugo & Ishihara 1996).
+pub const TOYOURA_E_MAX: f64 = 0.977;
+/// Minimum void ratio of Toyoura sand (Verdugo & Ishihara 1996).
+pub const TOYOURA_E_MIN: f64 = 0.597;
+
+/// Toyoura grading rows: diameter in mm, percent passing by mass
+/// (Yang & Sze 2011, via reference/toyoura.md).
+const TOYOURA_MM: [(f64, f64); 18] = [
+    (0.100, 0.0),
+    (0.116, 0.9),
+    (0.137, 3.4),
+    (0.157, 7.2),
+    (0.173, 16.1),
+    (0.183, 25.6),
+    (0.189, 36.0),
+    (0.199, 47.9),
+    (0.210, 59.8),
+    (0.218, 67.3),
+    (0.231, 73.8),
+    (0.241, 78.2),
+    (0.258, 83.1),
+    (0.281, 88.3),
+    (0.318, 93.6),
+    (0.358, 96.7),
+    (0.408, 99.9),
+    (0.499, 100.0),
+];
+
+/// Plain serialised form of a [`Psd`] (validated on deserialisation).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct PsdTable {
+    /// Diameters, m, strictly increasing.
+    pub diameters: Vec<f64>,
+    /// Cumulative percent passing by mass at each diameter, 0–100.
+    pub percent_passing: Vec<f64>,
+}
+
+/// A validated particle size distribution by mass (see the module docs).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(try_from = "PsdTable", into = "PsdTable")]
+pub struct Psd {
+    diameters: Vec<f64>,
+    passing: Vec<f64>,
+}
+
+impl TryFrom<PsdTable> for Psd {
+    type Error = StatsError;
+    fn try_from(t: PsdTable) -> Result<Self> {
+        Psd::new(t.diameters, t.percent_passing)
+    }
+}
+
+impl From<Psd> for PsdTable {
+    fn from(p: Psd) -> Self {
+        PsdTable {
+            diameters: p.diameters,
+            percent_passing: p.passing,
+        }
+    }
+}
+
+/// Characteristic diameters and coefficients of a grading.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Grading {
+    /// Diameter with 10 % of the mass finer, m.
+    pub d10: f64,
+    /// Diameter with 30 % of the mass finer, m.
+    pub d30: f64,
+    /// Median diameter by mass, m.
+    pub d50: f64,
+    /// Diameter with 60 % of the mass finer, m.
+    pub d60: f64,
+    /// Coefficient of uniformity Cu = D60 / D10.
+    pub cu: f64,
+    /// Coefficient of curvature Cc = D30^2 / (D10 D60).
+    pub cc: f64,
+}
+
+impl Psd {
+    /// Builds a PSD from diameters (m) and cumulative percent passing by mass.
+    ///
+    /// # Errors
+    /// [`StatsError::LengthMismatch`] for slices of different length,
+    /// [`StatsError::InvalidPsd`] naming the row for: fewer than 2 rows, a
+    /// non-finite or non-positive diameter, diameters not strictly increasing,
+    /// passing outside [0, 100] or decreasing, last passing not exactly 100.
+    pub fn new(diameters: Vec<f64>, percent_passing: Vec<f64>) -> Result<Self> {
+        if diameters.len() != percent_passing.len() {
+            return Err(StatsError::LengthMismatch {
+                what: "PSD diameters vs percent passing",
+                left: diameters.len(),
+                right: percent_passing.len(),
+            });
+        }
+        let n = diameters.len();
+        if n < 2 {
+            return Err(StatsError::InvalidPsd {
+                row: n,
+                reason: "a PSD needs at least two rows",
+            });
+        }
+        for row in 0..n {
+            let (d, p) = (diameters[row], percent_passing[row]);
+            if !(d.is_finite() && d > 0.0) {
+                return Err(StatsError::InvalidPsd {
+                    row,
+                    reason: "diameter must be finite and > 0 (m)",
+                });
+            }
+            if !(p.is_finite() && (0.0..=100.0).contains(&p)) {
+                return Err(StatsError::InvalidPsd {
+                    row,
+                    reason: "percent passing must be in [0, 100]",
+                });
+            }
+            if row > 0 {
+                if d <= diameters[row - 1] {
+                    return Err(StatsError::InvalidPsd {
+                        row,
+                        reason: "diameters must be strictly increasing",
+                    });
+                }
+                if p < percent_passing[row - 1] {
+                    return Err(StatsError::InvalidPsd {
+                        row,
+                        reason: "percent passing must not decrease",
+                    });
+                }
+            }
+        }
+        if percent_passing[n - 1] != 100.0 {
+            return Err(StatsError::InvalidPsd {
+                row: n - 1,
+                reason: "last row must pass exactly 100 %",
+            });
+        }
+        Ok(Self {
+            diameters,
+            passing: percent_passing,
+        })
+    }
+
+    /// Builds a PSD from `(diameter m, percent passing)` rows.
+    ///
+    /// # Errors
+    /// As [`Self::new`].
+    pub fn from_rows(rows: &[(f64, f64)]) -> Result<Self> {
+        Self::new(
+            rows.iter().map(|r| r.0).collect(),
+            rows.iter().map(|r| r.1).collect(),
+        )
+    }
+
+    /// Toyoura sand, 0.100–0.499 mm (source in the module docs), in metres.
+    pub fn toyoura() -> Self {
+        Self {
+            diameters: TOYOURA_MM.iter().map(|r| r.0 * 1e-3).collect(),
+            passing: TOYOURA_MM.iter().map(|r| r.1).collect(),
+        }
+    }
+
+    /// The empirical PSD by mass of a set of spheres of radii `radii` (m): one
+    /// row per distinct diameter, with the cumulative mass fraction of the grains
+    /// of that diameter or smaller.
+    ///
+    /// # Errors
+    /// [`StatsError::TooFew`] for an empty slice, [`StatsError::NonFinite`] /
+    /// [`StatsError::NonPositiveRadius`] for a bad radius,
+    /// [`StatsError::InvalidPsd`] when all grains have the same size (a PSD
+    /// needs two distinct diameters).
+    pub fn from_radii(radii: &[f64]) -> Result<Self> {
+        if radii.is_empty() {
+            return Err(StatsError::TooFew {
+                what: "radii for a PSD",
+                min: 1,
+                got: 0,
+            });
+        }
+        check_radii(radii)?;
+        let mut d: Vec<f64> = radii.iter().map(|r| 2.0 * r).collect();
+        d.sort_by(f64::total_cmp);
+        let total: f64 = d.iter().map(|x| x * x * x).sum();
+        let mut diameters = Vec::new();
+        let mut passing = Vec::new();
+        let mut cum = 0.0;
+        for (k, &x) in d.iter().enumerate() {
+            cum += x * x * x;
+            if k + 1 < d.len() && d[k + 1] == x {
+                continue;
+            }
+            diameters.push(x);
+            passing.push(100.0 * cum / total);
+        }
+        if let Some(last) = passing.last_mut() {
+            *last = 100.0;
+        }
+        Self::new(diameters, passing)
+    }
+
+    /// Diameters of the rows, m.
+    pub fn diameters(&self) -> &[f64] {
+        &self.diameters
+    }
+
+    /// Percent passing by mass of the rows (0–100).
+    pub fn percent_passing(&self) -> &[f64] {
+        &self.passing
+    }
+
+    /// Smallest diameter, m.
+    pub fn d_min(&self) -> f64 {
+        self.diameters[0]
+    }
+
+    /// Largest diameter, m.
+    pub fn d_max(&self) -> f64 {
+        self.diameters[self.diameters.len() - 1]
+    }
+
+    /// Percent passing by mass at diameter `d` (m): 0 below the first row, 100
+    /// at and above the last, linear in `ln d` in between.
+    ///
+    /// # Errors
+    /// [`StatsError::NonPositive`] / [`StatsError::NonFinite`] for a bad `d`.
+    pub fn percent_passing_at(&self, d: f64) -> Result<f64> {
+        check_positive("diameter", d)?;
+        let ds = &self.diameters;
+        if d < ds[0] {
+            return Ok(0.0);
+        }
+        if d >= self.d_max() {
+            return Ok(100.0);
+        }
+        // first row with diameter > d
+        let k = ds.partition_point(|&x| x <= d);
+        let (a, b) = (k - 1, k);
+        let t = (d / ds[a]).ln() / (ds[b] / ds[a]).ln();
+        Ok(self.passing[a] + t * (self.passing[b] - self.passing[a]))
+    }
+
+    /// Diameter (m) with `percent` of the mass finer, e.g. `diameter_at_percent(10.0)`
+    /// = D10; read on the same semi-log interpolation. For a percentage covered
+    /// by a flat part of the curve, the smallest such diameter.
+    ///
+    /// # Errors
+    /// [`StatsError::PercentOutOfRange`] outside [0, 100],
+    /// [`StatsError::NonFinite`] for NaN.
+    pub fn diameter_at_percent(&self, percent: f64) -> Result<f64> {
+        check_finite("percent", percent)?;
+        if !(0.0..=100.0).contains(&percent) {
+            return Err(StatsError::PercentOutOfRange { value: percent });
+        }
+        let k = self.passing.partition_point(|&p| p < percent);
+        if k == 0 {
+            return Ok(self.diameters[0]);
+        }
+        let (a, b) = (k - 1, k);
+        let (pa, pb) = (self.passing[a], self.passing[b]);
+        let t = (percent - pa) / (pb - pa);
+        Ok(self.diameters[a] * (self.diameters[b] / self.diameters[a]).powf(t))
+    }
+
+    /// D10, D30, D50, D60 (m), Cu and Cc.
+    pub fn grading(&self) -> Grading {
+        // percentages are constants in range: cannot fail
+        let at = |p: f64| {
+            self.diameter_at_percent(p)
+                .expect("constant percentage within [0, 100]")
+        };
+        let (d10, d30, d50, d60) = (at(10.0), at(30.0), at(50.0), at(60.0));
+        Grading {
+            d10,
+            d30,
+            d50,
+            d60,
+            cu: d60 / d10,
+            cc: d30 * d30 / (d10 * d60),
+        }
+    }
+
+    /// Multiplies every diameter by `factor` (the grading shape is unchanged).
+    ///
+    /// # Errors
+    /// [`StatsError::NonPositive`] / [`StatsError::NonFinite`] for a bad factor.
+    pub fn scaled_by(&self, factor: f64) -> Result<Self> {
+        check_positive("scale factor", factor)?;
+        Self::new(
+            self.diameters.iter().map(|d| d * factor).collect(),
+            self.passing.clone(),
+        )
+    }
+
+    /// Maps the diameters onto `[d_min, d_max]` (m) affinely in `ln d`, so the
+    /// first row goes to `d_min`, the last to `d_max`, and the curve keeps its
+    /// shape on the semi-log axis. When `d_max/d_min` equals the table's own
+    /// size ratio this is a pure scaling (the paper's "scaling factor").
+    ///
+    /// # Errors
+    /// [`StatsError::NonPositive`] / [`StatsError::NonFinite`] for a bad bound,
+    /// [`StatsError::InvalidSizeRange`] for `d_min >= d_max`.
+    pub fn scaled_to_range(&self, d_min: f64, d_max: f64) -> Result<Self> {
+        check_positive("d_min", d_min)?;
+        check_positive("d_max", d_max)?;
+        if d_min >= d_max {
+            return Err(StatsError::InvalidSizeRange { d_min, d_max });
+        }
+        let (l0, l1) = (self.d_min().ln(), self.d_max().ln());
+        let slope = (d_max / d_min).ln() / (l1 - l0);
+        let n = self.diameters.len();
+        let diameters = self
+            .diameters
+            .iter()
+            .enumerate()
+            .map(|(k, &d)| {
+                if k == 0 {
+                    d_min
+                } else if k == n - 1 {
+                    d_max
+                } else {
+                    d_min * ((d.ln() - l0) * slope).exp()
+                }
+            })
+            .collect();
+        Self::new(diameters, self.passing.clone())
+    }
+
+    /// Generates `n` radii (m) whose grading by mass follows this PSD,
+    /// reproducibly from `seed` (see the module docs for the method).
+    ///
+    /// # Errors
+    /// [`StatsError::TooFew`] for `n == 0`.
+    pub fn generate_radii(&self, n: usize, seed: u64) -> Result<Vec<f64>> {
+        if n == 0 {
+            return Err(StatsError::TooFew {
+                what: "radii to generate",
+                min: 1,
+                got: 0,
+            });
+        }
+        let sampler = NumberSampler::new(self);
+        let mut rng = ChaCha8Rng::seed_from_u64(seed);
+        let mut radii: Vec<f64> = (0..n)
+            .map(|k| {
+                let u = (k as f64 + rng.gen::<f64>()) / n as f64;
+                0.5 * sampler.diameter(u)
+            })
+            .collect();
+        radii.shuffle(&mut rng);
+        Ok(radii)
+    }
+
+    /// Fraction of the grains **by number** finer than or equal to `d` (m), in
+    /// percent, implied by this mass grading (see the module docs); the
+    /// number-weighted counterpart of [`Self::percent_passing_at`].
+    ///
+    /// # Errors
+    /// [`StatsError::NonPositive`] / [`StatsError::NonFinite`] for a bad `d`.
+    pub fn percent_by_number_at(&self, d: f64) -> Result<f64> {
+        check_positive("diameter", d)?;
+        Ok(100.0 * NumberSampler::new(self).cdf(d))
+    }
+}
+
+/// Inverse-CDF sampler of the number distribution implied by a mass PSD.
+struct NumberSampler<'a> {
+    psd: &'a Psd,
+    /// Cumulative number weight (normalised to 1) at the end of each segment;
+    /// index 0 is the atom at the first diameter.
+    cum: Vec<f64>,
+    /// `(d_ref / d)^3` at each row, with `d_ref` the largest diameter (keeps the
+    /// numbers near 1 whatever the units).
+    inv3: Vec<f64>,
+}
+
+impl<'a> NumberSampler<'a> {
+    fn new(psd: &'a Psd) -> Self {
+        let d_ref = psd.d_max();
+        let inv3: Vec<f64> = psd.diameters.iter().map(|d| (d_ref / d).powi(3)).collect();
+        let m = psd.diameters.len();
+        let mut w = vec![0.0; m];
+        w[0] = psd.passing[0] / 100.0 * inv3[0];
+        for k in 1..m {
+            let mass = (psd.passing[k] - psd.passing[k - 1]) / 100.0;
+            let du = (psd.diameters[k] / psd.diameters[k - 1]).ln();
+            w[k] = mass / du * (inv3[k - 1] - inv3[k]) / 3.0;
+        }
+        let total: f64 = w.iter().sum();
+        let mut cum = Vec::with_capacity(m);
+        let mut acc = 0.0;
+        for k in 0..m {
+            acc += w[k];
+            cum.push(acc / total);
+        }
+        cum[m - 1] = 1.0;
+        Self { psd, cum, inv3 }
+    }
+
+    /// Diameter (m) at number quantile `u` in [0, 1).
+    fn diameter(&self, u: f64) -> f64 {
+        let k = self.cum.partition_point(|&c| c <= u).min(self.cum.len() - 1);
+        if k == 0 {
+            return self.psd.diameters[0];
+        }
+        let (lo, hi) = (self.cum[k - 1], self.cum[k]);
+        let t = ((u - lo) / (hi - lo)).clamp(0.0, 1.0);
+        let x = self.inv3[k - 1] - t * (self.inv3[k - 1] - self.inv3[k]);
+        self.psd.d_max() / x.cbrt()
+    }
+
+    /// Number CDF at diameter `d` (m), in [0, 1].
+    fn cdf(&self, d: f64) -> f64 {
+        let ds = &self.psd.diameters;
+        if d < ds[0] {
+            return 0.0;
+        }
+        if d >= self.psd.d_max() {
+            return 1.0;
+        }
+        let k = ds.partition_point(|&x| x <= d);
+        let x = (self.psd.d_max() / d).powi(3);
+        let t = (self.inv3[k - 1] - x) / (self.inv3[k - 1] - self.inv3[k]);
+        self.cum[k - 1] + t * (self.cum[k] - self.cum[k - 1])
+    }
+}
+
+/// Percent of the total mass of spheres `radii` (m) with diameter <= each of
+/// `sieve_diameters` (m): a numerical sieve analysis (equal grain density).
+///
+/// # Errors
+/// [`StatsError::TooFew`] for no radii, [`StatsError::NonFinite`] /
+/// [`StatsError::NonPositiveRadius`] for a bad radius, [`StatsError::NonPositive`]
+/// for a bad sieve size.
+pub fn percent_passing_by_mass(radii: &[f64], sieve_diameters: &[f64]) -> Result<Vec<f64>> {
+    if radii.is_empty() {
+        return Err(StatsError::TooFew {
+            what: "radii for a sieve analysis",
+            min: 1,
+            got: 0,
+        });
+    }
+    check_radii(radii)?;
+    for &s in sieve_diameters {
+        check_positive("sieve diameter", s)?;
+    }
+    let mut d: Vec<f64> = radii.iter().map(|r| 2.0 * r).collect();
+    d.sort_by(f64::total_cmp);
+    // prefix sums of d^3 in ascending order: the same sum for every sieve
+    let mut prefix = Vec::with_capacity(d.len() + 1);
+    prefix.push(0.0);
+    let mut acc = 0.0;
+    for x in &d {
+        acc += x * x * x;
+        prefix.push(acc);
+    }
+    Ok(sieve_diameters
+        .iter()
+        .map(|&s| 100.0 * prefix[d.partition_point(|&x| x <= s)] / acc)
+        .collect())
+}
+
+/// Number-mean diameter `2 mean(r)` of spheres `radii` (m), m.
+///
+/// # Errors
+/// [`StatsError::TooFew`] for no radii, [`StatsError::NonFinite`] /
+/// [`StatsError::NonPositiveRadius`] for a bad radius.
+pub fn mean_diameter(radii: &[f64]) -> Result<f64> {
+    if radii.is_empty() {
+        return Err(StatsError::TooFew {
+            what: "radii for a mean diameter",
+            min: 1,
+            got: 0,
+        });
+    }
+    check_radii(radii)?;
+    Ok(2.0 * radii.iter().sum::<f64>() / radii.len() as f64)
+}

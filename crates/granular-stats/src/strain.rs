@@ -1,0 +1,322 @@
+//! Best-fit velocity gradient of a particle set and its time integral, the strain
+//! matrix (paper Section 2.3, Eq. 9–11; SPEC §4.5).
+//!
+//! # Method
+//! Positions and velocities are taken relative to their means (Eq. 9),
+//! `x~ = x - x_mean`, `v~ = v - v_mean`. The velocity gradient `L`
+//! (`v~_a ≈ L_ab x~_b`, Eq. 10, in s^-1) minimising `sum |v~ - L x~|^2` solves the
+//! normal equations (Eq. 11)
+//!
+//! ```text
+//! M L^T = B,   M = sum x~ x~^T (m^2),   B = sum x~ v~^T (m^2/s)
+//! ```
+//!
+//! i.e. one symmetric 3x3 matrix `M`, factorised once (Cholesky), and three
+//! right-hand sides (the columns of `B`, one per velocity component). Eq. 11 as
+//! printed in the paper has a stray fourth column and a repeated index; the
+//! system above is the one its text derives.
+//!
+//! The paper calls the fitted matrix the strain-rate tensor; strictly it is the
+//! velocity gradient, whose symmetric part `D = (L + L^T)/2` is the rate of
+//! deformation and whose antisymmetric part is the spin. Public strain rates and
+//! strains of this crate are **compression positive** (SPEC §3):
+//! `strain_rate = -D`, `strain = -∫ D dt`, so a shortening sample has a positive
+//! axial strain and a contracting one a positive volumetric strain.
+//!
+//! # Degenerate sets
+//! `M` is singular when the particles lie on a plane or a line. The fit computes
+//! the eigenvalues of `M` and returns [`StatsError::DegenerateParticleSet`] when
+//! `lambda_min / lambda_max < min_eigen_ratio` (default `1e-10`, i.e. a condition
+//! number above 1e10, where the solve would lose more than ten of the sixteen
+//! digits). The ratio is scale-free; a slab counts as flat when its thickness is
+//! below about `sqrt(min_eigen_ratio) = 1e-5` of its width.
+
+use nalgebra::{Matrix3, Vector3};
+use serde::{Deserialize, Serialize};
+
+use crate::error::{check_finite, check_positive, check_vectors, Result, StatsError};
+use crate::types::{chunked_sum, chunked_sum2, Axis};
+
+/// Options of the best-fit velocity gradient.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct StrainFitConfig {
+    /// Smallest accepted ratio lambda_min / lambda_max of the position scatter
+    /// matrix `sum x~ x~^T` (dimensionless). Below it the set is reported as
+    /// degenerate (coplanar or collinear). Default `1e-10`.
+    pub min_eigen_ratio: f64,
+}
+
+impl Default for StrainFitConfig {
+    fn default() -> Self {
+        Self {
+            min_eigen_ratio: 1e-10,
+        }
+    }
+}
+
+/// Result of [`fit_velocity_gradient`].
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct VelocityGradientFit {
+    /// Best-fit velocity gradient `L_ab = d v_a / d x_b`, s^-1, in the continuum
+    /// (extension-positive) sign: `v~ ≈ L x~`. Use [`Self::strain_rate`] for the
+    /// compression-positive strain rate.
+    pub velocity_gradient: Matrix3<f64>,
+    /// Mean particle position, m.
+    pub mean_position: Vector3<f64>,
+    /// Mean particle velocity, m/s.
+    pub mean_velocity: Vector3<f64>,
+    /// Root-mean-square misfit `sqrt(sum |v~ - L x~|^2 / N)`, m/s: zero for an
+    /// exactly affine velocity field.
+    pub residual_rms: f64,
+    /// lambda_min / lambda_max of the position scatter matrix (dimensionless; 1
+    /// for an isotropic cloud, small for flat sets).
+    pub eigen_ratio: f64,
+    /// Number of particles in the fit.
+    pub n_particles: usize,
+}
+
+impl VelocityGradientFit {
+    /// Compression-positive strain rate `-(L + L^T)/2`, s^-1: positive
+    /// components for shortening.
+    pub fn strain_rate(&self) -> Matrix3<f64> {
+        -(self.velocity_gradient + self.velocity_gradient.transpose()) * 0.5
+    }
+
+    /// Spin `(L - L^T)/2`, rad/s (antisymmetric; `W_ab` with `w = (W_zy, W_xz,
+    /// W_yx)` the rigid angular velocity).
+    pub fn spin(&self) -> Matrix3<f64> {
+        (self.velocity_gradient - self.velocity_gradient.transpose()) * 0.5
+    }
+
+    /// Compression-positive volumetric strain rate `-tr(L)`, s^-1 (contraction
+    /// positive).
+    pub fn volumetric_strain_rate(&self) -> f64 {
+        -self.velocity_gradient.trace()
+    }
+}
+
+/// Best-fit velocity gradient of a set of particles (Eq. 9–11, see the module
+/// docs): `positions` in m and `velocities` in m/s, one per particle.
+///
+/// Deterministic: bitwise the same result for any number of rayon threads.
+///
+/// # Errors
+/// [`StatsError::LengthMismatch`] if the slices differ in length,
+/// [`StatsError::TooFew`] for fewer than 4 particles,
+/// [`StatsError::NonFinite`] for a NaN/infinite coordinate,
+/// [`StatsError::DegenerateParticleSet`] for coplanar/collinear/coincident
+/// positions, [`StatsError::NonPositive`] for a non-positive threshold.
+///
+/// # Example
+/// ```
+/// use granular_stats::{fit_velocity_gradient, StrainFitConfig};
+/// use nalgebra::{Matrix3, Vector3};
+/// let l = Matrix3::new(-1e-3, 0.0, 0.0, 0.0, 5e-4, 0.0, 0.0, 0.0, 5e-4);
+/// let x: Vec<Vector3<f64>> = (0..8)
+///     .map(|k| Vector3::new((k & 1) as f64, ((k >> 1) & 1) as f64, (k >> 2) as f64))
+///     .collect();
+/// let v: Vec<Vector3<f64>> = x.iter().map(|p| l * p).collect();
+/// let fit = fit_velocity_gradient(&x, &v, &StrainFitConfig::default())?;
+/// assert!((fit.velocity_gradient - l).norm() < 1e-15);
+/// assert!((fit.strain_rate()[(0, 0)] - 1e-3).abs() < 1e-15); // shortening along x
+/// # Ok::<(), granular_stats::StatsError>(())
+/// ```
+pub fn fit_velocity_gradient(
+    positions: &[Vector3<f64>],
+    velocities: &[Vector3<f64>],
+    config: &StrainFitConfig,
+) -> Result<VelocityGradientFit> {
+    check_positive("min_eigen_ratio", config.min_eigen_ratio)?;
+    if positions.len() != velocities.len() {
+        return Err(StatsError::LengthMismatch {
+            what: "positions vs velocities",
+            left: positions.len(),
+            right: velocities.len(),
+        });
+    }
+    let n = positions.len();
+    if n < 4 {
+        return Err(StatsError::TooFew {
+            what: "particles for the velocity-gradient fit",
+            min: 4,
+            got: n,
+        });
+    }
+    check_vectors("positions", positions)?;
+    check_vectors("velocities", velocities)?;
+
+    // Two passes (means, then centred moments) rather than raw moments: samples
+    // sit far from the origin compared with their size, and raw second moments
+    // would cancel catastrophically.
+    let inv_n = 1.0 / n as f64;
+    let sum_x = chunked_sum(positions, Vector3::zeros(), |c| c.iter().sum());
+    let sum_v = chunked_sum(velocities, Vector3::zeros(), |c| c.iter().sum());
+    let xm = sum_x * inv_n;
+    let vm = sum_v * inv_n;
+
+    let Pair(m, b) = chunked_sum2(
+        positions,
+        velocities,
+        Pair(Matrix3::zeros(), Matrix3::zeros()),
+        |xs, vs| {
+            let mut m = Matrix3::zeros();
+            let mut b = Matrix3::zeros();
+            for (x, v) in xs.iter().zip(vs) {
+                let xt = x - xm;
+                let vt = v - vm;
+                m += xt * xt.transpose();
+                b += xt * vt.transpose();
+            }
+            Pair(m, b)
+        },
+    );
+
+    let eig = m.symmetric_eigen();
+    let lmax = eig.eigenvalues.max();
+    let lmin = eig.eigenvalues.min();
+    let eigen_ratio = if lmax > 0.0 { (lmin / lmax).max(0.0) } else { 0.0 };
+    check_finite("eigenvalue ratio", eigen_ratio)?;
+    if eigen_ratio < config.min_eigen_ratio {
+        return Err(StatsError::DegenerateParticleSet {
+            eigen_ratio,
+            threshold: config.min_eigen_ratio,
+        });
+    }
+    let chol = m
+        .cholesky()
+        .ok_or(StatsError::DegenerateParticleSet {
+            eigen_ratio,
+            threshold: config.min_eigen_ratio,
+        })?;
+    let lt = chol.solve(&b);
+    let l = lt.transpose();
+
+    let rss = chunked_sum2(positions, velocities, 0.0, |xs, vs| {
+        xs.iter()
+            .zip(vs)
+            .map(|(x, v)| ((v - vm) - l * (x - xm)).norm_squared())
+            .sum::<f64>()
+    });
+
+    Ok(VelocityGradientFit {
+        velocity_gradient: l,
+        mean_position: xm,
+        mean_velocity: vm,
+        residual_rms: (rss * inv_n).sqrt(),
+        eigen_ratio,
+        n_particles: n,
+    })
+}
+
+/// Two partial sums (scatter matrix, position–velocity moment) added together
+/// by [`chunked_sum2`].
+#[derive(Clone, Copy)]
+struct Pair(Matrix3<f64>, Matrix3<f64>);
+
+impl std::ops::Add for Pair {
+    type Output = Pair;
+    fn add(self, o: Pair) -> Pair {
+        Pair(self.0 + o.0, self.1 + o.1)
+    }
+}
+
+/// Integrates compression-positive strain rates over time into the strain
+/// matrix (SPEC §4.5: "integrated over time; eps_v = trace").
+///
+/// Each call adds `rate * dt` (rectangle rule). With a leapfrog integrator the
+/// particle velocities live at half steps, so feeding the fit of those
+/// velocities gives the midpoint rule, second order in `dt`. Because the rate is
+/// taken in the current configuration, the accumulated axial strain is the
+/// logarithmic (natural) strain `ln(H0/H)` for a homogeneous axial shortening,
+/// not the engineering strain `-dH/H0` (they differ by about `eps^2/2`, e.g.
+/// 0.0513 vs 0.0500 at 5 %). The accumulated matrix is not rotated with the
+/// spin: adequate for triaxial tests, whose principal axes stay on the lab axes.
+///
+/// Serde-serialisable so that a checkpoint can resume it bitwise.
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+pub struct StrainAccumulator {
+    strain: Matrix3<f64>,
+    elapsed: f64,
+    increments: u64,
+}
+
+impl StrainAccumulator {
+    /// A zero strain at time zero.
+    pub fn new() -> Self {
+        Self::default()
+    }
+
+    /// Adds `strain_rate * dt`; `strain_rate` is compression positive, s^-1
+    /// (e.g. [`VelocityGradientFit::strain_rate`]), `dt` in s.
+    ///
+    /// # Errors
+    /// [`StatsError::NonPositive`] for `dt <= 0`, [`StatsError::NonFinite`] for a
+    /// NaN/infinite `dt` or rate component; the accumulator is unchanged on error.
+    pub fn add_rate(&mut self, strain_rate: &Matrix3<f64>, dt: f64) -> Result<()> {
+        check_positive("dt", dt)?;
+        if let Some(&value) = strain_rate.iter().find(|x| !x.is_finite()) {
+            return Err(StatsError::NonFinite {
+                quantity: "strain rate",
+                index: 0,
+                value,
+            });
+        }
+        self.strain += strain_rate * dt;
+        self.elapsed += dt;
+        self.increments += 1;
+        Ok(())
+    }
+
+    /// Adds the strain rate of a velocity-gradient fit over `dt` seconds.
+    ///
+    /// # Errors
+    /// As [`Self::add_rate`].
+    pub fn add_fit(&mut self, fit: &VelocityGradientFit, dt: f64) -> Result<()> {
+        self.add_rate(&fit.strain_rate(), dt)
+    }
+
+    /// Fits the velocity gradient of `positions`/`velocities` and adds its strain
+    /// rate over `dt`; returns the fit.
+    ///
+    /// # Errors
+    /// As [`fit_velocity_gradient`] and [`Self::add_rate`].
+    pub fn add_particles(
+        &mut self,
+        positions: &[Vector3<f64>],
+        velocities: &[Vector3<f64>],
+        dt: f64,
+        config: &StrainFitConfig,
+    ) -> Result<VelocityGradientFit> {
+        check_positive("dt", dt)?;
+        let fit = fit_velocity_gradient(positions, velocities, config)?;
+        self.add_fit(&fit, dt)?;
+        Ok(fit)
+    }
+
+    /// Accumulated strain matrix, compression positive, dimensionless.
+    pub fn strain(&self) -> Matrix3<f64> {
+        self.strain
+    }
+
+    /// Volumetric strain `tr(strain)`, contraction positive.
+    pub fn volumetric_strain(&self) -> f64 {
+        self.strain.trace()
+    }
+
+    /// Axial strain along `axis`, shortening positive.
+    pub fn axial_strain(&self, axis: Axis) -> f64 {
+        let a = axis.index();
+        self.strain[(a, a)]
+    }
+
+    /// Total integrated time, s.
+    pub fn elapsed(&self) -> f64 {
+        self.elapsed
+    }
+
+    /// Number of increments added.
+    pub fn increments(&self) -> u64 {
+        self.increments
+    }
+}
+

@@ -1,0 +1,576 @@
+//! Contact laws: the [`ContactLaw`] trait and its two implementations.
+//!
+//! # Sign conventions (all laws)
+//! - `normal` is the unit vector from the centre of body 1 towards body 2 (for a
+//!   wall/shell, from the sphere centre towards the surface).
+//! - `overlap` > 0 is the interpenetration depth [m]; no force is computed for overlap <= 0.
+//! - `rel_velocity` is the velocity of body 1's material at the contact point minus that of
+//!   body 2 [m/s]; `rel_rotation` is `(omega_1 - omega_2) dt` [rad].
+//! - The returned force and rolling moment act on body 1; body 2 receives the opposite
+//!   force and moment (action = reaction). The stored shear force and rolling moment in
+//!   [`ContactHistory`] are those acting on body 1.
+
+use crate::{Error, Vec3};
+use serde::{Deserialize, Serialize};
+
+/// Per-contact memory carried from step to step (and across neighbour rebuilds).
+///
+/// All zeros = a fresh contact. A contact that opens (overlap <= 0) is reset to zero.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
+pub struct ContactHistory {
+    /// Elastic shear force on body 1 [N], in the tangent plane of `normal`.
+    pub shear_force: Vec3,
+    /// Elastic rolling (bending) moment on body 1 [N m], in the tangent plane.
+    pub rolling_moment: Vec3,
+    /// Contact normal of the previous step (zero vector for a fresh contact); used to
+    /// rotate the stored vectors onto the current tangent plane (objectivity).
+    pub normal: Vec3,
+}
+
+impl ContactHistory {
+    /// `true` when nothing is stored (fresh or reset contact).
+    pub fn is_fresh(&self) -> bool {
+        self.normal == Vec3::zeros()
+    }
+}
+
+/// Plain contact geometry and kinematics handed to a law (see module docs for signs).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct ContactGeometry {
+    /// Unit normal from body 1 towards body 2.
+    pub normal: Vec3,
+    /// Overlap [m], > 0.
+    pub overlap: f64,
+    /// Relative velocity of body 1 w.r.t. body 2 at the contact point [m/s].
+    pub rel_velocity: Vec3,
+    /// Relative rotation increment `(omega_1 - omega_2) dt` [rad].
+    pub rel_rotation: Vec3,
+    /// Spin of the contact about its normal during the step, `0.5 (omega_1 + omega_2) . n dt`
+    /// [rad]: the rigid-body twist removed from the stored vectors.
+    pub mean_spin_normal: f64,
+    /// Radius of body 1 [m].
+    pub r1: f64,
+    /// Radius of body 2 [m]; 0 means a wall or shell element.
+    pub r2: f64,
+    /// Effective mass `m1 m2 / (m1 + m2)` [kg] (`m1` against a wall); used by viscous damping.
+    pub m_eff: f64,
+    /// Time step [s].
+    pub dt: f64,
+}
+
+/// What a law returns for one contact and one step.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
+pub struct ContactOutput {
+    /// Total contact force on body 1 [N] (normal + shear + damping).
+    pub force: Vec3,
+    /// Pure couple on body 1 [N m] (rolling resistance), in addition to the moment of
+    /// `force` about the centre which the caller adds.
+    pub moment: Vec3,
+    /// Magnitude of the normal force [N], >= 0 (compression positive).
+    pub normal_force: f64,
+    /// Energy dissipated by Coulomb sliding during this step [J], >= 0.
+    pub friction_dissipation: f64,
+    /// Energy dissipated by plastic rolling during this step [J], >= 0.
+    pub rolling_dissipation: f64,
+    /// Energy dissipated by viscous contact damping during this step [J].
+    pub viscous_dissipation: f64,
+}
+
+/// Stiffnesses of a contact, used for the critical time step and energy.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Stiffness {
+    /// Normal stiffness [N/m].
+    pub normal: f64,
+    /// Tangential stiffness [N/m].
+    pub tangential: f64,
+    /// Rolling stiffness [N m / rad] (0 when the law has no rolling resistance).
+    pub rolling: f64,
+}
+
+/// A contact law. Implementations must be pure functions of their arguments and of the
+/// history (so that results are deterministic) and `Send + Sync` (called from rayon).
+///
+/// The engine is generic over the law (monomorphised), so `contact` is inlined into the
+/// force kernel.
+pub trait ContactLaw: Send + Sync {
+    /// Force and moment on body 1 for one step; updates `history` (already known to be
+    /// this pair's). Called only for `geom.overlap > 0`.
+    fn contact(&self, geom: &ContactGeometry, history: &mut ContactHistory) -> ContactOutput;
+
+    /// Stiffnesses for radii `r1`, `r2` [m] (`r2 = 0`: wall/shell).
+    fn stiffness(&self, r1: f64, r2: f64) -> Stiffness;
+
+    /// Elastic energy stored in a contact [J]: normal spring at `overlap` plus the shear
+    /// and rolling springs in `history`. With `overlap = 0` this is the energy lost when
+    /// a contact opens and its history is dropped.
+    fn stored_energy(&self, r1: f64, r2: f64, overlap: f64, history: &ContactHistory) -> f64 {
+        let k = self.stiffness(r1, r2);
+        let mut e = 0.5 * k.normal * overlap.max(0.0).powi(2);
+        if k.tangential > 0.0 {
+            e += history.shear_force.norm_squared() / (2.0 * k.tangential);
+        }
+        if k.rolling > 0.0 {
+            e += history.rolling_moment.norm_squared() / (2.0 * k.rolling);
+        }
+        e
+    }
+
+    /// Checks the parameters. Errors: [`Error::InvalidParameter`] naming the bad one.
+    fn validate(&self) -> Result<(), Error>;
+}
+
+/// Effective rolling radius R_m [m]: 1/R_m = 1/R1 + 1/R2, and R_m = R1 against a wall (R2 = 0).
+#[inline(always)]
+pub fn rolling_radius(r1: f64, r2: f64) -> f64 {
+    if r2 > 0.0 {
+        r1 * r2 / (r1 + r2)
+    } else {
+        r1
+    }
+}
+
+/// Rotates a stored tangential vector from the old tangent plane onto the new one:
+/// tilt by the rotation taking `n_old` to `n`, spin by `spin` [rad] about `n`, project onto
+/// the plane of `n`, and restore the original magnitude (so that rigid rotations, however
+/// large in total, neither create nor destroy force).
+#[inline(always)]
+fn rotate_tangential(v: Vec3, n_old: &Vec3, n: &Vec3, spin: f64) -> Vec3 {
+    let mag2 = v.norm_squared();
+    if mag2 == 0.0 {
+        return v;
+    }
+    let tilt = n_old.cross(n);
+    let mut w = v + tilt.cross(&v);
+    w += spin * n.cross(&w);
+    w -= w.dot(n) * n;
+    let m2 = w.norm_squared();
+    if m2 > 0.0 {
+        w * (mag2 / m2).sqrt()
+    } else {
+        w
+    }
+}
+
+/// Elastic-perfectly-plastic update of a tangential spring vector: `trial = stored - k *
+/// increment`, capped at `cap`. Returns the new value and the dissipated energy
+/// `(|trial|^2 - cap^2) / (2 k)` (the elastic energy removed by the cap).
+#[inline(always)]
+fn spring_with_cap(trial: Vec3, k: f64, cap: f64) -> (Vec3, f64, bool) {
+    let t2 = trial.norm_squared();
+    if t2 > cap * cap {
+        let t = t2.sqrt();
+        let capped = if t > 0.0 { trial * (cap / t) } else { trial };
+        let diss = if k > 0.0 {
+            (t2 - cap * cap) / (2.0 * k)
+        } else {
+            0.0
+        };
+        (capped, diss, true)
+    } else {
+        (trial, 0.0, false)
+    }
+}
+
+/// Brings a history from the previous step onto the current contact frame (or clears it
+/// for a fresh contact). `rolling` = also rotate the rolling moment.
+#[inline(always)]
+fn objective_history(h: &mut ContactHistory, g: &ContactGeometry, rolling: bool) {
+    if h.is_fresh() {
+        h.shear_force = Vec3::zeros();
+        h.rolling_moment = Vec3::zeros();
+    } else {
+        h.shear_force = rotate_tangential(h.shear_force, &h.normal, &g.normal, g.mean_spin_normal);
+        if rolling {
+            h.rolling_moment =
+                rotate_tangential(h.rolling_moment, &h.normal, &g.normal, g.mean_spin_normal);
+        }
+    }
+    h.normal = g.normal;
+}
+
+/// How the contact radius `r` of Eq. A2 is chosen in [`RollingResistanceLinear`].
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
+pub enum ContactRadius {
+    /// `r = R1 + R2` particle–particle, `r = R1` particle–wall/shell: Eq. A2 as printed
+    /// (then `K_n = E_mod pi (R1 + R2)` for a pair).
+    #[default]
+    SumOfRadii,
+    /// `r = min(R1, R2)` (PFC's linear-contact deformability convention), `r = R1` against a wall.
+    MinRadius,
+}
+
+/// The rolling-resistance linear law of the paper's Appendix A (SPEC §4.1).
+///
+/// - Normal: `f_n = K_n d`, `K_n = E_mod pi r^2 / (R1 + R2)` (Eq. A1–A2), no tension.
+/// - Shear: incremental `f_s = f_s0 + K_s dd_s` (Eq. A3), `K_s = K_n / kn_ks`, the stored
+///   `f_s0` rotated onto the current tangent plane every step, Coulomb cap `|f_s| <= mu f_n` (A4).
+/// - Rolling: `K_r = K_s R_m^2` (A5), `1/R_m = 1/R1 + 1/R2` (A6, `R_m = R1` for a wall),
+///   `dM_r = K_r dtheta_b` with the bend increment only (A8), cap `|M_r| <= mu_r f_n R_m` (A7).
+///   With `mu_r == 0` the rolling code is skipped by one branch before any rolling arithmetic.
+///
+/// No viscous damping (the paper relies on local damping, SPEC §4.2).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct RollingResistanceLinear {
+    /// Normalised modulus E_mod [Pa] (paper Table 1: 450 MPa). > 0.
+    pub e_mod: f64,
+    /// Ratio K_n / K_s [-]. ASSUMPTION: the printed Table 1 lost this value; 1.5 is chosen
+    /// within the 1–2 range of published Toyoura-sand calibrations. > 0.
+    pub kn_ks: f64,
+    /// Sliding friction coefficient mu [-] (Table 1: 0.6). >= 0.
+    pub mu: f64,
+    /// Rolling friction coefficient mu_r [-] (Table 1: 0.38). >= 0; 0 disables rolling.
+    pub mu_r: f64,
+    /// Choice of `r` in Eq. A2.
+    pub contact_radius: ContactRadius,
+}
+
+impl Default for RollingResistanceLinear {
+    fn default() -> Self {
+        Self {
+            e_mod: 450e6,
+            kn_ks: 1.5,
+            mu: 0.6,
+            mu_r: 0.38,
+            contact_radius: ContactRadius::SumOfRadii,
+        }
+    }
+}
+
+impl RollingResistanceLinear {
+    /// Normal stiffness K_n [N/m] of Eq. A2 for radii `r1`, `r2` (`r2 = 0`: wall).
+    #[inline(always)]
+    pub fn normal_stiffness(&self, r1: f64, r2: f64) -> f64 {
+        let r = if r2 > 0.0 {
+            match self.contact_radius {
+                ContactRadius::SumOfRadii => r1 + r2,
+                ContactRadius::MinRadius => r1.min(r2),
+            }
+        } else {
+            r1
+        };
+        self.e_mod * std::f64::consts::PI * r * r / (r1 + r2)
+    }
+}
+
+fn check(name: &'static str, v: f64, positive: bool) -> Result<(), Error> {
+    let ok = v.is_finite() && if positive { v > 0.0 } else { v >= 0.0 };
+    if ok {
+        Ok(())
+    } else {
+        Err(Error::InvalidParameter {
+            name,
+            value: v,
+            reason: if positive {
+                "must be finite and > 0"
+            } else {
+                "must be finite and >= 0"
+            },
+        })
+    }
+}
+
+impl ContactLaw for RollingResistanceLinear {
+    #[inline(always)]
+    fn contact(&self, g: &ContactGeometry, h: &mut ContactHistory) -> ContactOutput {
+        let rolling = self.mu_r > 0.0;
+        let kn = self.normal_stiffness(g.r1, g.r2);
+        let ks = kn / self.kn_ks;
+        let fn_mag = kn * g.overlap;
+        let n = g.normal;
+        objective_history(h, g, rolling);
+        let vt = g.rel_velocity - g.rel_velocity.dot(&n) * n;
+        let (fs, fdiss, _) = spring_with_cap(h.shear_force - ks * g.dt * vt, ks, self.mu * fn_mag);
+        h.shear_force = fs;
+        let mut out = ContactOutput {
+            force: fs - fn_mag * n,
+            moment: Vec3::zeros(),
+            normal_force: fn_mag,
+            friction_dissipation: fdiss,
+            rolling_dissipation: 0.0,
+            viscous_dissipation: 0.0,
+        };
+        if rolling {
+            let rm = rolling_radius(g.r1, g.r2);
+            let kr = ks * rm * rm;
+            let bend = g.rel_rotation - g.rel_rotation.dot(&n) * n;
+            let (m, rdiss, _) =
+                spring_with_cap(h.rolling_moment - kr * bend, kr, self.mu_r * fn_mag * rm);
+            h.rolling_moment = m;
+            out.moment = m;
+            out.rolling_dissipation = rdiss;
+        }
+        out
+    }
+
+    fn stiffness(&self, r1: f64, r2: f64) -> Stiffness {
+        let kn = self.normal_stiffness(r1, r2);
+        let ks = kn / self.kn_ks;
+        let rm = rolling_radius(r1, r2);
+        Stiffness {
+            normal: kn,
+            tangential: ks,
+            rolling: if self.mu_r > 0.0 { ks * rm * rm } else { 0.0 },
+        }
+    }
+
+    fn validate(&self) -> Result<(), Error> {
+        check("e_mod", self.e_mod, true)?;
+        check("kn_ks", self.kn_ks, true)?;
+        check("mu", self.mu, false)?;
+        check("mu_r", self.mu_r, false)
+    }
+}
+
+/// Linear spring with constant stiffnesses (LIGGGHTS `hooke/stiffness` with tangential
+/// history), for comparing with LIGGGHTS/LAMMPS on the same parameters.
+///
+/// - Normal: `f_n = k_n d + gamma_n m_eff v_n` (v_n = approach speed), clamped at >= 0 (no tension).
+/// - Shear: incremental spring `k_t` rotated objectively as in [`RollingResistanceLinear`],
+///   capped at `mu f_n`; viscous part `-gamma_t m_eff v_t` added while sticking (dropped
+///   while sliding, so the total never exceeds the Coulomb limit).
+/// - Rolling: the same bend-only elastic-plastic spring as [`RollingResistanceLinear`], with
+///   `k_r = k_t R_m^2` and cap `mu_r f_n R_m` (NOT LIGGGHTS' `epsd2`, whose stiffness is
+///   `2.25 k_n mu_r^2 R_m^2`; the cost per contact is the same, the elastic part differs).
+/// - `gamma_n`, `gamma_t` are damping rates per unit effective mass [1/s] as in LIGGGHTS
+///   `hooke/stiffness` with `viscoelasticity off`: `F_damp = -gamma m_eff v`.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct LinearSpring {
+    /// Normal stiffness [N/m], > 0.
+    pub k_n: f64,
+    /// Tangential stiffness [N/m], > 0.
+    pub k_t: f64,
+    /// Sliding friction coefficient [-], >= 0.
+    pub mu: f64,
+    /// Rolling friction coefficient [-], >= 0 (0 disables rolling).
+    pub mu_r: f64,
+    /// Normal viscous damping rate [1/s], >= 0.
+    pub gamma_n: f64,
+    /// Tangential viscous damping rate [1/s], >= 0.
+    pub gamma_t: f64,
+}
+
+impl LinearSpring {
+    /// Parameters of the dense7500 LIGGGHTS benchmark: k_n = 1e6 N/m, k_t = 2.857e5 N/m,
+    /// mu = 0.5, mu_r = 0.1, gamma_n = 2e4 1/s, gamma_t = 1e4 1/s.
+    pub fn liggghts_benchmark() -> Self {
+        Self {
+            k_n: 1e6,
+            k_t: 2.857e5,
+            mu: 0.5,
+            mu_r: 0.1,
+            gamma_n: 2e4,
+            gamma_t: 1e4,
+        }
+    }
+}
+
+impl ContactLaw for LinearSpring {
+    #[inline(always)]
+    fn contact(&self, g: &ContactGeometry, h: &mut ContactHistory) -> ContactOutput {
+        let rolling = self.mu_r > 0.0;
+        let n = g.normal;
+        let vn = g.rel_velocity.dot(&n);
+        let f_el = self.k_n * g.overlap;
+        let fn_mag = (f_el + self.gamma_n * g.m_eff * vn).max(0.0);
+        let visc_n = (fn_mag - f_el) * vn * g.dt;
+        objective_history(h, g, rolling);
+        let vt = g.rel_velocity - vn * n;
+        let (fs, fdiss, sliding) = spring_with_cap(
+            h.shear_force - self.k_t * g.dt * vt,
+            self.k_t,
+            self.mu * fn_mag,
+        );
+        h.shear_force = fs;
+        let (ft_visc, visc_t) = if sliding || self.gamma_t == 0.0 {
+            (Vec3::zeros(), 0.0)
+        } else {
+            let c = self.gamma_t * g.m_eff;
+            (-c * vt, c * vt.norm_squared() * g.dt)
+        };
+        let mut out = ContactOutput {
+            force: fs + ft_visc - fn_mag * n,
+            moment: Vec3::zeros(),
+            normal_force: fn_mag,
+            friction_dissipation: fdiss,
+            rolling_dissipation: 0.0,
+            viscous_dissipation: visc_n + visc_t,
+        };
+        if rolling {
+            let rm = rolling_radius(g.r1, g.r2);
+            let kr = self.k_t * rm * rm;
+            let bend = g.rel_rotation - g.rel_rotation.dot(&n) * n;
+            let (m, rdiss, _) =
+                spring_with_cap(h.rolling_moment - kr * bend, kr, self.mu_r * fn_mag * rm);
+            h.rolling_moment = m;
+            out.moment = m;
+            out.rolling_dissipation = rdiss;
+        }
+        out
+    }
+
+    fn stiffness(&self, r1: f64, r2: f64) -> Stiffness {
+        let rm = rolling_radius(r1, r2);
+        Stiffness {
+            normal: self.k_n,
+            tangential: self.k_t,
+            rolling: if self.mu_r > 0.0 {
+                self.k_t * rm * rm
+            } else {
+                0.0
+            },
+        }
+    }
+
+    fn validate(&self) -> Result<(), Error> {
+        check("k_n", self.k_n, true)?;
+        check("k_t", self.k_t, true)?;
+        check("mu", self.mu, false)?;
+        check("mu_r", self.mu_r, false)?;
+        check("gamma_n", self.gamma_n, false)?;
+        check("gamma_t", self.gamma_t, false)
+    }
+}
+
+/// State of one sphere as seen by a surface contact helper.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct SphereState {
+    /// Centre [m].
+    pub position: Vec3,
+    /// Velocity [m/s].
+    pub velocity: Vec3,
+    /// Angular velocity [rad/s].
+    pub angular_velocity: Vec3,
+    /// Radius [m].
+    pub radius: f64,
+    /// Mass [kg].
+    pub mass: f64,
+}
+
+/// Result of a sphere–surface contact ([`surface_contact`], [`plane_contact`]).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct SurfaceContact {
+    /// Force on the sphere [N].
+    pub force: Vec3,
+    /// Moment on the sphere about its centre [N m] (lever arm of `force` plus rolling couple).
+    pub torque: Vec3,
+    /// Contact point [m] (middle of the overlap, on the line centre–surface point).
+    pub point: Vec3,
+    /// Unit normal from the sphere centre towards the surface.
+    pub normal: Vec3,
+    /// Overlap [m].
+    pub overlap: f64,
+    /// The law's output (dissipation increments, normal force magnitude).
+    pub output: ContactOutput,
+}
+
+/// Contact of a sphere with a surface (wall, shell element, platen) through `law` with
+/// `R2 = 0`. `closest` is the surface point nearest to the sphere centre, `surface_velocity`
+/// the surface's velocity there [m/s], `surface_spin` its angular velocity [rad/s].
+/// The caller keeps `history` per (surface element, particle).
+///
+/// Returns `(Some(contact), 0)` when touching. When not touching (overlap <= 0) it
+/// returns `(None, lost)` and resets `history`; `lost` [J] is the elastic energy of the
+/// dropped history, which the caller books as dissipated.
+pub fn surface_contact<L: ContactLaw + ?Sized>(
+    law: &L,
+    sphere: &SphereState,
+    closest: Vec3,
+    surface_velocity: Vec3,
+    surface_spin: Vec3,
+    history: &mut ContactHistory,
+    dt: f64,
+) -> (Option<SurfaceContact>, f64) {
+    let d = closest - sphere.position;
+    let dist = d.norm();
+    let overlap = sphere.radius - dist;
+    if overlap.is_nan() || overlap <= 0.0 || dist == 0.0 {
+        let lost = if history.is_fresh() {
+            0.0
+        } else {
+            law.stored_energy(sphere.radius, 0.0, 0.0, history)
+        };
+        *history = ContactHistory::default();
+        return (None, lost);
+    }
+    let n = d / dist;
+    let arm = sphere.radius - 0.5 * overlap;
+    let point = sphere.position + arm * n;
+    let v1 = sphere.velocity + sphere.angular_velocity.cross(&(arm * n));
+    let geom = ContactGeometry {
+        normal: n,
+        overlap,
+        rel_velocity: v1 - surface_velocity,
+        rel_rotation: (sphere.angular_velocity - surface_spin) * dt,
+        mean_spin_normal: 0.5 * (sphere.angular_velocity + surface_spin).dot(&n) * dt,
+        r1: sphere.radius,
+        r2: 0.0,
+        m_eff: sphere.mass,
+        dt,
+    };
+    let out = law.contact(&geom, history);
+    let torque = (arm * n).cross(&out.force) + out.moment;
+    (
+        Some(SurfaceContact {
+            force: out.force,
+            torque,
+            point,
+            normal: n,
+            overlap,
+            output: out,
+        }),
+        0.0,
+    )
+}
+
+/// Contact of a sphere with an infinite plane through `plane_point` with unit normal
+/// `plane_normal` pointing to the side where the sphere should be. Works for any depth
+/// (the centre may be behind the plane). See [`surface_contact`] for the rest.
+pub fn plane_contact<L: ContactLaw + ?Sized>(
+    law: &L,
+    sphere: &SphereState,
+    plane_point: Vec3,
+    plane_normal: Vec3,
+    plane_velocity: Vec3,
+    history: &mut ContactHistory,
+    dt: f64,
+) -> (Option<SurfaceContact>, f64) {
+    let s = (sphere.position - plane_point).dot(&plane_normal);
+    let overlap = sphere.radius - s;
+    if overlap.is_nan() || overlap <= 0.0 {
+        let lost = if history.is_fresh() {
+            0.0
+        } else {
+            law.stored_energy(sphere.radius, 0.0, 0.0, history)
+        };
+        *history = ContactHistory::default();
+        return (None, lost);
+    }
+    let n = -plane_normal;
+    let arm = sphere.radius - 0.5 * overlap;
+    let point = sphere.position + arm * n;
+    let v1 = sphere.velocity + sphere.angular_velocity.cross(&(arm * n));
+    let geom = ContactGeometry {
+        normal: n,
+        overlap,
+        rel_velocity: v1 - plane_velocity,
+        rel_rotation: sphere.angular_velocity * dt,
+        mean_spin_normal: 0.5 * sphere.angular_velocity.dot(&n) * dt,
+        r1: sphere.radius,
+        r2: 0.0,
+        m_eff: sphere.mass,
+        dt,
+    };
+    let out = law.contact(&geom, history);
+    let torque = (arm * n).cross(&out.force) + out.moment;
+    (
+        Some(SurfaceContact {
+            force: out.force,
+            torque,
+            point,
+            normal: n,
+            overlap,
+            output: out,
+        }),
+        0.0,
+    )
+}

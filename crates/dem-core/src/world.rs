@@ -1,0 +1,1054 @@
+//! The engine: neighbour list, persistent contacts, force kernel, integrator, energy.
+
+use crate::domain::Domain;
+use crate::law::{ContactGeometry, ContactHistory, ContactLaw};
+use crate::neighbor::{build_pairs, Pair};
+use crate::particles::Particles;
+use crate::{Error, Mat3, Vec3};
+use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
+use std::time::Instant;
+
+/// Engine settings. All fields have documented defaults ([`WorldConfig::default`]).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct WorldConfig {
+    /// Verlet skin [m]: pairs closer than `r_i + r_j + skin` are listed; the list is rebuilt
+    /// when twice the largest displacement since the last build (plus the cell deformation)
+    /// exceeds it. `None` = 0.5 x the smallest radius (the ratio of the dense7500 benchmark:
+    /// 1 mm skin for 2 mm grains). Larger = fewer rebuilds but more listed pairs.
+    pub skin: Option<f64>,
+    /// Cundall local damping coefficient alpha [-] in `[0, 1)`: each force and moment
+    /// component is reduced by `alpha |F_k| sign(v_k)`. 0.7 (PFC default) for quasi-static runs.
+    pub local_damping: f64,
+    /// Gravity acceleration [m/s^2] (default zero; Z is the axial direction, so a settling
+    /// test uses `(0, 0, -9.81)`).
+    pub gravity: Vec3,
+    /// Safety factor (0, 1] applied to the critical time step estimate.
+    pub safety_factor: f64,
+    /// Number of contacts assumed for a particle that has no listed neighbour (each with a
+    /// partner of its own size), so that a loose cloud still gets a finite stable step.
+    pub assumed_contacts: usize,
+}
+
+impl Default for WorldConfig {
+    fn default() -> Self {
+        Self {
+            skin: None,
+            local_damping: 0.7,
+            gravity: Vec3::zeros(),
+            safety_factor: 0.8,
+            assumed_contacts: 1,
+        }
+    }
+}
+
+/// Cumulative energy terms [J] (since the world was created).
+#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
+pub struct EnergyLedger {
+    /// Dissipated by Coulomb sliding of particle–particle contacts (including the elastic
+    /// shear energy dropped when a contact opens).
+    pub friction: f64,
+    /// Dissipated by plastic rolling of particle–particle contacts.
+    pub rolling: f64,
+    /// Dissipated by viscous contact damping of particle–particle contacts.
+    pub viscous: f64,
+    /// Dissipated by Cundall local damping.
+    pub local_damping: f64,
+    /// Work done by gravity on the particles.
+    pub gravity_work: f64,
+    /// Work done on the particles by forces added through [`ForceSink`] (external bodies).
+    pub external_work: f64,
+    /// Energy supplied through fixed or velocity-prescribed particles (minus the work of the
+    /// forces they receive, plus their kinetic energy change).
+    pub prescribed_work: f64,
+}
+
+/// Snapshot of the energy balance [J].
+///
+/// `kinetic + elastic + dissipated() - supplied()` is constant in time (up to the O(dt)
+/// mismatch between the normal spring energy evaluated at the new positions and the
+/// leapfrog work, see [`World::energy`]); external bodies add their own stored and
+/// dissipated energy (their [`BodyEnergy`]).
+#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
+pub struct EnergyReport {
+    /// Translational kinetic energy (mid-step velocities).
+    pub kinetic_translational: f64,
+    /// Rotational kinetic energy (mid-step angular velocities).
+    pub kinetic_rotational: f64,
+    /// Elastic energy stored in particle–particle contacts (normal, shear, rolling springs).
+    pub elastic: f64,
+    /// Cumulative terms.
+    pub ledger: EnergyLedger,
+}
+
+impl EnergyReport {
+    /// Sum of all dissipated terms.
+    pub fn dissipated(&self) -> f64 {
+        let l = &self.ledger;
+        l.friction + l.rolling + l.viscous + l.local_damping
+    }
+    /// Sum of all work supplied from outside (gravity, external bodies, prescribed particles).
+    pub fn supplied(&self) -> f64 {
+        let l = &self.ledger;
+        l.gravity_work + l.external_work + l.prescribed_work
+    }
+    /// `kinetic + elastic + dissipated - supplied`: constant when the balance closes.
+    pub fn balance(&self) -> f64 {
+        self.kinetic_translational + self.kinetic_rotational + self.elastic + self.dissipated()
+            - self.supplied()
+    }
+}
+
+/// Energy of an external body [J] (cumulative where it says so).
+#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
+pub struct BodyEnergy {
+    /// Elastic energy currently stored in the body's contacts (and the body itself).
+    pub stored_elastic: f64,
+    /// Cumulative energy dissipated in the body's contacts (friction, rolling, viscous).
+    pub dissipated: f64,
+    /// Cumulative work done by whatever drives the body (a moving platen): 0 for a fixed wall.
+    pub work_input: f64,
+}
+
+/// One particle–particle contact as plain data (for stress, fabric, coordination).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct ContactInfo {
+    /// First particle index.
+    pub i: usize,
+    /// Second particle index.
+    pub j: usize,
+    /// Unit normal from `i` towards (the image of) `j`.
+    pub normal: Vec3,
+    /// Branch vector `x_j (+ image shift) - x_i` [m].
+    pub branch: Vec3,
+    /// Overlap [m] (> 0).
+    pub overlap: f64,
+    /// Normal force magnitude [N], compression positive.
+    pub normal_force: f64,
+    /// Tangential part of the force on `i` [N] (spring + viscous).
+    pub shear_force: Vec3,
+    /// Total contact force on `i` [N]; `j` receives `-force`.
+    pub force: Vec3,
+}
+
+/// Wall-clock time spent in each phase [s] (not serialised; for benchmarks).
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct Timing {
+    /// Neighbour-list rebuilds (including contact-history merge).
+    pub neighbour: f64,
+    /// Pair force kernel and per-particle accumulation.
+    pub forces: f64,
+    /// Integration.
+    pub integrate: f64,
+}
+
+/// Collects forces and moments from external bodies (added on top of contact forces).
+pub struct ForceSink<'a> {
+    force: &'a mut [Vec3],
+    torque: &'a mut [Vec3],
+}
+
+impl ForceSink<'_> {
+    /// Adds force `f` [N] and moment `t` [N m] (about the centre) to particle `i`.
+    ///
+    /// Errors: [`Error::IndexOutOfRange`], [`Error::NonFiniteVector`].
+    #[inline]
+    pub fn add(&mut self, i: usize, f: Vec3, t: Vec3) -> Result<(), Error> {
+        if i >= self.force.len() {
+            return Err(Error::IndexOutOfRange {
+                index: i,
+                len: self.force.len(),
+            });
+        }
+        if !(f.iter().chain(t.iter()).all(|v| v.is_finite())) {
+            return Err(Error::NonFiniteVector {
+                index: i,
+                what: "external force/moment",
+                value: f.into(),
+            });
+        }
+        self.force[i] += f;
+        self.torque[i] += t;
+        Ok(())
+    }
+}
+
+/// Something outside dem-core (wall, membrane triangle, platen) that interacts with the
+/// particles. It reads particle state, adds forces through the sink, may keep its own
+/// [`ContactHistory`] per (element, particle), and uses the world's law with `R2 = 0`
+/// (see [`crate::law::surface_contact`]).
+pub trait ExternalBody<L: ContactLaw> {
+    /// Adds this step's forces on the particles. `particles` holds positions at time `t`
+    /// and mid-step velocities.
+    fn add_forces(
+        &mut self,
+        particles: &Particles,
+        law: &L,
+        dt: f64,
+        sink: &mut ForceSink<'_>,
+    ) -> Result<(), Error>;
+
+    /// The largest time step [s] this body tolerates (e.g. from its own stiffness), if any.
+    fn stable_time_step(&self, _particles: &Particles, _law: &L) -> Option<f64> {
+        None
+    }
+
+    /// Called after the particles have moved (positions at `t + dt`).
+    fn after_integration(&mut self, _particles: &Particles, _dt: f64) -> Result<(), Error> {
+        Ok(())
+    }
+
+    /// The body's energy terms, for the global balance.
+    fn energy(&self) -> BodyEnergy {
+        BodyEnergy::default()
+    }
+}
+
+#[derive(Debug, Clone, Copy, Default)]
+struct PairOut {
+    f: Vec3,
+    ti: Vec3,
+    tj: Vec3,
+}
+
+/// Fixed chunk sizes make every parallel reduction independent of the thread count.
+const PAIR_CHUNK: usize = 1024;
+const PART_CHUNK: usize = 512;
+
+/// A DEM simulation of spheres with contact law `L`.
+///
+/// Step with [`World::step`], or in two phases: [`World::compute_forces`], then external
+/// bodies add forces through [`World::force_sink`], then [`World::integrate`];
+/// [`World::step_with`] does the three for a list of [`ExternalBody`].
+///
+/// The whole state is serde-serialisable: a deserialised world continues bitwise
+/// identically (tested).
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(bound(
+    serialize = "L: Serialize",
+    deserialize = "L: serde::de::DeserializeOwned"
+))]
+pub struct World<L> {
+    law: L,
+    particles: Particles,
+    domain: Domain,
+    config: WorldConfig,
+    skin: f64,
+    dt: f64,
+    dt_forced: bool,
+    time: f64,
+    step: u64,
+    pairs: Vec<Pair>,
+    history: Vec<ContactHistory>,
+    /// `i_start[p]..i_start[p+1]`: pairs whose `i` is `p` (pairs are sorted by `i`).
+    i_start: Vec<u32>,
+    /// `j_start[p]..j_start[p+1]` indexes `j_list`: pairs whose `j` is `p`, ascending.
+    j_start: Vec<u32>,
+    j_list: Vec<u32>,
+    ref_position: Vec<Vec3>,
+    ref_h: Mat3,
+    max_disp2: f64,
+    needs_rebuild: bool,
+    rebuilds: u64,
+    forces_ready: bool,
+    ext_force: Vec<Vec3>,
+    ext_torque: Vec<Vec3>,
+    ledger: EnergyLedger,
+    #[serde(skip)]
+    out: Vec<PairOut>,
+    #[serde(skip)]
+    timing: Timing,
+}
+
+fn check_config(c: &WorldConfig) -> Result<(), Error> {
+    if let Some(s) = c.skin {
+        if !(s.is_finite() && s >= 0.0) {
+            return Err(Error::InvalidParameter {
+                name: "skin",
+                value: s,
+                reason: "must be finite and >= 0",
+            });
+        }
+    }
+    if !(c.local_damping.is_finite() && (0.0..1.0).contains(&c.local_damping)) {
+        return Err(Error::InvalidParameter {
+            name: "local_damping",
+            value: c.local_damping,
+            reason: "must be in [0, 1)",
+        });
+    }
+    if !(c.safety_factor.is_finite() && c.safety_factor > 0.0 && c.safety_factor <= 1.0) {
+        return Err(Error::InvalidParameter {
+            name: "safety_factor",
+            value: c.safety_factor,
+            reason: "must be in (0, 1]",
+        });
+    }
+    if let Some(g) = c.gravity.iter().find(|g| !g.is_finite()) {
+        return Err(Error::InvalidParameter {
+            name: "gravity",
+            value: *g,
+            reason: "must be finite",
+        });
+    }
+    Ok(())
+}
+
+impl<L: ContactLaw> World<L> {
+    /// Creates a world. Positions are wrapped into a periodic cell. The time step starts at
+    /// the stable estimate ([`World::stable_time_step`]).
+    ///
+    /// Errors: invalid law parameters or config ([`Error::InvalidParameter`]), a periodic
+    /// cell too small for the cut-off ([`Error::InvalidCell`]), non-finite particle data.
+    pub fn new(
+        particles: Particles,
+        domain: Domain,
+        law: L,
+        config: WorldConfig,
+    ) -> Result<Self, Error> {
+        law.validate()?;
+        check_config(&config)?;
+        let n = particles.len();
+        for i in 0..n {
+            for (what, v) in [
+                ("position", &particles.position[i]),
+                ("velocity", &particles.velocity[i]),
+                ("angular velocity", &particles.angular_velocity[i]),
+            ] {
+                if !v.iter().all(|c| c.is_finite()) {
+                    return Err(Error::NonFiniteVector {
+                        index: i,
+                        what,
+                        value: (*v).into(),
+                    });
+                }
+            }
+            if !(particles.radius[i].is_finite() && particles.radius[i] > 0.0) {
+                return Err(Error::InvalidRadius {
+                    index: i,
+                    value: particles.radius[i],
+                });
+            }
+            for m in [particles.mass[i], particles.inertia[i]] {
+                if !(m.is_finite() && m > 0.0) {
+                    return Err(Error::InvalidMass { index: i, value: m });
+                }
+            }
+        }
+        let skin = config.skin.unwrap_or_else(|| {
+            if n > 0 {
+                0.5 * particles.min_radius()
+            } else {
+                0.0
+            }
+        });
+        let ref_h = match &domain {
+            Domain::Periodic(c) => *c.h(),
+            Domain::Open => Mat3::zeros(),
+        };
+        let mut w = Self {
+            law,
+            particles,
+            domain,
+            config,
+            skin,
+            dt: 0.0,
+            dt_forced: false,
+            time: 0.0,
+            step: 0,
+            pairs: Vec::new(),
+            history: Vec::new(),
+            i_start: vec![0; n + 1],
+            j_start: vec![0; n + 1],
+            j_list: Vec::new(),
+            ref_position: Vec::new(),
+            ref_h,
+            max_disp2: 0.0,
+            needs_rebuild: true,
+            rebuilds: 0,
+            forces_ready: false,
+            ext_force: vec![Vec3::zeros(); n],
+            ext_torque: vec![Vec3::zeros(); n],
+            ledger: EnergyLedger::default(),
+            out: Vec::new(),
+            timing: Timing::default(),
+        };
+        w.rebuild()?;
+        w.dt = w.stable_time_step();
+        Ok(w)
+    }
+
+    /// The contact law.
+    pub fn law(&self) -> &L {
+        &self.law
+    }
+    /// The particles (positions at the current time, mid-step velocities).
+    pub fn particles(&self) -> &Particles {
+        &self.particles
+    }
+    /// Mutable particles. Forces a neighbour rebuild at the next step (radii or positions
+    /// may have changed arbitrarily); for per-step boundary control prefer
+    /// [`World::set_prescribed_velocity`], which does not.
+    pub fn particles_mut(&mut self) -> &mut Particles {
+        self.needs_rebuild = true;
+        self.forces_ready = false;
+        &mut self.particles
+    }
+    /// Prescribes (or releases with `None`) the velocity of particle `i` [m/s].
+    pub fn set_prescribed_velocity(&mut self, i: usize, v: Option<Vec3>) -> Result<(), Error> {
+        self.particles.set_prescribed_velocity(i, v)
+    }
+    /// The domain.
+    pub fn domain(&self) -> &Domain {
+        &self.domain
+    }
+    /// The periodic cell, mutable (for servo control of its lengths and velocity gradient);
+    /// `None` in an open domain. Cell changes are accounted for in the rebuild criterion.
+    pub fn periodic_cell_mut(&mut self) -> Option<&mut crate::PeriodicCell> {
+        match &mut self.domain {
+            Domain::Periodic(c) => Some(c),
+            Domain::Open => None,
+        }
+    }
+    /// Engine settings.
+    pub fn config(&self) -> &WorldConfig {
+        &self.config
+    }
+    /// Effective Verlet skin [m].
+    pub fn skin(&self) -> f64 {
+        self.skin
+    }
+    /// Simulated time [s].
+    pub fn time(&self) -> f64 {
+        self.time
+    }
+    /// Number of completed steps.
+    pub fn step_count(&self) -> u64 {
+        self.step
+    }
+    /// Current time step [s].
+    pub fn time_step(&self) -> f64 {
+        self.dt
+    }
+    /// Number of neighbour-list builds so far.
+    pub fn rebuild_count(&self) -> u64 {
+        self.rebuilds
+    }
+    /// Wall-clock time per phase since creation (or the last [`World::reset_timing`]).
+    pub fn timing(&self) -> Timing {
+        self.timing
+    }
+    /// Zeroes the phase timers.
+    pub fn reset_timing(&mut self) {
+        self.timing = Timing::default();
+    }
+    /// The Verlet list (sorted by `(i, j, image)`), including listed pairs not in contact.
+    pub fn pairs(&self) -> &[Pair] {
+        &self.pairs
+    }
+    /// Contact histories aligned with [`World::pairs`].
+    pub fn histories(&self) -> &[ContactHistory] {
+        &self.history
+    }
+
+    /// Critical time step estimate [s], safety factor included.
+    ///
+    /// Per particle, `sqrt(m / k_t)` and `sqrt(I / k_r)` with `k_t = sum (K_n + K_s)` and
+    /// `k_r = sum (K_s r^2 + K_r)` over all pairs of the Verlet list that involve the
+    /// particle, whether touching or not (so grains about to touch are counted: more
+    /// conservative than current contacts only), and at least
+    /// [`WorldConfig::assumed_contacts`] contacts with a same-size partner. `sqrt(m/k)` is
+    /// the PFC criterion and is about half of the leapfrog limit `2 / omega` of a single
+    /// spring, which leaves room for the coupling of many contacts. Viscous damping and
+    /// external bodies are not included (bodies report their own limit).
+    pub fn stable_time_step(&self) -> f64 {
+        let n = self.particles.len();
+        if n == 0 {
+            return f64::INFINITY;
+        }
+        let p = &self.particles;
+        let mut kt = vec![0.0; n];
+        let mut kr = vec![0.0; n];
+        for pair in &self.pairs {
+            let (i, j) = (pair.i as usize, pair.j as usize);
+            let s = self.law.stiffness(p.radius[i], p.radius[j]);
+            let t = s.normal + s.tangential;
+            kt[i] += t;
+            kt[j] += t;
+            kr[i] += s.tangential * p.radius[i] * p.radius[i] + s.rolling;
+            kr[j] += s.tangential * p.radius[j] * p.radius[j] + s.rolling;
+        }
+        let mut dt = f64::INFINITY;
+        for i in 0..n {
+            let r = p.radius[i];
+            let s = self.law.stiffness(r, r);
+            let a = self.config.assumed_contacts as f64;
+            let kt_i = kt[i].max(a * (s.normal + s.tangential));
+            let kr_i = kr[i].max(a * (s.tangential * r * r + s.rolling));
+            if kt_i > 0.0 {
+                dt = dt.min((p.mass[i] / kt_i).sqrt());
+            }
+            if kr_i > 0.0 {
+                dt = dt.min((p.inertia[i] / kr_i).sqrt());
+            }
+        }
+        self.config.safety_factor * dt
+    }
+
+    /// Sets the time step [s]. Errors: [`Error::UnstableTimeStep`] above
+    /// [`World::stable_time_step`], [`Error::InvalidParameter`] if not finite and > 0.
+    pub fn set_time_step(&mut self, dt: f64) -> Result<(), Error> {
+        check_dt(dt)?;
+        if self.needs_rebuild {
+            self.rebuild()?;
+        }
+        let limit = self.stable_time_step();
+        if dt > limit {
+            return Err(Error::UnstableTimeStep {
+                requested: dt,
+                limit,
+            });
+        }
+        self.dt = dt;
+        self.dt_forced = false;
+        Ok(())
+    }
+
+    /// Sets the time step [s] without the stability check (for a step known to be stable
+    /// by other means, e.g. to reproduce another code's run). Errors only if not finite and > 0.
+    pub fn force_time_step(&mut self, dt: f64) -> Result<(), Error> {
+        check_dt(dt)?;
+        self.dt = dt;
+        self.dt_forced = true;
+        Ok(())
+    }
+
+    fn cell_change(&self) -> f64 {
+        match &self.domain {
+            Domain::Periodic(c) => {
+                let d = c.h() - self.ref_h;
+                d.column(0).norm() + d.column(1).norm() + d.column(2).norm()
+            }
+            Domain::Open => 0.0,
+        }
+    }
+
+    fn rebuild(&mut self) -> Result<(), Error> {
+        let t0 = Instant::now();
+        let n = self.particles.len();
+        // Wrap into the cell and re-express the stored images.
+        if let Domain::Periodic(cell) = &self.domain {
+            let mut wraps = vec![[0i32; 3]; n];
+            let mut any = false;
+            for i in 0..n {
+                let k = cell.wrap_image(&self.particles.position[i]);
+                if k != [0, 0, 0] {
+                    any = true;
+                    let s = cell.shift(k);
+                    self.particles.position[i] -= s;
+                    self.particles.velocity[i] -= cell.velocity_gradient() * s;
+                    // Rounding can leave x exactly on the upper face; the grid clamps it.
+                    wraps[i] = k;
+                }
+            }
+            if any {
+                for p in &mut self.pairs {
+                    let (wi, wj) = (wraps[p.i as usize], wraps[p.j as usize]);
+                    for k in 0..3 {
+                        let v = p.image[k] as i32 + wj[k] - wi[k];
+                        p.image[k] = v.clamp(i8::MIN as i32, i8::MAX as i32) as i8;
+                    }
+                }
+                let mut idx: Vec<usize> = (0..self.pairs.len()).collect();
+                idx.sort_by_key(|&k| self.pairs[k]);
+                self.pairs = idx.iter().map(|&k| self.pairs[k]).collect();
+                self.history = idx.iter().map(|&k| self.history[k]).collect();
+            }
+        }
+        let new_pairs = build_pairs(
+            &self.particles.position,
+            &self.particles.radius,
+            &self.domain,
+            self.skin,
+        )?;
+        // Merge: both lists sorted by key; carry history of pairs kept.
+        let mut new_hist = vec![ContactHistory::default(); new_pairs.len()];
+        let mut a = 0;
+        for (k, p) in new_pairs.iter().enumerate() {
+            while a < self.pairs.len() && self.pairs[a] < *p {
+                self.drop_history(a);
+                a += 1;
+            }
+            if a < self.pairs.len() && self.pairs[a] == *p {
+                new_hist[k] = self.history[a];
+                a += 1;
+            }
+        }
+        while a < self.pairs.len() {
+            self.drop_history(a);
+            a += 1;
+        }
+        self.pairs = new_pairs;
+        self.history = new_hist;
+        // CSR of the pairs per particle.
+        let m = self.pairs.len();
+        self.i_start = vec![0; n + 1];
+        self.j_start = vec![0; n + 1];
+        for p in &self.pairs {
+            self.i_start[p.i as usize + 1] += 1;
+            self.j_start[p.j as usize + 1] += 1;
+        }
+        for k in 0..n {
+            self.i_start[k + 1] += self.i_start[k];
+            self.j_start[k + 1] += self.j_start[k];
+        }
+        let mut fill = self.j_start.clone();
+        self.j_list = vec![0; m];
+        for (k, p) in self.pairs.iter().enumerate() {
+            let j = p.j as usize;
+            self.j_list[fill[j] as usize] = k as u32;
+            fill[j] += 1;
+        }
+        self.out = vec![PairOut::default(); m];
+        self.ref_position = self.particles.position.clone();
+        if let Domain::Periodic(c) = &self.domain {
+            self.ref_h = *c.h();
+        }
+        self.max_disp2 = 0.0;
+        self.needs_rebuild = false;
+        self.rebuilds += 1;
+        self.timing.neighbour += t0.elapsed().as_secs_f64();
+        Ok(())
+    }
+
+    /// A listed pair vanishes from the list: if it still held history (it cannot touch,
+    /// being beyond the cut-off), its stored energy is booked as dissipated.
+    fn drop_history(&mut self, a: usize) {
+        let h = self.history[a];
+        if !h.is_fresh() {
+            let p = self.pairs[a];
+            let e = self.law.stored_energy(
+                self.particles.radius[p.i as usize],
+                self.particles.radius[p.j as usize],
+                0.0,
+                &h,
+            );
+            self.ledger.friction += e;
+        }
+    }
+
+    /// Phase 1 of a step: updates the neighbour list if needed and computes all
+    /// particle–particle contact forces into `particles().force` / `.torque`. External
+    /// forces may then be added with [`World::force_sink`].
+    pub fn compute_forces(&mut self) -> Result<(), Error> {
+        if self.needs_rebuild
+            || 2.0 * self.max_disp2.sqrt() + self.cell_change() > self.skin
+            || self.out.len() != self.pairs.len()
+        {
+            self.rebuild()?;
+            if !self.dt_forced {
+                let raw = self.stable_time_step() / self.config.safety_factor;
+                if self.dt > raw {
+                    return Err(Error::UnstableTimeStep {
+                        requested: self.dt,
+                        limit: raw,
+                    });
+                }
+            }
+        }
+        let t0 = Instant::now();
+        let dt = self.dt;
+        let law = &self.law;
+        let p = &self.particles;
+        let (pos, vel, omg, rad, mass) = (
+            &p.position[..],
+            &p.velocity[..],
+            &p.angular_velocity[..],
+            &p.radius[..],
+            &p.mass[..],
+        );
+        let (h, lgrad) = match &self.domain {
+            Domain::Periodic(c) => (*c.h(), *c.velocity_gradient()),
+            Domain::Open => (Mat3::zeros(), Mat3::zeros()),
+        };
+        let sums: Vec<[f64; 3]> = self
+            .pairs
+            .par_chunks(PAIR_CHUNK)
+            .zip(self.history.par_chunks_mut(PAIR_CHUNK))
+            .zip(self.out.par_chunks_mut(PAIR_CHUNK))
+            .map(|((pairs, hist), out)| {
+                let mut s = [0.0f64; 3];
+                for k in 0..pairs.len() {
+                    let pr = pairs[k];
+                    let (i, j) = (pr.i as usize, pr.j as usize);
+                    let mut xj = pos[j];
+                    let mut vj = vel[j];
+                    if !pr.is_primary() {
+                        let sh = h * Vec3::new(
+                            pr.image[0] as f64,
+                            pr.image[1] as f64,
+                            pr.image[2] as f64,
+                        );
+                        xj += sh;
+                        vj += lgrad * sh;
+                    }
+                    let d = xj - pos[i];
+                    let (ri, rj) = (rad[i], rad[j]);
+                    let rsum = ri + rj;
+                    let dist2 = d.norm_squared();
+                    let hk = &mut hist[k];
+                    if dist2 >= rsum * rsum {
+                        if !hk.is_fresh() {
+                            s[0] += law.stored_energy(ri, rj, 0.0, hk);
+                            *hk = ContactHistory::default();
+                        }
+                        out[k] = PairOut::default();
+                        continue;
+                    }
+                    let dist = dist2.sqrt();
+                    let nrm = d / dist;
+                    let overlap = rsum - dist;
+                    let li = ri - 0.5 * overlap;
+                    let lj = rj - 0.5 * overlap;
+                    let (wi, wj) = (omg[i], omg[j]);
+                    let vrel = vel[i] - vj + (li * wi + lj * wj).cross(&nrm);
+                    let (mi, mj) = (mass[i], mass[j]);
+                    let g = ContactGeometry {
+                        normal: nrm,
+                        overlap,
+                        rel_velocity: vrel,
+                        rel_rotation: (wi - wj) * dt,
+                        mean_spin_normal: 0.5 * (wi + wj).dot(&nrm) * dt,
+                        r1: ri,
+                        r2: rj,
+                        m_eff: mi * mj / (mi + mj),
+                        dt,
+                    };
+                    let o = law.contact(&g, hk);
+                    let lever = nrm.cross(&o.force);
+                    out[k] = PairOut {
+                        f: o.force,
+                        ti: li * lever + o.moment,
+                        tj: lj * lever - o.moment,
+                    };
+                    s[0] += o.friction_dissipation;
+                    s[1] += o.rolling_dissipation;
+                    s[2] += o.viscous_dissipation;
+                }
+                s
+            })
+            .collect();
+        for s in sums {
+            self.ledger.friction += s[0];
+            self.ledger.rolling += s[1];
+            self.ledger.viscous += s[2];
+        }
+        let out = &self.out;
+        let (i_start, j_start, j_list) = (&self.i_start, &self.j_start, &self.j_list);
+        self.particles
+            .force
+            .par_chunks_mut(PART_CHUNK)
+            .zip(self.particles.torque.par_chunks_mut(PART_CHUNK))
+            .enumerate()
+            .for_each(|(c, (fc, tc))| {
+                let base = c * PART_CHUNK;
+                for k in 0..fc.len() {
+                    let p = base + k;
+                    let mut f = Vec3::zeros();
+                    let mut t = Vec3::zeros();
+                    for o in &out[i_start[p] as usize..i_start[p + 1] as usize] {
+                        f += o.f;
+                        t += o.ti;
+                    }
+                    for &e in &j_list[j_start[p] as usize..j_start[p + 1] as usize] {
+                        let o = &out[e as usize];
+                        f -= o.f;
+                        t += o.tj;
+                    }
+                    fc[k] = f;
+                    tc[k] = t;
+                }
+            });
+        for v in self.ext_force.iter_mut().chain(self.ext_torque.iter_mut()) {
+            *v = Vec3::zeros();
+        }
+        self.forces_ready = true;
+        self.timing.forces += t0.elapsed().as_secs_f64();
+        Ok(())
+    }
+
+    /// Between [`World::compute_forces`] and [`World::integrate`]: read-only particles, the
+    /// law, the time step, and a sink for external forces.
+    pub fn force_sink(&mut self) -> (&Particles, &L, f64, ForceSink<'_>) {
+        (
+            &self.particles,
+            &self.law,
+            self.dt,
+            ForceSink {
+                force: &mut self.ext_force,
+                torque: &mut self.ext_torque,
+            },
+        )
+    }
+
+    /// Phase 2 of a step: leapfrog update of velocities (with local damping and gravity)
+    /// and positions, then time and cell advance. Computes the forces first if
+    /// [`World::compute_forces`] was not called for this step.
+    ///
+    /// After it, `particles().force` holds the total force of the step (contacts, external,
+    /// gravity; before local damping).
+    ///
+    /// Errors: [`Error::NonFiniteState`] if any position or velocity became non-finite.
+    pub fn integrate(&mut self) -> Result<(), Error> {
+        if !self.forces_ready {
+            self.compute_forces()?;
+        }
+        let t0 = Instant::now();
+        let dt = self.dt;
+        let alpha = self.config.local_damping;
+        let g = self.config.gravity;
+        let p = &mut self.particles;
+        let (mass, inertia, fixed, presc) = (&p.mass, &p.inertia, &p.fixed, &p.prescribed_velocity);
+        let (ef, et, rp) = (&self.ext_force, &self.ext_torque, &self.ref_position);
+        // Per chunk: [damping, gravity, external, prescribed, max_disp2], first bad index.
+        let res: Vec<([f64; 5], usize)> = p
+            .position
+            .par_chunks_mut(PART_CHUNK)
+            .zip(p.velocity.par_chunks_mut(PART_CHUNK))
+            .zip(p.angular_velocity.par_chunks_mut(PART_CHUNK))
+            .zip(p.force.par_chunks_mut(PART_CHUNK))
+            .zip(p.torque.par_chunks_mut(PART_CHUNK))
+            .enumerate()
+            .map(|(c, ((((xc, vc), wc), fc), tc))| {
+                let base = c * PART_CHUNK;
+                let mut e = [0.0f64; 5];
+                let mut bad = usize::MAX;
+                for k in 0..xc.len() {
+                    let i = base + k;
+                    let m = mass[i];
+                    let f_ext = ef[i];
+                    let t_ext = et[i];
+                    let fg = m * g;
+                    let f = fc[k] + f_ext + fg;
+                    let t = tc[k] + t_ext;
+                    fc[k] = f;
+                    tc[k] = t;
+                    let (v0, w0) = (vc[k], wc[k]);
+                    let (v1, w1) = if let Some(vp) = presc[i] {
+                        (vp, Vec3::zeros())
+                    } else if fixed[i] {
+                        (Vec3::zeros(), Vec3::zeros())
+                    } else {
+                        let mut fd = f;
+                        let mut td = t;
+                        if alpha > 0.0 {
+                            for a in 0..3 {
+                                fd[a] -= alpha * f[a].abs() * sgn(v0[a]);
+                                td[a] -= alpha * t[a].abs() * sgn(w0[a]);
+                            }
+                        }
+                        let v1 = v0 + (dt / m) * fd;
+                        let w1 = w0 + (dt / inertia[i]) * td;
+                        let va = 0.5 * (v0 + v1);
+                        let wa = 0.5 * (w0 + w1);
+                        e[0] -= ((fd - f).dot(&va) + (td - t).dot(&wa)) * dt;
+                        (v1, w1)
+                    };
+                    let va = 0.5 * (v0 + v1);
+                    let wa = 0.5 * (w0 + w1);
+                    e[1] += fg.dot(&va) * dt;
+                    e[2] += (f_ext.dot(&va) + t_ext.dot(&wa)) * dt;
+                    if presc[i].is_some() || fixed[i] {
+                        // Energy supplied by the constraint: kinetic change minus the work of
+                        // the applied forces, minus what gravity/external already booked.
+                        let dke = 0.5 * m * (v1.norm_squared() - v0.norm_squared())
+                            + 0.5 * inertia[i] * (w1.norm_squared() - w0.norm_squared());
+                        e[3] += dke - (f.dot(&va) + t.dot(&wa)) * dt;
+                    }
+                    vc[k] = v1;
+                    wc[k] = w1;
+                    xc[k] += v1 * dt;
+                    let d2 = (xc[k] - rp[i]).norm_squared();
+                    if !(d2.is_finite() && v1.iter().chain(w1.iter()).all(|x| x.is_finite())) {
+                        bad = bad.min(i);
+                    }
+                    e[4] = e[4].max(d2);
+                }
+                (e, bad)
+            })
+            .collect();
+        let mut bad = usize::MAX;
+        for (e, b) in res {
+            self.ledger.local_damping += e[0];
+            self.ledger.gravity_work += e[1];
+            self.ledger.external_work += e[2];
+            self.ledger.prescribed_work += e[3];
+            self.max_disp2 = self.max_disp2.max(e[4]);
+            bad = bad.min(b);
+        }
+        self.forces_ready = false;
+        if bad != usize::MAX {
+            return Err(Error::NonFiniteState {
+                index: bad,
+                step: self.step,
+            });
+        }
+        if let Domain::Periodic(c) = &mut self.domain {
+            if *c.velocity_gradient() != Mat3::zeros() {
+                c.advance(dt)?;
+            }
+        }
+        self.time += dt;
+        self.step += 1;
+        self.timing.integrate += t0.elapsed().as_secs_f64();
+        Ok(())
+    }
+
+    /// One full step without external bodies.
+    pub fn step(&mut self) -> Result<(), Error> {
+        self.compute_forces()?;
+        self.integrate()
+    }
+
+    /// `n` steps without external bodies.
+    pub fn run(&mut self, n: u64) -> Result<(), Error> {
+        for _ in 0..n {
+            self.step()?;
+        }
+        Ok(())
+    }
+
+    /// One step with external bodies: contact forces, each body's `add_forces` (in the
+    /// given order), integration, each body's `after_integration`. Also checks each body's
+    /// stable step unless the step was forced.
+    pub fn step_with(&mut self, bodies: &mut [&mut dyn ExternalBody<L>]) -> Result<(), Error> {
+        self.compute_forces()?;
+        if !self.dt_forced {
+            for b in bodies.iter() {
+                if let Some(limit) = b.stable_time_step(&self.particles, &self.law) {
+                    if self.dt > limit {
+                        return Err(Error::UnstableTimeStep {
+                            requested: self.dt,
+                            limit,
+                        });
+                    }
+                }
+            }
+        }
+        {
+            let (parts, law, dt, mut sink) = self.force_sink();
+            for b in bodies.iter_mut() {
+                b.add_forces(parts, law, dt, &mut sink)?;
+            }
+        }
+        self.integrate()?;
+        for b in bodies.iter_mut() {
+            b.after_integration(&self.particles, self.dt)?;
+        }
+        Ok(())
+    }
+
+    fn pair_geometry(&self, k: usize) -> (usize, usize, Vec3, f64) {
+        let pr = self.pairs[k];
+        let (i, j) = (pr.i as usize, pr.j as usize);
+        let mut xj = self.particles.position[j];
+        if let Domain::Periodic(c) = &self.domain {
+            xj += c.shift([pr.image[0] as i32, pr.image[1] as i32, pr.image[2] as i32]);
+        }
+        let d = xj - self.particles.position[i];
+        let overlap = self.particles.radius[i] + self.particles.radius[j] - d.norm();
+        (i, j, d, overlap)
+    }
+
+    /// Current particle–particle contacts (pairs with positive overlap at the current
+    /// positions) with the forces of the last [`World::compute_forces`] (zero for a contact
+    /// that formed during the last integration).
+    pub fn contacts(&self) -> impl Iterator<Item = ContactInfo> + '_ {
+        (0..self.pairs.len()).filter_map(move |k| {
+            let (i, j, d, overlap) = self.pair_geometry(k);
+            if overlap <= 0.0 {
+                return None;
+            }
+            let n = d.normalize();
+            let f = self.out.get(k).map(|o| o.f).unwrap_or_else(Vec3::zeros);
+            let fnn = f.dot(&n);
+            Some(ContactInfo {
+                i,
+                j,
+                normal: n,
+                branch: d,
+                overlap,
+                normal_force: -fnn,
+                shear_force: f - fnn * n,
+                force: f,
+            })
+        })
+    }
+
+    /// Number of contacts with positive overlap at the current positions.
+    pub fn contact_count(&self) -> usize {
+        (0..self.pairs.len())
+            .into_par_iter()
+            .with_min_len(4096)
+            .filter(|&k| self.pair_geometry(k).3 > 0.0)
+            .count()
+    }
+
+    /// Coordination number Z = 2 N_c / N over all particles (rattlers included).
+    pub fn coordination_number(&self) -> f64 {
+        if self.particles.is_empty() {
+            return 0.0;
+        }
+        2.0 * self.contact_count() as f64 / self.particles.len() as f64
+    }
+
+    /// Energy snapshot. The elastic energy uses the current positions for the normal spring
+    /// and the stored shear/rolling springs; kinetic energy uses the mid-step velocities.
+    /// With leapfrog the exactly conserved elastic term would be `k d_n d_(n+1) / 2`; using
+    /// `k d_(n+1)^2 / 2` instead makes the balance close to O(k d v dt), i.e. small for
+    /// a stable step (tests bound it).
+    pub fn energy(&self) -> EnergyReport {
+        let p = &self.particles;
+        let elastic: f64 = (0..self.pairs.len())
+            .map(|k| {
+                let (i, j, _, overlap) = self.pair_geometry(k);
+                let h = &self.history[k];
+                if overlap <= 0.0 && h.is_fresh() {
+                    0.0
+                } else {
+                    self.law
+                        .stored_energy(p.radius[i], p.radius[j], overlap.max(0.0), h)
+                }
+            })
+            .sum();
+        EnergyReport {
+            kinetic_translational: p.kinetic_energy_translational(),
+            kinetic_rotational: p.kinetic_energy_rotational(),
+            elastic,
+            ledger: self.ledger,
+        }
+    }
+}
+
+#[inline(always)]
+fn sgn(x: f64) -> f64 {
+    if x > 0.0 {
+        1.0
+    } else if x < 0.0 {
+        -1.0
+    } else {
+        0.0
+    }
+}
+
+fn check_dt(dt: f64) -> Result<(), Error> {
+    if dt.is_finite() && dt > 0.0 {
+        Ok(())
+    } else {
+        Err(Error::InvalidParameter {
+            name: "dt",
+            value: dt,
+            reason: "time step must be finite and > 0",
+        })
+    }
+}

@@ -2,8 +2,11 @@
 //!
 //! Work in progress.
 
+pub mod broad_phase;
 mod error;
 mod geometry;
+pub mod kinematics;
+pub mod mesh_contacts;
 pub mod nodal_forces;
 pub mod sphere_triangle;
 #[cfg(any(test, feature = "proptest"))]

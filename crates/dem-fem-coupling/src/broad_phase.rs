@@ -1,0 +1,386 @@
+//! Broad phase between spheres and the triangles of a deforming mesh: a uniform
+//! grid (cell lists) with a Verlet skin.
+//!
+//! # Method
+//!
+//! At a build, each triangle's axis-aligned bounding box is binned into the
+//! cells of a uniform grid covering all triangles; each sphere scans the cells
+//! its box of half-side `radius + skin` overlaps and keeps the triangles whose
+//! exact distance from its centre is at most `radius + skin`. The result is a
+//! per-sphere candidate list (compressed rows, triangle ids ascending).
+//!
+//! The list stays valid until a sphere centre or a mesh node has moved more than
+//! `skin / 2` since the build: a triangle point is a convex combination of its
+//! nodes, so it has moved at most the largest node displacement, and a pair
+//! that was farther than `radius + skin` cannot come within `radius` before the
+//! two displacements add up to `skin`. [`GridBroadPhase::update`] checks the
+//! displacements (an exact maximum, independent of thread count) and rebuilds
+//! when needed. A rebuild costs one binning pass plus one parallel query per
+//! sphere; the grid is not refitted in place because re-binning is as cheap as
+//! refitting would be.
+//!
+//! Skin trade-off: a larger skin means fewer rebuilds but longer candidate lists
+//! (more narrow-phase tests per step). The grid cell size defaults to the larger
+//! of the largest query box (2 (r_max + skin)) and the mean triangle box extent,
+//! enlarged if needed so the grid has at most 4 cells per triangle (plus 64).
+//!
+//! Determinism: binning is a counting sort in triangle order, each sphere's query
+//! is independent, lists are sorted; the result is the same for any number of
+//! rayon threads.
+
+use nalgebra::Vector3;
+use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
+
+use crate::error::{check_finite_vec, CouplingError};
+use crate::geometry::TriangleFrame;
+use crate::mesh_contacts::validate_mesh;
+use crate::sphere_triangle::{check_radius, closest_point_canonical};
+
+/// Broad-phase parameters.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct BroadPhaseConfig {
+    /// Verlet skin, m (> 0): pairs within `radius + skin` are listed, and the list
+    /// is rebuilt when a sphere or node has moved more than `skin / 2`.
+    pub skin: f64,
+    /// Grid cell edge, m (> 0); `None` chooses it from the scene (module docs).
+    pub cell_size: Option<f64>,
+}
+
+impl Default for BroadPhaseConfig {
+    /// Skin 1 mm (a tenth to a half of the grain radii of the paper's samples),
+    /// automatic cell size.
+    fn default() -> Self {
+        Self {
+            skin: 1e-3,
+            cell_size: None,
+        }
+    }
+}
+
+/// Sphere–triangle candidate lists on a uniform grid with a Verlet skin.
+#[derive(Debug, Clone, Default)]
+pub struct GridBroadPhase {
+    config: BroadPhaseConfig,
+    ref_centres: Vec<Vector3<f64>>,
+    ref_radii: Vec<f64>,
+    ref_nodes: Vec<Vector3<f64>>,
+    ref_triangles: Vec<[u32; 3]>,
+    start: Vec<u32>,
+    list: Vec<u32>,
+    builds: u64,
+    cell_size: f64,
+}
+
+impl GridBroadPhase {
+    /// A broad phase with no lists yet (the first [`update`](Self::update) builds).
+    ///
+    /// # Errors
+    /// [`CouplingError::InvalidConfig`] for a skin or cell size that is not
+    /// finite and > 0.
+    pub fn new(config: BroadPhaseConfig) -> Result<Self, CouplingError> {
+        if !(config.skin.is_finite() && config.skin > 0.0) {
+            return Err(CouplingError::InvalidConfig {
+                name: "BroadPhaseConfig::skin",
+                value: config.skin,
+                reason: "must be finite and > 0 m",
+            });
+        }
+        if let Some(h) = config.cell_size {
+            if !(h.is_finite() && h > 0.0) {
+                return Err(CouplingError::InvalidConfig {
+                    name: "BroadPhaseConfig::cell_size",
+                    value: h,
+                    reason: "must be finite and > 0 m",
+                });
+            }
+        }
+        Ok(Self {
+            config,
+            start: vec![0],
+            ..Default::default()
+        })
+    }
+
+    /// The configuration.
+    pub fn config(&self) -> &BroadPhaseConfig {
+        &self.config
+    }
+
+    /// Number of spheres in the current lists.
+    pub fn sphere_count(&self) -> usize {
+        self.start.len() - 1
+    }
+
+    /// Total number of listed sphere–triangle pairs.
+    pub fn pair_count(&self) -> usize {
+        self.list.len()
+    }
+
+    /// Number of builds so far.
+    pub fn builds(&self) -> u64 {
+        self.builds
+    }
+
+    /// Cell size used at the last build, m.
+    pub fn cell_size(&self) -> f64 {
+        self.cell_size
+    }
+
+    /// Candidate triangles of sphere `sphere` (ascending ids): every triangle
+    /// within `radius + skin` at the last build, hence every triangle the sphere
+    /// can overlap until the next rebuild. Empty for an unknown sphere index.
+    pub fn candidates(&self, sphere: usize) -> &[u32] {
+        if sphere + 1 >= self.start.len() {
+            return &[];
+        }
+        &self.list[self.start[sphere] as usize..self.start[sphere + 1] as usize]
+    }
+
+    /// Largest displacement, m, of a sphere centre and of a node since the last
+    /// build; `None` if the counts changed (a rebuild is required).
+    pub fn displacement_since_build(
+        &self,
+        centres: &[Vector3<f64>],
+        nodes: &[Vector3<f64>],
+    ) -> Option<(f64, f64)> {
+        if centres.len() != self.ref_centres.len() || nodes.len() != self.ref_nodes.len() {
+            return None;
+        }
+        Some((max_distance(centres, &self.ref_centres), max_distance(nodes, &self.ref_nodes)))
+    }
+
+    /// Rebuilds the lists if any sphere or node moved more than `skin / 2` since
+    /// the last build, or the radii or the connectivity changed. Returns whether
+    /// it rebuilt. Units: m.
+    ///
+    /// # Errors
+    /// As [`rebuild`](Self::rebuild).
+    pub fn update(
+        &mut self,
+        centres: &[Vector3<f64>],
+        radii: &[f64],
+        nodes: &[Vector3<f64>],
+        triangles: &[[u32; 3]],
+    ) -> Result<bool, CouplingError> {
+        let half = 0.5 * self.config.skin;
+        let fresh = self.builds > 0
+            && radii == self.ref_radii.as_slice()
+            && triangles == self.ref_triangles.as_slice()
+            && self
+                .displacement_since_build(centres, nodes)
+                // `<=` is false for NaN, which then goes to rebuild's checks.
+                .is_some_and(|(ds, dn)| ds <= half && dn <= half);
+        if fresh {
+            return Ok(false);
+        }
+        self.rebuild(centres, radii, nodes, triangles)?;
+        Ok(true)
+    }
+
+    /// Unconditional rebuild. Units: m.
+    ///
+    /// # Errors
+    /// [`CouplingError::LengthMismatch`] (radii vs centres),
+    /// [`CouplingError::InvalidRadius`], [`CouplingError::NonFinite`],
+    /// [`CouplingError::NodeIndexOutOfRange`].
+    pub fn rebuild(
+        &mut self,
+        centres: &[Vector3<f64>],
+        radii: &[f64],
+        nodes: &[Vector3<f64>],
+        triangles: &[[u32; 3]],
+    ) -> Result<(), CouplingError> {
+        if radii.len() != centres.len() {
+            return Err(CouplingError::LengthMismatch {
+                what: "sphere radii",
+                expected: centres.len(),
+                got: radii.len(),
+            });
+        }
+        for (i, (c, &r)) in centres.iter().zip(radii).enumerate() {
+            check_radius(i, r)?;
+            check_finite_vec("sphere centre", c)?;
+        }
+        validate_mesh(nodes, triangles)?;
+        let skin = self.config.skin;
+
+        let tri_x: Vec<[Vector3<f64>; 3]> = triangles
+            .iter()
+            .map(|t| [nodes[t[0] as usize], nodes[t[1] as usize], nodes[t[2] as usize]])
+            .collect();
+        let boxes: Vec<(Vector3<f64>, Vector3<f64>)> = tri_x
+            .iter()
+            .map(|x| (x[0].inf(&x[1]).inf(&x[2]), x[0].sup(&x[1]).sup(&x[2])))
+            .collect();
+        // A degenerate triangle cannot be measured exactly; it stays a
+        // candidate by its box, and the narrow phase reports it.
+        let frames: Vec<Option<TriangleFrame>> =
+            tri_x.iter().map(|x| TriangleFrame::new(x).ok()).collect();
+
+        let per_sphere: Vec<Vec<u32>> = if triangles.is_empty() || centres.is_empty() {
+            vec![Vec::new(); centres.len()]
+        } else {
+            let grid = Grid::build(&boxes, radii, skin, self.config.cell_size);
+            self.cell_size = grid.h;
+            centres
+                .par_iter()
+                .zip(radii.par_iter())
+                .map(|(c, &r)| {
+                    let reach = r + skin;
+                    let mut found = grid.query(c, reach);
+                    found.retain(|&t| {
+                        let (lo, hi) = &boxes[t as usize];
+                        let overlap = (0..3).all(|k| c[k] + reach >= lo[k] && c[k] - reach <= hi[k]);
+                        overlap
+                            && match &frames[t as usize] {
+                                Some(f) => {
+                                    let x = &tri_x[t as usize];
+                                    closest_point_canonical(c, x, f, triangles[t as usize])
+                                        .distance
+                                        <= reach
+                                }
+                                None => true,
+                            }
+                    });
+                    found
+                })
+                .collect()
+        };
+        self.start.clear();
+        self.start.push(0);
+        self.list.clear();
+        for v in &per_sphere {
+            self.list.extend_from_slice(v);
+            self.start.push(self.list.len() as u32);
+        }
+        self.ref_centres = centres.to_vec();
+        self.ref_radii = radii.to_vec();
+        self.ref_nodes = nodes.to_vec();
+        self.ref_triangles = triangles.to_vec();
+        self.builds += 1;
+        Ok(())
+    }
+}
+
+fn max_distance(a: &[Vector3<f64>], b: &[Vector3<f64>]) -> f64 {
+    a.par_iter()
+        .zip(b.par_iter())
+        .map(|(x, y)| (x - y).norm())
+        .reduce(|| 0.0, |p, q| if q > p || q.is_nan() { q } else { p })
+}
+
+struct Grid {
+    origin: Vector3<f64>,
+    h: f64,
+    dims: [usize; 3],
+    start: Vec<u32>,
+    items: Vec<u32>,
+}
+
+impl Grid {
+    fn build(
+        boxes: &[(Vector3<f64>, Vector3<f64>)],
+        radii: &[f64],
+        skin: f64,
+        cell_size: Option<f64>,
+    ) -> Self {
+        let mut lo = boxes[0].0;
+        let mut hi = boxes[0].1;
+        let mut extent_sum = 0.0;
+        for (a, b) in boxes {
+            lo = lo.inf(a);
+            hi = hi.sup(b);
+            extent_sum += (b - a).max();
+        }
+        let r_max = radii.iter().fold(0.0f64, |m, &r| m.max(r));
+        let span = hi - lo;
+        let mut h = cell_size.unwrap_or_else(|| {
+            (2.0 * (r_max + skin)).max(extent_sum / boxes.len() as f64)
+        });
+        let max_cells = 4 * boxes.len() + 64;
+        let count = |h: f64| -> [usize; 3] {
+            [0, 1, 2].map(|k| ((span[k] / h).floor() as usize).saturating_add(1))
+        };
+        loop {
+            let d = count(h);
+            let cells = d[0].saturating_mul(d[1]).saturating_mul(d[2]);
+            if cells <= max_cells {
+                break;
+            }
+            h *= (cells as f64 / max_cells as f64).cbrt().max(1.01);
+        }
+        let dims = count(h);
+        let ncell = dims[0] * dims[1] * dims[2];
+        let cell_range = |a: &Vector3<f64>, b: &Vector3<f64>| -> [(usize, usize); 3] {
+            [0, 1, 2].map(|k| {
+                let i0 = ((a[k] - lo[k]) / h).floor().max(0.0) as usize;
+                let i1 = ((b[k] - lo[k]) / h).floor().max(0.0) as usize;
+                (i0.min(dims[k] - 1), i1.min(dims[k] - 1))
+            })
+        };
+        let mut counts = vec![0u32; ncell + 1];
+        let mut ranges = Vec::with_capacity(boxes.len());
+        for (a, b) in boxes {
+            let r = cell_range(a, b);
+            for i in r[0].0..=r[0].1 {
+                for j in r[1].0..=r[1].1 {
+                    for k in r[2].0..=r[2].1 {
+                        counts[(i * dims[1] + j) * dims[2] + k + 1] += 1;
+                    }
+                }
+            }
+            ranges.push(r);
+        }
+        for c in 1..=ncell {
+            counts[c] += counts[c - 1];
+        }
+        let mut fill = counts.clone();
+        let mut items = vec![0u32; counts[ncell] as usize];
+        for (t, r) in ranges.iter().enumerate() {
+            for i in r[0].0..=r[0].1 {
+                for j in r[1].0..=r[1].1 {
+                    for k in r[2].0..=r[2].1 {
+                        let c = (i * dims[1] + j) * dims[2] + k;
+                        items[fill[c] as usize] = t as u32;
+                        fill[c] += 1;
+                    }
+                }
+            }
+        }
+        Self {
+            origin: lo,
+            h,
+            dims,
+            start: counts,
+            items,
+        }
+    }
+
+    /// Triangles in the cells overlapped by the box `c ± reach`, sorted, unique.
+    fn query(&self, c: &Vector3<f64>, reach: f64) -> Vec<u32> {
+        let mut r = [(0usize, 0usize); 3];
+        for k in 0..3 {
+            let a = ((c[k] - reach - self.origin[k]) / self.h).floor();
+            let b = ((c[k] + reach - self.origin[k]) / self.h).floor();
+            if b < 0.0 || a > (self.dims[k] - 1) as f64 {
+                return Vec::new();
+            }
+            r[k] = (a.max(0.0) as usize, (b as usize).min(self.dims[k] - 1));
+        }
+        let mut out = Vec::new();
+        for i in r[0].0..=r[0].1 {
+            for j in r[1].0..=r[1].1 {
+                for k in r[2].0..=r[2].1 {
+                    let cell = (i * self.dims[1] + j) * self.dims[2] + k;
+                    out.extend_from_slice(
+                        &self.items[self.start[cell] as usize..self.start[cell + 1] as usize],
+                    );
+                }
+            }
+        }
+        out.sort_unstable();
+        out.dedup();
+        out
+    }
+}

@@ -64,7 +64,9 @@ pub enum BiotError {
     ///
     /// Fix: pass S_r = V_water / V_voids as a fraction (0.98, not 98). S_r = 1 is pure water;
     /// a dry sample (S_r = 0) is drained for all practical purposes and needs no pore-pressure model.
-    #[error("degree of saturation {saturation} is outside (0, 1]; pass a fraction, not a percentage")]
+    #[error(
+        "degree of saturation {saturation} is outside (0, 1]; pass a fraction, not a percentage"
+    )]
     InvalidSaturation {
         /// The rejected degree of saturation [-].
         saturation: f64,

@@ -349,9 +349,8 @@ impl<F: FluidModulus> PorePressure<F> {
         };
         let target = alpha * d_eps_v / n;
         let p0 = self.absolute_pressure();
-        let g = |dp: f64| -> Result<f64> {
-            Ok(self.fluid.compression(p0, dp)? + beta * dp - target)
-        };
+        let g =
+            |dp: f64| -> Result<f64> { Ok(self.fluid.compression(p0, dp)? + beta * dp - target) };
         let slope = |dp: f64| -> Result<f64> {
             let k = self.fluid.bulk_modulus(p0 + dp)?;
             check_modulus("fluid bulk modulus (from the law)", k)?;

@@ -114,7 +114,10 @@ pub fn fluid_coupling_eigenvalue(
 /// # Errors
 /// [`BiotError::InvalidInput`] for a non-positive or non-finite step, or a negative or
 /// non-finite eigenvalue.
-pub fn critical_time_step_with_fluid(mechanical_time_step: f64, fluid_eigenvalue: f64) -> Result<f64> {
+pub fn critical_time_step_with_fluid(
+    mechanical_time_step: f64,
+    fluid_eigenvalue: f64,
+) -> Result<f64> {
     if !(mechanical_time_step.is_finite() && mechanical_time_step > 0.0) {
         return Err(BiotError::InvalidInput {
             name: "mechanical time step",

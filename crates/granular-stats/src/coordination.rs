@@ -234,7 +234,16 @@ mod tests {
     #[test]
     fn removing_one_rattler_makes_another() {
         let mut contacts = vec![];
-        for (i, j) in [(0, 1), (0, 2), (0, 3), (1, 2), (1, 3), (2, 3), (0, 4), (4, 5)] {
+        for (i, j) in [
+            (0, 1),
+            (0, 2),
+            (0, 3),
+            (1, 2),
+            (1, 3),
+            (2, 3),
+            (0, 4),
+            (4, 5),
+        ] {
             contacts.push(contact(i, j, 1.0));
         }
         let z = coordination_number(6, &contacts).unwrap();
@@ -254,7 +263,16 @@ mod tests {
     #[test]
     fn boundary_contact_keeps_a_particle_in_the_network() {
         let mut contacts = vec![];
-        for (i, j) in [(0, 1), (0, 2), (0, 3), (1, 2), (1, 3), (2, 3), (0, 4), (4, 5)] {
+        for (i, j) in [
+            (0, 1),
+            (0, 2),
+            (0, 3),
+            (1, 2),
+            (1, 3),
+            (2, 3),
+            (0, 4),
+            (4, 5),
+        ] {
             contacts.push(contact(i, j, 1.0));
         }
         // particle 5 touches a wall: 5 has 2 contacts, so nothing is a rattler.
@@ -301,7 +319,10 @@ mod tests {
             coordination_number(2, &[contact(1, 1, 1.0)]),
             Err(StatsError::SelfContact { index: 1, .. })
         ));
-        assert!(matches!(coordination_number(0, &[]), Err(StatsError::TooFew { .. })));
+        assert!(matches!(
+            coordination_number(0, &[]),
+            Err(StatsError::TooFew { .. })
+        ));
         assert!(matches!(
             mechanical_coordination(2, &[], Some(&[0]), &RattlerConfig::default()),
             Err(StatsError::LengthMismatch { .. })

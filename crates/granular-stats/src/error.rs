@@ -102,7 +102,9 @@ pub enum StatsError {
     /// Fix: contacts passed to the coordination functions must be
     /// particle–particle contacts with both indices below `n_particles`; count
     /// wall/membrane contacts through the `boundary_contacts` argument instead.
-    #[error("contact {contact}: particle index {index} out of range (n_particles = {n_particles})")]
+    #[error(
+        "contact {contact}: particle index {index} out of range (n_particles = {n_particles})"
+    )]
     ContactIndexOutOfRange {
         /// Index of the contact in the slice.
         contact: usize,

@@ -108,8 +108,7 @@ impl Fabric {
         let mut order = [0usize, 1, 2];
         order.sort_by(|&a, &b| eig.eigenvalues[b].total_cmp(&eig.eigenvalues[a]));
         let principal_values = Vector3::from_fn(|k, _| eig.eigenvalues[order[k]]);
-        let principal_directions =
-            Matrix3::from_fn(|r, k| eig.eigenvectors[(r, order[k])]);
+        let principal_directions = Matrix3::from_fn(|r, k| eig.eigenvectors[(r, order[k])]);
         Self {
             tensor,
             principal_values,
@@ -158,14 +157,28 @@ mod tests {
     #[test]
     fn all_normals_along_z_give_fzz_one_and_anisotropy_three() {
         let normals: Vec<_> = (0..10)
-            .map(|k| if k % 2 == 0 { Vector3::z() } else { -Vector3::z() })
+            .map(|k| {
+                if k % 2 == 0 {
+                    Vector3::z()
+                } else {
+                    -Vector3::z()
+                }
+            })
             .collect();
         let f = Fabric::from_normals(&normals).unwrap();
         assert_eq!(f.tensor[(2, 2)], 1.0);
         assert_eq!(f.anisotropy(Axis::Z), 3.0);
         assert_eq!(f.anisotropy(Axis::X), -1.5);
-        assert_relative_eq!(f.principal_values, Vector3::new(1.0, 0.0, 0.0), epsilon = 1e-15);
-        assert_relative_eq!(f.principal_directions.column(0).z.abs(), 1.0, epsilon = 1e-15);
+        assert_relative_eq!(
+            f.principal_values,
+            Vector3::new(1.0, 0.0, 0.0),
+            epsilon = 1e-15
+        );
+        assert_relative_eq!(
+            f.principal_directions.column(0).z.abs(),
+            1.0,
+            epsilon = 1e-15
+        );
     }
 
     /// For i.i.d. uniform normals the sampling distribution of A is known:
@@ -199,7 +212,11 @@ mod tests {
     #[test]
     fn fabric_is_invariant_under_normal_sign_flip_and_has_unit_trace() {
         let normals = uniform_normals(5_000, 7);
-        let flipped: Vec<_> = normals.iter().enumerate().map(|(k, n)| if k % 3 == 0 { -n } else { *n }).collect();
+        let flipped: Vec<_> = normals
+            .iter()
+            .enumerate()
+            .map(|(k, n)| if k % 3 == 0 { -n } else { *n })
+            .collect();
         let a = Fabric::from_normals(&normals).unwrap();
         let b = Fabric::from_normals(&flipped).unwrap();
         assert_eq!(a.tensor, b.tensor);
@@ -235,7 +252,10 @@ mod tests {
             Fabric::from_normals(&bad),
             Err(StatsError::NotUnitNormal { index: 1, norm }) if norm == 2.0
         ));
-        assert!(matches!(Fabric::from_normals(&[]), Err(StatsError::TooFew { .. })));
+        assert!(matches!(
+            Fabric::from_normals(&[]),
+            Err(StatsError::TooFew { .. })
+        ));
     }
 
     #[test]

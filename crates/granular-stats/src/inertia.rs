@@ -29,7 +29,12 @@ pub const QUASI_STATIC_LIMIT: f64 = 1e-4;
 /// assert!(i < granular_stats::QUASI_STATIC_LIMIT);
 /// # Ok::<(), granular_stats::StatsError>(())
 /// ```
-pub fn inertia_number(strain_rate: f64, mean_diameter: f64, density: f64, p_eff: f64) -> Result<f64> {
+pub fn inertia_number(
+    strain_rate: f64,
+    mean_diameter: f64,
+    density: f64,
+    p_eff: f64,
+) -> Result<f64> {
     check_finite("strain rate", strain_rate)?;
     check_positive("mean diameter", mean_diameter)?;
     check_positive("density", density)?;

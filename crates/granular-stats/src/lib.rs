@@ -70,7 +70,9 @@ pub mod types;
 #[cfg(any(test, feature = "proptest"))]
 pub mod strategies;
 
-pub use coordination::{coordination_number, mechanical_coordination, MechanicalCoordination, RattlerConfig};
+pub use coordination::{
+    coordination_number, mechanical_coordination, MechanicalCoordination, RattlerConfig,
+};
 pub use error::{Result, StatsError};
 pub use fabric::{Fabric, UNIT_NORMAL_TOLERANCE};
 pub use inertia::{inertia_number, QUASI_STATIC_LIMIT};
@@ -84,5 +86,7 @@ pub use psd::{
     TOYOURA_GRAIN_DENSITY, TOYOURA_SPECIFIC_GRAVITY,
 };
 pub use strain::{fit_velocity_gradient, StrainAccumulator, StrainFitConfig, VelocityGradientFit};
-pub use stress::{deviator_stress, love_weber_stress, mean_stress, symmetric_part, StressInvariants};
+pub use stress::{
+    deviator_stress, love_weber_stress, mean_stress, symmetric_part, StressInvariants,
+};
 pub use types::{Axis, Contact};

@@ -163,10 +163,7 @@ pub fn porosity_in_sphere(
         return Err(StatsError::EmptyMeasurementSphere { radius: big_r });
     }
     if solid >= vol {
-        return Err(StatsError::SolidExceedsVolume {
-            solid,
-            volume: vol,
-        });
+        return Err(StatsError::SolidExceedsVolume { solid, volume: vol });
     }
     let porosity = 1.0 - solid / vol;
     Ok(PorosityMeasurement {
@@ -274,7 +271,9 @@ mod tests {
                     rng.gen_range(-rs..rs),
                     rng.gen_range(-rs..rs),
                 );
-                if p.norm_squared() <= r1 * r1 && (p - Vector3::new(d, 0.0, 0.0)).norm_squared() <= r2 * r2 {
+                if p.norm_squared() <= r1 * r1
+                    && (p - Vector3::new(d, 0.0, 0.0)).norm_squared() <= r2 * r2
+                {
                     hits += 1;
                 }
             }

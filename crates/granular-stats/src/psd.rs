@@ -53,6 +53,8 @@ pub const TOYOURA_E_MIN: f64 = 0.597;
 
 /// Toyoura grading rows: diameter in mm, percent passing by mass
 /// (Yang & Sze 2011, via reference/toyoura.md).
+// 0.318 mm is a sieve reading, not 1/pi.
+#[allow(clippy::approx_constant)]
 const TOYOURA_MM: [(f64, f64); 18] = [
     (0.100, 0.0),
     (0.116, 0.9),
@@ -445,7 +447,10 @@ impl<'a> NumberSampler<'a> {
 
     /// Diameter (m) at number quantile `u` in [0, 1).
     fn diameter(&self, u: f64) -> f64 {
-        let k = self.cum.partition_point(|&c| c <= u).min(self.cum.len() - 1);
+        let k = self
+            .cum
+            .partition_point(|&c| c <= u)
+            .min(self.cum.len() - 1);
         if k == 0 {
             return self.psd.diameters[0];
         }
@@ -521,4 +526,224 @@ pub fn mean_diameter(radii: &[f64]) -> Result<f64> {
     }
     check_radii(radii)?;
     Ok(2.0 * radii.iter().sum::<f64>() / radii.len() as f64)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use approx::assert_relative_eq;
+
+    #[test]
+    fn toyoura_grading_matches_reference_d_values_cu_cc() {
+        let g = Psd::toyoura().grading();
+        // reference/toyoura.md: 0.162 / 0.186 / 0.201 / 0.210 mm, Cu 1.30, Cc 1.01
+        for (got, want) in [
+            (g.d10, 0.162),
+            (g.d30, 0.186),
+            (g.d50, 0.201),
+            (g.d60, 0.210),
+        ] {
+            assert!(
+                (got * 1e3 - want).abs() <= 5e-4,
+                "got {} mm, want {want} mm",
+                got * 1e3
+            );
+        }
+        assert!((g.cu - 1.30).abs() <= 5e-3, "Cu {}", g.cu);
+        assert!((g.cc - 1.01).abs() <= 5e-3, "Cc {}", g.cc);
+    }
+
+    #[test]
+    fn interpolation_is_semilog_and_inverts() {
+        let p = Psd::toyoura();
+        for (d, pass) in p.diameters().iter().zip(p.percent_passing()) {
+            assert_relative_eq!(p.percent_passing_at(*d).unwrap(), *pass, epsilon = 1e-12);
+        }
+        // geometric mean of two rows is half way in passing
+        let d = (0.173e-3f64 * 0.183e-3).sqrt();
+        assert_relative_eq!(
+            p.percent_passing_at(d).unwrap(),
+            0.5 * (16.1 + 25.6),
+            epsilon = 1e-9
+        );
+        for pct in [0.5, 10.0, 33.3, 50.0, 99.95] {
+            let d = p.diameter_at_percent(pct).unwrap();
+            assert_relative_eq!(p.percent_passing_at(d).unwrap(), pct, epsilon = 1e-9);
+        }
+        assert_eq!(p.percent_passing_at(0.05e-3).unwrap(), 0.0);
+        assert_eq!(p.percent_passing_at(1e-3).unwrap(), 100.0);
+    }
+
+    /// The required check: N = 7,500 radii from the Toyoura preset (scaled to
+    /// the paper's 4-20 mm) reproduce the table's percent passing by mass at
+    /// every table diameter. Measured worst deviation is printed; the bound is
+    /// 0.5 percentage points.
+    #[test]
+    fn toyoura_radii_reproduce_percent_passing_by_mass_for_7500() {
+        let psd = Psd::toyoura().scaled_to_range(4e-3, 20e-3).unwrap();
+        let radii = psd.generate_radii(7_500, 2024).unwrap();
+        assert_eq!(radii.len(), 7_500);
+        let got = percent_passing_by_mass(&radii, psd.diameters()).unwrap();
+        let worst = got
+            .iter()
+            .zip(psd.percent_passing())
+            .map(|(g, w)| (g - w).abs())
+            .fold(0.0, f64::max);
+        println!("worst |passing - table| = {worst:.3} percentage points");
+        assert!(worst < 0.5, "got {got:?}");
+        // all radii inside the scaled range
+        assert!(radii.iter().all(|&r| (2e-3..=10e-3).contains(&r)));
+        // a sampler that ignored the mass-to-number conversion would put the
+        // mass median far too high: the number median is well below D50
+        let d50 = psd.grading().d50;
+        let finer_by_number = radii.iter().filter(|&&r| 2.0 * r <= d50).count() as f64 / 7_500.0;
+        assert!(finer_by_number > 0.6, "{finer_by_number}");
+        assert_relative_eq!(
+            finer_by_number * 100.0,
+            psd.percent_by_number_at(d50).unwrap(),
+            epsilon = 100.0 / 7_500.0 + 1e-9
+        );
+    }
+
+    /// Stratified sampling puts exactly one sample in each number quantile, so
+    /// the empirical number CDF is within 1/N of the implied one everywhere.
+    #[test]
+    fn generated_number_distribution_within_one_over_n_of_implied_cdf() {
+        let psd = Psd::toyoura();
+        let n = 2_000;
+        let mut d: Vec<f64> = psd
+            .generate_radii(n, 7)
+            .unwrap()
+            .iter()
+            .map(|r| 2.0 * r)
+            .collect();
+        d.sort_by(f64::total_cmp);
+        for (k, &x) in d.iter().enumerate() {
+            let f = psd.percent_by_number_at(x).unwrap() / 100.0;
+            assert!(
+                f >= k as f64 / n as f64 - 1e-9 && f <= (k + 1) as f64 / n as f64 + 1e-9,
+                "k {k}: F = {f}"
+            );
+        }
+    }
+
+    /// The bound holds for every seed, not one lucky one: 100 seeds, worst
+    /// deviation below 0.5 percentage points (measured max about 0.15).
+    #[test]
+    fn toyoura_reproduction_holds_across_seeds() {
+        let psd = Psd::toyoura().scaled_to_range(4e-3, 20e-3).unwrap();
+        let mut all = vec![];
+        for seed in 0..100 {
+            let radii = psd.generate_radii(7_500, seed).unwrap();
+            let got = percent_passing_by_mass(&radii, psd.diameters()).unwrap();
+            let worst = got
+                .iter()
+                .zip(psd.percent_passing())
+                .map(|(g, w)| (g - w).abs())
+                .fold(0.0, f64::max);
+            all.push(worst);
+        }
+        all.sort_by(f64::total_cmp);
+        println!(
+            "worst deviation: median {:.3}, max {:.3} points",
+            all[50], all[99]
+        );
+        assert!(all[99] < 0.5);
+    }
+
+    #[test]
+    fn same_seed_same_bits_other_seed_other_radii() {
+        let psd = Psd::toyoura().scaled_by(40.0).unwrap();
+        let a = psd.generate_radii(7_500, 1).unwrap();
+        let b = psd.generate_radii(7_500, 1).unwrap();
+        let c = psd.generate_radii(7_500, 2).unwrap();
+        assert!(a.iter().zip(&b).all(|(x, y)| x.to_bits() == y.to_bits()));
+        assert_ne!(a, c);
+        // shuffled: no size trend along the index
+        let half = a.len() / 2;
+        let m1: f64 = a[..half].iter().sum::<f64>() / half as f64;
+        let m2: f64 = a[half..].iter().sum::<f64>() / half as f64;
+        assert!((m1 / m2 - 1.0).abs() < 0.02);
+    }
+
+    #[test]
+    fn sieve_analysis_by_mass_of_hand_set() {
+        // radii 1 and 2 m: masses in ratio 1 : 8
+        let p = percent_passing_by_mass(&[2.0, 1.0], &[1.0, 2.0, 3.0, 4.0]).unwrap();
+        assert_eq!(p[0], 0.0);
+        assert_relative_eq!(p[1], 100.0 / 9.0, epsilon = 1e-12);
+        assert_relative_eq!(p[2], 100.0 / 9.0, epsilon = 1e-12);
+        assert_eq!(p[3], 100.0);
+        let e = Psd::from_radii(&[1.0, 2.0, 1.0]).unwrap();
+        assert_eq!(e.diameters(), &[2.0, 4.0]);
+        assert_relative_eq!(e.percent_passing()[0], 200.0 / 10.0, epsilon = 1e-12);
+        assert_eq!(mean_diameter(&[1.0, 2.0]).unwrap(), 3.0);
+    }
+
+    #[test]
+    fn range_scaling_is_pure_scaling_when_size_ratio_matches() {
+        let t = Psd::toyoura();
+        let a = t
+            .scaled_to_range(t.d_min() * 40.0, t.d_max() * 40.0)
+            .unwrap();
+        let b = t.scaled_by(40.0).unwrap();
+        for (x, y) in a.diameters().iter().zip(b.diameters()) {
+            assert_relative_eq!(x, y, max_relative = 1e-13);
+        }
+        let c = t.scaled_to_range(4e-3, 20e-3).unwrap();
+        assert_eq!((c.d_min(), c.d_max()), (4e-3, 20e-3));
+        assert!(matches!(
+            t.scaled_to_range(2e-3, 1e-3),
+            Err(StatsError::InvalidSizeRange { .. })
+        ));
+    }
+
+    #[test]
+    fn invalid_tables_are_rejected_with_the_row() {
+        let bad = |rows: &[(f64, f64)]| Psd::from_rows(rows).unwrap_err();
+        assert!(matches!(
+            bad(&[(1e-3, 100.0)]),
+            StatsError::InvalidPsd { .. }
+        ));
+        assert!(matches!(
+            bad(&[(1e-3, 0.0), (1e-3, 100.0)]),
+            StatsError::InvalidPsd { row: 1, .. }
+        ));
+        assert!(matches!(
+            bad(&[(1e-3, 50.0), (2e-3, 40.0), (3e-3, 100.0)]),
+            StatsError::InvalidPsd { row: 1, .. }
+        ));
+        assert!(matches!(
+            bad(&[(1e-3, 0.0), (2e-3, 99.0)]),
+            StatsError::InvalidPsd { row: 1, .. }
+        ));
+        assert!(matches!(
+            bad(&[(-1e-3, 0.0), (2e-3, 100.0)]),
+            StatsError::InvalidPsd { row: 0, .. }
+        ));
+        assert!(matches!(
+            bad(&[(1e-3, f64::NAN), (2e-3, 100.0)]),
+            StatsError::InvalidPsd { row: 0, .. }
+        ));
+        assert!(matches!(
+            Psd::toyoura().diameter_at_percent(101.0),
+            Err(StatsError::PercentOutOfRange { .. })
+        ));
+        assert!(Psd::toyoura().generate_radii(0, 1).is_err());
+    }
+
+    #[test]
+    fn serde_round_trip_and_validation_on_deserialise() {
+        let t = Psd::toyoura();
+        let json = serde_json::to_string(&t).unwrap();
+        let back: Psd = serde_json::from_str(&json).unwrap();
+        // serde_json's default float parser may differ from the shortest
+        // representation in the last bit
+        for (x, y) in back.diameters().iter().zip(t.diameters()) {
+            assert_relative_eq!(x, y, max_relative = 1e-15);
+        }
+        assert_eq!(back.percent_passing(), t.percent_passing());
+        let bad = r#"{"diameters":[0.001,0.0005],"percent_passing":[0.0,100.0]}"#;
+        assert!(serde_json::from_str::<Psd>(bad).is_err());
+    }
 }

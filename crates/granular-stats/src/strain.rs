@@ -174,7 +174,11 @@ pub fn fit_velocity_gradient(
     let eig = m.symmetric_eigen();
     let lmax = eig.eigenvalues.max();
     let lmin = eig.eigenvalues.min();
-    let eigen_ratio = if lmax > 0.0 { (lmin / lmax).max(0.0) } else { 0.0 };
+    let eigen_ratio = if lmax > 0.0 {
+        (lmin / lmax).max(0.0)
+    } else {
+        0.0
+    };
     check_finite("eigenvalue ratio", eigen_ratio)?;
     if eigen_ratio < config.min_eigen_ratio {
         return Err(StatsError::DegenerateParticleSet {
@@ -182,12 +186,10 @@ pub fn fit_velocity_gradient(
             threshold: config.min_eigen_ratio,
         });
     }
-    let chol = m
-        .cholesky()
-        .ok_or(StatsError::DegenerateParticleSet {
-            eigen_ratio,
-            threshold: config.min_eigen_ratio,
-        })?;
+    let chol = m.cholesky().ok_or(StatsError::DegenerateParticleSet {
+        eigen_ratio,
+        threshold: config.min_eigen_ratio,
+    })?;
     let lt = chol.solve(&b);
     let l = lt.transpose();
 
@@ -320,3 +322,301 @@ impl StrainAccumulator {
     }
 }
 
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::strategies::{affine_velocity_field, point_cloud};
+    use approx::assert_relative_eq;
+    use proptest::prelude::*;
+    use rand::{Rng, SeedableRng};
+    use rand_chacha::ChaCha8Rng;
+
+    fn scatter_inverse(x: &[Vector3<f64>]) -> (Vector3<f64>, Matrix3<f64>) {
+        let mean = x.iter().sum::<Vector3<f64>>() / x.len() as f64;
+        let m = x.iter().fold(Matrix3::zeros(), |a, p| {
+            a + (p - mean) * (p - mean).transpose()
+        });
+        (mean, m.try_inverse().unwrap())
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig::with_cases(128))]
+
+        /// Any affine field is recovered to round-off. The error bound: the
+        /// velocities carry a relative rounding error of ~1e-16 of their largest
+        /// magnitude |v|max; the centring and the solve amplify it by at most
+        /// the condition number 1/ratio of the scatter matrix over the extent h.
+        #[test]
+        fn affine_velocity_field_is_recovered_to_round_off(
+            x in point_cloud(4..200, 0.1, 10.0),
+            field in affine_velocity_field(1.0, 1.0),
+        ) {
+            let v: Vec<_> = x.iter().map(|p| field.velocity_at(p)).collect();
+            let fit = fit_velocity_gradient(&x, &v, &StrainFitConfig::default()).unwrap();
+            let vmax = v.iter().map(|w| w.amax()).fold(0.0, f64::max);
+            let tol = 64.0 * f64::EPSILON * vmax / (0.1 * fit.eigen_ratio);
+            let err = (fit.velocity_gradient - field.gradient).amax();
+            prop_assert!(err <= tol, "err {err:e} > tol {tol:e}");
+            prop_assert!(fit.residual_rms <= tol * 0.1 * 2.0);
+            let sym = -(field.gradient + field.gradient.transpose()) * 0.5;
+            prop_assert!((fit.strain_rate() - sym).amax() <= tol);
+        }
+
+        /// With velocity noise bounded by |e| <= a per component, the error of
+        /// each fitted component obeys the exact worst-case bound
+        /// |dL_ik| <= a sum_p |(M^-1 x~_p)_k| (the fit is linear in the data and
+        /// the mean of the noise drops out because sum_p x~_p = 0).
+        #[test]
+        fn noisy_fit_error_is_within_worst_case_noise_bound(
+            x in point_cloud(8..300, 0.05, 1.0),
+            field in affine_velocity_field(0.1, 0.01),
+            a in 1e-6f64..1e-2,
+            seed in any::<u64>(),
+        ) {
+            let mut rng = ChaCha8Rng::seed_from_u64(seed);
+            let v: Vec<_> = x
+                .iter()
+                .map(|p| field.velocity_at(p) + Vector3::from_fn(|_, _| rng.gen_range(-a..=a)))
+                .collect();
+            let fit = fit_velocity_gradient(&x, &v, &StrainFitConfig::default()).unwrap();
+            let (mean, minv) = scatter_inverse(&x);
+            let mut bound = Vector3::zeros();
+            for p in &x {
+                bound += (minv * (p - mean)).abs();
+            }
+            let err = fit.velocity_gradient - field.gradient;
+            for i in 0..3 {
+                for k in 0..3 {
+                    let b = a * bound[k] * (1.0 + 1e-9) + 1e-12;
+                    prop_assert!(err[(i, k)].abs() <= b, "({i},{k}): {} > {b}", err[(i, k)]);
+                }
+            }
+        }
+    }
+
+    /// Least squares with i.i.d. noise of variance s^2 gives
+    /// E[dL_ik^2] = s^2 (M^-1)_kk. Over 400 seeded trials the normalised mean
+    /// square error must be 1 within 0.1 (its standard error is ~0.03 here).
+    #[test]
+    fn noisy_fit_error_variance_matches_least_squares_theory() {
+        let mut rng = ChaCha8Rng::seed_from_u64(11);
+        let n = 100;
+        let x: Vec<Vector3<f64>> = (0..n)
+            .map(|_| Vector3::from_fn(|_, _| rng.gen_range(-0.05..0.05)))
+            .collect();
+        let (_, minv) = scatter_inverse(&x);
+        let l = Matrix3::new(-1e-2, 2e-3, 0.0, 0.0, 5e-3, 0.0, 1e-3, 0.0, 5e-3);
+        let a = 1e-4;
+        let s2 = a * a / 3.0;
+        let trials = 400;
+        let mut acc = 0.0;
+        for _ in 0..trials {
+            let v: Vec<_> = x
+                .iter()
+                .map(|p| l * p + Vector3::from_fn(|_, _| rng.gen_range(-a..a)))
+                .collect();
+            let fit = fit_velocity_gradient(&x, &v, &StrainFitConfig::default()).unwrap();
+            let e = fit.velocity_gradient - l;
+            for i in 0..3 {
+                for k in 0..3 {
+                    acc += e[(i, k)].powi(2) / (s2 * minv[(k, k)]);
+                }
+            }
+        }
+        let ratio = acc / (9 * trials) as f64;
+        assert!((ratio - 1.0).abs() < 0.1, "normalised MSE {ratio}");
+    }
+
+    #[test]
+    fn rigid_rotation_has_zero_strain_rate_and_recovers_spin() {
+        let w = Vector3::new(0.3, -1.2, 0.7);
+        let x: Vec<Vector3<f64>> = (0..27)
+            .map(|k| {
+                Vector3::new((k % 3) as f64, ((k / 3) % 3) as f64, (k / 9) as f64)
+                    + Vector3::repeat(5.0)
+            })
+            .collect();
+        let v: Vec<_> = x
+            .iter()
+            .map(|p| w.cross(p) + Vector3::new(1.0, 2.0, 3.0))
+            .collect();
+        let fit = fit_velocity_gradient(&x, &v, &StrainFitConfig::default()).unwrap();
+        assert!(fit.strain_rate().amax() < 1e-14);
+        let s = fit.spin();
+        assert_relative_eq!(
+            Vector3::new(s[(2, 1)], s[(0, 2)], s[(1, 0)]),
+            w,
+            epsilon = 1e-14
+        );
+        assert_relative_eq!(
+            fit.mean_velocity,
+            w.cross(&fit.mean_position) + Vector3::new(1.0, 2.0, 3.0),
+            epsilon = 1e-13
+        );
+    }
+
+    #[test]
+    fn degenerate_particle_sets_are_errors() {
+        let cfg = StrainFitConfig::default();
+        let v = vec![Vector3::zeros(); 6];
+        // coplanar, on a tilted plane (exact zero eigenvalue is not required)
+        let n = Vector3::new(1.0, 2.0, 3.0).normalize();
+        let e1 = n.cross(&Vector3::x()).normalize();
+        let e2 = n.cross(&e1);
+        let plane: Vec<_> = (0..6)
+            .map(|k| {
+                e1 * (k as f64).sin() * 3.0 + e2 * (k as f64 * 0.7).cos() + Vector3::repeat(10.0)
+            })
+            .collect();
+        assert!(matches!(
+            fit_velocity_gradient(&plane, &v, &cfg),
+            Err(StatsError::DegenerateParticleSet { eigen_ratio, threshold })
+                if eigen_ratio < 1e-20 && threshold == 1e-10
+        ));
+        let line: Vec<_> = (0..6).map(|k| n * k as f64).collect();
+        assert!(matches!(
+            fit_velocity_gradient(&line, &v, &cfg),
+            Err(StatsError::DegenerateParticleSet { .. })
+        ));
+        let same = vec![Vector3::new(1.0, 1.0, 1.0); 6];
+        assert!(matches!(
+            fit_velocity_gradient(&same, &v, &cfg),
+            Err(StatsError::DegenerateParticleSet { eigen_ratio, .. }) if eigen_ratio == 0.0
+        ));
+        assert!(matches!(
+            fit_velocity_gradient(&plane[..3], &v[..3], &cfg),
+            Err(StatsError::TooFew { min: 4, got: 3, .. })
+        ));
+        assert!(matches!(
+            fit_velocity_gradient(&plane, &v[..5], &cfg),
+            Err(StatsError::LengthMismatch { .. })
+        ));
+        // a slab 1e-6 thick is flat for the default threshold, accepted with a lower one
+        let slab: Vec<_> = (0..8)
+            .map(|k| {
+                Vector3::new(
+                    (k & 1) as f64,
+                    ((k >> 1) & 1) as f64,
+                    1e-6 * (k >> 2) as f64,
+                )
+            })
+            .collect();
+        let v8 = vec![Vector3::zeros(); 8];
+        assert!(fit_velocity_gradient(&slab, &v8, &cfg).is_err());
+        assert!(fit_velocity_gradient(
+            &slab,
+            &v8,
+            &StrainFitConfig {
+                min_eigen_ratio: 1e-14
+            }
+        )
+        .is_ok());
+        let mut nan = plane.clone();
+        nan[2].y = f64::NAN;
+        assert!(matches!(
+            fit_velocity_gradient(&nan, &v, &cfg),
+            Err(StatsError::NonFinite {
+                quantity: "positions",
+                index: 2,
+                ..
+            })
+        ));
+    }
+
+    /// Isochoric homogeneous axial shortening at constant platen speed V:
+    /// H(t) = H0 - V t, lateral stretch sqrt(H0/H). Fitting the mid-step
+    /// velocities of the particles and accumulating over the step gives the
+    /// logarithmic strain ln(H0/H) (midpoint rule, error O(dt^2)), zero
+    /// volumetric strain, and lateral strains -ln(H0/H)/2.
+    #[test]
+    fn accumulated_strain_of_homogeneous_shortening_is_log_strain() {
+        let mut rng = ChaCha8Rng::seed_from_u64(5);
+        let x0: Vec<Vector3<f64>> = (0..500)
+            .map(|_| {
+                Vector3::new(
+                    rng.gen_range(-0.1..0.1),
+                    rng.gen_range(-0.1..0.1),
+                    rng.gen_range(0.0..0.3),
+                )
+            })
+            .collect();
+        let (h0, speed) = (0.3, 0.03);
+        let steps = 1000;
+        let t_end = 1.0; // H_end = 0.27: 10 % engineering axial strain
+        let dt = t_end / steps as f64;
+        let mut acc = StrainAccumulator::new();
+        let cfg = StrainFitConfig::default();
+        for k in 0..steps {
+            let t = (k as f64 + 0.5) * dt;
+            let h = h0 - speed * t;
+            let lat = (h0 / h).sqrt();
+            let x: Vec<_> = x0
+                .iter()
+                .map(|p| Vector3::new(p.x * lat, p.y * lat, p.z * h / h0))
+                .collect();
+            let v: Vec<_> = x0
+                .iter()
+                .map(|p| {
+                    let dlat = 0.5 * speed / h * lat;
+                    Vector3::new(p.x * dlat, p.y * dlat, -p.z * speed / h0)
+                })
+                .collect();
+            acc.add_particles(&x, &v, dt, &cfg).unwrap();
+        }
+        let h_end = h0 - speed * t_end;
+        let log_strain = (h0 / h_end).ln();
+        assert_relative_eq!(acc.axial_strain(Axis::Z), log_strain, max_relative = 1e-6);
+        assert!((acc.axial_strain(Axis::Z) - 0.1).abs() > 5e-3); // not the engineering strain
+        assert_relative_eq!(acc.strain()[(0, 0)], -0.5 * log_strain, max_relative = 1e-6);
+        assert!(acc.volumetric_strain().abs() < 1e-12);
+        assert_relative_eq!(acc.elapsed(), t_end, max_relative = 1e-12);
+        assert_eq!(acc.increments(), steps as u64);
+    }
+
+    #[test]
+    fn accumulator_rejects_bad_time_step_and_stays_unchanged() {
+        let mut acc = StrainAccumulator::new();
+        acc.add_rate(&Matrix3::identity(), 0.5).unwrap();
+        let before = acc;
+        assert!(matches!(
+            acc.add_rate(&Matrix3::identity(), 0.0),
+            Err(StatsError::NonPositive { .. })
+        ));
+        assert!(matches!(
+            acc.add_rate(&Matrix3::identity(), f64::NAN),
+            Err(StatsError::NonFinite { .. })
+        ));
+        let mut bad = Matrix3::identity();
+        bad[(1, 2)] = f64::INFINITY;
+        assert!(acc.add_rate(&bad, 1.0).is_err());
+        assert_eq!(acc, before);
+        assert_eq!(acc.volumetric_strain(), 1.5);
+        // round trip through serde for checkpoints
+        let json = serde_json::to_string(&acc).unwrap();
+        let back: StrainAccumulator = serde_json::from_str(&json).unwrap();
+        assert_eq!(back, acc);
+    }
+
+    #[test]
+    fn fit_is_bitwise_identical_with_one_or_four_threads() {
+        let mut rng = ChaCha8Rng::seed_from_u64(9);
+        let x: Vec<Vector3<f64>> = (0..30_000)
+            .map(|_| Vector3::from_fn(|_, _| rng.gen_range(0.0..0.2)))
+            .collect();
+        let v: Vec<Vector3<f64>> = (0..30_000)
+            .map(|_| Vector3::from_fn(|_, _| rng.gen_range(-1e-3..1e-3)))
+            .collect();
+        let run = |t| {
+            rayon::ThreadPoolBuilder::new()
+                .num_threads(t)
+                .build()
+                .unwrap()
+                .install(|| fit_velocity_gradient(&x, &v, &StrainFitConfig::default()).unwrap())
+        };
+        let (a, b) = (run(1), run(4));
+        for (p, q) in a.velocity_gradient.iter().zip(b.velocity_gradient.iter()) {
+            assert_eq!(p.to_bits(), q.to_bits());
+        }
+        assert_eq!(a.residual_rms.to_bits(), b.residual_rms.to_bits());
+    }
+}

@@ -28,9 +28,9 @@ pub fn scatter_eigen_ratio(points: &[Vector3<f64>]) -> f64 {
         return 0.0;
     }
     let mean = points.iter().sum::<Vector3<f64>>() / points.len() as f64;
-    let m = points
-        .iter()
-        .fold(Matrix3::zeros(), |acc, p| acc + (p - mean) * (p - mean).transpose());
+    let m = points.iter().fold(Matrix3::zeros(), |acc, p| {
+        acc + (p - mean) * (p - mean).transpose()
+    });
     let e = m.symmetric_eigen().eigenvalues;
     if e.max() > 0.0 {
         e.min() / e.max()

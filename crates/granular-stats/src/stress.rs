@@ -151,7 +151,11 @@ mod tests {
         let inv = StressInvariants::from_tensor(&s, Axis::Z);
         assert_relative_eq!(inv.p, 4e4 / 3.0, max_relative = 1e-14);
         assert_relative_eq!(inv.q, 3e4 - 0.5e4, max_relative = 1e-14);
-        assert_relative_eq!(deviator_stress(&s, Axis::X), 1e4 - 1.5e4, max_relative = 1e-14);
+        assert_relative_eq!(
+            deviator_stress(&s, Axis::X),
+            1e4 - 1.5e4,
+            max_relative = 1e-14
+        );
     }
 
     /// A simple cubic lattice of spheres of radius a, each contact pushed with
@@ -204,14 +208,24 @@ mod tests {
         };
         assert!(matches!(
             love_weber_stress(&[c], 0.0),
-            Err(StatsError::NonPositive { quantity: "volume", .. })
+            Err(StatsError::NonPositive {
+                quantity: "volume",
+                ..
+            })
         ));
-        assert!(matches!(love_weber_stress(&[], 1.0), Err(StatsError::TooFew { .. })));
+        assert!(matches!(
+            love_weber_stress(&[], 1.0),
+            Err(StatsError::TooFew { .. })
+        ));
         let mut bad = c;
         bad.force.y = f64::NAN;
         assert!(matches!(
             love_weber_stress(&[c, bad], 1.0),
-            Err(StatsError::NonFinite { quantity: "contact force", index: 1, .. })
+            Err(StatsError::NonFinite {
+                quantity: "contact force",
+                index: 1,
+                ..
+            })
         ));
     }
 }

@@ -98,7 +98,10 @@ impl Contact {
         let branch = x_j - x_i;
         let len = branch.norm();
         if len == 0.0 {
-            return Err(StatsError::NotUnitNormal { index: 0, norm: 0.0 });
+            return Err(StatsError::NotUnitNormal {
+                index: 0,
+                norm: 0.0,
+            });
         }
         Ok(Self {
             i,
@@ -189,9 +192,14 @@ mod tests {
     #[test]
     fn chunked_sum_matches_ordered_chunk_sum_for_any_thread_count() {
         let v: Vec<f64> = (0..50_000).map(|k| 1.0 / (1.0 + k as f64)).collect();
-        let reference = v.chunks(CHUNK).fold(0.0, |acc, c| acc + c.iter().sum::<f64>());
+        let reference = v
+            .chunks(CHUNK)
+            .fold(0.0, |acc, c| acc + c.iter().sum::<f64>());
         for n in [1, 2, 4] {
-            let pool = rayon::ThreadPoolBuilder::new().num_threads(n).build().unwrap();
+            let pool = rayon::ThreadPoolBuilder::new()
+                .num_threads(n)
+                .build()
+                .unwrap();
             let s = pool.install(|| chunked_sum(&v, 0.0, |c| c.iter().sum::<f64>()));
             assert_eq!(s.to_bits(), reference.to_bits(), "threads = {n}");
         }

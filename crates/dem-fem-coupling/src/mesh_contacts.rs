@@ -17,12 +17,18 @@
 //!    (face, edge or vertex, see [`crate::sphere_triangle`]) if it overlaps. Edge
 //!    points are computed from the edge's end with the lower node id, so two
 //!    triangles sharing an edge report bit-identical edge contacts.
-//! 2. Reports are grouped into patches: take the deepest report (largest
+//! 2. A report on an edge or vertex is dropped if another reporting triangle
+//!    contains that edge or vertex but reports a different feature: that
+//!    triangle has a closer point, so the edge or vertex point is not a local
+//!    minimum of the distance over the surface. (On a flat sheet this removes the
+//!    neighbours' edge points that surround a face contact; on a concave patch
+//!    it removes the edge that a deeper face already contains.)
+//! 3. The remaining reports (local minima) are grouped into patches: take the deepest report (largest
 //!    overlap; ties by [`FeatureKey`], then triangle id) as the seed, and grow
 //!    its patch through reports whose triangles share a node with a report
 //!    already in the patch and whose contact normal is within
 //!    [`PatchConfig::max_normal_angle`] of the seed's. Repeat with what is left.
-//! 3. Each patch gives ONE contact: its seed. Its owner triangle (which receives
+//! 4. Each patch gives ONE contact: its seed. Its owner triangle (which receives
 //!    the nodal forces) is the lowest-id triangle of the patch reporting the
 //!    seed's feature.
 //!
@@ -227,7 +233,27 @@ pub fn sphere_mesh_contacts(
     Ok(group_reports(reports, cos_max))
 }
 
-fn group_reports(mut reports: Vec<Report>, cos_max: f64) -> Vec<MeshContact> {
+/// Whether report `r`'s feature is also a part of a reporting triangle whose
+/// closest point is elsewhere: then `r`'s point is not a local minimum of the
+/// distance over the surface (one can move from it into that triangle towards
+/// that triangle's closest point), so it is not a contact of its own.
+fn dominated(r: &Report, reports: &[Report]) -> bool {
+    let nodes: &[u32] = match &r.key {
+        FeatureKey::Face(_) => return false,
+        FeatureKey::Edge(a, b) => &[*a, *b],
+        FeatureKey::Vertex(a) => &[*a],
+    };
+    reports
+        .iter()
+        .any(|o| o.key != r.key && nodes.iter().all(|n| o.ids.contains(n)))
+}
+
+fn group_reports(reports: Vec<Report>, cos_max: f64) -> Vec<MeshContact> {
+    let mut reports: Vec<Report> = reports
+        .iter()
+        .filter(|r| !dominated(r, &reports))
+        .copied()
+        .collect();
     // Deepest first; ties broken by key then triangle, so the outcome is a
     // function of the set of reports only.
     reports.sort_by(|a, b| {
@@ -483,5 +509,337 @@ impl<H: Clone + Default> PatchTracker<H> {
         }
         self.patches = new_patches;
         Ok(summary)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::broad_phase::BroadPhaseConfig;
+    use rand::{Rng, SeedableRng};
+    use rand_chacha::ChaCha8Rng;
+
+    /// Flat `nx` × `ny` grid of squares of side `h` in the plane z = 0, each split
+    /// along alternating diagonals; interior nodes are moved in-plane by up to
+    /// `jitter` × h so that edges are not axis-aligned.
+    fn flat_mesh(nx: usize, ny: usize, h: f64, jitter: f64, seed: u64) -> (Vec<Vector3<f64>>, Vec<[u32; 3]>) {
+        let mut rng = ChaCha8Rng::seed_from_u64(seed);
+        let mut nodes = Vec::new();
+        for j in 0..=ny {
+            for i in 0..=nx {
+                let interior = i > 0 && j > 0 && i < nx && j < ny;
+                let (dx, dy) = if interior {
+                    (rng.gen_range(-jitter..=jitter) * h, rng.gen_range(-jitter..=jitter) * h)
+                } else {
+                    (0.0, 0.0)
+                };
+                nodes.push(Vector3::new(i as f64 * h + dx, j as f64 * h + dy, 0.0));
+            }
+        }
+        let id = |i: usize, j: usize| (j * (nx + 1) + i) as u32;
+        let mut tris = Vec::new();
+        for j in 0..ny {
+            for i in 0..nx {
+                let (a, b, c, d) = (id(i, j), id(i + 1, j), id(i + 1, j + 1), id(i, j + 1));
+                if (i + j) % 2 == 0 {
+                    tris.push([a, b, c]);
+                    tris.push([a, c, d]);
+                } else {
+                    tris.push([a, b, d]);
+                    tris.push([b, c, d]);
+                }
+            }
+        }
+        (nodes, tris)
+    }
+
+    fn all(tris: &[[u32; 3]]) -> Vec<u32> {
+        (0..tris.len() as u32).collect()
+    }
+
+    /// Slides a sphere along `path` in `steps` steps through the mesh, returning
+    /// per step the contacts, and checks the tracker keeps one history.
+    fn slide(
+        nodes: &[Vector3<f64>],
+        tris: &[[u32; 3]],
+        radius: f64,
+        path: &dyn Fn(f64) -> Vector3<f64>,
+        steps: usize,
+    ) -> (Vec<Vec<MeshContact>>, PatchUpdate) {
+        let mut tracker: PatchTracker<u64> = PatchTracker::new();
+        let mut total = PatchUpdate::default();
+        let mut out = Vec::new();
+        for k in 0..=steps {
+            let c = path(k as f64 / steps as f64);
+            let found =
+                sphere_mesh_contacts(&c, radius, nodes, tris, &all(tris), &PatchConfig::default())
+                    .unwrap();
+            let detected: Vec<(u32, MeshContact)> = found.iter().map(|m| (0, *m)).collect();
+            let u = tracker.update(tris, &detected).unwrap();
+            for p in tracker.patches_mut() {
+                if p.history == 0 {
+                    // Stamp a new history with the step it was created at.
+                    p.history = k as u64 + 1;
+                }
+            }
+            total.created += u.created;
+            total.continued += u.continued;
+            total.migrated += u.migrated;
+            total.broken += u.broken;
+            if let Some(p) = tracker.patches().first() {
+                assert_eq!(p.history, 1, "history restarted at step {k}");
+            }
+            out.push(found);
+        }
+        (out, total)
+    }
+
+    #[test]
+    fn sliding_across_a_flat_two_triangle_mesh_gives_one_continuous_contact() {
+        let nodes = vec![
+            Vector3::new(0.0, 0.0, 0.0),
+            Vector3::new(1.0, 0.0, 0.0),
+            Vector3::new(1.0, 1.0, 0.0),
+            Vector3::new(0.0, 1.0, 0.0),
+        ];
+        let tris = vec![[0, 1, 2], [0, 2, 3]];
+        let r = 0.1;
+        let depth = 0.01;
+        // Crosses the shared diagonal 0-2, and once exactly through its midpoint.
+        let path = |s: f64| Vector3::new(0.2 + 0.6 * s, 0.8 - 0.6 * s, r - depth);
+        let (steps, total) = slide(&nodes, &tris, r, &path, 2000);
+        let mut keys = std::collections::BTreeSet::new();
+        for (k, found) in steps.iter().enumerate() {
+            assert_eq!(found.len(), 1, "step {k}: {found:?}");
+            let c = &found[0].contact;
+            assert!((c.overlap - depth).abs() <= 1e-15, "overlap {} at step {k}", c.overlap);
+            assert!((c.normal - Vector3::z()).norm() <= 1e-13);
+            keys.insert(found[0].key);
+        }
+        assert!(keys.contains(&FeatureKey::Face(0)) && keys.contains(&FeatureKey::Face(1)));
+        assert!(keys.contains(&FeatureKey::Edge(0, 2)), "the midpoint is on the edge: {keys:?}");
+        assert_eq!(total.created, 1);
+        assert_eq!(total.broken, 0);
+        assert!(total.migrated >= 2);
+    }
+
+    #[test]
+    fn sliding_over_a_many_triangle_strip_crosses_edges_and_vertices_with_one_contact() {
+        let h = 0.01;
+        let (nodes, tris) = flat_mesh(12, 4, h, 0.2, 7);
+        let r = 0.004;
+        let depth = 0.0005;
+        // Along the strip, passing exactly over interior node (6, 2) and near others.
+        let target = nodes[2 * 13 + 6];
+        let start = Vector3::new(0.5 * h, 1.3 * h, 0.0);
+        let path = |s: f64| {
+            let p = if s < 0.5 {
+                start + (target - start) * (2.0 * s)
+            } else {
+                target + (Vector3::new(11.5 * h, 2.9 * h, 0.0) - target) * (2.0 * s - 1.0)
+            };
+            Vector3::new(p.x, p.y, r - depth)
+        };
+        let (steps, total) = slide(&nodes, &tris, r, &path, 6000);
+        let mut faces = std::collections::BTreeSet::new();
+        let mut saw_vertex = false;
+        for (k, found) in steps.iter().enumerate() {
+            assert_eq!(found.len(), 1, "step {k}: {found:?}");
+            let c = &found[0].contact;
+            assert!((c.overlap - depth).abs() <= 1e-15, "overlap {} at step {k}", c.overlap);
+            assert!((c.normal - Vector3::z()).norm() <= 1e-12);
+            match found[0].key {
+                FeatureKey::Face(t) => {
+                    faces.insert(t);
+                }
+                FeatureKey::Vertex(n) => {
+                    assert_eq!(n, 2 * 13 + 6);
+                    saw_vertex = true;
+                }
+                FeatureKey::Edge(..) => {}
+            }
+        }
+        assert!(faces.len() >= 10, "the path should cross many triangles: {}", faces.len());
+        assert!(saw_vertex, "the path passes exactly over a node");
+        assert_eq!((total.created, total.broken), (1, 0));
+        assert!(total.migrated >= faces.len());
+    }
+
+    /// Two triangles sharing edge (0,1) along the x axis, folded about it so the
+    /// faces make angle `fold` (rad) with the horizontal, up (`valley`, concave
+    /// from above) or down (ridge, convex from above).
+    fn folded_pair(fold: f64, valley: bool) -> (Vec<Vector3<f64>>, Vec<[u32; 3]>) {
+        let z = if valley { fold.sin() } else { -fold.sin() };
+        let nodes = vec![
+            Vector3::new(0.0, 0.0, 0.0),
+            Vector3::new(1.0, 0.0, 0.0),
+            Vector3::new(0.5, fold.cos(), z),
+            Vector3::new(0.5, -fold.cos(), z),
+        ];
+        (nodes, vec![[0, 1, 2], [1, 0, 3]])
+    }
+
+    #[test]
+    fn ridge_gives_one_contact_with_continuous_overlap_and_normal() {
+        let (nodes, tris) = folded_pair(0.3, false);
+        let r = 0.1;
+        let steps = 4000;
+        let path = |s: f64| Vector3::new(0.5, -0.1 + 0.2 * s, 0.06);
+        let (found, total) = slide(&nodes, &tris, r, &path, steps);
+        let ds = 0.2 / steps as f64;
+        let mut keys = std::collections::BTreeSet::new();
+        for k in 0..found.len() {
+            keys.insert(found[k][0].key);
+            assert_eq!(found[k].len(), 1, "step {k}");
+            if k > 0 {
+                let (a, b) = (&found[k - 1][0].contact, &found[k][0].contact);
+                // Distance to a convex set is 1-Lipschitz; the normal turns smoothly
+                // around the edge (at most the step over the distance, plus a margin).
+                assert!((a.overlap - b.overlap).abs() <= ds * (1.0 + 1e-9));
+                assert!((a.normal - b.normal).norm() <= 2.0 * ds / b.distance);
+            }
+        }
+        assert_eq!(keys.len(), 3, "face, edge, face: {keys:?}");
+        assert_eq!((total.created, total.broken), (1, 0));
+    }
+
+    #[test]
+    fn shallow_valley_gives_one_contact_continuous_overlap_and_bounded_normal_jump() {
+        let fold = 0.05; // dihedral 180° - 2 × 2.9°: a coarse membrane facet crease
+        let (nodes, tris) = folded_pair(fold, true);
+        let r = 0.1;
+        let steps = 4000;
+        let path = |s: f64| Vector3::new(0.5, -0.2 + 0.4 * s, r - 0.02);
+        let (found, total) = slide(&nodes, &tris, r, &path, steps);
+        let ds = 0.4 / steps as f64;
+        let mut max_turn = 0.0f64;
+        for k in 0..found.len() {
+            assert_eq!(found[k].len(), 1, "one contact in the double-overlap band too, step {k}");
+            if k > 0 {
+                let (a, b) = (&found[k - 1][0].contact, &found[k][0].contact);
+                assert!((a.overlap - b.overlap).abs() <= ds * (1.0 + 1e-9), "overlap jump at {k}");
+                max_turn = max_turn.max(a.normal.angle(&b.normal));
+            }
+        }
+        assert!(max_turn > 0.0 && max_turn <= 2.0 * fold + 1e-12, "turn {max_turn}");
+        assert_eq!((total.created, total.broken), (1, 0));
+    }
+
+    #[test]
+    fn a_sharp_groove_gives_two_contacts() {
+        // 90° V groove: the faces are separate supports.
+        let (nodes, tris) = folded_pair(std::f64::consts::FRAC_PI_4, true);
+        let c = Vector3::new(0.5, 0.0, 0.1);
+        let found =
+            sphere_mesh_contacts(&c, 0.1, &nodes, &tris, &[1, 0, 1], &PatchConfig::default()).unwrap();
+        assert_eq!(found.len(), 2);
+        assert_eq!(found[0].key, FeatureKey::Face(0));
+        assert_eq!(found[1].key, FeatureKey::Face(1));
+        let expected = 0.1 - 0.1 * std::f64::consts::FRAC_1_SQRT_2;
+        for m in &found {
+            assert!((m.contact.overlap - expected).abs() < 1e-15);
+        }
+        // With a wide patch angle they merge into one.
+        let wide = PatchConfig { max_normal_angle: 2.0 };
+        assert_eq!(sphere_mesh_contacts(&c, 0.1, &nodes, &tris, &[0, 1], &wide).unwrap().len(), 1);
+    }
+
+    #[test]
+    fn apex_of_a_convex_fan_is_one_vertex_contact_owned_by_the_lowest_triangle() {
+        // Six triangles around node 0 at the apex of a low pyramid.
+        let mut nodes = vec![Vector3::new(0.0, 0.0, 0.1)];
+        for k in 0..6 {
+            let a = k as f64 * std::f64::consts::TAU / 6.0;
+            nodes.push(Vector3::new(a.cos(), a.sin(), 0.0));
+        }
+        let tris: Vec<[u32; 3]> = (0..6).map(|k| [0, 1 + k, 1 + (k + 1) % 6]).collect();
+        let c = Vector3::new(0.0, 0.0, 0.15);
+        let found =
+            sphere_mesh_contacts(&c, 0.06, &nodes, &tris, &[5, 3, 1, 0, 2, 4], &PatchConfig::default())
+                .unwrap();
+        assert_eq!(found.len(), 1);
+        assert_eq!(found[0].key, FeatureKey::Vertex(0));
+        assert_eq!(found[0].triangle, 0);
+        assert_eq!(found[0].contact.barycentric, [1.0, 0.0, 0.0]);
+        assert!((found[0].contact.overlap - 0.01).abs() < 1e-15);
+    }
+
+    #[test]
+    fn result_does_not_depend_on_candidate_order() {
+        let (nodes, tris) = flat_mesh(6, 6, 0.01, 0.25, 3);
+        let mut rng = ChaCha8Rng::seed_from_u64(11);
+        for _ in 0..200 {
+            let c = Vector3::new(rng.gen_range(0.0..0.06), rng.gen_range(0.0..0.06), rng.gen_range(-0.004..0.004));
+            let mut cand = all(&tris);
+            let a = sphere_mesh_contacts(&c, 0.005, &nodes, &tris, &cand, &PatchConfig::default()).unwrap();
+            for i in (1..cand.len()).rev() {
+                cand.swap(i, rng.gen_range(0..=i));
+            }
+            let b = sphere_mesh_contacts(&c, 0.005, &nodes, &tris, &cand, &PatchConfig::default()).unwrap();
+            assert_eq!(a, b);
+            // A flat sheet is one patch per side.
+            assert!(a.len() <= 1);
+        }
+    }
+
+    #[test]
+    fn all_spheres_pass_is_bitwise_identical_on_1_and_4_threads() {
+        let (mut nodes, tris) = flat_mesh(20, 20, 0.01, 0.25, 5);
+        let mut rng = ChaCha8Rng::seed_from_u64(9);
+        for v in &mut nodes {
+            v.z = rng.gen_range(-0.002..0.002); // a wrinkled sheet
+        }
+        let centres: Vec<Vector3<f64>> = (0..400)
+            .map(|_| Vector3::new(rng.gen_range(0.0..0.2), rng.gen_range(0.0..0.2), rng.gen_range(-0.006..0.006)))
+            .collect();
+        let radii: Vec<f64> = (0..400).map(|_| rng.gen_range(0.002..0.008)).collect();
+        let run = |threads: usize| {
+            rayon::ThreadPoolBuilder::new()
+                .num_threads(threads)
+                .build()
+                .unwrap()
+                .install(|| {
+                    let mut bp = GridBroadPhase::new(BroadPhaseConfig::default()).unwrap();
+                    bp.update(&centres, &radii, &nodes, &tris).unwrap();
+                    mesh_contacts_all(&centres, &radii, &nodes, &tris, &bp, &PatchConfig::default())
+                        .unwrap()
+                })
+        };
+        let one = run(1);
+        let four = run(4);
+        assert!(one.len() > 100, "scene should have many contacts: {}", one.len());
+        assert_eq!(one.len(), four.len());
+        for (a, b) in one.iter().zip(&four) {
+            assert_eq!(a.0, b.0);
+            assert_eq!(a.1.key, b.1.key);
+            assert_eq!(a.1.contact.point.map(f64::to_bits), b.1.contact.point.map(f64::to_bits));
+            assert_eq!(a.1.contact.overlap.to_bits(), b.1.contact.overlap.to_bits());
+        }
+    }
+
+    #[test]
+    fn bad_inputs_return_named_errors() {
+        let (nodes, tris) = flat_mesh(1, 1, 1.0, 0.0, 0);
+        let c = Vector3::new(0.5, 0.5, 0.0);
+        let cfg = PatchConfig::default();
+        assert!(matches!(
+            sphere_mesh_contacts(&c, 0.1, &nodes, &tris, &[7], &cfg),
+            Err(CouplingError::TriangleIndexOutOfRange { triangle: 7, .. })
+        ));
+        let bad_tris = vec![[0, 1, 9]];
+        assert!(matches!(
+            sphere_mesh_contacts(&c, 0.1, &nodes, &bad_tris, &[0], &cfg),
+            Err(CouplingError::NodeIndexOutOfRange { node: 9, .. })
+        ));
+        assert!(matches!(
+            sphere_mesh_contacts(&c, 0.1, &nodes, &tris, &[0], &PatchConfig { max_normal_angle: 4.0 }),
+            Err(CouplingError::InvalidConfig { .. })
+        ));
+        let mut tracker: PatchTracker<()> = PatchTracker::new();
+        let m = sphere_mesh_contacts(&c, 0.1, &nodes, &tris, &[0, 1], &cfg).unwrap()[0];
+        assert!(matches!(
+            tracker.update(&tris, &[(1, m), (0, m)]),
+            Err(CouplingError::InvalidConfig { .. })
+        ));
     }
 }

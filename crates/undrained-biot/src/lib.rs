@@ -56,6 +56,9 @@ pub mod stability;
 #[cfg(any(test, feature = "proptest"))]
 pub mod strategies;
 
+#[cfg(test)]
+mod property_tests;
+
 pub use error::{BiotError, Result};
 pub use fluid::{
     ConstantModulus, ConstantModulusConfig, FluidModel, FluidModulus, QuasiSaturated,

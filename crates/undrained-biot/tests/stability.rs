@@ -137,7 +137,7 @@ fn piston(
 
 #[test]
 fn coupled_piston_is_stable_just_below_and_unstable_just_above_the_predicted_step() {
-    let (mass, area, volume, spring, n, kf) = (0.5, 0.02, 1e-3, 2e6, 0.4, 1e10);
+    let (mass, area, volume, spring, n, kf) = (0.5f64, 0.02, 1e-3, 2e6, 0.4, 1e10);
     let dt_mech = 2.0 * (mass / spring).sqrt();
     let pore = PorePressure::new(
         PorePressureConfig::default(),

@@ -153,18 +153,17 @@ fn rotate_tangential(v: Vec3, n_old: &Vec3, n: &Vec3, spin: f64) -> Vec3 {
 
 /// Elastic-perfectly-plastic update of a tangential spring vector: `trial = stored - k *
 /// increment`, capped at `cap`. Returns the new value and the dissipated energy
-/// `(|trial|^2 - cap^2) / (2 k)` (the elastic energy removed by the cap).
+/// `cap (|trial| - cap) / k`: the cap times the plastic part of the increment, which is
+/// the work done on the slider (the spring sits at the cap while it slips). This is
+/// first-order exact; the elastic energy dropped when the cap itself shrinks (falling
+/// normal force) is booked only to second order in the change of the cap per step.
 #[inline(always)]
 fn spring_with_cap(trial: Vec3, k: f64, cap: f64) -> (Vec3, f64, bool) {
     let t2 = trial.norm_squared();
     if t2 > cap * cap {
         let t = t2.sqrt();
         let capped = if t > 0.0 { trial * (cap / t) } else { trial };
-        let diss = if k > 0.0 {
-            (t2 - cap * cap) / (2.0 * k)
-        } else {
-            0.0
-        };
+        let diss = if k > 0.0 { cap * (t - cap) / k } else { 0.0 };
         (capped, diss, true)
     } else {
         (trial, 0.0, false)

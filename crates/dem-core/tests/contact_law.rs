@@ -1,0 +1,442 @@
+//! Analytic checks of the contact laws: collision duration, Coulomb sticking/sliding,
+//! rolling resistance, objectivity under large rigid rotations.
+
+mod common;
+
+use common::{LoadBody, PlaneBody};
+use dem_core::law::rolling_radius;
+use dem_core::{
+    ContactGeometry, ContactHistory, ContactLaw, Domain, ExternalBody, LinearSpring, Mat3,
+    Particles, RollingResistanceLinear, Vec3, World, WorldConfig,
+};
+use std::f64::consts::PI;
+
+const R: f64 = 0.005;
+const RHO: f64 = 2650.0;
+
+fn no_damping() -> WorldConfig {
+    WorldConfig {
+        local_damping: 0.0,
+        ..Default::default()
+    }
+}
+
+/// Head-on collision: returns (measured contact duration, relative energy change, T theory).
+fn collide<L: ContactLaw + Clone>(law: L, kn: f64) -> (f64, f64, f64) {
+    let v0 = 0.2;
+    let p = Particles::new(
+        vec![Vec3::zeros(), Vec3::new(0.0, 0.0, 2.0 * R + 1e-6)],
+        vec![R, R],
+        RHO,
+    )
+    .unwrap();
+    let m = p.mass[0];
+    let m_star = 0.5 * m;
+    let t_theory = PI * (m_star / kn).sqrt();
+    let dt = t_theory / 10_000.0;
+    let mut p = p;
+    p.set_velocity(0, Vec3::new(0.0, 0.0, v0)).unwrap();
+    let mut w = World::new(p, Domain::Open, law, no_damping()).unwrap();
+    w.set_time_step(dt).unwrap();
+    let e0 = w.energy().balance();
+    let mut in_contact = 0u64;
+    let mut started = false;
+    for _ in 0..100_000 {
+        w.step().unwrap();
+        let touching = w.particles().force[0].norm() > 0.0;
+        if touching {
+            in_contact += 1;
+            started = true;
+        } else if started {
+            break;
+        }
+    }
+    assert!(started, "spheres never touched");
+    let e1 = w.energy();
+    // After separation all energy is kinetic again.
+    assert_eq!(e1.elastic, 0.0);
+    let v = w.particles().velocity.clone();
+    assert!(
+        (v[1].z - v0).abs() < 1e-5 * v0 && v[0].z.abs() < 1e-5 * v0,
+        "{v:?}"
+    );
+    (in_contact as f64 * dt, (e1.balance() - e0) / e0, t_theory)
+}
+
+#[test]
+fn collision_duration_is_pi_sqrt_mstar_over_kn_and_energy_is_conserved_rolling_law() {
+    let law = RollingResistanceLinear::default();
+    let kn = law.normal_stiffness(R, R);
+    assert!(
+        (kn - 450e6 * PI * 2.0 * R).abs() < 1e-6 * kn,
+        "Eq. A2: K_n = E pi (R1+R2)"
+    );
+    let (t, de, t_th) = collide(law, kn);
+    assert!((t - t_th).abs() / t_th < 2e-4, "duration {t} vs {t_th}");
+    assert!(de.abs() < 1e-6, "relative energy change {de}");
+}
+
+#[test]
+fn collision_duration_and_energy_linear_spring_without_damping() {
+    let law = LinearSpring {
+        k_n: 1e6,
+        k_t: 2.857e5,
+        mu: 0.5,
+        mu_r: 0.1,
+        gamma_n: 0.0,
+        gamma_t: 0.0,
+    };
+    let (t, de, t_th) = collide(law, 1e6);
+    assert!((t - t_th).abs() / t_th < 2e-4, "duration {t} vs {t_th}");
+    assert!(de.abs() < 1e-6, "relative energy change {de}");
+}
+
+#[test]
+fn viscous_normal_damping_dissipates_what_the_spheres_lose() {
+    let law = LinearSpring {
+        gamma_n: 2e4,
+        gamma_t: 1e4,
+        ..LinearSpring::liggghts_benchmark()
+    };
+    let mut p = Particles::new(
+        vec![Vec3::zeros(), Vec3::new(0.0, 0.0, 2.0 * R + 1e-6)],
+        vec![R, R],
+        RHO,
+    )
+    .unwrap();
+    p.set_velocity(0, Vec3::new(0.0, 0.0, 0.2)).unwrap();
+    let mut w = World::new(p, Domain::Open, law, no_damping()).unwrap();
+    w.set_time_step(1e-7).unwrap();
+    let e0 = w.energy().balance();
+    w.run(20_000).unwrap();
+    let e = w.energy();
+    assert!(
+        e.ledger.viscous > 0.05 * e0,
+        "damping must dissipate: {:?}",
+        e.ledger
+    );
+    // The viscous work is booked with the start-of-step velocity while the leapfrog
+    // work uses the mid-step average: the mismatch is O(gamma_n dt) = 2e-3 of the
+    // dissipated part.
+    assert!(
+        ((e.balance() - e0) / e0).abs() < 1e-3,
+        "balance {} vs {e0}",
+        e.balance()
+    );
+}
+
+/// Sphere pressed on a plane by a 1 N load, then loaded tangentially with a slow ramp.
+#[test]
+fn sphere_on_wall_sticks_below_mu_fn_and_slides_at_it_dissipating_mu_fn_slip() {
+    let law = RollingResistanceLinear::default();
+    let n_load = 1.0;
+    let kn = law.normal_stiffness(R, 0.0);
+    assert!(
+        (kn - 450e6 * PI * R).abs() < 1e-6 * kn,
+        "wall: r = R1, K_n = E pi R1"
+    );
+    let ks = kn / law.kn_ks;
+    let d0 = n_load / kn;
+    let mut p = Particles::new(vec![Vec3::new(0.0, 0.0, R - d0)], vec![R], RHO).unwrap();
+    // Rotation suppressed: the test is about sliding, not rolling.
+    p.inertia[0] = 1e9;
+    let m = p.mass[0];
+    let mut w = World::new(p, Domain::Open, law, no_damping()).unwrap();
+    let dt = w.time_step();
+    let omega_s = (ks / m).sqrt();
+    let ramp_time = 100.0 * 2.0 * PI / omega_s;
+    let cap = law.mu * n_load;
+    let rate = cap / ramp_time;
+    let mut plane = PlaneBody::new(Vec3::zeros(), Vec3::z(), 1);
+    let mut load = LoadBody {
+        particles: vec![0],
+        load: move |t: f64| Vec3::new(rate * t, 0.0, -n_load),
+        time: 0.0,
+        current: Vec3::zeros(),
+    };
+    let x0 = w.particles().position[0].x;
+    let mut max_stick_err: f64 = 0.0;
+    let mut max_slide_err: f64 = 0.0;
+    let mut slipping = false;
+    let steps = (1.5 * ramp_time / dt) as usize;
+    // Forces of a step are evaluated at the positions before it moves the sphere.
+    let mut x_force = x0;
+    for _ in 0..steps {
+        x_force = w.particles().position[0].x;
+        {
+            let bodies: &mut [&mut dyn ExternalBody<RollingResistanceLinear>] =
+                &mut [&mut plane, &mut load];
+            w.step_with(bodies).unwrap();
+        }
+        let c = plane.last[0].expect("sphere stays on the wall");
+        let fs = c.force - c.force.dot(&c.normal) * c.normal;
+        let fnn = c.output.normal_force;
+        let t = load.current.x;
+        if t < 0.9 * law.mu * fnn {
+            assert_eq!(plane.friction, 0.0, "no slip below mu f_n (T = {t})");
+            max_stick_err = max_stick_err.max((fs.norm() - t).abs() / cap);
+        }
+        if t > 1.05 * law.mu * fnn {
+            slipping = true;
+            max_slide_err = max_slide_err.max((fs.norm() - law.mu * fnn).abs() / cap);
+        }
+    }
+    assert!(slipping);
+    assert!(
+        max_stick_err < 1e-2,
+        "sticking: |f_s| tracks the load, err {max_stick_err}"
+    );
+    assert!(
+        max_slide_err < 1e-9,
+        "sliding: |f_s| = mu f_n, err {max_slide_err}"
+    );
+    let c = plane.last[0].unwrap();
+    let fs = c.force - c.force.dot(&c.normal) * c.normal;
+    let travel = x_force - x0;
+    let slip = travel - fs.norm() / ks;
+    let expected = law.mu * c.output.normal_force * slip;
+    assert!(
+        slip > 10.0 * cap / ks,
+        "sphere must slide well beyond the elastic range"
+    );
+    let rel = (plane.friction - expected).abs() / expected;
+    assert!(
+        rel < 1e-3,
+        "dissipated {} vs mu f_n slip {expected}: {rel}",
+        plane.friction
+    );
+}
+
+fn rolling_world(
+    law: RollingResistanceLinear,
+    v0: f64,
+    w0: Vec3,
+) -> World<RollingResistanceLinear> {
+    let kn = law.normal_stiffness(R, 0.0);
+    let d0 = 1.0 / kn;
+    let mut p = Particles::new(vec![Vec3::new(0.0, 0.0, R - d0)], vec![R], RHO).unwrap();
+    p.set_velocity(0, Vec3::new(v0, 0.0, 0.0)).unwrap();
+    p.set_angular_velocity(0, w0).unwrap();
+    World::new(p, Domain::Open, law, no_damping()).unwrap()
+}
+
+#[test]
+fn rolling_sphere_stops_with_moment_capped_at_mu_r_fn_rm() {
+    let law = RollingResistanceLinear {
+        mu_r: 0.1,
+        ..Default::default()
+    };
+    let v0 = 0.5;
+    let arm = R - 0.5 / law.normal_stiffness(R, 0.0);
+    let mut w = rolling_world(law, v0, Vec3::new(0.0, v0 / arm, 0.0));
+    let m = w.particles().mass[0];
+    let ke0 = w.energy().kinetic_translational + w.energy().kinetic_rotational;
+    let mut plane = PlaneBody::new(Vec3::zeros(), Vec3::z(), 1);
+    let mut load = LoadBody {
+        particles: vec![0],
+        load: |_t: f64| Vec3::new(0.0, 0.0, -1.0),
+        time: 0.0,
+        current: Vec3::zeros(),
+    };
+    let rm = rolling_radius(R, 0.0);
+    assert_eq!(rm, R, "R_m = R1 against a wall");
+    let mut max_ratio: f64 = 0.0;
+    // Theory: 0.7 m v0^2 = mu_r N R_m theta, theta = s / R.
+    let s_theory = 0.7 * m * v0 * v0 / (law.mu_r * 1.0);
+    let t_stop = 1.4 * m * v0 / law.mu_r;
+    let steps = (2.0 * t_stop / w.time_step()) as usize;
+    for _ in 0..steps {
+        let bodies: &mut [&mut dyn ExternalBody<RollingResistanceLinear>] =
+            &mut [&mut plane, &mut load];
+        w.step_with(bodies).unwrap();
+        let c = plane.last[0].expect("stays in contact");
+        let mr = plane.history[0].rolling_moment.norm();
+        max_ratio = max_ratio.max(mr / (law.mu_r * c.output.normal_force * rm));
+    }
+    assert!(
+        max_ratio <= 1.0 + 1e-12,
+        "|M_r| / (mu_r f_n R_m) = {max_ratio}"
+    );
+    assert!(
+        max_ratio > 0.999,
+        "the cap must be reached while rolling: {max_ratio}"
+    );
+    let p = w.particles();
+    assert!(
+        p.velocity[0].norm() < 1e-3 * v0,
+        "stopped: v = {}",
+        p.velocity[0]
+    );
+    let s = p.position[0].x;
+    assert!(
+        (s - s_theory).abs() / s_theory < 1e-2,
+        "distance {s} vs {s_theory}"
+    );
+    let rel = (plane.rolling - ke0).abs() / ke0;
+    assert!(
+        rel < 1e-2,
+        "rolling dissipation {} vs initial KE {ke0}",
+        plane.rolling
+    );
+}
+
+#[test]
+fn twisting_rotation_produces_no_rolling_moment() {
+    let law = RollingResistanceLinear::default();
+    let mut w = rolling_world(law, 0.0, Vec3::new(0.0, 0.0, 50.0));
+    let mut plane = PlaneBody::new(Vec3::zeros(), Vec3::z(), 1);
+    let mut load = LoadBody {
+        particles: vec![0],
+        load: |_t: f64| Vec3::new(0.0, 0.0, -1.0),
+        time: 0.0,
+        current: Vec3::zeros(),
+    };
+    for _ in 0..2000 {
+        let bodies: &mut [&mut dyn ExternalBody<RollingResistanceLinear>] =
+            &mut [&mut plane, &mut load];
+        w.step_with(bodies).unwrap();
+        assert!(plane.last[0].is_some());
+        assert_eq!(plane.history[0].rolling_moment.norm(), 0.0);
+    }
+    assert!((w.particles().angular_velocity[0].z - 50.0).abs() < 1e-12);
+    assert_eq!(plane.rolling, 0.0);
+}
+
+#[test]
+fn zero_rolling_friction_gives_no_moment_and_no_rolling_history() {
+    for law in [RollingResistanceLinear {
+        mu_r: 0.0,
+        ..Default::default()
+    }] {
+        let g = ContactGeometry {
+            normal: Vec3::x(),
+            overlap: 1e-5,
+            rel_velocity: Vec3::new(0.0, 1e-3, 0.0),
+            rel_rotation: Vec3::new(0.0, 1e-2, 1e-2),
+            mean_spin_normal: 0.0,
+            r1: R,
+            r2: R,
+            m_eff: 1e-3,
+            dt: 1e-6,
+        };
+        let mut h = ContactHistory::default();
+        for _ in 0..10 {
+            let o = law.contact(&g, &mut h);
+            assert_eq!(o.moment, Vec3::zeros());
+            assert_eq!(o.rolling_dissipation, 0.0);
+        }
+        assert_eq!(h.rolling_moment, Vec3::zeros());
+        assert_eq!(law.stiffness(R, R).rolling, 0.0);
+    }
+    let ls = LinearSpring {
+        mu_r: 0.0,
+        ..LinearSpring::liggghts_benchmark()
+    };
+    assert_eq!(ls.stiffness(R, R).rolling, 0.0);
+}
+
+fn rotation(axis: Vec3, angle: f64) -> Mat3 {
+    *nalgebra::Rotation3::from_axis_angle(&nalgebra::Unit::new_normalize(axis), angle).matrix()
+}
+
+/// Two touching spheres turned rigidly through 90 degrees in 2000 steps, about an axis
+/// perpendicular to the normal and about a skew axis (twist included).
+#[test]
+fn rigid_rotation_keeps_shear_and_rolling_magnitude_and_turns_them_with_the_pair() {
+    let law = RollingResistanceLinear {
+        mu: 10.0,
+        mu_r: 10.0,
+        ..Default::default()
+    };
+    let overlap = 1e-5;
+    let dist = 2.0 * R - overlap;
+    let (l1, l2) = (R - 0.5 * overlap, R - 0.5 * overlap);
+    for axis in [Vec3::z(), Vec3::new(1.0, 1.0, 1.0).normalize()] {
+        let n0 = Vec3::x();
+        let fs0 = Vec3::new(0.0, 0.3, 0.1);
+        let m0 = Vec3::new(0.0, -1e-4, 2e-4);
+        let mut h = ContactHistory {
+            shear_force: fs0,
+            rolling_moment: m0,
+            normal: n0,
+        };
+        let steps = 2000;
+        let total = 0.5 * PI;
+        let dt = 1e-6;
+        let omega = axis * (total / (steps as f64 * dt));
+        let mut o = Default::default();
+        for k in 1..=steps {
+            let rot = rotation(axis, total * k as f64 / steps as f64);
+            let n = rot * n0;
+            // Rigid body velocities about the pair centre c = 0.
+            let (x1, x2) = (-0.5 * dist * n, 0.5 * dist * n);
+            let (v1, v2) = (omega.cross(&x1), omega.cross(&x2));
+            let rel = v1 - v2 + (l1 * omega + l2 * omega).cross(&n);
+            let g = ContactGeometry {
+                normal: n,
+                overlap,
+                rel_velocity: rel,
+                rel_rotation: Vec3::zeros(),
+                mean_spin_normal: omega.dot(&n) * dt,
+                r1: R,
+                r2: R,
+                m_eff: 1e-3,
+                dt,
+            };
+            o = law.contact(&g, &mut h);
+        }
+        let _: dem_core::ContactOutput = o;
+        let rot = rotation(axis, total);
+        let rel_mag = (h.shear_force.norm() - fs0.norm()).abs() / fs0.norm();
+        assert!(rel_mag < 1e-9, "shear magnitude drift {rel_mag}");
+        let rel_mr = (h.rolling_moment.norm() - m0.norm()).abs() / m0.norm();
+        assert!(rel_mr < 1e-9, "rolling magnitude drift {rel_mr}");
+        let dir = (h.shear_force - rot * fs0).norm() / fs0.norm();
+        assert!(dir < 2e-3, "shear force must turn with the pair: {dir}");
+        let dirm = (h.rolling_moment - rot * m0).norm() / m0.norm();
+        assert!(
+            dirm < 2e-3,
+            "rolling moment must turn with the pair: {dirm}"
+        );
+        assert!(
+            h.shear_force.dot(&(rot * n0)).abs() < 1e-12,
+            "stays tangential"
+        );
+    }
+}
+
+#[test]
+fn rigid_rotation_of_a_fresh_contact_creates_no_shear_force() {
+    let law = RollingResistanceLinear::default();
+    let overlap = 1e-5;
+    let dist = 2.0 * R - overlap;
+    let l = R - 0.5 * overlap;
+    let axis = Vec3::new(0.3, 1.0, -0.2).normalize();
+    let mut h = ContactHistory::default();
+    let dt = 1e-6;
+    let omega = axis * 1000.0;
+    let mut fn_mag = 0.0;
+    for k in 0..3000 {
+        let rot = rotation(axis, 1000.0 * dt * k as f64);
+        let n = rot * Vec3::x();
+        let (x1, x2) = (-0.5 * dist * n, 0.5 * dist * n);
+        let rel = omega.cross(&x1) - omega.cross(&x2) + (2.0 * l * omega).cross(&n);
+        let g = ContactGeometry {
+            normal: n,
+            overlap,
+            rel_velocity: rel,
+            rel_rotation: Vec3::zeros(),
+            mean_spin_normal: omega.dot(&n) * dt,
+            r1: R,
+            r2: R,
+            m_eff: 1e-3,
+            dt,
+        };
+        fn_mag = law.contact(&g, &mut h).normal_force;
+    }
+    assert!(
+        h.shear_force.norm() < 1e-12 * fn_mag,
+        "spurious shear {}",
+        h.shear_force
+    );
+}

@@ -230,3 +230,26 @@ fn gas_compression_diverges_at_zero_pressure_but_never_nan() {
     assert!(zw.is_finite() && zw < 0.0);
     assert!(rel(zw, -1e5 / WATER_BULK_MODULUS) < 1e-10);
 }
+
+#[test]
+fn saturated_water_with_dissolved_air_releases_bubbles_only_on_unloading() {
+    use undrained_biot::{PorePressure, PorePressureConfig};
+    // S_r0 = 1 with air dissolved at p_r (h > 0): compression sees pure water, a pressure
+    // drop below p_r brings air out of solution.
+    let l = law(1.0, HENRY_AIR_WATER_20C);
+    let pr = STANDARD_ATMOSPHERE;
+    assert_eq!(l.dissolution_pressure(), pr);
+    assert_eq!(l.bulk_modulus(2.0 * pr).unwrap(), WATER_BULK_MODULUS);
+    let s_half = l.saturation(0.5 * pr).unwrap();
+    // Free air at p_r/2: A/p - h = h (p_r/p - 1) = h, water V_w = exp(+p_r/(2 K_w)).
+    let water_volume = (0.5 * pr / WATER_BULK_MODULUS).exp();
+    assert!(rel(1.0 / s_half - 1.0, HENRY_AIR_WATER_20C / water_volume) < 1e-12);
+    // A dilation that would cavitate pure water (K_w/n * 1e-4 = 550 kPa > 1 atm) is taken
+    // up by the released bubbles.
+    let mut pore = PorePressure::new(PorePressureConfig::default(), l).unwrap();
+    let du = pore.update(-1e-4, 0.4).unwrap();
+    assert!(du < 0.0 && pore.absolute_pressure() > 0.0);
+    assert!(pore.absolute_pressure() < pr);
+    let mut water = PorePressure::new(PorePressureConfig::default(), law(1.0, 0.0)).unwrap();
+    assert!(water.update(-1e-4, 0.4).is_err(), "pure water cavitates");
+}

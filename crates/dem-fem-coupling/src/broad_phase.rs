@@ -147,7 +147,10 @@ impl GridBroadPhase {
         if centres.len() != self.ref_centres.len() || nodes.len() != self.ref_nodes.len() {
             return None;
         }
-        Some((max_distance(centres, &self.ref_centres), max_distance(nodes, &self.ref_nodes)))
+        Some((
+            max_distance(centres, &self.ref_centres),
+            max_distance(nodes, &self.ref_nodes),
+        ))
     }
 
     /// Rebuilds the lists if any sphere or node moved more than `skin / 2` since
@@ -207,7 +210,13 @@ impl GridBroadPhase {
 
         let tri_x: Vec<[Vector3<f64>; 3]> = triangles
             .iter()
-            .map(|t| [nodes[t[0] as usize], nodes[t[1] as usize], nodes[t[2] as usize]])
+            .map(|t| {
+                [
+                    nodes[t[0] as usize],
+                    nodes[t[1] as usize],
+                    nodes[t[2] as usize],
+                ]
+            })
             .collect();
         let boxes: Vec<(Vector3<f64>, Vector3<f64>)> = tri_x
             .iter()
@@ -231,13 +240,13 @@ impl GridBroadPhase {
                     let mut found = grid.query(c, reach);
                     found.retain(|&t| {
                         let (lo, hi) = &boxes[t as usize];
-                        let overlap = (0..3).all(|k| c[k] + reach >= lo[k] && c[k] - reach <= hi[k]);
+                        let overlap =
+                            (0..3).all(|k| c[k] + reach >= lo[k] && c[k] - reach <= hi[k]);
                         overlap
                             && match &frames[t as usize] {
                                 Some(f) => {
                                     let x = &tri_x[t as usize];
-                                    closest_point_canonical(c, x, f, triangles[t as usize])
-                                        .distance
+                                    closest_point_canonical(c, x, f, triangles[t as usize]).distance
                                         <= reach
                                 }
                                 None => true,
@@ -295,9 +304,8 @@ impl Grid {
         }
         let r_max = radii.iter().fold(0.0f64, |m, &r| m.max(r));
         let span = hi - lo;
-        let mut h = cell_size.unwrap_or_else(|| {
-            (2.0 * (r_max + skin)).max(extent_sum / boxes.len() as f64)
-        });
+        let mut h = cell_size
+            .unwrap_or_else(|| (2.0 * (r_max + skin)).max(extent_sum / boxes.len() as f64));
         let max_cells = 4 * boxes.len() + 64;
         let count = |h: f64| -> [usize; 3] {
             [0, 1, 2].map(|k| ((span[k] / h).floor() as usize).saturating_add(1))
@@ -382,5 +390,239 @@ impl Grid {
         out.sort_unstable();
         out.dedup();
         out
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::sphere_triangle::closest_point_on_triangle;
+    use crate::strategies::vector;
+    use proptest::prelude::*;
+
+    fn brute_force(
+        centres: &[Vector3<f64>],
+        radii: &[f64],
+        nodes: &[Vector3<f64>],
+        tris: &[[u32; 3]],
+        reach_extra: f64,
+    ) -> Vec<Vec<u32>> {
+        centres
+            .iter()
+            .zip(radii)
+            .map(|(c, r)| {
+                (0..tris.len() as u32)
+                    .filter(|&t| {
+                        let tri = tris[t as usize];
+                        let x = [
+                            nodes[tri[0] as usize],
+                            nodes[tri[1] as usize],
+                            nodes[tri[2] as usize],
+                        ];
+                        closest_point_on_triangle(c, &x).unwrap().distance <= r + reach_extra
+                    })
+                    .collect()
+            })
+            .collect()
+    }
+
+    /// A soup of small well-shaped triangles and spheres in a 0.1 m box.
+    /// Sphere centres, radii, mesh nodes, triangles.
+    type Scene = (
+        Vec<Vector3<f64>>,
+        Vec<f64>,
+        Vec<Vector3<f64>>,
+        Vec<[u32; 3]>,
+    );
+
+    fn scene() -> impl Strategy<Value = Scene> {
+        let tri = (vector(0.05), vector(0.01), vector(0.01), vector(0.01))
+            .prop_map(|(o, a, b, c)| [o + a, o + b, o + c])
+            .prop_filter("shape", |x| crate::strategies::shape_quality(x) > 0.05);
+        (
+            proptest::collection::vec(tri, 1..60),
+            proptest::collection::vec((vector(0.06), 0.001..0.01f64), 1..60),
+        )
+            .prop_map(|(tris, spheres)| {
+                let mut nodes = Vec::new();
+                let mut ids = Vec::new();
+                for x in tris {
+                    let b = nodes.len() as u32;
+                    nodes.extend_from_slice(&x);
+                    ids.push([b, b + 1, b + 2]);
+                }
+                let (c, r) = spheres.into_iter().unzip();
+                (c, r, nodes, ids)
+            })
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig::with_cases(300))]
+
+        #[test]
+        fn grid_lists_equal_brute_force_pairs_within_radius_plus_skin(
+            (c, r, nodes, tris) in scene(),
+            skin in 0.0005..0.01f64,
+            cell in proptest::option::of(0.002..0.05f64),
+        ) {
+            let mut bp = GridBroadPhase::new(BroadPhaseConfig { skin, cell_size: cell }).unwrap();
+            prop_assert!(bp.update(&c, &r, &nodes, &tris).unwrap());
+            let expected = brute_force(&c, &r, &nodes, &tris, skin);
+            for i in 0..c.len() {
+                prop_assert_eq!(bp.candidates(i), expected[i].as_slice(), "sphere {}", i);
+            }
+        }
+
+        #[test]
+        fn lists_stay_complete_while_displacements_are_below_half_the_skin(
+            (c, r, nodes, tris) in scene(),
+            moves in proptest::collection::vec(vector(1.0), 240),
+        ) {
+            let skin = 0.004;
+            let mut bp = GridBroadPhase::new(BroadPhaseConfig { skin, cell_size: None }).unwrap();
+            bp.update(&c, &r, &nodes, &tris).unwrap();
+            // Move every sphere and node by less than skin / 2 (random directions).
+            let shift = |v: &Vector3<f64>, k: usize| {
+                let d = moves[k % moves.len()];
+                v + d.normalize() * (0.499 * skin) * (0.5 + 0.5 * (k as f64).sin().abs())
+            };
+            let c2: Vec<_> = c.iter().enumerate().map(|(k, v)| shift(v, k)).collect();
+            let n2: Vec<_> = nodes.iter().enumerate().map(|(k, v)| shift(v, k + 7)).collect();
+            prop_assert!(!bp.update(&c2, &r, &n2, &tris).unwrap(), "no rebuild needed");
+            let touching = brute_force(&c2, &r, &n2, &tris, 0.0);
+            for i in 0..c2.len() {
+                for t in &touching[i] {
+                    prop_assert!(bp.candidates(i).contains(t), "sphere {} misses triangle {}", i, t);
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn rebuilds_when_a_node_or_a_sphere_moves_more_than_half_the_skin() {
+        let nodes = vec![Vector3::zeros(), Vector3::x(), Vector3::y()];
+        let tris = vec![[0, 1, 2]];
+        let c = vec![Vector3::new(0.2, 0.2, 0.5)];
+        let r = vec![0.3];
+        let mut bp = GridBroadPhase::new(BroadPhaseConfig {
+            skin: 0.1,
+            cell_size: None,
+        })
+        .unwrap();
+        assert!(bp.update(&c, &r, &nodes, &tris).unwrap());
+        assert!(bp.candidates(0).is_empty(), "0.5 > 0.3 + 0.1");
+        let mut n2 = nodes.clone();
+        n2[0].z = 0.049;
+        assert!(!bp.update(&c, &r, &n2, &tris).unwrap());
+        n2[0].z = 0.051;
+        assert!(bp.update(&c, &r, &n2, &tris).unwrap());
+        let c2 = vec![Vector3::new(0.2, 0.2, 0.39)];
+        assert!(bp.update(&c2, &r, &n2, &tris).unwrap());
+        assert_eq!(bp.candidates(0), &[0]);
+        assert_eq!(bp.builds(), 3);
+        // Topology or radius change forces a rebuild.
+        assert!(bp.update(&c2, &[0.31], &n2, &tris).unwrap());
+        assert!(bp.update(&c2, &[0.31], &n2, &[[0, 2, 1]]).unwrap());
+    }
+
+    #[test]
+    fn lists_are_identical_on_1_and_3_threads() {
+        let mut nodes = Vec::new();
+        let mut tris = Vec::new();
+        // A 40 x 40 wavy sheet and 1000 spheres around it.
+        for j in 0..=40 {
+            for i in 0..=40 {
+                let (x, y) = (i as f64 * 0.005, j as f64 * 0.005);
+                nodes.push(Vector3::new(
+                    x,
+                    y,
+                    0.003 * (50.0 * x).sin() * (30.0 * y).cos(),
+                ));
+            }
+        }
+        for j in 0..40u32 {
+            for i in 0..40u32 {
+                let a = j * 41 + i;
+                tris.push([a, a + 1, a + 42]);
+                tris.push([a, a + 42, a + 41]);
+            }
+        }
+        let c: Vec<_> = (0..1000)
+            .map(|k| {
+                let k = k as f64;
+                Vector3::new(
+                    (k * 0.618).fract() * 0.2,
+                    (k * 0.414).fract() * 0.2,
+                    ((k * 0.732).fract() - 0.5) * 0.02,
+                )
+            })
+            .collect();
+        let r: Vec<_> = (0..1000)
+            .map(|k| 0.002 + 0.006 * ((k as f64) * 0.377).fract())
+            .collect();
+        let lists = |threads| {
+            rayon::ThreadPoolBuilder::new()
+                .num_threads(threads)
+                .build()
+                .unwrap()
+                .install(|| {
+                    let mut bp = GridBroadPhase::new(BroadPhaseConfig::default()).unwrap();
+                    bp.update(&c, &r, &nodes, &tris).unwrap();
+                    (0..c.len())
+                        .map(|i| bp.candidates(i).to_vec())
+                        .collect::<Vec<_>>()
+                })
+        };
+        let one = lists(1);
+        assert!(one.iter().map(Vec::len).sum::<usize>() > 1000);
+        assert_eq!(one, lists(3));
+    }
+
+    #[test]
+    fn bad_inputs_return_named_errors() {
+        assert!(matches!(
+            GridBroadPhase::new(BroadPhaseConfig {
+                skin: 0.0,
+                cell_size: None
+            }),
+            Err(CouplingError::InvalidConfig {
+                name: "BroadPhaseConfig::skin",
+                ..
+            })
+        ));
+        assert!(matches!(
+            GridBroadPhase::new(BroadPhaseConfig {
+                skin: 1e-3,
+                cell_size: Some(f64::NAN)
+            }),
+            Err(CouplingError::InvalidConfig {
+                name: "BroadPhaseConfig::cell_size",
+                ..
+            })
+        ));
+        let mut bp = GridBroadPhase::new(BroadPhaseConfig::default()).unwrap();
+        let nodes = vec![Vector3::zeros(), Vector3::x(), Vector3::y()];
+        let c = vec![Vector3::zeros()];
+        assert!(matches!(
+            bp.update(&c, &[0.0], &nodes, &[[0, 1, 2]]),
+            Err(CouplingError::InvalidRadius { sphere: 0, .. })
+        ));
+        assert!(matches!(
+            bp.update(&c, &[0.1, 0.2], &nodes, &[[0, 1, 2]]),
+            Err(CouplingError::LengthMismatch { .. })
+        ));
+        assert!(matches!(
+            bp.update(&c, &[0.1], &nodes, &[[0, 1, 3]]),
+            Err(CouplingError::NodeIndexOutOfRange { node: 3, .. })
+        ));
+        assert!(matches!(
+            bp.update(
+                &[Vector3::new(f64::NAN, 0.0, 0.0)],
+                &[0.1],
+                &nodes,
+                &[[0, 1, 2]]
+            ),
+            Err(CouplingError::NonFinite { .. })
+        ));
     }
 }

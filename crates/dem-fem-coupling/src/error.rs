@@ -50,9 +50,7 @@ pub enum CouplingError {
     /// The contact point is off the triangle's plane by more than
     /// `tolerance` × longest edge.
     /// Fix: pass the closest point on the triangle, not the sphere centre.
-    #[error(
-        "contact point is {distance:e} m off the triangle plane, more than {tolerance:e} m"
-    )]
+    #[error("contact point is {distance:e} m off the triangle plane, more than {tolerance:e} m")]
     ContactPointOffPlane {
         /// Signed distance from the plane along the right-hand normal, m.
         distance: f64,

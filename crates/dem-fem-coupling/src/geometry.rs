@@ -33,8 +33,10 @@ impl TriangleFrame {
             .norm()
             .max((x[2] - x[1]).norm())
             .max((x[0] - x[2]).norm());
-        // `!(a > b)` also rejects a NaN produced by overflow.
-        if !(doubled_area > DEGENERACY_TOLERANCE * longest_edge * longest_edge) {
+        // The NaN test catches overflow of huge coordinates.
+        if doubled_area.is_nan()
+            || doubled_area <= DEGENERACY_TOLERANCE * longest_edge * longest_edge
+        {
             return Err(CouplingError::DegenerateTriangle {
                 doubled_area,
                 longest_edge,

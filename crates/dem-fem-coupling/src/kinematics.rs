@@ -15,7 +15,10 @@ use crate::geometry::combine;
 /// Velocity, m/s, of the triangle's material point with barycentric coordinates
 /// `barycentric` (dimensionless, summing to 1), from its node velocities
 /// `node_velocities` (m/s, same node order).
-pub fn interpolate_velocity(barycentric: &[f64; 3], node_velocities: &[Vector3<f64>; 3]) -> Vector3<f64> {
+pub fn interpolate_velocity(
+    barycentric: &[f64; 3],
+    node_velocities: &[Vector3<f64>; 3],
+) -> Vector3<f64> {
     combine(barycentric, node_velocities)
 }
 
@@ -90,7 +93,14 @@ mod tests {
         let centre = Vector3::new(0.0, 0.0, 0.01);
         let c = Vector3::zeros();
         // Approaching the shell along -n (n = +z): negative normal component.
-        let rel = relative_velocity(&Vector3::new(0.0, 0.0, -0.5), &Vector3::zeros(), &centre, &c, &l, &still);
+        let rel = relative_velocity(
+            &Vector3::new(0.0, 0.0, -0.5),
+            &Vector3::zeros(),
+            &centre,
+            &c,
+            &l,
+            &still,
+        );
         assert_eq!(rel, Vector3::new(0.0, 0.0, -0.5));
         // Rolling without slip on a fixed shell: v = -ω × (c - x) cancels.
         let w = Vector3::new(0.0, 2.0, 0.0);
@@ -99,7 +109,14 @@ mod tests {
         assert!(rel.norm() < 1e-16);
         // Shell moving under a still sphere: relative velocity is minus its velocity.
         let moving = [Vector3::new(0.3, 0.0, 0.0); 3];
-        let rel = relative_velocity(&Vector3::zeros(), &Vector3::zeros(), &centre, &c, &l, &moving);
+        let rel = relative_velocity(
+            &Vector3::zeros(),
+            &Vector3::zeros(),
+            &centre,
+            &c,
+            &l,
+            &moving,
+        );
         assert!((rel - Vector3::new(-0.3, 0.0, 0.0)).norm() < 1e-16);
     }
 }

@@ -522,14 +522,23 @@ mod tests {
     /// Flat `nx` × `ny` grid of squares of side `h` in the plane z = 0, each split
     /// along alternating diagonals; interior nodes are moved in-plane by up to
     /// `jitter` × h so that edges are not axis-aligned.
-    fn flat_mesh(nx: usize, ny: usize, h: f64, jitter: f64, seed: u64) -> (Vec<Vector3<f64>>, Vec<[u32; 3]>) {
+    fn flat_mesh(
+        nx: usize,
+        ny: usize,
+        h: f64,
+        jitter: f64,
+        seed: u64,
+    ) -> (Vec<Vector3<f64>>, Vec<[u32; 3]>) {
         let mut rng = ChaCha8Rng::seed_from_u64(seed);
         let mut nodes = Vec::new();
         for j in 0..=ny {
             for i in 0..=nx {
                 let interior = i > 0 && j > 0 && i < nx && j < ny;
                 let (dx, dy) = if interior {
-                    (rng.gen_range(-jitter..=jitter) * h, rng.gen_range(-jitter..=jitter) * h)
+                    (
+                        rng.gen_range(-jitter..=jitter) * h,
+                        rng.gen_range(-jitter..=jitter) * h,
+                    )
                 } else {
                     (0.0, 0.0)
                 };
@@ -612,12 +621,19 @@ mod tests {
         for (k, found) in steps.iter().enumerate() {
             assert_eq!(found.len(), 1, "step {k}: {found:?}");
             let c = &found[0].contact;
-            assert!((c.overlap - depth).abs() <= 1e-15, "overlap {} at step {k}", c.overlap);
+            assert!(
+                (c.overlap - depth).abs() <= 1e-15,
+                "overlap {} at step {k}",
+                c.overlap
+            );
             assert!((c.normal - Vector3::z()).norm() <= 1e-13);
             keys.insert(found[0].key);
         }
         assert!(keys.contains(&FeatureKey::Face(0)) && keys.contains(&FeatureKey::Face(1)));
-        assert!(keys.contains(&FeatureKey::Edge(0, 2)), "the midpoint is on the edge: {keys:?}");
+        assert!(
+            keys.contains(&FeatureKey::Edge(0, 2)),
+            "the midpoint is on the edge: {keys:?}"
+        );
         assert_eq!(total.created, 1);
         assert_eq!(total.broken, 0);
         assert!(total.migrated >= 2);
@@ -646,7 +662,11 @@ mod tests {
         for (k, found) in steps.iter().enumerate() {
             assert_eq!(found.len(), 1, "step {k}: {found:?}");
             let c = &found[0].contact;
-            assert!((c.overlap - depth).abs() <= 1e-15, "overlap {} at step {k}", c.overlap);
+            assert!(
+                (c.overlap - depth).abs() <= 1e-15,
+                "overlap {} at step {k}",
+                c.overlap
+            );
             assert!((c.normal - Vector3::z()).norm() <= 1e-12);
             match found[0].key {
                 FeatureKey::Face(t) => {
@@ -659,7 +679,11 @@ mod tests {
                 FeatureKey::Edge(..) => {}
             }
         }
-        assert!(faces.len() >= 10, "the path should cross many triangles: {}", faces.len());
+        assert!(
+            faces.len() >= 10,
+            "the path should cross many triangles: {}",
+            faces.len()
+        );
         assert!(saw_vertex, "the path passes exactly over a node");
         assert_eq!((total.created, total.broken), (1, 0));
         assert!(total.migrated >= faces.len());
@@ -714,14 +738,24 @@ mod tests {
         let ds = 0.4 / steps as f64;
         let mut max_turn = 0.0f64;
         for k in 0..found.len() {
-            assert_eq!(found[k].len(), 1, "one contact in the double-overlap band too, step {k}");
+            assert_eq!(
+                found[k].len(),
+                1,
+                "one contact in the double-overlap band too, step {k}"
+            );
             if k > 0 {
                 let (a, b) = (&found[k - 1][0].contact, &found[k][0].contact);
-                assert!((a.overlap - b.overlap).abs() <= ds * (1.0 + 1e-9), "overlap jump at {k}");
+                assert!(
+                    (a.overlap - b.overlap).abs() <= ds * (1.0 + 1e-9),
+                    "overlap jump at {k}"
+                );
                 max_turn = max_turn.max(a.normal.angle(&b.normal));
             }
         }
-        assert!(max_turn > 0.0 && max_turn <= 2.0 * fold + 1e-12, "turn {max_turn}");
+        assert!(
+            max_turn > 0.0 && max_turn <= 2.0 * fold + 1e-12,
+            "turn {max_turn}"
+        );
         assert_eq!((total.created, total.broken), (1, 0));
     }
 
@@ -731,7 +765,8 @@ mod tests {
         let (nodes, tris) = folded_pair(std::f64::consts::FRAC_PI_4, true);
         let c = Vector3::new(0.5, 0.0, 0.1);
         let found =
-            sphere_mesh_contacts(&c, 0.1, &nodes, &tris, &[1, 0, 1], &PatchConfig::default()).unwrap();
+            sphere_mesh_contacts(&c, 0.1, &nodes, &tris, &[1, 0, 1], &PatchConfig::default())
+                .unwrap();
         assert_eq!(found.len(), 2);
         assert_eq!(found[0].key, FeatureKey::Face(0));
         assert_eq!(found[1].key, FeatureKey::Face(1));
@@ -740,8 +775,15 @@ mod tests {
             assert!((m.contact.overlap - expected).abs() < 1e-15);
         }
         // With a wide patch angle they merge into one.
-        let wide = PatchConfig { max_normal_angle: 2.0 };
-        assert_eq!(sphere_mesh_contacts(&c, 0.1, &nodes, &tris, &[0, 1], &wide).unwrap().len(), 1);
+        let wide = PatchConfig {
+            max_normal_angle: 2.0,
+        };
+        assert_eq!(
+            sphere_mesh_contacts(&c, 0.1, &nodes, &tris, &[0, 1], &wide)
+                .unwrap()
+                .len(),
+            1
+        );
     }
 
     #[test]
@@ -754,9 +796,15 @@ mod tests {
         }
         let tris: Vec<[u32; 3]> = (0..6).map(|k| [0, 1 + k, 1 + (k + 1) % 6]).collect();
         let c = Vector3::new(0.0, 0.0, 0.15);
-        let found =
-            sphere_mesh_contacts(&c, 0.06, &nodes, &tris, &[5, 3, 1, 0, 2, 4], &PatchConfig::default())
-                .unwrap();
+        let found = sphere_mesh_contacts(
+            &c,
+            0.06,
+            &nodes,
+            &tris,
+            &[5, 3, 1, 0, 2, 4],
+            &PatchConfig::default(),
+        )
+        .unwrap();
         assert_eq!(found.len(), 1);
         assert_eq!(found[0].key, FeatureKey::Vertex(0));
         assert_eq!(found[0].triangle, 0);
@@ -769,13 +817,19 @@ mod tests {
         let (nodes, tris) = flat_mesh(6, 6, 0.01, 0.25, 3);
         let mut rng = ChaCha8Rng::seed_from_u64(11);
         for _ in 0..200 {
-            let c = Vector3::new(rng.gen_range(0.0..0.06), rng.gen_range(0.0..0.06), rng.gen_range(-0.004..0.004));
+            let c = Vector3::new(
+                rng.gen_range(0.0..0.06),
+                rng.gen_range(0.0..0.06),
+                rng.gen_range(-0.004..0.004),
+            );
             let mut cand = all(&tris);
-            let a = sphere_mesh_contacts(&c, 0.005, &nodes, &tris, &cand, &PatchConfig::default()).unwrap();
+            let a = sphere_mesh_contacts(&c, 0.005, &nodes, &tris, &cand, &PatchConfig::default())
+                .unwrap();
             for i in (1..cand.len()).rev() {
                 cand.swap(i, rng.gen_range(0..=i));
             }
-            let b = sphere_mesh_contacts(&c, 0.005, &nodes, &tris, &cand, &PatchConfig::default()).unwrap();
+            let b = sphere_mesh_contacts(&c, 0.005, &nodes, &tris, &cand, &PatchConfig::default())
+                .unwrap();
             assert_eq!(a, b);
             // A flat sheet is one patch per side.
             assert!(a.len() <= 1);
@@ -790,7 +844,13 @@ mod tests {
             v.z = rng.gen_range(-0.002..0.002); // a wrinkled sheet
         }
         let centres: Vec<Vector3<f64>> = (0..400)
-            .map(|_| Vector3::new(rng.gen_range(0.0..0.2), rng.gen_range(0.0..0.2), rng.gen_range(-0.006..0.006)))
+            .map(|_| {
+                Vector3::new(
+                    rng.gen_range(0.0..0.2),
+                    rng.gen_range(0.0..0.2),
+                    rng.gen_range(-0.006..0.006),
+                )
+            })
             .collect();
         let radii: Vec<f64> = (0..400).map(|_| rng.gen_range(0.002..0.008)).collect();
         let run = |threads: usize| {
@@ -801,18 +861,32 @@ mod tests {
                 .install(|| {
                     let mut bp = GridBroadPhase::new(BroadPhaseConfig::default()).unwrap();
                     bp.update(&centres, &radii, &nodes, &tris).unwrap();
-                    mesh_contacts_all(&centres, &radii, &nodes, &tris, &bp, &PatchConfig::default())
-                        .unwrap()
+                    mesh_contacts_all(
+                        &centres,
+                        &radii,
+                        &nodes,
+                        &tris,
+                        &bp,
+                        &PatchConfig::default(),
+                    )
+                    .unwrap()
                 })
         };
         let one = run(1);
         let four = run(4);
-        assert!(one.len() > 100, "scene should have many contacts: {}", one.len());
+        assert!(
+            one.len() > 100,
+            "scene should have many contacts: {}",
+            one.len()
+        );
         assert_eq!(one.len(), four.len());
         for (a, b) in one.iter().zip(&four) {
             assert_eq!(a.0, b.0);
             assert_eq!(a.1.key, b.1.key);
-            assert_eq!(a.1.contact.point.map(f64::to_bits), b.1.contact.point.map(f64::to_bits));
+            assert_eq!(
+                a.1.contact.point.map(f64::to_bits),
+                b.1.contact.point.map(f64::to_bits)
+            );
             assert_eq!(a.1.contact.overlap.to_bits(), b.1.contact.overlap.to_bits());
         }
     }
@@ -832,7 +906,16 @@ mod tests {
             Err(CouplingError::NodeIndexOutOfRange { node: 9, .. })
         ));
         assert!(matches!(
-            sphere_mesh_contacts(&c, 0.1, &nodes, &tris, &[0], &PatchConfig { max_normal_angle: 4.0 }),
+            sphere_mesh_contacts(
+                &c,
+                0.1,
+                &nodes,
+                &tris,
+                &[0],
+                &PatchConfig {
+                    max_normal_angle: 4.0
+                }
+            ),
             Err(CouplingError::InvalidConfig { .. })
         ));
         let mut tracker: PatchTracker<()> = PatchTracker::new();

@@ -158,7 +158,7 @@ pub fn nodal_forces_with_tolerance(
     let centroid = (x[0] + x[1] + x[2]) / 3.0;
     let distance = frame.normal.dot(&(c - centroid));
     let allowed = tol.off_plane * frame.longest_edge;
-    if !(distance.abs() <= allowed) {
+    if distance.is_nan() || distance.abs() > allowed {
         return Err(CouplingError::ContactPointOffPlane {
             distance,
             tolerance: allowed,
@@ -193,7 +193,7 @@ pub fn nodal_forces_at_barycentric(
         }
     }
     let sum = barycentric[0] + barycentric[1] + barycentric[2];
-    if !((sum - 1.0).abs() <= 1e-9) {
+    if (sum - 1.0).abs() > 1e-9 {
         return Err(CouplingError::BarycentricSum {
             sum,
             tolerance: 1e-9,
@@ -235,7 +235,7 @@ fn solve(
     check_finite_vec("contact force", f)?;
     check_finite_vec("contact moment", m)?;
     for (node, &barycentric) in l.iter().enumerate() {
-        if !(barycentric >= -tol.barycentric) {
+        if barycentric.is_nan() || barycentric < -tol.barycentric {
             return Err(CouplingError::ContactPointOutside {
                 node,
                 barycentric,
@@ -286,12 +286,19 @@ mod tests {
         x[0] * l[0] + x[1] * l[1] + x[2] * l[2]
     }
 
-    fn moment_about(x: &[Vector3<f64>; 3], p: &[Vector3<f64>; 3], o: &Vector3<f64>) -> Vector3<f64> {
+    fn moment_about(
+        x: &[Vector3<f64>; 3],
+        p: &[Vector3<f64>; 3],
+        o: &Vector3<f64>,
+    ) -> Vector3<f64> {
         (0..3).map(|i| (x[i] - o).cross(&p[i])).sum()
     }
 
     fn longest(x: &[Vector3<f64>; 3]) -> f64 {
-        (x[1] - x[0]).norm().max((x[2] - x[1]).norm()).max((x[0] - x[2]).norm())
+        (x[1] - x[0])
+            .norm()
+            .max((x[2] - x[1]).norm())
+            .max((x[0] - x[2]).norm())
     }
 
     /// Worst error seen by the proptests, relative to |F| L + |M|; printed by
@@ -490,14 +497,25 @@ mod tests {
         // Within the plane tolerance: accepted.
         assert!(nodal_forces(&x, &Vector3::new(0.2, 0.2, 1e-12), &f, &z).is_ok());
         assert!(matches!(
-            nodal_forces(&x, &Vector3::new(0.2, 0.2, 0.0), &Vector3::new(f64::NAN, 0.0, 0.0), &z),
-            Err(CouplingError::NonFinite { what: "contact force", .. })
+            nodal_forces(
+                &x,
+                &Vector3::new(0.2, 0.2, 0.0),
+                &Vector3::new(f64::NAN, 0.0, 0.0),
+                &z
+            ),
+            Err(CouplingError::NonFinite {
+                what: "contact force",
+                ..
+            })
         ));
         assert!(matches!(
             nodal_forces_at_barycentric(&x, &[0.5, 0.5, 0.5], &f, &z),
             Err(CouplingError::BarycentricSum { .. })
         ));
-        let bad = NodalForceTolerance { barycentric: -1.0, off_plane: 0.0 };
+        let bad = NodalForceTolerance {
+            barycentric: -1.0,
+            off_plane: 0.0,
+        };
         assert!(matches!(
             nodal_forces_with_tolerance(&x, &z, &f, &z, &bad),
             Err(CouplingError::InvalidConfig { .. })

@@ -126,7 +126,7 @@ pub(crate) fn contact_from_closest(
     cp: &ClosestPoint,
 ) -> Option<SphereTriangleContact> {
     let overlap = radius - cp.distance;
-    if !(overlap > 0.0) {
+    if overlap.is_nan() || overlap <= 0.0 {
         return None;
     }
     let normal = if cp.distance > NORMAL_FALLBACK * frame.longest_edge {
@@ -257,7 +257,9 @@ mod tests {
         assert_relative_eq!(c.overlap, 0.15, epsilon = 1e-15);
         assert_relative_eq!(c.normal, Vector3::new(0.0, 0.0, -1.0), epsilon = 1e-15);
         // Touching exactly is not a contact; just outside neither.
-        assert!(sphere_triangle(&Vector3::new(0.2, 0.3, 0.25), 0.25, &x).unwrap().is_none());
+        assert!(sphere_triangle(&Vector3::new(0.2, 0.3, 0.25), 0.25, &x)
+            .unwrap()
+            .is_none());
         // Edge contact: normal is in the plane of the edge, away from it.
         let c = sphere_triangle(&Vector3::new(0.5, -0.3, 0.4), 1.0, &x)
             .unwrap()
@@ -314,10 +316,16 @@ mod tests {
             let p = a + (b - a) * (i as f64 / steps as f64);
             let c = closest_point_on_triangle(&p, &x).unwrap();
             seen.insert(c.feature);
-            assert!((c.point - prev).norm() <= step * (1.0 + 1e-9), "jump at step {i}");
+            assert!(
+                (c.point - prev).norm() <= step * (1.0 + 1e-9),
+                "jump at step {i}"
+            );
             prev = c.point;
         }
-        assert!(seen.len() >= 3, "the walk should cross several regions: {seen:?}");
+        assert!(
+            seen.len() >= 3,
+            "the walk should cross several regions: {seen:?}"
+        );
     }
 
     proptest! {

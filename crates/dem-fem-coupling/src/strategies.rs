@@ -30,7 +30,9 @@ pub fn triangle(
 ) -> impl Strategy<Value = [Vector3<f64>; 3]> {
     (vector(offset), vector(scale), vector(scale), vector(scale))
         .prop_map(|(o, a, b, c)| [o + a, o + b, o + c])
-        .prop_filter("well-shaped triangle", move |x| shape_quality(x) >= min_quality)
+        .prop_filter("well-shaped triangle", move |x| {
+            shape_quality(x) >= min_quality
+        })
 }
 
 /// Barycentric coordinates of a point inside or on a triangle, with a fair share

@@ -58,23 +58,21 @@ pub struct MechanicalCoordination {
     pub n_network_contacts: usize,
 }
 
-fn check_indices(n_particles: usize, contacts: &[Contact]) -> Result<()> {
-    for (k, c) in contacts.iter().enumerate() {
-        for index in [c.i, c.j] {
-            if index >= n_particles {
-                return Err(StatsError::ContactIndexOutOfRange {
-                    contact: k,
-                    index,
-                    n_particles,
-                });
-            }
-        }
-        if c.i == c.j {
-            return Err(StatsError::SelfContact {
+fn check_pair(k: usize, c: &Contact, n_particles: usize) -> Result<()> {
+    for index in [c.i, c.j] {
+        if index >= n_particles {
+            return Err(StatsError::ContactIndexOutOfRange {
                 contact: k,
-                index: c.i,
+                index,
+                n_particles,
             });
         }
+    }
+    if c.i == c.j {
+        return Err(StatsError::SelfContact {
+            contact: k,
+            index: c.i,
+        });
     }
     Ok(())
 }
@@ -94,7 +92,9 @@ pub fn coordination_number(n_particles: usize, contacts: &[Contact]) -> Result<f
             got: 0,
         });
     }
-    check_indices(n_particles, contacts)?;
+    for (k, c) in contacts.iter().enumerate() {
+        check_pair(k, c, n_particles)?;
+    }
     Ok(2.0 * contacts.len() as f64 / n_particles as f64)
 }
 
@@ -130,8 +130,6 @@ pub fn mechanical_coordination(
             value: config.force_tol,
         });
     }
-    check_indices(n_particles, contacts)?;
-    crate::types::check_contacts(contacts)?;
     if let Some(b) = boundary_contacts {
         if b.len() != n_particles {
             return Err(StatsError::LengthMismatch {
@@ -142,11 +140,29 @@ pub fn mechanical_coordination(
         }
     }
 
-    let loaded: Vec<(usize, usize)> = contacts
-        .iter()
-        .filter(|c| c.is_force_bearing(config.force_tol))
-        .map(|c| (c.i, c.j))
-        .collect();
+    // One pass: validate indices and forces, keep the force-bearing pairs.
+    let tol2 = config.force_tol * config.force_tol;
+    let mut loaded: Vec<(usize, usize)> = Vec::with_capacity(contacts.len());
+    for (k, c) in contacts.iter().enumerate() {
+        check_pair(k, c, n_particles)?;
+        let f2 = c.force.norm_squared();
+        if !f2.is_finite() {
+            let value = c
+                .force
+                .iter()
+                .copied()
+                .find(|x| !x.is_finite())
+                .unwrap_or(f2);
+            return Err(StatsError::NonFinite {
+                quantity: "contact force",
+                index: k,
+                value,
+            });
+        }
+        if f2 > tol2 {
+            loaded.push((c.i, c.j));
+        }
+    }
 
     // Compressed adjacency of the force-bearing network.
     let mut degree = vec![0usize; n_particles];

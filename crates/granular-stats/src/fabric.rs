@@ -28,6 +28,67 @@ use crate::types::{chunked_sum, Axis, Contact};
 /// Largest accepted deviation of `|n|` from 1 for a contact normal.
 pub const UNIT_NORMAL_TOLERANCE: f64 = 1e-6;
 
+const UNIT_LO: f64 = (1.0 - UNIT_NORMAL_TOLERANCE) * (1.0 - UNIT_NORMAL_TOLERANCE);
+const UNIT_HI: f64 = (1.0 + UNIT_NORMAL_TOLERANCE) * (1.0 + UNIT_NORMAL_TOLERANCE);
+
+/// True for a NaN or non-unit normal (squared norm compared, no square root).
+fn bad_normal(n: &Vector3<f64>) -> bool {
+    let n2 = n.norm_squared();
+    !(UNIT_LO..=UNIT_HI).contains(&n2)
+}
+
+/// The error for the first bad normal of a sequence known to contain one.
+fn first_bad_normal(normals: impl Iterator<Item = Vector3<f64>>) -> StatsError {
+    for (index, n) in normals.enumerate() {
+        if let Some(&value) = n.iter().find(|x| !x.is_finite()) {
+            return StatsError::NonFinite {
+                quantity: "contact normal",
+                index,
+                value,
+            };
+        }
+        if bad_normal(&n) {
+            return StatsError::NotUnitNormal {
+                index,
+                norm: n.norm(),
+            };
+        }
+    }
+    // Only reached if the caller's flag and this search disagree, which the
+    // shared `bad_normal` test rules out.
+    StatsError::NotUnitNormal {
+        index: usize::MAX,
+        norm: f64::NAN,
+    }
+}
+
+/// Partial sum of the fabric kernel.
+#[derive(Clone, Copy)]
+struct FabricAcc {
+    sum: Matrix3<f64>,
+    count: usize,
+    bad: bool,
+}
+
+impl FabricAcc {
+    const ZERO: FabricAcc = FabricAcc {
+        sum: Matrix3::new(0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0),
+        count: 0,
+        bad: false,
+    };
+}
+
+impl std::ops::Add for FabricAcc {
+    type Output = FabricAcc;
+    fn add(self, o: FabricAcc) -> FabricAcc {
+        FabricAcc {
+            sum: self.sum + o.sum,
+            count: self.count + o.count,
+            bad: self.bad || o.bad,
+        }
+    }
+}
+
 /// A fabric tensor with its spectral decomposition.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct Fabric {
@@ -60,44 +121,86 @@ impl Fabric {
                 got: 0,
             });
         }
-        crate::error::check_vectors("contact normal", normals)?;
-        for (index, n) in normals.iter().enumerate() {
-            let norm = n.norm();
-            if (norm - 1.0).abs() > UNIT_NORMAL_TOLERANCE {
-                return Err(StatsError::NotUnitNormal { index, norm });
-            }
-        }
-        let sum = chunked_sum(normals, Matrix3::zeros(), |chunk| {
-            let mut s = Matrix3::zeros();
+        // One fused pass (validation flag + sum); the slow search for the
+        // offending entry runs only when something is wrong.
+        let acc = chunked_sum(normals, FabricAcc::ZERO, |chunk| {
+            let mut a = FabricAcc::ZERO;
             for n in chunk {
-                s += n * n.transpose();
+                a.bad |= bad_normal(n);
+                a.sum += n * n.transpose();
             }
-            s
+            a.count = chunk.len();
+            a
         });
-        Ok(Self::from_sum(sum, normals.len()))
+        if acc.bad {
+            return Err(first_bad_normal(normals.iter().copied()));
+        }
+        Ok(Self::from_sum(acc.sum, normals.len()))
     }
 
     /// Builds the fabric from the normals of `contacts`, keeping only the
     /// contacts with `|force| > force_tol` (N) when `force_tol` is `Some`; with
     /// `None` every contact counts (as in the paper's Eq. 15).
     ///
+    /// Deterministic: bitwise the same result for any number of rayon threads.
+    ///
     /// # Errors
     /// As [`Self::from_normals`]; [`StatsError::TooFew`] also when the filter
-    /// leaves no contact. [`StatsError::NonFinite`] for a NaN tolerance.
+    /// leaves no contact; [`StatsError::NonFinite`] for a NaN tolerance or (with
+    /// a filter) a NaN force; [`StatsError::NonPositive`] for a negative
+    /// tolerance.
     pub fn from_contacts(contacts: &[Contact], force_tol: Option<f64>) -> Result<Self> {
-        crate::types::check_contacts(contacts)?;
-        let normals: Vec<Vector3<f64>> = match force_tol {
-            None => contacts.iter().map(|c| c.normal).collect(),
+        let tol2 = match force_tol {
+            None => None,
             Some(tol) => {
                 check_finite("force_tol", tol)?;
-                contacts
-                    .iter()
-                    .filter(|c| c.is_force_bearing(tol))
-                    .map(|c| c.normal)
-                    .collect()
+                if tol < 0.0 {
+                    return Err(StatsError::NonPositive {
+                        quantity: "force_tol (must be >= 0)",
+                        value: tol,
+                    });
+                }
+                Some(tol * tol)
             }
         };
-        Self::from_normals(&normals)
+        let acc = chunked_sum(contacts, FabricAcc::ZERO, |chunk| {
+            let mut a = FabricAcc::ZERO;
+            for c in chunk {
+                if let Some(t2) = tol2 {
+                    let f2 = c.force.norm_squared();
+                    a.bad |= !f2.is_finite();
+                    if f2 <= t2 {
+                        continue;
+                    }
+                }
+                a.bad |= bad_normal(&c.normal);
+                a.sum += c.normal * c.normal.transpose();
+                a.count += 1;
+            }
+            a
+        });
+        if acc.bad {
+            if tol2.is_some() {
+                for (index, c) in contacts.iter().enumerate() {
+                    if let Some(&value) = c.force.iter().find(|x| !x.is_finite()) {
+                        return Err(StatsError::NonFinite {
+                            quantity: "contact force",
+                            index,
+                            value,
+                        });
+                    }
+                }
+            }
+            return Err(first_bad_normal(contacts.iter().map(|c| c.normal)));
+        }
+        if acc.count == 0 {
+            return Err(StatsError::TooFew {
+                what: "(force-bearing) contacts for the fabric tensor",
+                min: 1,
+                got: 0,
+            });
+        }
+        Ok(Self::from_sum(acc.sum, acc.count))
     }
 
     fn from_sum(sum: Matrix3<f64>, n: usize) -> Self {
@@ -274,5 +377,21 @@ mod tests {
         assert_eq!(loaded.n_contacts, 1);
         assert_eq!(loaded.anisotropy(Axis::Z), 3.0);
         assert_relative_eq!(all.anisotropy(Axis::Z), 3.0 * (0.5 - 0.25), epsilon = 1e-15);
+        // a NaN force must not be silently filtered out
+        let mut bad = contacts;
+        bad[1].force.z = f64::NAN;
+        assert!(matches!(
+            Fabric::from_contacts(&bad, Some(0.0)),
+            Err(StatsError::NonFinite {
+                quantity: "contact force",
+                index: 1,
+                ..
+            })
+        ));
+        assert!(matches!(
+            Fabric::from_contacts(&contacts, Some(10.0)),
+            Err(StatsError::TooFew { .. })
+        ));
+        assert!(Fabric::from_contacts(&contacts, Some(-1.0)).is_err());
     }
 }

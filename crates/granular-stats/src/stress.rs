@@ -26,7 +26,7 @@ use nalgebra::Matrix3;
 use serde::{Deserialize, Serialize};
 
 use crate::error::{check_positive, Result, StatsError};
-use crate::types::{check_contacts, chunked_sum, Axis, Contact};
+use crate::types::{chunked_sum, Axis, Contact};
 
 /// Love–Weber average stress of `contacts` in a volume `volume` (m^3), in Pa,
 /// compression positive (see the module docs for the exact formula).
@@ -57,7 +57,6 @@ pub fn love_weber_stress(contacts: &[Contact], volume: f64) -> Result<Matrix3<f6
             got: 0,
         });
     }
-    check_contacts(contacts)?;
     let sum = chunked_sum(contacts, Matrix3::zeros(), |chunk| {
         let mut s = Matrix3::zeros();
         for c in chunk {
@@ -65,6 +64,26 @@ pub fn love_weber_stress(contacts: &[Contact], volume: f64) -> Result<Matrix3<f6
         }
         s
     });
+    // A NaN or infinity in any force or branch reaches the sum; only then
+    // search for the offending contact, so valid input is read once.
+    if let Some(&value) = sum.iter().find(|x| !x.is_finite()) {
+        for (index, c) in contacts.iter().enumerate() {
+            for (quantity, v) in [("contact force", &c.force), ("contact branch", &c.branch)] {
+                if let Some(&value) = v.iter().find(|x| !x.is_finite()) {
+                    return Err(StatsError::NonFinite {
+                        quantity,
+                        index,
+                        value,
+                    });
+                }
+            }
+        }
+        return Err(StatsError::NonFinite {
+            quantity: "Love-Weber sum (overflow of finite inputs)",
+            index: 0,
+            value,
+        });
+    }
     Ok(sum / volume)
 }
 
@@ -195,6 +214,46 @@ mod tests {
         assert_relative_eq!(inv.p, expected, max_relative = 1e-12);
         assert!(inv.q.abs() < 1e-9 * expected);
         assert_relative_eq!(s, Matrix3::identity() * expected, max_relative = 1e-12);
+    }
+
+    #[test]
+    fn love_weber_bitwise_identical_with_one_or_four_threads() {
+        use rand::{Rng, SeedableRng};
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(4);
+        let contacts: Vec<Contact> = (0..60_000)
+            .map(|k| {
+                let n = Vector3::from_fn(|_, _| rng.gen_range(-1.0..1.0)).normalize();
+                Contact {
+                    i: k,
+                    j: k + 1,
+                    normal: n,
+                    branch: n * rng.gen_range(1e-3..2e-3),
+                    force: Vector3::from_fn(|_, _| rng.gen_range(-10.0..10.0)),
+                }
+            })
+            .collect();
+        let run = |t| {
+            rayon::ThreadPoolBuilder::new()
+                .num_threads(t)
+                .build()
+                .unwrap()
+                .install(|| love_weber_stress(&contacts, 1e-3).unwrap())
+        };
+        let (a, b) = (run(1), run(4));
+        for (x, y) in a.iter().zip(b.iter()) {
+            assert_eq!(x.to_bits(), y.to_bits());
+        }
+        // and a NaN deep inside a large input is located
+        let mut bad = contacts.clone();
+        bad[41_000].branch.z = f64::NAN;
+        assert!(matches!(
+            love_weber_stress(&bad, 1e-3),
+            Err(StatsError::NonFinite {
+                quantity: "contact branch",
+                index: 41_000,
+                ..
+            })
+        ));
     }
 
     #[test]

@@ -124,26 +124,6 @@ impl Contact {
     }
 }
 
-/// Checks every vector field of every contact for finiteness.
-pub(crate) fn check_contacts(contacts: &[Contact]) -> Result<()> {
-    for (index, c) in contacts.iter().enumerate() {
-        for (quantity, v) in [
-            ("contact normal", &c.normal),
-            ("contact branch", &c.branch),
-            ("contact force", &c.force),
-        ] {
-            if let Some(&value) = v.iter().find(|x| !x.is_finite()) {
-                return Err(StatsError::NonFinite {
-                    quantity,
-                    index,
-                    value,
-                });
-            }
-        }
-    }
-    Ok(())
-}
-
 /// Number of items per parallel chunk in [`chunked_sum`].
 ///
 /// Fixed, so that the set of partial sums, and hence the bits of the result, do

@@ -220,8 +220,11 @@ pub struct PorePressure<F = FluidModel> {
     volumetric_strain: f64,
 }
 
-/// Serialised form of [`PorePressure`]: configuration, fluid law and state (for checkpoints;
-/// JSON numbers written by `serde_json` read back to the same `f64`).
+/// Serialised form of [`PorePressure`]: configuration, fluid law and state, for checkpoints.
+///
+/// A resumed run continues bitwise only if the format reads every `f64` back exactly: with
+/// `serde_json` enable its `float_roundtrip` feature (its default parser can be off by one
+/// ulp, which this crate's checkpoint test caught); binary formats are exact.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct PorePressureCheckpoint<F> {
@@ -358,48 +361,84 @@ impl<F: FluidModulus> PorePressure<F> {
         };
         // Explicit (tangent) predictor: Eq. 12 with K_f frozen at the start of the step.
         let predictor = target / slope(0.0)?;
-        let (mut lo, mut hi);
+        // Bracket [lo, hi] with g(lo) < 0 <= g(hi) (g is increasing), and a start point x
+        // whose residual g(x) is already known, so no evaluation is repeated.
+        let (mut lo, mut hi, mut x, mut gx);
         if target > 0.0 {
-            lo = 0.0;
-            hi = predictor;
-            let mut grow = 0;
-            while g(hi)? < 0.0 {
-                hi *= 2.0;
-                grow += 1;
-                if grow > MAX_ITERATIONS || !hi.is_finite() {
-                    return Err(BiotError::NoConvergence {
-                        iterations: grow,
-                        lower: lo,
-                        upper: hi,
-                    });
+            let g_pred = g(predictor)?;
+            (x, gx) = (predictor, g_pred);
+            if g_pred >= 0.0 {
+                (lo, hi) = (0.0, predictor);
+            } else {
+                // The predictor undershoots (convex compression, or round-off for a linear
+                // law): widen the bracket upward by a multiple of the Newton correction, not
+                // by doubling the predictor, so Newton stays inside a tight bracket.
+                lo = predictor;
+                let mut width =
+                    2.0 * (-g_pred / slope(predictor)?).max(4.0 * f64::EPSILON * predictor.abs());
+                let mut grow = 0;
+                loop {
+                    hi = predictor + width;
+                    if !hi.is_finite() || grow > MAX_ITERATIONS {
+                        return Err(BiotError::NoConvergence {
+                            iterations: grow,
+                            lower: lo,
+                            upper: hi,
+                        });
+                    }
+                    if g(hi)? >= 0.0 {
+                        break;
+                    }
+                    width *= 2.0;
+                    grow += 1;
                 }
             }
         } else {
             hi = 0.0;
             let limit = self.config.min_absolute_pressure;
             let d_min = limit - p0;
-            if g(d_min)? >= 0.0 {
-                // The solution lies at or below the cavitation limit.
-                return Err(BiotError::Cavitation {
-                    absolute_pressure: limit,
-                    excess_pressure: self.excess_pressure + d_min,
-                    limit,
-                });
-            }
-            lo = if predictor > d_min && g(predictor)? < 0.0 {
-                predictor
+            // Residual at the predictor, when it lies above the cavitation limit.
+            let g_pred = if predictor > d_min {
+                Some(g(predictor)?)
             } else {
-                d_min
+                None
             };
+            match g_pred {
+                // The root lies in (predictor, 0], above the cavitation limit.
+                Some(gp) if gp < 0.0 => {
+                    lo = predictor;
+                    (x, gx) = (predictor, gp);
+                }
+                _ => {
+                    let g_min = g(d_min)?;
+                    if g_min >= 0.0 {
+                        // The solution lies at or below the cavitation limit.
+                        return Err(BiotError::Cavitation {
+                            absolute_pressure: limit,
+                            excess_pressure: self.excess_pressure + d_min,
+                            limit,
+                        });
+                    }
+                    lo = d_min;
+                    match g_pred {
+                        // g(predictor) >= 0: the root is in (d_min, predictor], usually
+                        // within round-off of the predictor (linear law, pure water).
+                        Some(gp) => {
+                            hi = predictor;
+                            (x, gx) = (predictor, gp);
+                        }
+                        None => {
+                            x = lo + 0.5 * (hi - lo);
+                            gx = g(x)?;
+                        }
+                    }
+                }
+            }
         }
-        // Safeguarded Newton on the bracket [lo, hi] (g increasing, g(lo) < 0 <= g(hi)).
-        let mut x = if predictor > lo && predictor < hi {
-            predictor
-        } else {
-            0.5 * (lo + hi)
-        };
+        // Safeguarded Newton on the bracket, starting from the predictor when it is usable:
+        // for the strain increments of a DEM step it is already within ~1e-6 of the root,
+        // and Newton then needs one or two iterations.
         for _ in 0..MAX_ITERATIONS {
-            let gx = g(x)?;
             if gx == 0.0 {
                 return Ok(x);
             }
@@ -408,19 +447,26 @@ impl<F: FluidModulus> PorePressure<F> {
             } else {
                 hi = x;
             }
-            let mut next = if p0 + x > 0.0 {
-                x - gx / slope(x)?
+            let step = if p0 + x > 0.0 {
+                gx / slope(x)?
             } else {
                 f64::NAN
             };
+            let tol = 4.0 * f64::EPSILON * x.abs();
+            // Converged: the Newton correction is at round-off level (test this before the
+            // bracket safeguard, which would otherwise bisect away from a root at x).
+            if step.abs() <= tol {
+                return Ok(x - step);
+            }
+            let mut next = x - step;
             if !(next > lo && next < hi) {
                 next = lo + 0.5 * (hi - lo);
             }
-            let tol = 4.0 * f64::EPSILON * x.abs().max(next.abs());
-            if (next - x).abs() <= tol || hi - lo <= tol {
+            if hi - lo <= 4.0 * f64::EPSILON * lo.abs().max(hi.abs()) {
                 return Ok(next);
             }
             x = next;
+            gx = g(x)?;
         }
         Err(BiotError::NoConvergence {
             iterations: MAX_ITERATIONS,

@@ -435,3 +435,45 @@ fn checkpoint_resume_continues_bitwise() {
     assert_ne!(bad, saved);
     assert!(serde_json::from_str::<PorePressure>(&bad).is_err());
 }
+
+#[test]
+fn pressure_dependent_update_needs_few_law_evaluations() {
+    use std::cell::Cell;
+    use undrained_biot::{FluidModulus, Result};
+    /// Counts calls of the wrapped law.
+    struct Counting<'a>(QuasiSaturated, &'a Cell<usize>);
+    impl FluidModulus for Counting<'_> {
+        fn bulk_modulus(&self, p: f64) -> Result<f64> {
+            self.1.set(self.1.get() + 1);
+            self.0.bulk_modulus(p)
+        }
+        fn compression(&self, p: f64, dp: f64) -> Result<f64> {
+            self.1.set(self.1.get() + 1);
+            self.0.compression(p, dp)
+        }
+    }
+    let calls = Cell::new(0);
+    let law = QuasiSaturated::new(QuasiSaturatedConfig {
+        saturation: 0.99,
+        henry_coefficient: 0.02,
+        ..Default::default()
+    })
+    .unwrap();
+    let mut pore = PorePressure::new(PorePressureConfig::default(), Counting(law, &calls)).unwrap();
+    let (mut worst, mut total, mut crossed) = (0, 0, false);
+    let pd = law.dissolution_pressure();
+    for i in 0..2000 {
+        let d = 5e-6 * (((i as f64) * 0.05).sin() + 0.6);
+        let below = pore.absolute_pressure() < pd;
+        calls.set(0);
+        pore.update(d, 0.44).unwrap();
+        crossed |= below != (pore.absolute_pressure() < pd);
+        worst = worst.max(calls.get());
+        total += calls.get();
+    }
+    // The run crosses the dissolution pressure, where the tangent has a kink.
+    assert!(crossed, "the path must cross p_d = {pd}");
+    let mean = total as f64 / 2000.0;
+    assert!(mean <= 8.0, "mean {mean} law evaluations per update");
+    assert!(worst <= 10, "worst {worst} law evaluations per update");
+}

@@ -171,6 +171,13 @@ pub(crate) fn principal2(m: &Matrix2<f64>) -> (f64, f64, f64) {
     (mean + r, mean - r, angle)
 }
 
+/// Larger principal value of a symmetric 2x2 (no angle: cheaper than [`principal2`]).
+#[inline]
+pub(crate) fn major2(m: &Matrix2<f64>) -> f64 {
+    let (a, b, c) = (m[(0, 0)], 0.5 * (m[(0, 1)] + m[(1, 0)]), m[(1, 1)]);
+    0.5 * (a + c) + (0.25 * (a - c) * (a - c) + b * b).sqrt()
+}
+
 pub(crate) fn element_state(
     reference: &ElementReference,
     x: &[Vector3<f64>; 3],

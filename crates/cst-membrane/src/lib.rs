@@ -116,5 +116,5 @@ pub use element::{
 };
 pub use error::{MembraneError, Result};
 pub use geometry::{enclosed_volume, ClosingCaps, TriangleGeometry};
-pub use membrane::{Membrane, MembraneConfig, StepReport, TimeStepEstimate};
+pub use membrane::{Membrane, MembraneCheckpoint, MembraneConfig, StepReport, TimeStepEstimate};
 pub use mesh::{cylinder, rectangle, CylinderMesh, CylinderSpec, Mesh};

@@ -6,7 +6,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::element::{
     element_critical_step, element_internal_forces, element_resultants, element_state,
-    linear_critical_step, principal2, ElementReference, MembraneMaterial, TriangleResultants,
+    linear_critical_step, major2, ElementReference, MembraneMaterial, TriangleResultants,
     Wrinkling,
 };
 use crate::error::{MembraneError, Result};
@@ -86,6 +86,35 @@ pub struct StepReport {
     pub step: u64,
     /// Critical step estimated at the start of this step.
     pub critical: TimeStepEstimate,
+}
+
+/// Everything needed to resume a run bitwise (serde): configuration, connectivity,
+/// reference and current state, loads, constraints, clock. Build it with
+/// [`Membrane::checkpoint`], resume with [`Membrane::from_checkpoint`]. Through JSON the
+/// resume is bitwise only if the reader parses floats exactly (serde_json's
+/// `float_roundtrip` feature).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct MembraneCheckpoint {
+    /// Configuration.
+    pub config: MembraneConfig,
+    /// Triangles.
+    pub triangles: Vec<[usize; 3]>,
+    /// Stress-free reference positions [m].
+    pub reference_positions: Vec<Vector3<f64>>,
+    /// Positions x_n [m].
+    pub positions: Vec<Vector3<f64>>,
+    /// Half-step velocities v_{n-1/2} [m/s].
+    pub velocities: Vec<Vector3<f64>>,
+    /// Prescribed velocity per node [m/s] (`None`: free).
+    pub prescribed: Vec<Option<Vector3<f64>>>,
+    /// Follower pressure [Pa].
+    pub pressure: f64,
+    /// Pressure cap loops.
+    pub pressure_caps: Vec<Vec<usize>>,
+    /// Time [s].
+    pub time: f64,
+    /// Steps taken.
+    pub steps: u64,
 }
 
 /// A CST membrane: reference shape, current state (positions at step n, velocities at
@@ -217,6 +246,64 @@ impl Membrane {
     /// Time [s] and number of steps taken.
     pub fn time(&self) -> (f64, u64) {
         (self.time, self.steps)
+    }
+
+    /// Snapshot of the full state for checkpointing.
+    pub fn checkpoint(&self) -> MembraneCheckpoint {
+        MembraneCheckpoint {
+            config: self.config,
+            triangles: self.triangles.clone(),
+            reference_positions: self.reference_positions.clone(),
+            positions: self.positions.clone(),
+            velocities: self.velocities.clone(),
+            prescribed: self.prescribed.clone(),
+            pressure: self.pressure,
+            pressure_caps: self.caps.loops().to_vec(),
+            time: self.time,
+            steps: self.steps,
+        }
+    }
+
+    /// Rebuilds a membrane from a checkpoint; the resumed run continues bitwise as if
+    /// never stopped (reference data and masses are recomputed by the same code from the
+    /// same reference positions). Errors: any mesh validation error of the reference
+    /// shape, [`MembraneError::LengthMismatch`] / [`MembraneError::NonFinite`] for the
+    /// state slices, [`MembraneError::InvalidCap`], [`MembraneError::InvalidParameter`].
+    pub fn from_checkpoint(ck: MembraneCheckpoint) -> Result<Self> {
+        let mesh = Mesh::new(ck.reference_positions, ck.triangles)?;
+        let mut m = Self::new(mesh, ck.config)?;
+        m.set_positions(&ck.positions)?;
+        m.set_velocities(&ck.velocities)?;
+        if ck.prescribed.len() != m.n_nodes() {
+            return Err(MembraneError::LengthMismatch {
+                what: "prescribed",
+                expected: m.n_nodes(),
+                got: ck.prescribed.len(),
+            });
+        }
+        for (i, p) in ck.prescribed.iter().enumerate() {
+            if let Some(v) = p {
+                if !v.iter().all(|c| c.is_finite()) {
+                    return Err(MembraneError::NonFinite {
+                        what: "prescribed",
+                        node: i,
+                    });
+                }
+            }
+        }
+        m.prescribed = ck.prescribed;
+        m.set_pressure(ck.pressure)?;
+        m.set_pressure_caps(ck.pressure_caps)?;
+        if !(ck.time.is_finite()) {
+            return Err(MembraneError::InvalidParameter {
+                name: "time",
+                value: ck.time,
+                reason: "must be finite",
+            });
+        }
+        m.time = ck.time;
+        m.steps = ck.steps;
+        Ok(m)
     }
 
     /// Overwrites the current positions [m] (e.g. to impose a deformation).
@@ -386,7 +473,7 @@ impl Membrane {
                 for k in 0..3 {
                     out[k] = fp - p * g[k];
                 }
-                let (e1, _, _) = principal2(&st.green);
+                let e1 = major2(&st.green);
                 let dt = element_critical_step(base, e1, cfg.mass_scale, cfg.damping);
                 (dt, e)
             })
@@ -488,7 +575,7 @@ impl Membrane {
             .map(|(e, ((r, t), &base))| {
                 let x = t.map(|i| positions[i]);
                 let st = element_state(r, &x, &cfg.material, cfg.wrinkling);
-                let (e1, _, _) = principal2(&st.green);
+                let e1 = major2(&st.green);
                 (
                     element_critical_step(base, e1, cfg.mass_scale, cfg.damping),
                     e,

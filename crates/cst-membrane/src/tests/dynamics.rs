@@ -451,3 +451,23 @@ fn lumped_mass_totals_rho_t_a_and_mass_scaling_lengthens_the_step_by_its_root() 
     assert!((ratio - 10.0).abs() < 1e-12, "ratio {ratio}");
     assert_eq!(kinetic_energy(m1.lumped_masses(), m1.velocities()), 0.0);
 }
+
+#[test]
+fn resumed_checkpoint_continues_bitwise() {
+    let (mut a, _) = inflated_tube(MembraneMaterial::default(), 16);
+    let dt = 0.9 * a.critical_time_step().dt;
+    for _ in 0..50 {
+        a.step(dt, &[]).unwrap();
+    }
+    a.reset_reference().unwrap();
+    a.prescribe_velocity(&[0, 1], Vector3::new(0.0, 0.0, 1e-3))
+        .unwrap();
+    let json = serde_json::to_string(&a.checkpoint()).unwrap();
+    let mut b = Membrane::from_checkpoint(serde_json::from_str(&json).unwrap()).unwrap();
+    for _ in 0..50 {
+        a.step(dt, &[]).unwrap();
+        b.step(dt, &[]).unwrap();
+    }
+    assert_eq!(a.checkpoint(), b.checkpoint());
+    assert!(a.strain_energy() > 0.0);
+}

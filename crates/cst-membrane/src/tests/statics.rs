@@ -244,3 +244,22 @@ fn uniaxial_strip_matches_plane_stress_elasticity() {
 fn biaxial_sheet_matches_plane_stress_elasticity() {
     stretch_sheet(1e-3, 0.5e-3, 0.1, 0.1, 8, 8);
 }
+
+#[test]
+fn public_strains_and_forces_are_compression_positive() {
+    let mesh = rectangle(0.1, 0.1, 2, 2).unwrap();
+    let mut m = Membrane::new(mesh.clone(), MembraneConfig::default()).unwrap();
+    for (scale, sign) in [(0.99, 1.0), (1.01, -1.0)] {
+        let x: Vec<Vector3<f64>> = mesh.positions().iter().map(|p| p * scale).collect();
+        m.set_positions(&x).unwrap();
+        for r in m.triangle_resultants() {
+            for k in 0..2 {
+                assert!(sign * r.principal_strains[k] > 0.0, "{r:?}");
+                assert!(sign * r.principal_forces[k] > 0.0, "{r:?}");
+            }
+            assert!(sign * r.green_strain.trace() > 0.0);
+            assert!(sign * r.membrane_force.trace() > 0.0);
+            assert!(r.principal_strains[0] >= r.principal_strains[1]);
+        }
+    }
+}

@@ -15,9 +15,9 @@ use serde::{Deserialize, Serialize};
 
 use crate::error::{check_finite_pressure, BiotError, Result};
 
-/// Equivalent excess pore pressure u = sigma_c - sigma_r' [Pa] of a constant-volume test,
-/// from the total cell pressure `cell_pressure` sigma_c [Pa] and the measured radial
-/// effective stress `radial_effective_stress` sigma_r' [Pa] (wall or Love–Weber stress).
+/// Equivalent excess pore pressure u = sigma_c - sigma_r' \[Pa\] of a constant-volume test,
+/// from the total cell pressure `cell_pressure` sigma_c \[Pa\] and the measured radial
+/// effective stress `radial_effective_stress` sigma_r' \[Pa\] (wall or Love–Weber stress).
 ///
 /// # Errors
 /// [`BiotError::InvalidPressure`] if either input is not finite.
@@ -27,8 +27,8 @@ pub fn equivalent_pore_pressure(cell_pressure: f64, radial_effective_stress: f64
     Ok(cell_pressure - radial_effective_stress)
 }
 
-/// Radial stress [Pa] of a box or periodic cell as the mean of its two lateral normal
-/// stresses `sigma_xx` and `sigma_yy` [Pa] (Z is the axial direction).
+/// Radial stress \[Pa\] of a box or periodic cell as the mean of its two lateral normal
+/// stresses `sigma_xx` and `sigma_yy` \[Pa\] (Z is the axial direction).
 ///
 /// # Errors
 /// [`BiotError::InvalidPressure`] if either input is not finite.
@@ -38,9 +38,9 @@ pub fn radial_stress(sigma_xx: f64, sigma_yy: f64) -> Result<f64> {
     Ok(0.5 * (sigma_xx + sigma_yy))
 }
 
-/// Lateral strain eps_r [-] (compression positive, each lateral dimension scales by
+/// Lateral strain eps_r \[-\] (compression positive, each lateral dimension scales by
 /// 1 - eps_r) that keeps the volume of a box or cylinder constant at axial strain
-/// `axial_strain` eps_a [-] (compression positive, H = H0 (1 - eps_a)):
+/// `axial_strain` eps_a \[-\] (compression positive, H = H0 (1 - eps_a)):
 /// (1 - eps_a)(1 - eps_r)^2 = 1, so eps_r = 1 - 1/sqrt(1 - eps_a) (negative: the sample
 /// bulges when compressed). The target for the lateral walls of a constant-volume test.
 ///
@@ -65,27 +65,27 @@ pub fn constant_volume_lateral_strain(axial_strain: f64) -> Result<f64> {
 /// positive).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct UndrainedStressState {
-    /// Equivalent excess pore pressure u = sigma_c - sigma_r' [Pa].
+    /// Equivalent excess pore pressure u = sigma_c - sigma_r' \[Pa\].
     pub excess_pore_pressure: f64,
-    /// Axial effective stress sigma_a' [Pa] (as measured on the skeleton).
+    /// Axial effective stress sigma_a' \[Pa\] (as measured on the skeleton).
     pub axial_effective_stress: f64,
-    /// Radial effective stress sigma_r' [Pa] (as measured on the skeleton).
+    /// Radial effective stress sigma_r' \[Pa\] (as measured on the skeleton).
     pub radial_effective_stress: f64,
-    /// Mean effective stress p' = (sigma_a' + 2 sigma_r')/3 [Pa].
+    /// Mean effective stress p' = (sigma_a' + 2 sigma_r')/3 \[Pa\].
     pub mean_effective_stress: f64,
-    /// Deviator q = sigma_a' - sigma_r' = sigma_a - sigma_r [Pa].
+    /// Deviator q = sigma_a' - sigma_r' = sigma_a - sigma_r \[Pa\].
     pub deviator_stress: f64,
-    /// Total axial stress sigma_a = sigma_a' + u [Pa].
+    /// Total axial stress sigma_a = sigma_a' + u \[Pa\].
     pub axial_total_stress: f64,
-    /// Total radial stress sigma_r = sigma_r' + u [Pa]; equals the cell pressure.
+    /// Total radial stress sigma_r = sigma_r' + u \[Pa\]; equals the cell pressure.
     pub radial_total_stress: f64,
-    /// Total mean stress p = p' + u [Pa].
+    /// Total mean stress p = p' + u \[Pa\].
     pub mean_total_stress: f64,
 }
 
 /// Stress state of a constant-volume undrained test from the cell pressure
-/// `cell_pressure` sigma_c [Pa] and the measured axial and radial effective stresses
-/// [Pa] (compression positive).
+/// `cell_pressure` sigma_c \[Pa\] and the measured axial and radial effective stresses
+/// \[Pa\] (compression positive).
 ///
 /// # Errors
 /// [`BiotError::InvalidPressure`] if any input is not finite.

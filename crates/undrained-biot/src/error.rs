@@ -20,7 +20,7 @@ pub enum BiotError {
     /// ratio e = n / (1 - n) and not a percentage.
     #[error("porosity {porosity} is outside the open interval (0, 1); pass n = V_voids/V_total, not the void ratio or a percentage")]
     InvalidPorosity {
-        /// The rejected porosity [-].
+        /// The rejected porosity \[-\].
         porosity: f64,
     },
 
@@ -34,7 +34,7 @@ pub enum BiotError {
     InvalidBulkModulus {
         /// Which modulus (for example `"fluid bulk modulus"`).
         name: &'static str,
-        /// The rejected value [Pa].
+        /// The rejected value \[Pa\].
         value: f64,
     },
 
@@ -47,7 +47,7 @@ pub enum BiotError {
     NonFiniteStrain {
         /// Which strain (for example `"d_eps_v"`).
         name: &'static str,
-        /// The rejected value [-].
+        /// The rejected value \[-\].
         value: f64,
     },
 
@@ -56,7 +56,7 @@ pub enum BiotError {
     /// Fix: eps_v = -(V - V0)/V0 must stay below 1; check the reference volume.
     #[error("volumetric strain {eps_v} >= 1 would leave the sample with no volume")]
     StrainTooLarge {
-        /// The rejected volumetric strain [-].
+        /// The rejected volumetric strain \[-\].
         eps_v: f64,
     },
 
@@ -68,7 +68,7 @@ pub enum BiotError {
         "degree of saturation {saturation} is outside (0, 1]; pass a fraction, not a percentage"
     )]
     InvalidSaturation {
-        /// The rejected degree of saturation [-].
+        /// The rejected degree of saturation \[-\].
         saturation: f64,
     },
 
@@ -78,7 +78,7 @@ pub enum BiotError {
     /// air in water at 20 degC (Fredlund & Rahardjo 1993).
     #[error("Henry's coefficient of solubility {henry} is outside [0, 1); air in water at 20 degC is about 0.02")]
     InvalidHenryCoefficient {
-        /// The rejected coefficient [-].
+        /// The rejected coefficient \[-\].
         henry: f64,
     },
 
@@ -90,9 +90,9 @@ pub enum BiotError {
     /// alpha = 1 - K_drained/K_s with K_s the grain bulk modulus.
     #[error("Biot coefficient {alpha} is invalid (need 0 < alpha <= 1, and alpha >= porosity {porosity} when grains are compressible)")]
     InvalidBiotCoefficient {
-        /// The rejected Biot coefficient [-].
+        /// The rejected Biot coefficient \[-\].
         alpha: f64,
-        /// The porosity it was checked against [-] (NaN when only the range was checked).
+        /// The porosity it was checked against \[-\] (NaN when only the range was checked).
         porosity: f64,
     },
 
@@ -105,7 +105,7 @@ pub enum BiotError {
     InvalidPressure {
         /// Which pressure or stress.
         name: &'static str,
-        /// The rejected value [Pa].
+        /// The rejected value \[Pa\].
         value: f64,
         /// What was required of it.
         requirement: &'static str,
@@ -121,11 +121,11 @@ pub enum BiotError {
     /// on), switch the boundary to drained when this error appears.
     #[error("absolute pore pressure would fall to {absolute_pressure} Pa (excess u = {excess_pressure} Pa), not above the cavitation limit {limit} Pa; the update was refused and the state left unchanged")]
     Cavitation {
-        /// Absolute pore pressure the update would have produced (or an upper bound of it) [Pa].
+        /// Absolute pore pressure the update would have produced (or an upper bound of it) \[Pa\].
         absolute_pressure: f64,
-        /// Excess pore pressure it corresponds to [Pa].
+        /// Excess pore pressure it corresponds to \[Pa\].
         excess_pressure: f64,
-        /// The configured minimum absolute pressure [Pa].
+        /// The configured minimum absolute pressure \[Pa\].
         limit: f64,
     },
 
@@ -135,7 +135,7 @@ pub enum BiotError {
     /// directly, pass absolute pressure (atmospheric + back pressure + u), not gauge pressure.
     #[error("fluid law evaluated at absolute pressure {absolute_pressure} Pa; it must be positive (pass absolute, not gauge, pressure)")]
     NonPositiveAbsolutePressure {
-        /// The rejected absolute pressure [Pa].
+        /// The rejected absolute pressure \[Pa\].
         absolute_pressure: f64,
     },
 
@@ -148,9 +148,9 @@ pub enum BiotError {
     NoConvergence {
         /// Iterations performed.
         iterations: usize,
-        /// Lower end of the final bracket on the pressure increment [Pa].
+        /// Lower end of the final bracket on the pressure increment \[Pa\].
         lower: f64,
-        /// Upper end of the final bracket on the pressure increment [Pa].
+        /// Upper end of the final bracket on the pressure increment \[Pa\].
         upper: f64,
     },
 
@@ -167,8 +167,8 @@ pub enum BiotError {
 
     /// A geometric or inertial input of the stability helper is invalid.
     ///
-    /// Fix: masses [kg] and the sample volume [m^3] must be finite and positive, area
-    /// vectors [m^2] and time steps [s] finite (time steps positive).
+    /// Fix: masses \[kg\] and the sample volume \[m^3\] must be finite and positive, area
+    /// vectors \[m^2\] and time steps \[s\] finite (time steps positive).
     #[error("{name}[{index}] = {value} is invalid ({requirement})")]
     InvalidInput {
         /// Which input.

@@ -1,8 +1,8 @@
 //! Pore-fluid laws: the effective fluid bulk modulus K_f behind one trait.
 //!
-//! A law answers two questions about the pore fluid at an **absolute** pressure p [Pa]:
+//! A law answers two questions about the pore fluid at an **absolute** pressure p \[Pa\]:
 //!
-//! * its tangent bulk modulus K_f(p) = -V_f dp/dV_f [Pa] ([`FluidModulus::bulk_modulus`]);
+//! * its tangent bulk modulus K_f(p) = -V_f dp/dV_f \[Pa\] ([`FluidModulus::bulk_modulus`]);
 //! * its volumetric compression over a pressure increment,
 //!   zeta(p, dp) = -ln(V_f(p + dp) / V_f(p)) = integral from p to p + dp of dp'/K_f(p')
 //!   ([`FluidModulus::compression`], dimensionless, positive when the fluid is squeezed).
@@ -19,33 +19,33 @@ use serde::{Deserialize, Serialize};
 
 use crate::error::{check_absolute_pressure, check_modulus, BiotError, Result};
 
-/// Bulk modulus of pure water at about 20 degC [Pa] (2.2 GPa).
+/// Bulk modulus of pure water at about 20 degC \[Pa\] (2.2 GPa).
 pub const WATER_BULK_MODULUS: f64 = 2.2e9;
 
-/// Standard atmospheric pressure [Pa] (absolute).
+/// Standard atmospheric pressure \[Pa\] (absolute).
 pub const STANDARD_ATMOSPHERE: f64 = 101_325.0;
 
-/// Henry's volumetric coefficient of solubility of air in water at about 20 degC [-]
+/// Henry's volumetric coefficient of solubility of air in water at about 20 degC \[-\]
 /// (Fredlund & Rahardjo 1993 give about 0.02; 0.0187 at 20 degC is often quoted).
 pub const HENRY_AIR_WATER_20C: f64 = 0.02;
 
 /// An effective pore-fluid bulk modulus law K_f.
 ///
-/// All pressures passed to these methods are **absolute** [Pa]: atmospheric plus back
+/// All pressures passed to these methods are **absolute** \[Pa\]: atmospheric plus back
 /// pressure plus excess pore pressure u; [`crate::PorePressure`] does that conversion. Implementations
 /// must return a finite positive modulus for every positive absolute pressure, and a
 /// `compression` that is strictly increasing in `dp` and consistent with `bulk_modulus`
 /// (its derivative in `dp` is 1 / K_f(p + dp)); the update's root finder relies on both.
 pub trait FluidModulus {
-    /// Tangent bulk modulus K_f = -V_f dp/dV_f [Pa] at absolute pore pressure
-    /// `absolute_pressure` [Pa].
+    /// Tangent bulk modulus K_f = -V_f dp/dV_f \[Pa\] at absolute pore pressure
+    /// `absolute_pressure` \[Pa\].
     ///
     /// # Errors
     /// [`BiotError::NonPositiveAbsolutePressure`] for p <= 0 or NaN, or any error of the law.
     fn bulk_modulus(&self, absolute_pressure: f64) -> Result<f64>;
 
-    /// Volumetric compression zeta = -ln(V_f(p + dp)/V_f(p)) of the fluid [-] when its
-    /// absolute pressure goes from `absolute_pressure` = p [Pa] to p + `dp` [Pa]; equal to the
+    /// Volumetric compression zeta = -ln(V_f(p + dp)/V_f(p)) of the fluid \[-\] when its
+    /// absolute pressure goes from `absolute_pressure` = p \[Pa\] to p + `dp` \[Pa\]; equal to the
     /// integral of dp'/K_f(p') over that interval. Positive for dp > 0. May return
     /// negative infinity when p + dp = 0 and the fluid then expands without bound (a gas).
     ///
@@ -89,7 +89,7 @@ pub trait FluidModulus {
         Ok(0.5 * h * sum)
     }
 
-    /// `Some(K_f)` [Pa] if the law does not depend on pressure; the update then uses the
+    /// `Some(K_f)` \[Pa\] if the law does not depend on pressure; the update then uses the
     /// closed form du = (K_f / n) alpha d(eps_v) with no iteration. Default `None`.
     fn constant_modulus(&self) -> Option<f64> {
         None
@@ -117,7 +117,7 @@ pub(crate) fn check_interval(absolute_pressure: f64, dp: f64) -> Result<()> {
     Ok(())
 }
 
-/// A pressure-independent effective fluid bulk modulus K_f [Pa].
+/// A pressure-independent effective fluid bulk modulus K_f \[Pa\].
 ///
 /// This is the paper's model: K_f between 8e8 Pa (best fit to the Toyoura undrained data,
 /// "effective" modulus of a not perfectly saturated fluid) and 2e9 Pa (close to water,
@@ -135,12 +135,12 @@ pub struct ConstantModulus {
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct ConstantModulusConfig {
-    /// Effective fluid bulk modulus K_f [Pa], finite and positive.
+    /// Effective fluid bulk modulus K_f \[Pa\], finite and positive.
     pub bulk_modulus: f64,
 }
 
 impl ConstantModulus {
-    /// A constant law with K_f = `bulk_modulus` [Pa].
+    /// A constant law with K_f = `bulk_modulus` \[Pa\].
     ///
     /// # Errors
     /// [`BiotError::InvalidBulkModulus`] unless 0 < K_f < infinity.
@@ -156,7 +156,7 @@ impl ConstantModulus {
         }
     }
 
-    /// The modulus K_f [Pa].
+    /// The modulus K_f \[Pa\].
     pub fn value(&self) -> f64 {
         self.bulk_modulus
     }
@@ -201,16 +201,16 @@ impl FluidModulus for ConstantModulus {
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct QuasiSaturatedConfig {
-    /// Bulk modulus of the water K_w [Pa]; default [`WATER_BULK_MODULUS`] (2.2e9 Pa).
+    /// Bulk modulus of the water K_w \[Pa\]; default [`WATER_BULK_MODULUS`] (2.2e9 Pa).
     pub water_bulk_modulus: f64,
-    /// Degree of saturation S_r0 = V_water / V_voids at `reference_pressure` [-], in (0, 1].
+    /// Degree of saturation S_r0 = V_water / V_voids at `reference_pressure` \[-\], in (0, 1].
     /// Default 0.99.
     pub saturation: f64,
-    /// Absolute pressure [Pa] at which `saturation` holds; default [`STANDARD_ATMOSPHERE`].
+    /// Absolute pressure \[Pa\] at which `saturation` holds; default [`STANDARD_ATMOSPHERE`].
     /// To start a test at a back pressure of 200 kPa with a measured S_r, set
     /// 101325 + 200e3.
     pub reference_pressure: f64,
-    /// Henry's volumetric coefficient of solubility h [-] in [0, 1); default 0 (no
+    /// Henry's volumetric coefficient of solubility h \[-\] in [0, 1); default 0 (no
     /// dissolution: the free air only follows Boyle's law). About 0.02 for air in water at
     /// 20 degC ([`HENRY_AIR_WATER_20C`]); with h > 0 dissolution is assumed instantaneous
     /// (equilibrium), which overstates it over the minutes of a triaxial test.
@@ -268,9 +268,9 @@ impl Default for QuasiSaturatedConfig {
 #[serde(try_from = "QuasiSaturatedConfig", into = "QuasiSaturatedConfig")]
 pub struct QuasiSaturated {
     config: QuasiSaturatedConfig,
-    /// Conserved air content A = (1 - S_r0 + h S_r0) p_r [Pa x reference pore volume].
+    /// Conserved air content A = (1 - S_r0 + h S_r0) p_r \[Pa x reference pore volume\].
     air_content: f64,
-    /// Pressure above which all air is dissolved [Pa]; infinity when h = 0.
+    /// Pressure above which all air is dissolved \[Pa\]; infinity when h = 0.
     dissolution_pressure: f64,
 }
 
@@ -310,18 +310,18 @@ impl QuasiSaturated {
         &self.config
     }
 
-    /// Absolute pressure [Pa] above which all air is dissolved (infinity if h = 0).
+    /// Absolute pressure \[Pa\] above which all air is dissolved (infinity if h = 0).
     pub fn dissolution_pressure(&self) -> f64 {
         self.dissolution_pressure
     }
 
-    /// Water volume per unit reference pore volume [-] at absolute pressure p [Pa].
+    /// Water volume per unit reference pore volume \[-\] at absolute pressure p \[Pa\].
     fn water_volume(&self, p: f64) -> f64 {
         let c = &self.config;
         c.saturation * (-(p - c.reference_pressure) / c.water_bulk_modulus).exp()
     }
 
-    /// Free-air volume per unit reference pore volume [-] at absolute pressure p [Pa].
+    /// Free-air volume per unit reference pore volume \[-\] at absolute pressure p \[Pa\].
     fn free_air_volume(&self, p: f64) -> f64 {
         if p >= self.dissolution_pressure || self.air_content == 0.0 {
             0.0
@@ -335,8 +335,8 @@ impl QuasiSaturated {
         }
     }
 
-    /// Degree of saturation S_r = V_w / (V_w + V_a) [-] at absolute pore pressure
-    /// `absolute_pressure` [Pa] (Boyle's law compresses the bubbles, so S_r rises with p).
+    /// Degree of saturation S_r = V_w / (V_w + V_a) \[-\] at absolute pore pressure
+    /// `absolute_pressure` \[Pa\] (Boyle's law compresses the bubbles, so S_r rises with p).
     ///
     /// # Errors
     /// [`BiotError::NonPositiveAbsolutePressure`] for p <= 0 or NaN.
@@ -346,8 +346,8 @@ impl QuasiSaturated {
         Ok(w / (w + self.free_air_volume(absolute_pressure)))
     }
 
-    /// Pore-fluid volume V_w + V_a per unit reference pore volume [-] at absolute pressure
-    /// `absolute_pressure` [Pa].
+    /// Pore-fluid volume V_w + V_a per unit reference pore volume \[-\] at absolute pressure
+    /// `absolute_pressure` \[Pa\].
     ///
     /// # Errors
     /// [`BiotError::NonPositiveAbsolutePressure`] for p <= 0 or NaN.

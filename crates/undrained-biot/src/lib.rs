@@ -17,8 +17,21 @@
 //! M = K_f / n, which neglects the grain compressibility; over one step
 //! du = (K_f / n) alpha_Biot d(eps_v). [`PorePressureConfig::grain_bulk_modulus`] offers the
 //! full Biot modulus 1/M = n/K_f + (alpha - n)/K_s (default: K_s infinite, the paper).
+//! Eq. 13 is applied as written, sigma_c' = sigma_c - u (Terzaghi), also when alpha < 1.
 //! K_f comes from a [`FluidModulus`] law: [`ConstantModulus`] (the paper's 8e8 to 2e9 Pa) or
 //! [`QuasiSaturated`] (water with air bubbles, Boyle and optionally Henry; Fredlund 1976).
+//!
+//! **In a DEM loop** (paper Section 2.4): at the end of each DEM cycle measure
+//! d(eps_v) and n, call [`PorePressure::update`] (or [`PorePressure::update_to_strain`] with
+//! the accumulated eps_v), and apply [`PorePressure::effective_cell_pressure`] in the next
+//! cycle. The update is exact for a constant K_f whatever its size; what a stiff fluid
+//! limits is the mechanical time step, which [`stability`] quantifies (for the paper's
+//! membrane sample and K_f = 2e9 Pa about 3.5e-6 s).
+//!
+//! **Choosing K_f.** The paper fits 8e8 Pa to Toyoura sand at e = 0.79 and finds 2e9 Pa
+//! nearly volume-preserving. A lab B-value can be turned into K_f with [`skempton_b`]; a
+//! measured degree of saturation into a pressure-dependent K_f with [`QuasiSaturated`]
+//! (0.1 % air at one atmosphere already makes the fluid about 20 times softer than water).
 //!
 //! **Conventions.** SI units. Compression positive: eps_v = -dV/V0 > 0 for contraction,
 //! u > 0 when the sample tends to contract (so it rises in a contractive, loose sample and

@@ -13,19 +13,19 @@ use crate::fluid::{FluidModel, FluidModulus, STANDARD_ATMOSPHERE};
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct PorePressureConfig {
-    /// Biot coefficient alpha [-], in (0, 1]; default 1 (the paper's value).
+    /// Biot coefficient alpha \[-\], in (0, 1]; default 1 (the paper's value).
     pub alpha_biot: f64,
-    /// Bulk modulus of the solid grains K_s [Pa]; `None` (default, the paper's assumption)
+    /// Bulk modulus of the solid grains K_s \[Pa\]; `None` (default, the paper's assumption)
     /// means incompressible grains, so the Biot modulus is M = K_f / n. With `Some(K_s)`
     /// the full Biot modulus 1/M = n/K_f + (alpha - n)/K_s is used (quartz: about 3.7e10 Pa).
     pub grain_bulk_modulus: Option<f64>,
-    /// Atmospheric pressure [Pa, absolute]; default 101325 Pa.
+    /// Atmospheric pressure \[Pa, absolute\]; default 101325 Pa.
     pub atmospheric_pressure: f64,
-    /// Back pressure [Pa, gauge] applied to the pore fluid before shearing; default 0.
+    /// Back pressure \[Pa, gauge\] applied to the pore fluid before shearing; default 0.
     /// The pore pressure at u = 0 is atmospheric + back pressure (absolute); only
     /// pressure-dependent laws (air bubbles) and the cavitation check see it.
     pub back_pressure: f64,
-    /// Cavitation limit [Pa, absolute]: an update that would bring the absolute pore
+    /// Cavitation limit \[Pa, absolute\]: an update that would bring the absolute pore
     /// pressure to or below it is refused with [`BiotError::Cavitation`]. Default 0; the
     /// vapour pressure of water (about 2.3e3 Pa at 20 degC) is the physical choice.
     pub min_absolute_pressure: f64,
@@ -84,14 +84,14 @@ impl PorePressureConfig {
         Ok(())
     }
 
-    /// Absolute pore pressure at u = 0 [Pa]: atmospheric + back pressure.
+    /// Absolute pore pressure at u = 0 \[Pa\]: atmospheric + back pressure.
     pub fn reference_absolute_pressure(&self) -> f64 {
         self.atmospheric_pressure + self.back_pressure
     }
 }
 
-/// Biot modulus M [Pa] from the fluid modulus K_f [Pa], porosity n [-], Biot coefficient
-/// alpha [-] and grain modulus K_s [Pa] (`None` = incompressible grains):
+/// Biot modulus M \[Pa\] from the fluid modulus K_f \[Pa\], porosity n \[-\], Biot coefficient
+/// alpha \[-\] and grain modulus K_s \[Pa\] (`None` = incompressible grains):
 /// 1/M = n/K_f + (alpha - n)/K_s, which is M = K_f / n for incompressible grains (the
 /// paper's M). The paper's Eq. 12, (1/M) du/dt = alpha d(eps_v)/dt, then reads
 /// du = M alpha d(eps_v).
@@ -132,8 +132,8 @@ fn check_alpha(alpha: f64, porosity: f64, grain_bulk_modulus: Option<f64>) -> Re
     }
 }
 
-/// Skempton's B = du / d(sigma) [-] for an isotropic total-stress increment on a sample
-/// whose skeleton has drained bulk modulus `drained_bulk_modulus` [Pa], with the paper's
+/// Skempton's B = du / d(sigma) \[-\] for an isotropic total-stress increment on a sample
+/// whose skeleton has drained bulk modulus `drained_bulk_modulus` \[Pa\], with the paper's
 /// coupling (pore pressure du = alpha M d(eps_v), effective stress sigma - u):
 /// B = alpha M / (K_d + alpha M). For alpha = 1 and incompressible grains this is the
 /// classical B = 1 / (1 + n K_d / K_f). Useful to check a K_f choice against a lab B-value.
@@ -153,7 +153,7 @@ pub fn skempton_b(
     Ok(am / (drained_bulk_modulus + am))
 }
 
-/// Porosity n [-] after a volumetric strain eps_v [-] (compression positive,
+/// Porosity n \[-\] after a volumetric strain eps_v \[-\] (compression positive,
 /// eps_v = -(V - V0)/V0) from an initial porosity `initial_porosity` n0, with
 /// incompressible grains: n = 1 - (1 - n0)/(1 - eps_v).
 ///
@@ -179,7 +179,7 @@ pub fn porosity_after_volumetric_strain(initial_porosity: f64, eps_v: f64) -> Re
 
 /// Excess pore pressure of an undrained sample and its update from the volumetric strain.
 ///
-/// u [Pa] is the excess pore pressure: positive when the sample tends to contract, zero at
+/// u \[Pa\] is the excess pore pressure: positive when the sample tends to contract, zero at
 /// the start of shearing. The absolute pore pressure is atmospheric + back pressure + u.
 ///
 /// The update (paper Eq. 12, with M = K_f / n) is
@@ -232,9 +232,9 @@ pub struct PorePressureCheckpoint<F> {
     pub config: PorePressureConfig,
     /// Fluid law.
     pub fluid: F,
-    /// Excess pore pressure u [Pa].
+    /// Excess pore pressure u \[Pa\].
     pub excess_pressure: f64,
-    /// Accumulated volumetric strain [-], compression positive.
+    /// Accumulated volumetric strain \[-\], compression positive.
     pub volumetric_strain: f64,
 }
 
@@ -294,9 +294,9 @@ impl<F: FluidModulus> PorePressure<F> {
         })
     }
 
-    /// Advances the state by a volumetric strain increment `d_eps_v` [-] (compression
-    /// positive: d(eps_v) = -dV/V) at the current porosity `porosity` n [-], and returns the
-    /// pore-pressure increment du [Pa].
+    /// Advances the state by a volumetric strain increment `d_eps_v` \[-\] (compression
+    /// positive: d(eps_v) = -dV/V) at the current porosity `porosity` n \[-\], and returns the
+    /// pore-pressure increment du \[Pa\].
     ///
     /// Constant K_f: du = (K_f / n) alpha d(eps_v) exactly (or alpha d(eps_v) M with the full
     /// Biot modulus when K_s is set). Pressure-dependent K_f: the exact integral over the
@@ -340,6 +340,26 @@ impl<F: FluidModulus> PorePressure<F> {
         }
         self.excess_pressure = u_new;
         self.volumetric_strain += d_eps_v;
+        Ok(du)
+    }
+
+    /// Advances the state to the accumulated volumetric strain `volumetric_strain` eps_v \[-\]
+    /// (compression positive, eps_v = -(V - V0)/V0, the same reference as all previous
+    /// calls) at porosity `porosity` \[-\], and returns du \[Pa\]. Convenient when the boundary
+    /// reports eps_v rather than its increment; afterwards
+    /// [`volumetric_strain`](Self::volumetric_strain) equals the argument exactly.
+    ///
+    /// # Errors
+    /// As [`update`](Self::update); [`BiotError::NonFiniteStrain`] for a NaN or infinite eps_v.
+    pub fn update_to_strain(&mut self, volumetric_strain: f64, porosity: f64) -> Result<f64> {
+        if !volumetric_strain.is_finite() {
+            return Err(BiotError::NonFiniteStrain {
+                name: "volumetric strain",
+                value: volumetric_strain,
+            });
+        }
+        let du = self.update(volumetric_strain - self.volumetric_strain, porosity)?;
+        self.volumetric_strain = volumetric_strain;
         Ok(du)
     }
 
@@ -475,12 +495,12 @@ impl<F: FluidModulus> PorePressure<F> {
         })
     }
 
-    /// Excess pore pressure u [Pa] (positive when the sample tended to contract).
+    /// Excess pore pressure u \[Pa\] (positive when the sample tended to contract).
     pub fn excess_pressure(&self) -> f64 {
         self.excess_pressure
     }
 
-    /// Absolute pore pressure [Pa]: atmospheric + back pressure + u.
+    /// Absolute pore pressure \[Pa\]: atmospheric + back pressure + u.
     pub fn absolute_pressure(&self) -> f64 {
         self.absolute_pressure_at(self.excess_pressure)
     }
@@ -489,13 +509,13 @@ impl<F: FluidModulus> PorePressure<F> {
         self.config.reference_absolute_pressure() + u
     }
 
-    /// Sum of all accepted strain increments [-] (compression positive).
+    /// Sum of all accepted strain increments \[-\] (compression positive).
     pub fn volumetric_strain(&self) -> f64 {
         self.volumetric_strain
     }
 
-    /// Effective cell pressure sigma_c' = sigma_c - u [Pa] (Eq. 13) for a total cell
-    /// pressure `cell_pressure` sigma_c [Pa, compression positive]. This is what the
+    /// Effective cell pressure sigma_c' = sigma_c - u \[Pa\] (Eq. 13) for a total cell
+    /// pressure `cell_pressure` sigma_c \[Pa, compression positive\]. This is what the
     /// membrane (or a lateral stress servo) must apply to the skeleton.
     ///
     /// # Errors
@@ -505,8 +525,8 @@ impl<F: FluidModulus> PorePressure<F> {
         Ok(cell_pressure - self.excess_pressure)
     }
 
-    /// Pore-pressure ratio r_u = u / p'_0 [-] for the initial mean effective stress
-    /// `initial_mean_effective_stress` p'_0 [Pa] (liquefaction criterion of cyclic tests,
+    /// Pore-pressure ratio r_u = u / p'_0 \[-\] for the initial mean effective stress
+    /// `initial_mean_effective_stress` p'_0 \[Pa\] (liquefaction criterion of cyclic tests,
     /// r_u >= 0.95).
     ///
     /// # Errors
@@ -523,7 +543,7 @@ impl<F: FluidModulus> PorePressure<F> {
         Ok(self.excess_pressure / p0)
     }
 
-    /// Tangent fluid modulus K_f [Pa] at the current absolute pore pressure.
+    /// Tangent fluid modulus K_f \[Pa\] at the current absolute pore pressure.
     ///
     /// # Errors
     /// Errors of the fluid law.
@@ -531,7 +551,7 @@ impl<F: FluidModulus> PorePressure<F> {
         self.fluid.bulk_modulus(self.absolute_pressure())
     }
 
-    /// Tangent Biot modulus M [Pa] at the current pressure and porosity `porosity` [-]
+    /// Tangent Biot modulus M \[Pa\] at the current pressure and porosity `porosity` \[-\]
     /// (see [`biot_modulus`]).
     ///
     /// # Errors
@@ -545,8 +565,8 @@ impl<F: FluidModulus> PorePressure<F> {
         )
     }
 
-    /// Tangent volumetric stiffness du/d(eps_v) = alpha M [Pa] that the pore fluid adds to
-    /// the sample at porosity `porosity` [-]; the input of
+    /// Tangent volumetric stiffness du/d(eps_v) = alpha M \[Pa\] that the pore fluid adds to
+    /// the sample at porosity `porosity` \[-\]; the input of
     /// [`crate::stability::fluid_coupling_eigenvalue`].
     ///
     /// # Errors

@@ -5,7 +5,7 @@
 //! The pore-pressure update itself has no stability limit (it is exact for a constant K_f
 //! and an exact integral otherwise, see [`crate::PorePressure`]). But u feeds back into the
 //! mechanics: the membrane receives sigma_c - u, and u grows with the volume change. Let the
-//! boundary nodes have lumped masses m_i [kg] and nodal area vectors a_i = dV/dx_i [m^2]
+//! boundary nodes have lumped masses m_i \[kg\] and nodal area vectors a_i = dV/dx_i \[m^2\]
 //! (for a closed triangulated surface a_i is one third of the summed outward area vectors
 //! A_t n_t of the triangles around node i). A node displacement dx changes the volume by
 //! dV = sum_j a_j . dx_j, so d(eps_v) = -dV/V, du = alpha M d(eps_v), and the node loads
@@ -13,7 +13,7 @@
 //! stiffness K_f = (alpha M / V) a a^T. Scaled by the masses its single non-zero eigenvalue
 //! is
 //!
-//! lambda_fluid = (alpha M / V) sum_i |a_i|^2 / m_i  [1/s^2]
+//! lambda_fluid = (alpha M / V) sum_i |a_i|^2 / m_i  \[1/s^2\]
 //!
 //! ([`fluid_coupling_eigenvalue`]). Central differences are stable for
 //! dt <= 2 / sqrt(lambda_max) of the whole system, and by Weyl's inequality
@@ -37,13 +37,13 @@
 
 use crate::error::{BiotError, Result};
 
-/// Largest eigenvalue lambda [1/s^2] that the pore-fluid coupling adds to the mass-scaled
+/// Largest eigenvalue lambda \[1/s^2\] that the pore-fluid coupling adds to the mass-scaled
 /// stiffness of a boundary: (alpha M / V) sum_i |a_i|^2 / m_i, see the module docs.
 ///
-/// * `volumetric_stiffness` alpha M [Pa] (from [`crate::PorePressure::volumetric_stiffness`]);
-/// * `volume` V [m^3] of the sample;
-/// * `area_vectors` a_i = dV/dx_i [m^2] of the nodes the pressure acts on;
-/// * `masses` m_i [kg] of the same nodes (lumped, after any mass scaling).
+/// * `volumetric_stiffness` alpha M \[Pa\] (from [`crate::PorePressure::volumetric_stiffness`]);
+/// * `volume` V \[m^3\] of the sample;
+/// * `area_vectors` a_i = dV/dx_i \[m^2\] of the nodes the pressure acts on;
+/// * `masses` m_i \[kg\] of the same nodes (lumped, after any mass scaling).
 ///
 /// The sum runs in slice order (deterministic).
 ///
@@ -102,12 +102,12 @@ pub fn fluid_coupling_eigenvalue(
     Ok(volumetric_stiffness / volume * sum)
 }
 
-/// Safe central-difference time step [s] once the fluid is coupled:
+/// Safe central-difference time step \[s\] once the fluid is coupled:
 /// 2 / sqrt(4 / dt_mech^2 + lambda_fluid).
 ///
-/// * `mechanical_time_step` dt_mech [s]: the critical step of the boundary without the
+/// * `mechanical_time_step` dt_mech \[s\]: the critical step of the boundary without the
 ///   fluid, *before* any safety factor (the exact 2/omega_max, or a lower bound of it);
-/// * `fluid_eigenvalue` lambda_fluid [1/s^2] from [`fluid_coupling_eigenvalue`].
+/// * `fluid_eigenvalue` lambda_fluid \[1/s^2\] from [`fluid_coupling_eigenvalue`].
 ///
 /// Apply the safety factor to the result.
 ///

@@ -477,3 +477,20 @@ fn pressure_dependent_update_needs_few_law_evaluations() {
     assert!(mean <= 8.0, "mean {mean} law evaluations per update");
     assert!(worst <= 10, "worst {worst} law evaluations per update");
 }
+
+#[test]
+fn update_to_accumulated_strain_matches_incremental_updates() {
+    let mut by_increment = bubbly(0.98, 0.0, 100e3);
+    let mut by_total = by_increment.clone();
+    let mut eps = 0.0;
+    for i in 0..500 {
+        let d = 2e-6 * ((i as f64) * 0.1).cos();
+        by_increment.update(d, 0.42).unwrap();
+        eps += d;
+        by_total.update_to_strain(eps, 0.42).unwrap();
+        assert_eq!(by_total.volumetric_strain(), eps);
+    }
+    let (a, b) = (by_increment.excess_pressure(), by_total.excess_pressure());
+    assert!((a - b).abs() < 1e-9 * a.abs().max(1.0), "{a} vs {b}");
+    assert!(by_total.update_to_strain(f64::NAN, 0.42).is_err());
+}

@@ -264,6 +264,21 @@ impl Default for QuasiSaturatedConfig {
 /// Not modelled: surface tension (bubble overpressure 2 gamma / r), temperature change,
 /// time-dependent dissolution, water vapour; a dry or unsaturated soil with continuous air
 /// and suction is outside this law.
+///
+/// ```
+/// use undrained_biot::{FluidModulus, QuasiSaturated, QuasiSaturatedConfig};
+/// # fn main() -> Result<(), undrained_biot::BiotError> {
+/// // 1 % air by pore volume at one atmosphere.
+/// let law = QuasiSaturated::new(QuasiSaturatedConfig { saturation: 0.99, ..Default::default() })?;
+/// let k = law.bulk_modulus(101_325.0)?;
+/// let wood = 1.0 / (0.99 / 2.2e9 + 0.01 / 101_325.0); // about 1.0e7 Pa, not 2.2e9
+/// assert!((k - wood).abs() < 1e-9 * wood);
+/// // Doubling the pressure halves the bubbles (Boyle), so saturation and K_f rise.
+/// assert!(law.saturation(202_650.0)? > 0.994);
+/// assert!(law.bulk_modulus(202_650.0)? > 1.9 * k);
+/// # Ok(())
+/// # }
+/// ```
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(try_from = "QuasiSaturatedConfig", into = "QuasiSaturatedConfig")]
 pub struct QuasiSaturated {
@@ -481,6 +496,18 @@ impl FluidModulus for FluidModel {
 }
 
 impl<T: FluidModulus + ?Sized> FluidModulus for &T {
+    fn bulk_modulus(&self, absolute_pressure: f64) -> Result<f64> {
+        (**self).bulk_modulus(absolute_pressure)
+    }
+    fn compression(&self, absolute_pressure: f64, dp: f64) -> Result<f64> {
+        (**self).compression(absolute_pressure, dp)
+    }
+    fn constant_modulus(&self) -> Option<f64> {
+        (**self).constant_modulus()
+    }
+}
+
+impl<T: FluidModulus + ?Sized> FluidModulus for Box<T> {
     fn bulk_modulus(&self, absolute_pressure: f64) -> Result<f64> {
         (**self).bulk_modulus(absolute_pressure)
     }

@@ -253,3 +253,19 @@ fn saturated_water_with_dissolved_air_releases_bubbles_only_on_unloading() {
     let mut water = PorePressure::new(PorePressureConfig::default(), law(1.0, 0.0)).unwrap();
     assert!(water.update(-1e-4, 0.4).is_err(), "pure water cavitates");
 }
+
+#[test]
+fn boxed_user_law_drives_the_update_like_the_concrete_law() {
+    use undrained_biot::{PorePressure, PorePressureConfig};
+    let concrete = law(0.97, 0.0);
+    let boxed: Box<dyn FluidModulus> = Box::new(concrete);
+    let mut a = PorePressure::new(PorePressureConfig::default(), concrete).unwrap();
+    let mut b = PorePressure::new(PorePressureConfig::default(), boxed).unwrap();
+    for i in 0..100 {
+        let d = 1e-5 * ((i as f64) * 0.3).sin();
+        assert_eq!(
+            a.update(d, 0.4).unwrap().to_bits(),
+            b.update(d, 0.4).unwrap().to_bits()
+        );
+    }
+}

@@ -151,19 +151,26 @@ fn rotate_tangential(v: Vec3, n_old: &Vec3, n: &Vec3, spin: f64) -> Vec3 {
     }
 }
 
-/// Elastic-perfectly-plastic update of a tangential spring vector: `trial = stored - k *
-/// increment`, capped at `cap`. Returns the new value and the dissipated energy
-/// `cap (|trial| - cap) / k`: the cap times the plastic part of the increment, which is
-/// the work done on the slider (the spring sits at the cap while it slips). This is
-/// first-order exact; the elastic energy dropped when the cap itself shrinks (falling
-/// normal force) is booked only to second order in the change of the cap per step.
+/// Elastic-perfectly-plastic update of a tangential spring vector from `old` (already
+/// rotated onto the current plane): `trial = old - k * increment`, capped at `cap`.
+///
+/// Returns the new value, the dissipated energy and whether it slid. The dissipation is
+/// `(new + old) . (trial - new) / (2 k)`: the leapfrog work of the spring force
+/// (trapezoidal in the force, as the integrator does it) minus the change of its elastic
+/// energy `|f|^2 / (2 k)`. It is zero while sticking, equals `cap x plastic slip` in
+/// steady sliding, and equals the elastic energy released when the cap shrinks (falling
+/// normal force), so the energy balance closes to second order in the step.
 #[inline(always)]
-fn spring_with_cap(trial: Vec3, k: f64, cap: f64) -> (Vec3, f64, bool) {
+fn spring_with_cap(old: Vec3, trial: Vec3, k: f64, cap: f64) -> (Vec3, f64, bool) {
     let t2 = trial.norm_squared();
     if t2 > cap * cap {
         let t = t2.sqrt();
         let capped = if t > 0.0 { trial * (cap / t) } else { trial };
-        let diss = if k > 0.0 { cap * (t - cap) / k } else { 0.0 };
+        let diss = if k > 0.0 {
+            (capped + old).dot(&(trial - capped)) / (2.0 * k)
+        } else {
+            0.0
+        };
         (capped, diss, true)
     } else {
         (trial, 0.0, false)
@@ -278,7 +285,12 @@ impl ContactLaw for RollingResistanceLinear {
         let n = g.normal;
         objective_history(h, g, rolling);
         let vt = g.rel_velocity - g.rel_velocity.dot(&n) * n;
-        let (fs, fdiss, _) = spring_with_cap(h.shear_force - ks * g.dt * vt, ks, self.mu * fn_mag);
+        let (fs, fdiss, _) = spring_with_cap(
+            h.shear_force,
+            h.shear_force - ks * g.dt * vt,
+            ks,
+            self.mu * fn_mag,
+        );
         h.shear_force = fs;
         let mut out = ContactOutput {
             force: fs - fn_mag * n,
@@ -292,8 +304,12 @@ impl ContactLaw for RollingResistanceLinear {
             let rm = rolling_radius(g.r1, g.r2);
             let kr = ks * rm * rm;
             let bend = g.rel_rotation - g.rel_rotation.dot(&n) * n;
-            let (m, rdiss, _) =
-                spring_with_cap(h.rolling_moment - kr * bend, kr, self.mu_r * fn_mag * rm);
+            let (m, rdiss, _) = spring_with_cap(
+                h.rolling_moment,
+                h.rolling_moment - kr * bend,
+                kr,
+                self.mu_r * fn_mag * rm,
+            );
             h.rolling_moment = m;
             out.moment = m;
             out.rolling_dissipation = rdiss;
@@ -375,6 +391,7 @@ impl ContactLaw for LinearSpring {
         objective_history(h, g, rolling);
         let vt = g.rel_velocity - vn * n;
         let (fs, fdiss, sliding) = spring_with_cap(
+            h.shear_force,
             h.shear_force - self.k_t * g.dt * vt,
             self.k_t,
             self.mu * fn_mag,
@@ -398,8 +415,12 @@ impl ContactLaw for LinearSpring {
             let rm = rolling_radius(g.r1, g.r2);
             let kr = self.k_t * rm * rm;
             let bend = g.rel_rotation - g.rel_rotation.dot(&n) * n;
-            let (m, rdiss, _) =
-                spring_with_cap(h.rolling_moment - kr * bend, kr, self.mu_r * fn_mag * rm);
+            let (m, rdiss, _) = spring_with_cap(
+                h.rolling_moment,
+                h.rolling_moment - kr * bend,
+                kr,
+                self.mu_r * fn_mag * rm,
+            );
             h.rolling_moment = m;
             out.moment = m;
             out.rolling_dissipation = rdiss;

@@ -641,10 +641,7 @@ impl<L: ContactLaw> World<L> {
     /// particle–particle contact forces into `particles().force` / `.torque`. External
     /// forces may then be added with [`World::force_sink`].
     pub fn compute_forces(&mut self) -> Result<(), Error> {
-        if self.needs_rebuild
-            || 2.0 * self.max_disp2.sqrt() + self.cell_change() > self.skin
-            || self.out.len() != self.pairs.len()
-        {
+        if self.needs_rebuild || 2.0 * self.max_disp2.sqrt() + self.cell_change() > self.skin {
             self.rebuild()?;
             if !self.dt_forced {
                 let raw = self.stable_time_step() / self.config.safety_factor;
@@ -655,6 +652,11 @@ impl<L: ContactLaw> World<L> {
                     });
                 }
             }
+        }
+        // Per-pair outputs are not serialised (a resumed world has none yet); they are
+        // fully overwritten below, so resizing keeps a resumed run bitwise identical.
+        if self.out.len() != self.pairs.len() {
+            self.out = vec![PairOut::default(); self.pairs.len()];
         }
         let t0 = Instant::now();
         let dt = self.dt;

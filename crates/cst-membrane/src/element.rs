@@ -171,13 +171,7 @@ pub(crate) fn principal2(m: &Matrix2<f64>) -> (f64, f64, f64) {
     (mean + r, mean - r, angle)
 }
 
-/// Larger principal value of a symmetric 2x2 (no angle: cheaper than [`principal2`]).
 #[inline]
-pub(crate) fn major2(m: &Matrix2<f64>) -> f64 {
-    let (a, b, c) = (m[(0, 0)], 0.5 * (m[(0, 1)] + m[(1, 0)]), m[(1, 1)]);
-    0.5 * (a + c) + (0.25 * (a - c) * (a - c) + b * b).sqrt()
-}
-
 pub(crate) fn element_state(
     reference: &ElementReference,
     x: &[Vector3<f64>; 3],
@@ -281,24 +275,27 @@ pub fn linear_critical_step(reference: &ElementReference, material: &MembraneMat
     2.0 / w2.sqrt()
 }
 
-/// Critical time step of one triangle in its current state [s].
-///
-/// `dt0 = base_dt sqrt(m_s / k)`, with `base_dt` from [`linear_critical_step`], `m_s` the
-/// mass scaling and `k = max(1, (3 lambda^2 - 1) / 2)` the St Venant–Kirchhoff tangent
-/// stiffening along the largest principal stretch `lambda` (1 at small strain). With
-/// mass-proportional damping `alpha` the central-difference limit
-/// `dt = (2/w)(sqrt(1 + xi^2) - xi)`, `w = 2/dt0`, `xi = alpha / (2 w)`, is returned. The
-/// estimate ignores the geometric stiffness of pressure and prestress, of relative size
-/// strain x (element size / radius of curvature), i.e. negligible for a membrane.
-pub(crate) fn element_critical_step(
-    base_dt: f64,
-    green_major: f64,
-    mass_scale: f64,
-    alpha: f64,
-) -> f64 {
-    let lambda2 = 1.0 + 2.0 * green_major.max(0.0);
-    let k = (0.5 * (3.0 * lambda2 - 1.0)).max(1.0);
-    let dt0 = base_dt * (mass_scale / k).sqrt();
+/// Stiffening factor `k >= 1` of one triangle in its current state: the St Venant–Kirchhoff
+/// tangent modulus along the largest principal stretch `lambda` is
+/// `E (3 lambda^2 - 1) / 2 = E (1 + 3 E1)` with `E1` the major principal Green strain. `E1`
+/// is bounded from above by Gershgorin (`max(E11, E22) + |E12|`, no square root on the hot
+/// path; the bound is exact for principal axes along the frame and otherwise errs on the
+/// safe side by at most `|E12|`).
+#[inline]
+pub(crate) fn stiffening(green: &Matrix2<f64>) -> f64 {
+    let b = (0.5 * (green[(0, 1)] + green[(1, 0)])).abs();
+    let e1 = green[(0, 0)].max(green[(1, 1)]) + b;
+    1.0 + 3.0 * e1.max(0.0)
+}
+
+/// Critical step [s] from the largest element score `k / base_dt^2` [1/s^2] (`base_dt` from
+/// [`linear_critical_step`], `k` from the stiffening): `dt0 = sqrt(m_s / score)` with the
+/// mass scaling `m_s`, then the central-difference limit with mass-proportional damping
+/// `alpha`, `dt = (2/w)(sqrt(1 + xi^2) - xi)`, `w = 2/dt0`, `xi = alpha / (2 w)`. The estimate
+/// ignores the geometric stiffness of pressure and prestress, of relative size
+/// strain x (element size / radius of curvature), negligible for a membrane.
+pub(crate) fn critical_step_from_score(score: f64, mass_scale: f64, alpha: f64) -> f64 {
+    let dt0 = (mass_scale / score).sqrt();
     let w = 2.0 / dt0;
     let xi = alpha / (2.0 * w);
     (2.0 / w) * ((1.0 + xi * xi).sqrt() - xi)

@@ -5,8 +5,8 @@ use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
 use crate::element::{
-    element_critical_step, element_internal_forces, element_resultants, element_state,
-    linear_critical_step, major2, ElementReference, MembraneMaterial, TriangleResultants,
+    critical_step_from_score, element_internal_forces, element_resultants, element_state,
+    linear_critical_step, stiffening, ElementReference, MembraneMaterial, TriangleResultants,
     Wrinkling,
 };
 use crate::error::{MembraneError, Result};
@@ -124,7 +124,8 @@ pub struct Membrane {
     config: MembraneConfig,
     triangles: Vec<[usize; 3]>,
     references: Vec<ElementReference>,
-    base_dt: Vec<f64>,
+    /// `1 / base_dt^2` per element [1/s^2] (exact linear limit, no mass scaling).
+    inv_base_dt2: Vec<f64>,
     reference_positions: Vec<Vector3<f64>>,
     positions: Vec<Vector3<f64>>,
     velocities: Vec<Vector3<f64>>,
@@ -176,7 +177,7 @@ impl Membrane {
             config,
             triangles,
             references: Vec::new(),
-            base_dt: Vec::new(),
+            inv_base_dt2: Vec::new(),
             reference_positions: Vec::new(),
             velocities: vec![Vector3::zeros(); n],
             masses: vec![0.0; n],
@@ -443,7 +444,10 @@ impl Membrane {
                 masses[i] += m;
             }
         }
-        self.base_dt = refs.iter().map(|r| linear_critical_step(r, mat)).collect();
+        self.inv_base_dt2 = refs
+            .iter()
+            .map(|r| linear_critical_step(r, mat).powi(-2))
+            .collect();
         self.references = refs;
         self.masses = masses;
         self.reference_positions = self.positions.clone();
@@ -455,15 +459,15 @@ impl Membrane {
     fn element_pass(&mut self, pressure: f64) -> TimeStepEstimate {
         let cfg = self.config;
         let positions = &self.positions;
-        let (best_dt, best_e) = self
+        let (best_score, best_e) = self
             .element_forces
             .par_iter_mut()
             .zip(self.references.par_iter())
             .zip(self.triangles.par_iter())
-            .zip(self.base_dt.par_iter())
+            .zip(self.inv_base_dt2.par_iter())
             .enumerate()
             .with_min_len(MIN_PAR_LEN)
-            .map(|(e, (((out, r), t), &base))| {
+            .map(|(e, (((out, r), t), &inv_base))| {
                 let x = t.map(|i| positions[i]);
                 let st = element_state(r, &x, &cfg.material, cfg.wrinkling);
                 let scale = r.area * cfg.material.thickness;
@@ -473,25 +477,10 @@ impl Membrane {
                 for k in 0..3 {
                     out[k] = fp - p * g[k];
                 }
-                let e1 = major2(&st.green);
-                let dt = element_critical_step(base, e1, cfg.mass_scale, cfg.damping);
-                (dt, e)
+                (stiffening(&st.green) * inv_base, e)
             })
-            .reduce(
-                || (f64::INFINITY, usize::MAX),
-                |a, b| {
-                    // Exact min with index tie-break: identical for any split.
-                    if b.0 < a.0 || (b.0 == a.0 && b.1 < a.1) || a.0.is_nan() {
-                        b
-                    } else {
-                        a
-                    }
-                },
-            );
-        TimeStepEstimate {
-            dt: best_dt,
-            element: best_e,
-        }
+            .reduce(|| (f64::NEG_INFINITY, usize::MAX), max_score);
+        score_estimate(best_score, best_e, &cfg)
     }
 
     /// Gathers element triples (plus `external`, plus cap pressure) into `nodal_forces`.
@@ -565,33 +554,20 @@ impl Membrane {
     pub fn critical_time_step(&self) -> TimeStepEstimate {
         let cfg = self.config;
         let positions = &self.positions;
-        let (dt, element) = self
+        let (score, element) = self
             .references
             .par_iter()
             .zip(self.triangles.par_iter())
-            .zip(self.base_dt.par_iter())
+            .zip(self.inv_base_dt2.par_iter())
             .enumerate()
             .with_min_len(MIN_PAR_LEN)
-            .map(|(e, ((r, t), &base))| {
+            .map(|(e, ((r, t), &inv_base))| {
                 let x = t.map(|i| positions[i]);
                 let st = element_state(r, &x, &cfg.material, cfg.wrinkling);
-                let e1 = major2(&st.green);
-                (
-                    element_critical_step(base, e1, cfg.mass_scale, cfg.damping),
-                    e,
-                )
+                (stiffening(&st.green) * inv_base, e)
             })
-            .reduce(
-                || (f64::INFINITY, usize::MAX),
-                |a, b| {
-                    if b.0 < a.0 || (b.0 == a.0 && b.1 < a.1) {
-                        b
-                    } else {
-                        a
-                    }
-                },
-            );
-        TimeStepEstimate { dt, element }
+            .reduce(|| (f64::NEG_INFINITY, usize::MAX), max_score);
+        score_estimate(score, element, &cfg)
     }
 
     /// One explicit central-difference step (Eq. 7 with `C = alpha M`):
@@ -639,6 +615,7 @@ impl Membrane {
         let (c1, c2) = (1.0 - 0.5 * alpha * dt, 1.0 / (1.0 + 0.5 * alpha * dt));
         let bound = self.config.divergence_speed_factor * self.config.material.wave_speed()
             / self.config.mass_scale.sqrt();
+        let bound2 = bound * bound;
         let forces = &self.nodal_forces;
         let masses = &self.masses;
         let prescribed = &self.prescribed;
@@ -657,10 +634,10 @@ impl Membrane {
                 };
                 *v = vn;
                 *x = x_old[i] + vn * dt;
-                let speed = vn.norm();
-                let ok = speed.is_finite()
+                let speed2 = vn.norm_squared();
+                let ok = speed2.is_finite()
                     && x.iter().all(|c| c.is_finite())
-                    && (prescribed[i].is_some() || speed <= bound);
+                    && (prescribed[i].is_some() || speed2 <= bound2);
                 if ok {
                     usize::MAX
                 } else {
@@ -737,6 +714,23 @@ impl Membrane {
                 element_resultants(r, &x, &cfg.material, cfg.wrinkling)
             })
             .collect()
+    }
+}
+
+/// Largest element score with the smaller index on ties (a NaN score wins, so a corrupt
+/// state is never hidden): an exact selection, identical for any split of the work.
+fn max_score(a: (f64, usize), b: (f64, usize)) -> (f64, usize) {
+    if b.0 > a.0 || (b.0 == a.0 && b.1 < a.1) || (b.0.is_nan() && !a.0.is_nan()) {
+        b
+    } else {
+        a
+    }
+}
+
+fn score_estimate(score: f64, element: usize, cfg: &MembraneConfig) -> TimeStepEstimate {
+    TimeStepEstimate {
+        dt: critical_step_from_score(score, cfg.mass_scale, cfg.damping),
+        element,
     }
 }
 

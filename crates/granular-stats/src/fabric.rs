@@ -65,24 +65,41 @@ fn first_bad_normal(normals: impl Iterator<Item = Vector3<f64>>) -> StatsError {
 /// Partial sum of the fabric kernel.
 #[derive(Clone, Copy)]
 struct FabricAcc {
-    sum: Matrix3<f64>,
+    /// xx, xy, xz, yy, yz, zz: the six independent components.
+    sum: [f64; 6],
     count: usize,
     bad: bool,
 }
 
 impl FabricAcc {
     const ZERO: FabricAcc = FabricAcc {
-        sum: Matrix3::new(0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0),
+        sum: [0.0; 6],
         count: 0,
         bad: false,
     };
+
+    #[inline]
+    fn add(&mut self, n: &Vector3<f64>) {
+        let (x, y, z) = (n.x, n.y, n.z);
+        self.sum[0] += x * x;
+        self.sum[1] += x * y;
+        self.sum[2] += x * z;
+        self.sum[3] += y * y;
+        self.sum[4] += y * z;
+        self.sum[5] += z * z;
+    }
+
+    fn matrix(&self) -> Matrix3<f64> {
+        let s = &self.sum;
+        Matrix3::new(s[0], s[1], s[2], s[1], s[3], s[4], s[2], s[4], s[5])
+    }
 }
 
 impl std::ops::Add for FabricAcc {
     type Output = FabricAcc;
     fn add(self, o: FabricAcc) -> FabricAcc {
         FabricAcc {
-            sum: self.sum + o.sum,
+            sum: std::array::from_fn(|k| self.sum[k] + o.sum[k]),
             count: self.count + o.count,
             bad: self.bad || o.bad,
         }
@@ -127,7 +144,7 @@ impl Fabric {
             let mut a = FabricAcc::ZERO;
             for n in chunk {
                 a.bad |= bad_normal(n);
-                a.sum += n * n.transpose();
+                a.add(n);
             }
             a.count = chunk.len();
             a
@@ -135,7 +152,7 @@ impl Fabric {
         if acc.bad {
             return Err(first_bad_normal(normals.iter().copied()));
         }
-        Ok(Self::from_sum(acc.sum, normals.len()))
+        Ok(Self::from_sum(acc.matrix(), normals.len()))
     }
 
     /// Builds the fabric from the normals of `contacts`, keeping only the
@@ -174,7 +191,7 @@ impl Fabric {
                     }
                 }
                 a.bad |= bad_normal(&c.normal);
-                a.sum += c.normal * c.normal.transpose();
+                a.add(&c.normal);
                 a.count += 1;
             }
             a
@@ -200,13 +217,11 @@ impl Fabric {
                 got: 0,
             });
         }
-        Ok(Self::from_sum(acc.sum, acc.count))
+        Ok(Self::from_sum(acc.matrix(), acc.count))
     }
 
     fn from_sum(sum: Matrix3<f64>, n: usize) -> Self {
         let tensor = sum / n as f64;
-        // Symmetrise exactly so the eigen solver sees a symmetric matrix.
-        let tensor = (tensor + tensor.transpose()) * 0.5;
         let eig = tensor.symmetric_eigen();
         let mut order = [0usize, 1, 2];
         order.sort_by(|&a, &b| eig.eigenvalues[b].total_cmp(&eig.eigenvalues[a]));

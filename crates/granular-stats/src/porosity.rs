@@ -257,6 +257,7 @@ mod tests {
     fn lens_volume_matches_monte_carlo_on_random_configurations() {
         let mut rng = ChaCha8Rng::seed_from_u64(42);
         let samples = 200_000usize;
+        let mut worst: f64 = 0.0;
         for _ in 0..20 {
             let r1: f64 = rng.gen_range(0.2..2.0);
             let r2: f64 = rng.gen_range(0.2..2.0);
@@ -281,11 +282,13 @@ mod tests {
             let p = hits as f64 / samples as f64;
             let mc = p * cube;
             let sigma = (p * (1.0 - p) / samples as f64).sqrt() * cube;
+            worst = f64::max(worst, (mc - exact).abs() / sigma.max(1e-300));
             assert!(
                 (mc - exact).abs() <= 4.0 * sigma + 1e-12,
                 "r1 {r1} r2 {r2} d {d}: exact {exact}, MC {mc} ± {sigma}"
             );
         }
+        println!("worst |MC - exact| / sigma = {worst:.2}");
     }
 
     proptest! {
@@ -349,8 +352,13 @@ mod tests {
             let p = porosity_in_sphere(&pos, &radii, &sphere).unwrap();
             errors.push((p.porosity - target).abs());
         }
-        assert!(errors[2] < 2e-3, "errors {errors:?}");
-        assert!(errors[2] < errors[0], "errors {errors:?}");
+        println!("|n - (1 - pi/6)| for R/(2a) = 4.3, 10.3, 25.3: {errors:?}");
+        // measured: 6.7e-4, 2.2e-4, 2.8e-5
+        assert!(errors[0] < 2e-3 && errors[2] < 1e-4, "errors {errors:?}");
+        assert!(
+            errors[2] < errors[1] && errors[1] < errors[0],
+            "errors {errors:?}"
+        );
     }
 
     #[test]

@@ -354,7 +354,7 @@ mod tests {
             let v: Vec<_> = x.iter().map(|p| field.velocity_at(p)).collect();
             let fit = fit_velocity_gradient(&x, &v, &StrainFitConfig::default()).unwrap();
             let vmax = v.iter().map(|w| w.amax()).fold(0.0, f64::max);
-            let tol = 64.0 * f64::EPSILON * vmax / (0.1 * fit.eigen_ratio);
+            let tol = 8.0 * f64::EPSILON * vmax / (0.1 * fit.eigen_ratio);
             let err = (fit.velocity_gradient - field.gradient).amax();
             prop_assert!(err <= tol, "err {err:e} > tol {tol:e}");
             prop_assert!(fit.residual_rms <= tol * 0.1 * 2.0);
@@ -424,6 +424,7 @@ mod tests {
             }
         }
         let ratio = acc / (9 * trials) as f64;
+        println!("normalised MSE {ratio}");
         assert!((ratio - 1.0).abs() < 0.1, "normalised MSE {ratio}");
     }
 

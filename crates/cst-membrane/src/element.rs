@@ -22,13 +22,13 @@ use crate::error::{positive, MembraneError, Result};
 /// published values for triaxial latex membranes; nu and rho are from Table 1.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct MembraneMaterial {
-    /// Young's modulus E [Pa], > 0.
+    /// Young's modulus E \[Pa\], > 0.
     pub young_modulus: f64,
     /// Poisson's ratio nu, in (-1, 0.5).
     pub poisson_ratio: f64,
-    /// Thickness t [m], > 0.
+    /// Thickness t \[m\], > 0.
     pub thickness: f64,
-    /// Density rho [kg/m^3], > 0.
+    /// Density rho \[kg/m^3\], > 0.
     pub density: f64,
 }
 
@@ -60,12 +60,12 @@ impl MembraneMaterial {
         Ok(())
     }
 
-    /// Dilatational (plate) wave speed `c = sqrt(E / (rho (1 - nu^2)))` [m/s].
+    /// Dilatational (plate) wave speed `c = sqrt(E / (rho (1 - nu^2)))` \[m/s\].
     pub fn wave_speed(&self) -> f64 {
         (self.young_modulus / (self.density * (1.0 - self.poisson_ratio.powi(2)))).sqrt()
     }
 
-    /// Plane-stress second Piola–Kirchhoff stress [Pa] (tension positive, internal
+    /// Plane-stress second Piola–Kirchhoff stress \[Pa\] (tension positive, internal
     /// convention) from the Green strain (tension positive).
     fn svk_stress(&self, e: &Matrix2<f64>) -> Matrix2<f64> {
         let (y, nu) = (self.young_modulus, self.poisson_ratio);
@@ -100,19 +100,19 @@ pub enum Wrinkling {
 /// Reference (stress-free) data of one triangle, computed once.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct ElementReference {
-    /// Reference area A0 [m^2].
+    /// Reference area A0 \[m^2\].
     pub area: f64,
-    /// Inverse of the reference edge matrix `[X2 - X1, X3 - X1]` in the local frame [1/m].
+    /// Inverse of the reference edge matrix `[X2 - X1, X3 - X1]` in the local frame \[1/m\].
     pub dm_inv: Matrix2<f64>,
     /// Reference local frame axes (unit vectors, global coordinates): column 0 along
     /// `X2 - X1`, column 1 completing a right-handed frame with the reference normal.
     pub frame: Matrix3x2<f64>,
-    /// Smallest altitude of the reference triangle [m].
+    /// Smallest altitude of the reference triangle \[m\].
     pub min_altitude: f64,
 }
 
 impl ElementReference {
-    /// Builds the reference data from the three reference node positions [m].
+    /// Builds the reference data from the three reference node positions \[m\].
     /// Returns `None` for a degenerate triangle (the mesh validation excludes it).
     pub fn new(x: &[Vector3<f64>; 3]) -> Option<Self> {
         let a = x[1] - x[0];
@@ -137,7 +137,7 @@ impl ElementReference {
         })
     }
 
-    /// Reference gradients of the three shape functions (local 2-D frame) [1/m].
+    /// Reference gradients of the three shape functions (local 2-D frame) \[1/m\].
     #[inline]
     pub fn shape_gradients(&self) -> [Vector2<f64>; 3] {
         let g2 = Vector2::new(self.dm_inv[(0, 0)], self.dm_inv[(0, 1)]);
@@ -207,8 +207,8 @@ pub(crate) fn element_state(
     }
 }
 
-/// Internal nodal forces `r^int` [N] of one triangle (Eq. 6, the vector subtracted in
-/// Eq. 7: `M a = R_ext - R_int`) at current node positions `x` [m], and its strain energy [J].
+/// Internal nodal forces `r^int` \[N\] of one triangle (Eq. 6, the vector subtracted in
+/// Eq. 7: `M a = R_ext - R_int`) at current node positions `x` \[m\], and its strain energy \[J\].
 ///
 /// They sum to zero and carry no net moment about any point, for any `x`.
 pub fn element_internal_forces(
@@ -224,7 +224,7 @@ pub fn element_internal_forces(
     ([p * g[0], p * g[1], p * g[2]], scale * st.energy_density)
 }
 
-/// Exact central-difference stability limit `2 / w_max` [s] of one linear (small-strain)
+/// Exact central-difference stability limit `2 / w_max` \[s\] of one linear (small-strain)
 /// triangle with its own lumped mass `rho t A0 / 3` per node, no mass scaling, no damping.
 ///
 /// With `K_e = A t B^T C B` and `M_e = (rho t A / 3) I`, the non-zero eigenvalues of
@@ -288,7 +288,7 @@ pub(crate) fn stiffening(green: &Matrix2<f64>) -> f64 {
     1.0 + 3.0 * e1.max(0.0)
 }
 
-/// Critical step [s] from the largest element score `k / base_dt^2` [1/s^2] (`base_dt` from
+/// Critical step \[s\] from the largest element score `k / base_dt^2` \[1/s^2\] (`base_dt` from
 /// [`linear_critical_step`], `k` from the stiffening): `dt0 = sqrt(m_s / score)` with the
 /// mass scaling `m_s`, then the central-difference limit with mass-proportional damping
 /// `alpha`, `dt = (2/w)(sqrt(1 + xi^2) - xi)`, `w = 2/dt0`, `xi = alpha / (2 w)`. The estimate
@@ -305,24 +305,24 @@ pub(crate) fn critical_step_from_score(score: f64, mass_scale: f64, alpha: f64) 
 /// positive** (SPEC §3), so a stretched membrane has negative strains and forces.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct TriangleResultants {
-    /// Current area A [m^2].
+    /// Current area A \[m^2\].
     pub area: f64,
     /// Current unit normal (orientation from the node order).
     pub normal: Vector3<f64>,
-    /// Current centroid [m].
+    /// Current centroid \[m\].
     pub centroid: Vector3<f64>,
-    /// Green–Lagrange strain tensor [-], compression positive, in global axes of the
+    /// Green–Lagrange strain tensor \[-\], compression positive, in global axes of the
     /// *reference* configuration (tangent to the reference triangle): `-R0 E R0^T`.
     pub green_strain: Matrix3<f64>,
-    /// Principal in-plane Green strains [-], compression positive, larger first.
+    /// Principal in-plane Green strains \[-\], compression positive, larger first.
     pub principal_strains: [f64; 2],
     /// Membrane force tensor (Cauchy stress times reference thickness, force per unit
-    /// *current* length) [N/m], compression positive, in global axes, tangent to the
+    /// *current* length) \[N/m\], compression positive, in global axes, tangent to the
     /// current triangle: `-(t / J) F S F^T` with `J = A / A0`.
     pub membrane_force: Matrix3<f64>,
-    /// Principal membrane forces [N/m], compression positive, larger first.
+    /// Principal membrane forces \[N/m\], compression positive, larger first.
     pub principal_forces: [f64; 2],
-    /// Strain energy of the triangle [J].
+    /// Strain energy of the triangle \[J\].
     pub strain_energy: f64,
 }
 

@@ -68,9 +68,9 @@ pub enum MembraneError {
     DegenerateElement {
         /// Index of the triangle.
         element: usize,
-        /// Its area [m^2].
+        /// Its area \[m^2\].
         area: f64,
-        /// Its longest edge [m].
+        /// Its longest edge \[m\].
         longest_edge: f64,
     },
 
@@ -122,7 +122,7 @@ pub enum MembraneError {
         node: usize,
         /// The earlier node at the same place.
         duplicate_of: usize,
-        /// Their distance [m].
+        /// Their distance \[m\].
         distance: f64,
     },
 
@@ -158,9 +158,9 @@ pub enum MembraneError {
         "time step {dt} s exceeds the critical step {critical} s (limited by triangle {element})"
     )]
     TimeStepTooLarge {
-        /// Requested step [s].
+        /// Requested step \[s\].
         dt: f64,
-        /// Estimated critical step [s].
+        /// Estimated critical step \[s\].
         critical: f64,
         /// Triangle that limits it.
         element: usize,
@@ -175,9 +175,9 @@ pub enum MembraneError {
         step: u64,
         /// The first offending node.
         node: usize,
-        /// Its speed [m/s] (NaN if non-finite).
+        /// Its speed \[m/s\] (NaN if non-finite).
         speed: f64,
-        /// The speed bound [m/s].
+        /// The speed bound \[m/s\].
         bound: f64,
     },
 }

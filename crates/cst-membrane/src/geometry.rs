@@ -1,7 +1,7 @@
 //! Geometry on plain data: triangle areas and normals, node normals, closing caps, the
 //! divergence-theorem volume (Eq. 8) and the follower pressure load.
 //!
-//! All functions take node positions `&[Vector3<f64>]` [m] and triangles `&[[usize; 3]]`
+//! All functions take node positions `&[Vector3<f64>]` \[m\] and triangles `&[[usize; 3]]`
 //! that have been validated (e.g. by [`crate::Mesh::new`]); indices are not re-checked.
 
 use std::collections::HashSet;
@@ -11,14 +11,14 @@ use serde::{Deserialize, Serialize};
 
 use crate::error::{MembraneError, Result};
 
-/// Area [m^2], unit normal and centroid [m] of one triangle.
+/// Area \[m^2\], unit normal and centroid \[m\] of one triangle.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct TriangleGeometry {
-    /// Area [m^2].
+    /// Area \[m^2\].
     pub area: f64,
     /// Unit normal `(x_b - x_a) x (x_c - x_a) / |.|` (outward for the cylinder generator).
     pub normal: Vector3<f64>,
-    /// Centroid [m].
+    /// Centroid \[m\].
     pub centroid: Vector3<f64>,
 }
 
@@ -144,7 +144,7 @@ fn loop_centre(positions: &[Vector3<f64>], lp: &[usize]) -> Vector3<f64> {
     lp.iter().map(|&i| positions[i]).sum::<Vector3<f64>>() / lp.len() as f64
 }
 
-/// Enclosed volume [m^3] by the divergence theorem (Eq. 8):
+/// Enclosed volume \[m^3\] by the divergence theorem (Eq. 8):
 /// `V = 1/3 sum_c n_c . x_c A_c` over the triangles and the cap fans, evaluated as the
 /// equivalent sum of signed tetrahedra `x_a . (x_b x x_c) / 6` (the same number, fewer
 /// operations). Positive for outward normals. For a closed surface (or a surface closed
@@ -171,7 +171,7 @@ pub fn enclosed_volume(
     v / 6.0
 }
 
-/// Adds the follower pressure on the cap fans to `forces` [N]: each fan triangle
+/// Adds the follower pressure on the cap fans to `forces` \[N\]: each fan triangle
 /// `(b, a, c)` gives `-p A n / 3` to each of its corners, and the share of the centre `c`
 /// goes in equal parts to the loop nodes (the centre is their mean, so this is the exact
 /// virtual work of the cap pressure). Sign: `p > 0` pushes against the outward normal.

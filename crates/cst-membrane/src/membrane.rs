@@ -24,7 +24,7 @@ pub struct MembraneConfig {
     pub material: MembraneMaterial,
     /// Wrinkling model (default [`Wrinkling::Elastic`], see there why).
     pub wrinkling: Wrinkling,
-    /// Mass-proportional damping coefficient alpha [1/s] of Eq. 3 (`C = alpha M`), >= 0.
+    /// Mass-proportional damping coefficient alpha \[1/s\] of Eq. 3 (`C = alpha M`), >= 0.
     /// Default 0 (the triaxial cell's damping comes from the grains' local damping).
     pub damping: f64,
     /// Mass scaling factor, > 0 (default 1). Multiplies every nodal mass, so it multiplies
@@ -71,7 +71,7 @@ impl MembraneConfig {
 /// The stable-step estimate of the mesh.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct TimeStepEstimate {
-    /// Critical step [s]: minimum over triangles (see the crate docs for the formula).
+    /// Critical step \[s\]: minimum over triangles (see the crate docs for the formula).
     pub dt: f64,
     /// Index of the limiting triangle.
     pub element: usize,
@@ -80,7 +80,7 @@ pub struct TimeStepEstimate {
 /// What one step did.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct StepReport {
-    /// Time after the step [s].
+    /// Time after the step \[s\].
     pub time: f64,
     /// Number of steps taken so far (after this one).
     pub step: u64,
@@ -99,19 +99,19 @@ pub struct MembraneCheckpoint {
     pub config: MembraneConfig,
     /// Triangles.
     pub triangles: Vec<[usize; 3]>,
-    /// Stress-free reference positions [m].
+    /// Stress-free reference positions \[m\].
     pub reference_positions: Vec<Vector3<f64>>,
-    /// Positions x_n [m].
+    /// Positions x_n \[m\].
     pub positions: Vec<Vector3<f64>>,
-    /// Half-step velocities v_{n-1/2} [m/s].
+    /// Half-step velocities v_{n-1/2} \[m/s\].
     pub velocities: Vec<Vector3<f64>>,
-    /// Prescribed velocity per node [m/s] (`None`: free).
+    /// Prescribed velocity per node \[m/s\] (`None`: free).
     pub prescribed: Vec<Option<Vector3<f64>>>,
-    /// Follower pressure [Pa].
+    /// Follower pressure \[Pa\].
     pub pressure: f64,
     /// Pressure cap loops.
     pub pressure_caps: Vec<Vec<usize>>,
-    /// Time [s].
+    /// Time \[s\].
     pub time: f64,
     /// Steps taken.
     pub steps: u64,
@@ -124,7 +124,7 @@ pub struct Membrane {
     config: MembraneConfig,
     triangles: Vec<[usize; 3]>,
     references: Vec<ElementReference>,
-    /// `1 / base_dt^2` per element [1/s^2] (exact linear limit, no mass scaling).
+    /// `1 / base_dt^2` per element \[1/s^2\] (exact linear limit, no mass scaling).
     inv_base_dt2: Vec<f64>,
     reference_positions: Vec<Vector3<f64>>,
     positions: Vec<Vector3<f64>>,
@@ -218,17 +218,17 @@ impl Membrane {
         &self.triangles
     }
 
-    /// Current node positions x_n [m].
+    /// Current node positions x_n \[m\].
     pub fn positions(&self) -> &[Vector3<f64>] {
         &self.positions
     }
 
-    /// Node velocities at the half step v_{n-1/2} [m/s] (central difference).
+    /// Node velocities at the half step v_{n-1/2} \[m/s\] (central difference).
     pub fn velocities(&self) -> &[Vector3<f64>] {
         &self.velocities
     }
 
-    /// Stress-free reference positions [m].
+    /// Stress-free reference positions \[m\].
     pub fn reference_positions(&self) -> &[Vector3<f64>] {
         &self.reference_positions
     }
@@ -238,13 +238,13 @@ impl Membrane {
         &self.references
     }
 
-    /// Lumped nodal masses [kg] (Eq. 2 lumped: `m_i = mass_scale * sum rho t A0 / 3` over the
+    /// Lumped nodal masses \[kg\] (Eq. 2 lumped: `m_i = mass_scale * sum rho t A0 / 3` over the
     /// triangles of node i), for the coupling's contact time step `sqrt(m_i / k_contact)`.
     pub fn lumped_masses(&self) -> &[f64] {
         &self.masses
     }
 
-    /// Time [s] and number of steps taken.
+    /// Time \[s\] and number of steps taken.
     pub fn time(&self) -> (f64, u64) {
         (self.time, self.steps)
     }
@@ -307,7 +307,7 @@ impl Membrane {
         Ok(m)
     }
 
-    /// Overwrites the current positions [m] (e.g. to impose a deformation).
+    /// Overwrites the current positions \[m\] (e.g. to impose a deformation).
     /// Errors: [`MembraneError::LengthMismatch`], [`MembraneError::NonFinite`].
     pub fn set_positions(&mut self, positions: &[Vector3<f64>]) -> Result<()> {
         check_field("positions", positions, self.n_nodes())?;
@@ -315,7 +315,7 @@ impl Membrane {
         Ok(())
     }
 
-    /// Overwrites the (half-step) velocities [m/s].
+    /// Overwrites the (half-step) velocities \[m/s\].
     /// Errors: [`MembraneError::LengthMismatch`], [`MembraneError::NonFinite`].
     pub fn set_velocities(&mut self, velocities: &[Vector3<f64>]) -> Result<()> {
         check_field("velocities", velocities, self.n_nodes())?;
@@ -323,7 +323,7 @@ impl Membrane {
         Ok(())
     }
 
-    /// Sets the follower pressure p [Pa]. Each triangle (and each cap fan triangle) gives
+    /// Sets the follower pressure p \[Pa\]. Each triangle (and each cap fan triangle) gives
     /// `-p A n / 3` to each of its nodes with its current area A and unit normal n, so
     /// `p > 0` pushes against the normal: with outward normals (cylinder generator) a
     /// positive p is the confining cell pressure; an internal (inflation) pressure is a
@@ -340,7 +340,7 @@ impl Membrane {
         Ok(())
     }
 
-    /// The follower pressure [Pa] (sign as in [`Membrane::set_pressure`]).
+    /// The follower pressure \[Pa\] (sign as in [`Membrane::set_pressure`]).
     pub fn pressure(&self) -> f64 {
         self.pressure
     }
@@ -361,7 +361,7 @@ impl Membrane {
         ClosingCaps::new(&self.triangles, loops)
     }
 
-    /// Prescribes the velocity v [m/s] of `nodes` (e.g. a ring clamped to a platen moving
+    /// Prescribes the velocity v \[m/s\] of `nodes` (e.g. a ring clamped to a platen moving
     /// at v) until changed or released; their positions then advance by `v dt` each step,
     /// whatever the forces. Errors: [`MembraneError::NodeIndexOutOfRange`] (element =
     /// position in `nodes`), [`MembraneError::NonFinite`].
@@ -514,7 +514,7 @@ impl Membrane {
         }
     }
 
-    /// Internal nodal forces `R_int` [N] at the current positions (Eq. 6 assembled; Eq. 7
+    /// Internal nodal forces `R_int` \[N\] at the current positions (Eq. 6 assembled; Eq. 7
     /// reads `M a + C v = R_ext - R_int`).
     pub fn internal_forces(&self) -> Vec<Vector3<f64>> {
         let mut out = vec![Vector3::zeros(); self.n_nodes()];
@@ -529,7 +529,7 @@ impl Membrane {
         out
     }
 
-    /// Follower pressure forces [N] at the current positions (membrane triangles and caps).
+    /// Follower pressure forces \[N\] at the current positions (membrane triangles and caps).
     pub fn pressure_forces(&self) -> Vec<Vector3<f64>> {
         let mut out = vec![Vector3::zeros(); self.n_nodes()];
         for t in &self.triangles {
@@ -543,7 +543,7 @@ impl Membrane {
         out
     }
 
-    /// Net nodal forces `R_ext - R_int` [N] assembled by the last step (at the positions
+    /// Net nodal forces `R_ext - R_int` \[N\] assembled by the last step (at the positions
     /// before it; damping and inertia excluded). On a node with prescribed motion, minus
     /// this is the force its support (platen) supplies in a quasi-static state.
     pub fn nodal_forces(&self) -> &[Vector3<f64>] {
@@ -573,7 +573,7 @@ impl Membrane {
     /// One explicit central-difference step (Eq. 7 with `C = alpha M`):
     /// `v_{n+1/2} = ((1 - alpha dt/2) v_{n-1/2} + dt M^-1 (R_ext - R_int)(x_n)) / (1 + alpha dt/2)`,
     /// `x_{n+1} = x_n + dt v_{n+1/2}`; nodes with prescribed motion take their velocity.
-    /// `external_forces` [N]: one per node (grain contact forces, point loads), or empty.
+    /// `external_forces` \[N\]: one per node (grain contact forces, point loads), or empty.
     ///
     /// Errors (state unchanged in every case): [`MembraneError::InvalidParameter`] for a
     /// non-positive or non-finite dt, [`MembraneError::LengthMismatch`] /
@@ -665,7 +665,7 @@ impl Membrane {
         })
     }
 
-    /// Strain energy [J] of the current positions (sum over triangles in index order).
+    /// Strain energy \[J\] of the current positions (sum over triangles in index order).
     pub fn strain_energy(&self) -> f64 {
         let cfg = self.config;
         let positions = &self.positions;
@@ -682,12 +682,12 @@ impl Membrane {
         per.iter().sum()
     }
 
-    /// Kinetic energy [J] of the stored half-step velocities, `1/2 sum m_i |v_i|^2`.
+    /// Kinetic energy \[J\] of the stored half-step velocities, `1/2 sum m_i |v_i|^2`.
     pub fn kinetic_energy(&self) -> f64 {
         kinetic_energy(&self.masses, &self.velocities)
     }
 
-    /// Enclosed volume [m^3] of the current shape with the given caps (Eq. 8; see
+    /// Enclosed volume \[m^3\] of the current shape with the given caps (Eq. 8; see
     /// [`geometry::enclosed_volume`]).
     pub fn enclosed_volume(&self, caps: &ClosingCaps) -> f64 {
         geometry::enclosed_volume(&self.positions, &self.triangles, caps)
@@ -734,7 +734,7 @@ fn score_estimate(score: f64, element: usize, cfg: &MembraneConfig) -> TimeStepE
     }
 }
 
-/// `1/2 sum m_i |v_i|^2` [J] in index order.
+/// `1/2 sum m_i |v_i|^2` \[J\] in index order.
 pub fn kinetic_energy(masses: &[f64], velocities: &[Vector3<f64>]) -> f64 {
     masses
         .iter()

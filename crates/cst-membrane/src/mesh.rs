@@ -13,7 +13,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::error::{positive, MembraneError, Result};
 
-/// A validated triangle mesh: node positions [m] and triangles (three node indices each).
+/// A validated triangle mesh: node positions \[m\] and triangles (three node indices each).
 ///
 /// Invariants checked by [`Mesh::new`]: at least one triangle, finite coordinates, indices
 /// in range, three distinct nodes per triangle, no degenerate triangle, no duplicate
@@ -171,7 +171,7 @@ impl Mesh {
         })
     }
 
-    /// Node positions [m].
+    /// Node positions \[m\].
     pub fn positions(&self) -> &[Vector3<f64>] {
         &self.positions
     }
@@ -244,11 +244,11 @@ pub(crate) fn boundary_loops(triangles: &[[usize; 3]]) -> Vec<Vec<usize>> {
 /// Parameters of the open cylinder of the triaxial membrane (SI units).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct CylinderSpec {
-    /// Radius R [m], > 0.
+    /// Radius R \[m\], > 0.
     pub radius: f64,
-    /// Height H [m], > 0; the cylinder spans z0 <= z <= z0 + H.
+    /// Height H \[m\], > 0; the cylinder spans z0 <= z <= z0 + H.
     pub height: f64,
-    /// Bottom elevation z0 [m].
+    /// Bottom elevation z0 \[m\].
     pub z0: f64,
     /// Divisions around the circumference, >= 3.
     pub n_circ: usize,

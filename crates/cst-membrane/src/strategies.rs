@@ -6,12 +6,12 @@ use proptest::prelude::*;
 
 use crate::mesh::{cylinder, CylinderSpec, Mesh};
 
-/// A point with coordinates in `[-scale, scale]` [m].
+/// A point with coordinates in `[-scale, scale]` \[m\].
 pub fn point(scale: f64) -> impl Strategy<Value = Vector3<f64>> {
     (-scale..scale, -scale..scale, -scale..scale).prop_map(|(x, y, z)| Vector3::new(x, y, z))
 }
 
-/// A non-degenerate triangle in 3-D, coordinates in `[-scale, scale]` [m]: every angle
+/// A non-degenerate triangle in 3-D, coordinates in `[-scale, scale]` \[m\]: every angle
 /// is above about 5 degrees (`2 A / l_max^2 > 0.05`), so shape-dependent constants stay
 /// bounded.
 pub fn triangle(scale: f64) -> impl Strategy<Value = [Vector3<f64>; 3]> {
@@ -25,7 +25,7 @@ pub fn triangle(scale: f64) -> impl Strategy<Value = [Vector3<f64>; 3]> {
     })
 }
 
-/// Nodal displacements of size up to `amplitude` [m] for `n` nodes.
+/// Nodal displacements of size up to `amplitude` \[m\] for `n` nodes.
 pub fn displacements(n: usize, amplitude: f64) -> impl Strategy<Value = Vec<Vector3<f64>>> {
     proptest::collection::vec(point(amplitude), n)
 }

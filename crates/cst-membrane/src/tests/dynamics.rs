@@ -14,7 +14,7 @@ use crate::{
 const PI: f64 = std::f64::consts::PI;
 
 /// A square drum `L x L`, prestretched equally by `stretch`, edges held, plucked in its
-/// fundamental mode with out-of-plane amplitude `amp` [m]. Returns the membrane and the
+/// fundamental mode with out-of-plane amplitude `amp` \[m\]. Returns the membrane and the
 /// analytic angular frequency `w = pi sqrt(2) sqrt(S / rho) / L` (S: prestress).
 fn drum(n: usize, stretch: f64, amp: f64, damping: f64) -> (Membrane, f64) {
     let l = 0.1;

@@ -10,7 +10,7 @@ mod volume;
 
 use nalgebra::{Matrix3, Rotation3, Unit, Vector3};
 
-/// Rotation by `angle` [rad] about `axis`.
+/// Rotation by `angle` \[rad\] about `axis`.
 pub(crate) fn rotation(axis: Vector3<f64>, angle: f64) -> Matrix3<f64> {
     *Rotation3::from_axis_angle(&Unit::new_normalize(axis), angle).matrix()
 }

@@ -118,7 +118,7 @@ fn rigid_translation_and_90_degree_rotation_of_curved_mesh_gives_zero_force() {
 }
 
 /// Traction `sx` on the x edges and `sy` on the y edges of a `lx x ly` sheet, as
-/// consistent nodal loads (corner nodes get half a share per edge) [N].
+/// consistent nodal loads (corner nodes get half a share per edge) \[N\].
 fn edge_loads(
     mesh: &Mesh,
     lx: f64,

@@ -380,7 +380,8 @@ impl<F: FluidModulus> PorePressure<F> {
             Ok(1.0 / k + beta)
         };
         // Explicit (tangent) predictor: Eq. 12 with K_f frozen at the start of the step.
-        let predictor = target / slope(0.0)?;
+        let slope0 = slope(0.0)?;
+        let predictor = target / slope0;
         // Bracket [lo, hi] with g(lo) < 0 <= g(hi) (g is increasing), and a start point x
         // whose residual g(x) is already known, so no evaluation is repeated.
         let (mut lo, mut hi, mut x, mut gx);
@@ -457,7 +458,8 @@ impl<F: FluidModulus> PorePressure<F> {
         }
         // Safeguarded Newton on the bracket, starting from the predictor when it is usable:
         // for the strain increments of a DEM step it is already within ~1e-6 of the root,
-        // and Newton then needs one or two iterations.
+        // and one Newton correction then suffices.
+        let (mut x_prev, mut slope_prev) = (0.0, slope0);
         for _ in 0..MAX_ITERATIONS {
             if gx == 0.0 {
                 return Ok(x);
@@ -467,11 +469,8 @@ impl<F: FluidModulus> PorePressure<F> {
             } else {
                 hi = x;
             }
-            let step = if p0 + x > 0.0 {
-                gx / slope(x)?
-            } else {
-                f64::NAN
-            };
+            let s = if p0 + x > 0.0 { slope(x)? } else { f64::NAN };
+            let step = gx / s;
             let tol = 4.0 * f64::EPSILON * x.abs();
             // Converged: the Newton correction is at round-off level (test this before the
             // bracket safeguard, which would otherwise bisect away from a root at x).
@@ -479,12 +478,23 @@ impl<F: FluidModulus> PorePressure<F> {
                 return Ok(x - step);
             }
             let mut next = x - step;
-            if !(next > lo && next < hi) {
+            let newton_inside = next > lo && next < hi;
+            if newton_inside && step.abs() <= 1e-3 * x.abs() && x != x_prev {
+                // Newton's error after this correction is about (g''/2g') step^2; g'' is
+                // estimated from the slopes at the last two iterates. Accept when that is
+                // below round-off, saving one more pair of law evaluations.
+                let curvature = ((s - slope_prev) / (x - x_prev)).abs();
+                if curvature / (2.0 * s) * step * step <= tol {
+                    return Ok(next);
+                }
+            }
+            if !newton_inside {
                 next = lo + 0.5 * (hi - lo);
             }
             if hi - lo <= 4.0 * f64::EPSILON * lo.abs().max(hi.abs()) {
                 return Ok(next);
             }
+            (x_prev, slope_prev) = (x, s);
             x = next;
             gx = g(x)?;
         }

@@ -263,3 +263,49 @@ fn public_strains_and_forces_are_compression_positive() {
         }
     }
 }
+
+#[test]
+fn tension_field_sheet_carries_tension_but_no_compression() {
+    let mesh = rectangle(0.2, 0.05, 8, 2).unwrap();
+    let mat = MembraneMaterial::default();
+    let run = |wrinkling: crate::Wrinkling, strain: f64| {
+        let cfg = MembraneConfig {
+            wrinkling,
+            ..MembraneConfig::default()
+        };
+        let mut m = Membrane::new(mesh.clone(), cfg).unwrap();
+        // Plane strain along x (y held): strain `strain` in x.
+        let x: Vec<Vector3<f64>> = mesh
+            .positions()
+            .iter()
+            .map(|p| Vector3::new(p.x * (1.0 + strain), p.y, 0.0))
+            .collect();
+        m.set_positions(&x).unwrap();
+        let f = m.internal_forces();
+        // Force the right edge exerts on the rest: sum of R_int on the right-edge nodes.
+        mesh.positions()
+            .iter()
+            .zip(&f)
+            .filter(|(p, _)| p.x > 0.2 - 1e-12)
+            .map(|(_, f)| f.x)
+            .sum::<f64>()
+    };
+    // Exact SVK plane-strain resultant: P_xx = lambda S_xx, S_xx = E/(1-nu^2) E_xx.
+    let expected = |eps: f64| {
+        let exx = 0.5 * ((1.0 + eps) * (1.0 + eps) - 1.0);
+        (1.0 + eps) * mat.young_modulus / (1.0 - mat.poisson_ratio.powi(2))
+            * exx
+            * mat.thickness
+            * 0.05
+    };
+    for eps in [0.01, -0.01] {
+        let elastic = run(crate::Wrinkling::Elastic, eps);
+        assert!(
+            (elastic - expected(eps)).abs() <= 1e-9 * expected(eps).abs(),
+            "{elastic}"
+        );
+    }
+    let taut = run(crate::Wrinkling::TensionField, 0.01);
+    assert!((taut - expected(0.01)).abs() <= 1e-9 * expected(0.01));
+    assert_eq!(run(crate::Wrinkling::TensionField, -0.01), 0.0);
+}

@@ -1,7 +1,76 @@
 //! # boundary-conditions
 //!
-//! **Not implemented yet.** It will hold the one trait through which a triaxial test drives a specimen boundary, and its implementations `RigidBox`, `PeriodicCell` and `FlexibleMembrane` (SPEC §4.8).
+//! The one trait through which a triaxial test drives the boundary of its specimen,
+//! [`Boundary`], and its first two implementations (SPEC §4.8):
 //!
-//! This crate is an empty member of the workspace so the layout of `SPEC.md` §2
-//! exists from the start; it exports nothing and nothing in it pretends to work.
-//! Its place in the workspace: it uses `dem-core`, `cst-membrane`, `dem-fem-coupling` and `granular-stats`; `triaxial` uses it.
+//! - [`RigidBox`]: six planar walls; four frictionless lateral walls servo-controlled to
+//!   the confining stress (or moved to keep the volume), a fixed bottom platen and a top
+//!   platen driven by strain rate or a stress servo.
+//! - [`PeriodicBoundary`]: dem-core's periodic cell deformed homogeneously by a diagonal
+//!   velocity gradient, with the Love–Weber stress of the contacts servo-controlled.
+//!
+//! The third boundary, `FlexibleMembrane` (a CST membrane between two platens, issue 6),
+//! will join behind the same trait once `cst-membrane` and `dem-fem-coupling` are wired in;
+//! those two crates are deliberately not dependencies yet.
+//!
+//! Place in the workspace: uses `dem-core` (the [`dem_core::World`], its force sink for
+//! wall forces, its periodic cell) and `granular-stats` (Love–Weber stress, inertia
+//! number); `triaxial` builds its protocols on [`Boundary`].
+//!
+//! # Conventions
+//! - SI units (m, s, N, Pa, J).
+//! - **Compression positive** for every reported stress and strain (SPEC §3):
+//!   `eps_a = -dH/H0`, `eps_v = -dV/V0`, lateral strains `-dW/W0`, stresses are forces of
+//!   the grains on the boundary per area (or Love–Weber, compression positive). Strain
+//!   rates given to [`AxialControl::StrainRate`] are compression positive too. Only the
+//!   periodic cell's velocity gradient (a kinematic rate) keeps extension positive.
+//! - Z is axial, X and Y lateral.
+//! - Deterministic: same input, same bits, with any number of rayon threads (the wall loops
+//!   are sequential in a fixed order; dem-core's kernels are chunked).
+//!
+//! # Servo
+//! Face velocity `v = G (sigma - sigma_target)` along the outward normal with
+//! `G = alpha A / (k_total dt)` from the stiffness of the contacts the face carries
+//! ([`ServoConfig`]); speeds are capped and the cap is reported ([`BoundaryState::saturated`]).
+//!
+//! # Example
+//! A loose cloud of 60 spheres in a rigid box, compacted isotropically to 50 kPa:
+//! ```
+//! use boundary_conditions::{testing, compact_isotropic, Boundary, CompactionConfig,
+//!     RigidBox, RigidBoxConfig};
+//! use dem_core::{Domain, RollingResistanceLinear, World, WorldConfig};
+//!
+//! let spec = testing::CloudSpec::for_solid_fraction(60, 2e-3, 3e-3, 0.3, 1.0, 7, false);
+//! let particles = testing::random_cloud(&spec)?;
+//! let law = RollingResistanceLinear { mu: 0.1, mu_r: 0.0, ..Default::default() };
+//! let config = WorldConfig { assumed_contacts: 6, ..Default::default() };
+//! let mut world = World::new(particles, Domain::Open, law, config)?;
+//! let mut walls = RigidBox::new(&world, RigidBoxConfig::new(spec.lo, spec.hi))?;
+//! let mut cfg = CompactionConfig::new(50e3);
+//! cfg.stress_tolerance = 0.02;
+//! cfg.unbalanced_tolerance = 0.05;
+//! let report = compact_isotropic(&mut walls, &mut world, &cfg)?;
+//! let s = report.state;
+//! assert!((s.lateral_stress_mean() / 50e3 - 1.0).abs() < 0.02);
+//! assert!(s.volumetric_strain > 0.0, "the cloud contracted: compression positive");
+//! # Ok::<(), boundary_conditions::BoundaryError>(())
+//! ```
+
+mod boundary;
+mod common;
+mod control;
+mod driver;
+mod error;
+mod periodic;
+mod rigid_box;
+pub mod testing;
+
+pub use boundary::{Boundary, BoundaryKind, BoundaryState, SurfaceLaw};
+pub use control::{AxialControl, LateralControl, ServoConfig, TimeStepPolicy};
+pub use driver::{
+    compact_isotropic, particle_contacts, specimen_stress, unbalanced_force_ratio,
+    CompactionConfig, CompactionReport,
+};
+pub use error::{BoundaryError, Result};
+pub use periodic::{PeriodicBoundary, PeriodicConfig};
+pub use rigid_box::{RigidBox, RigidBoxConfig, WallContact, BOTTOM, TOP, WALLS};

@@ -1,0 +1,161 @@
+//! The one trait through which a triaxial test drives any specimen boundary.
+
+use crate::control::{AxialControl, LateralControl};
+use crate::error::Result;
+use dem_core::{BodyEnergy, ContactLaw, LinearSpring, RollingResistanceLinear, World};
+use granular_stats::Contact;
+use serde::{Deserialize, Serialize};
+
+/// Which kind of boundary.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+pub enum BoundaryKind {
+    /// Six planar rigid walls ([`crate::RigidBox`]).
+    RigidBox,
+    /// Homogeneously deformed periodic cell ([`crate::PeriodicBoundary`]).
+    PeriodicCell,
+    /// CST membrane between two rigid platens (issue 6; not in this crate yet).
+    FlexibleMembrane,
+}
+
+/// Snapshot of what a boundary measures, as plain data. SI units; every stress and strain
+/// **compression positive** (SPEC §3); Z axial, X and Y lateral.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct BoundaryState {
+    /// Boundary kind.
+    pub kind: BoundaryKind,
+    /// Specimen volume from the boundary geometry [m^3].
+    pub volume: f64,
+    /// Specimen height (platen to platen, or cell length along Z) [m].
+    pub height: f64,
+    /// Lateral sizes along X and Y [m] (box widths, cell lengths; membrane: extent).
+    pub lateral_size: [f64; 2],
+    /// Axial strain `eps_a = -(H - H0)/H0` [-] from boundary motion.
+    pub axial_strain: f64,
+    /// Lateral strains `-(W_k - W_k0)/W_k0` along X and Y [-].
+    pub lateral_strain: [f64; 2],
+    /// Volumetric strain `eps_v = -(V - V0)/V0` [-] (contraction positive).
+    pub volumetric_strain: f64,
+    /// Axial stress on the top platen [Pa] (force of the grains on it / its area).
+    pub axial_stress_top: f64,
+    /// Axial stress on the bottom platen [Pa].
+    pub axial_stress_bottom: f64,
+    /// Lateral stresses along X and Y [Pa] (mean of the two opposite faces).
+    pub lateral_stress: [f64; 2],
+    /// True when a face speed hit its cap during the last step (servo saturated).
+    pub saturated: bool,
+}
+
+impl BoundaryState {
+    /// Mean axial stress of the two platens [Pa].
+    pub fn axial_stress(&self) -> f64 {
+        0.5 * (self.axial_stress_top + self.axial_stress_bottom)
+    }
+    /// Mean lateral stress [Pa].
+    pub fn lateral_stress_mean(&self) -> f64 {
+        0.5 * (self.lateral_stress[0] + self.lateral_stress[1])
+    }
+    /// Deviator `q = s_a - s_r` [Pa] (mean axial minus mean lateral).
+    pub fn deviator(&self) -> f64 {
+        self.axial_stress() - self.lateral_stress_mean()
+    }
+    /// Mean stress `p = (s_a + 2 s_r)/3` [Pa].
+    pub fn mean_stress(&self) -> f64 {
+        (self.axial_stress() + 2.0 * self.lateral_stress_mean()) / 3.0
+    }
+}
+
+/// A contact law that can be turned into the law of a particle–surface contact: the same
+/// stiffness definition with `R2 = 0` (SPEC §4.1), a given sliding friction, and no
+/// rolling resistance (paper 3.1: none against walls, platens or the membrane).
+pub trait SurfaceLaw: ContactLaw + Clone {
+    /// The law for a surface with sliding friction `mu` [-] (0 = frictionless) and no
+    /// rolling resistance.
+    fn surface_law(&self, mu: f64) -> Self;
+}
+
+impl SurfaceLaw for RollingResistanceLinear {
+    fn surface_law(&self, mu: f64) -> Self {
+        Self {
+            mu,
+            mu_r: 0.0,
+            ..*self
+        }
+    }
+}
+
+impl SurfaceLaw for LinearSpring {
+    fn surface_law(&self, mu: f64) -> Self {
+        Self {
+            mu,
+            mu_r: 0.0,
+            ..*self
+        }
+    }
+}
+
+/// The specimen boundary of a triaxial test (SPEC §4.8). Object-safe: a test holds a
+/// `Box<dyn Boundary<L>>` and drives rigid walls, a periodic cell or a membrane alike.
+///
+/// A step of the coupled system is [`Boundary::step`], which advances `world` by one time
+/// step with the boundary's forces (walls, membrane) or cell deformation, then updates the
+/// servo. Controls may be changed between any two steps (undrained tests change the lateral
+/// target every step, cyclic tests the axial one). Everything reported is compression
+/// positive and in SI units.
+///
+/// What a deforming boundary (the membrane) supplies through the same methods: its own
+/// mass and critical step ([`Boundary::stable_time_step`]), volume from its geometry
+/// ([`BoundaryState::volume`]), the cell pressure as the lateral stress target (a follower
+/// load), its own energy ([`Boundary::energy`]).
+pub trait Boundary<L: ContactLaw> {
+    /// Which kind this is.
+    fn kind(&self) -> BoundaryKind;
+
+    /// Human-readable name (for records and messages).
+    fn name(&self) -> &'static str;
+
+    /// Sets the lateral control. Errors: invalid target, or a control the boundary does not
+    /// support ([`crate::BoundaryError::Unsupported`]).
+    fn set_lateral_control(&mut self, control: LateralControl) -> Result<()>;
+
+    /// Sets the axial control. Errors: invalid target or rate, a strain rate above the
+    /// quasi-static cap or needing a platen speed above the cap.
+    fn set_axial_control(&mut self, control: AxialControl) -> Result<()>;
+
+    /// Current lateral control.
+    fn lateral_control(&self) -> LateralControl;
+
+    /// Current axial control.
+    fn axial_control(&self) -> AxialControl;
+
+    /// Isotropic compaction (or consolidation) to `target` [Pa]: lateral and axial stress
+    /// servo to the same target.
+    fn set_isotropic_target(&mut self, target: f64) -> Result<()> {
+        self.set_lateral_control(LateralControl::Stress { target })?;
+        self.set_axial_control(AxialControl::Stress { target })
+    }
+
+    /// Advances `world` by one step with this boundary and updates its servo.
+    fn step(&mut self, world: &mut World<L>) -> Result<()>;
+
+    /// What the boundary measures now (after the last step).
+    fn state(&self) -> BoundaryState;
+
+    /// Makes the current geometry the reference for strains (`H0`, `W0`, `V0`), e.g. at the
+    /// end of consolidation before shearing.
+    fn reset_reference(&mut self);
+
+    /// Largest stable time step [s] of the particles together with this boundary (its
+    /// contact stiffness on the particles, its own mass for a membrane), safety factor of
+    /// the world's config included.
+    fn stable_time_step(&self, world: &World<L>) -> f64;
+
+    /// Particle–boundary contacts of the last step as plain data for statistics: `i` the
+    /// particle, `j = n_particles + face index`, `branch` from the particle centre to the
+    /// contact point, `force` exerted by the particle on the boundary [N]. Empty for a
+    /// periodic cell.
+    fn boundary_contacts(&self) -> Vec<Contact>;
+
+    /// Energy of the boundary [J]: elastic energy in its contacts, cumulative dissipation
+    /// in them, cumulative work done by the boundary's motion on the specimen.
+    fn energy(&self) -> BodyEnergy;
+}

@@ -1,0 +1,172 @@
+//! Pieces shared by the boundaries: per-particle stiffness cache, sample statistics,
+//! the quasi-static check, the servo law.
+
+use crate::control::{AxialControl, ServoConfig, TimeStepPolicy};
+use crate::error::{BoundaryError, Result};
+use dem_core::{ContactLaw, Particles, World};
+
+/// Per-particle sums of the stiffnesses of listed pairs, as dem-core's own estimate counts
+/// them, refreshed when the neighbour list is rebuilt.
+#[derive(Debug, Clone, Default)]
+pub(crate) struct PairStiffness {
+    /// Translational `sum (K_n + K_s)` [N/m], with dem-core's assumed minimum.
+    pub kt: Vec<f64>,
+    /// Rotational `sum (K_s r^2 + K_r)` [N m/rad], same minimum rule.
+    pub kr: Vec<f64>,
+    /// World's own stable step (safety included) [s].
+    pub world_dt: f64,
+    /// Rebuild count the cache belongs to.
+    pub rebuild: u64,
+    pub valid: bool,
+}
+
+impl PairStiffness {
+    /// Refreshes the cache if the world rebuilt its list since. Returns true if refreshed.
+    pub fn refresh<L: ContactLaw>(&mut self, world: &World<L>) -> bool {
+        if self.valid && self.rebuild == world.rebuild_count() {
+            return false;
+        }
+        let p = world.particles();
+        let law = world.law();
+        let n = p.len();
+        self.kt.clear();
+        self.kt.resize(n, 0.0);
+        self.kr.clear();
+        self.kr.resize(n, 0.0);
+        for pair in world.pairs() {
+            let (i, j) = (pair.i as usize, pair.j as usize);
+            let s = law.stiffness(p.radius[i], p.radius[j]);
+            let t = s.normal + s.tangential;
+            self.kt[i] += t;
+            self.kt[j] += t;
+            self.kr[i] += s.tangential * p.radius[i] * p.radius[i] + s.rolling;
+            self.kr[j] += s.tangential * p.radius[j] * p.radius[j] + s.rolling;
+        }
+        let a = world.config().assumed_contacts as f64;
+        for i in 0..n {
+            let r = p.radius[i];
+            let s = law.stiffness(r, r);
+            self.kt[i] = self.kt[i].max(a * (s.normal + s.tangential));
+            self.kr[i] = self.kr[i].max(a * (s.tangential * r * r + s.rolling));
+        }
+        self.world_dt = world.stable_time_step();
+        self.rebuild = world.rebuild_count();
+        self.valid = true;
+        true
+    }
+}
+
+/// Mean diameter [m] and mean grain density [kg/m^3] (total mass / total volume).
+pub(crate) fn sample_scales(p: &Particles) -> (f64, f64) {
+    let n = p.len().max(1) as f64;
+    let d = p.radius.iter().map(|r| 2.0 * r).sum::<f64>() / n;
+    let vol: f64 = p
+        .radius
+        .iter()
+        .map(|r| 4.0 / 3.0 * std::f64::consts::PI * r * r * r)
+        .sum();
+    let m: f64 = p.mass.iter().sum();
+    (d, if vol > 0.0 { m / vol } else { 0.0 })
+}
+
+/// Validates an axial control against the quasi-static and speed caps.
+pub(crate) fn check_axial(
+    control: &AxialControl,
+    servo: &ServoConfig,
+    h0: f64,
+    d_mean: f64,
+    rho: f64,
+    p_ref: f64,
+) -> Result<()> {
+    control.validate()?;
+    if let AxialControl::StrainRate {
+        rate,
+        allow_dynamic,
+    } = *control
+    {
+        let speed = rate.abs() * h0;
+        if speed > servo.max_platen_speed {
+            return Err(BoundaryError::PlatenSpeedAboveCap {
+                speed,
+                cap: servo.max_platen_speed,
+            });
+        }
+        if !allow_dynamic && rate != 0.0 {
+            if p_ref.is_nan() || p_ref <= 0.0 {
+                return Err(BoundaryError::NoConfinement { rate, p_ref });
+            }
+            let i = granular_stats::inertia_number(rate, d_mean, rho, p_ref)?;
+            if i > servo.max_inertia_number {
+                return Err(BoundaryError::RateAboveQuasiStaticCap {
+                    rate,
+                    inertia_number: i,
+                    cap: servo.max_inertia_number,
+                    p_ref,
+                });
+            }
+        }
+    }
+    Ok(())
+}
+
+/// Servo speed along the outward normal [m/s] (or strain rate when `area` is a volume
+/// ratio): `alpha (measured - target) area / (k dt)`, capped at `cap`. Returns
+/// `(speed, saturated)`. With no stiffness the face moves at the cap towards the target.
+pub(crate) fn servo_speed(
+    measured: f64,
+    target: f64,
+    area: f64,
+    k: f64,
+    dt: f64,
+    alpha: f64,
+    cap: f64,
+) -> (f64, bool) {
+    let err = measured - target;
+    if err == 0.0 {
+        return (0.0, false);
+    }
+    let raw = if k > 0.0 {
+        alpha * err * area / (k * dt)
+    } else {
+        cap * err.signum()
+    };
+    if raw.abs() > cap {
+        (cap * raw.signum(), true)
+    } else {
+        (raw, false)
+    }
+}
+
+/// Applies the time-step policy: `limit` is the combined stable step [s].
+pub(crate) fn apply_time_step<L: ContactLaw>(
+    world: &mut World<L>,
+    policy: TimeStepPolicy,
+    limit: f64,
+    event: bool,
+) -> Result<()> {
+    let dt = world.time_step();
+    match policy {
+        TimeStepPolicy::Auto => {
+            if limit.is_finite() && (dt > limit || (event && dt != limit)) {
+                match world.set_time_step(limit) {
+                    // The world rebuilt its list inside and found a lower limit of its own.
+                    Err(dem_core::Error::UnstableTimeStep { limit: l, .. }) => {
+                        world.set_time_step(l)?
+                    }
+                    r => r?,
+                }
+            }
+            Ok(())
+        }
+        TimeStepPolicy::Check => {
+            if dt > limit {
+                Err(BoundaryError::UnstableTimeStep {
+                    requested: dt,
+                    limit,
+                })
+            } else {
+                Ok(())
+            }
+        }
+    }
+}

@@ -1,0 +1,163 @@
+//! How a test drives a boundary: lateral and axial controls, servo settings, time-step policy.
+//!
+//! All stresses are effective stresses in Pa, **compression positive**; strain rates are
+//! in 1/s, **compression (shortening) positive**: `rate = d eps_a / dt` with
+//! `eps_a = -dH/H0`, so a positive rate moves the top platen down at `rate * H0`.
+
+use crate::error::{check_param, check_target, Result};
+use serde::{Deserialize, Serialize};
+
+/// Control of the two lateral directions (X and Y).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub enum LateralControl {
+    /// Servo-control each lateral direction to this effective stress [Pa], compression
+    /// positive. An undrained test changes it every step (`sigma_c - u`).
+    Stress {
+        /// Target lateral effective stress [Pa], `>= 0`.
+        target: f64,
+    },
+    /// Move the lateral boundaries (both directions by the same factor) so that the
+    /// specimen volume stays at its value when this control was set, whatever the axial
+    /// motion: the classical constant-volume undrained test (rigid and periodic only).
+    ConstantVolume,
+    /// Lateral boundaries do not move (oedometric).
+    Fixed,
+}
+
+impl LateralControl {
+    /// Checks the target. Errors: [`crate::BoundaryError::InvalidStressTarget`].
+    pub fn validate(&self) -> Result<()> {
+        if let LateralControl::Stress { target } = self {
+            check_target("lateral stress", *target)?;
+        }
+        Ok(())
+    }
+}
+
+/// Control of the axial (Z) direction through the top platen (the bottom platen is fixed,
+/// as in a laboratory cell).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub enum AxialControl {
+    /// Constant engineering strain rate [1/s], compression positive: the top platen moves
+    /// at `-rate * H0` along Z (`H0` the reference height). Negative = extension.
+    ///
+    /// The rate is checked against the quasi-static cap (inertia number
+    /// `I = |rate| d_mean sqrt(rho / p')` against [`ServoConfig::max_inertia_number`]) and
+    /// the platen speed against [`ServoConfig::max_platen_speed`], unless
+    /// `allow_dynamic` is set (then only the speed cap applies).
+    StrainRate {
+        /// Axial strain rate [1/s], compression positive.
+        rate: f64,
+        /// Skip the inertia-number check (for deliberately dynamic runs or fast tests).
+        allow_dynamic: bool,
+    },
+    /// Servo-control the axial stress on the top platen to this target [Pa], compression
+    /// positive (cyclic tests change it every step). Platen speed capped by
+    /// [`ServoConfig::max_platen_speed`].
+    Stress {
+        /// Target axial effective stress [Pa], `>= 0`.
+        target: f64,
+    },
+    /// Platens do not move.
+    Fixed,
+}
+
+impl AxialControl {
+    /// Checks the numbers (target >= 0, rate finite). The quasi-static check needs the
+    /// sample and is done by the boundary.
+    pub fn validate(&self) -> Result<()> {
+        match self {
+            AxialControl::Stress { target } => {
+                check_target("axial stress", *target)?;
+            }
+            AxialControl::StrainRate { rate, .. } => {
+                check_param("axial strain rate", *rate, true, "must be finite [1/s]")?;
+            }
+            AxialControl::Fixed => {}
+        }
+        Ok(())
+    }
+}
+
+/// Servo settings shared by all boundaries.
+///
+/// # Servo law (PFC / YADE style)
+/// A boundary face moves along its outward normal at
+/// `v = G (sigma_measured - sigma_target)` with gain `G = alpha * A / (k_total * dt)`:
+/// `A` [m^2] is the face area, `k_total` [N/m] the sum of the normal stiffnesses of the
+/// contacts the face carries, `dt` the time step. With a rigid face and rigid-backed
+/// contacts, one step would then remove the fraction `alpha` of the stress error; the
+/// grains behind the contacts are softer than that, so the real correction per step is
+/// smaller and `alpha < 1` never overshoots. The periodic cell uses the affine
+/// equivalent stiffness `k = (1/V) sum_c K_n (n_a l_a)^2` [Pa] per direction `a`.
+/// Face speeds are capped by `max_lateral_speed` / `max_platen_speed` (that is also the
+/// speed at which a face approaches a loose cloud that it does not touch yet).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct ServoConfig {
+    /// Relaxation factor `alpha` in `(0, 1)` [-]. Default 0.3: converges in a few hundred
+    /// steps on a few hundred grains without overshoot (tested); YADE's triaxial
+    /// controller and PFC examples use 0.5 or less for the same reason.
+    pub alpha: f64,
+    /// Largest speed of a lateral face [m/s], > 0. Default 0.5 m/s.
+    pub max_lateral_speed: f64,
+    /// Largest speed of the top platen [m/s], > 0. Default 0.5 m/s.
+    pub max_platen_speed: f64,
+    /// Quasi-static cap on the inertia number of a strain-rate control [-], > 0.
+    /// Default 1e-4 (paper Section 3.1).
+    pub max_inertia_number: f64,
+}
+
+impl Default for ServoConfig {
+    fn default() -> Self {
+        Self {
+            alpha: 0.3,
+            max_lateral_speed: 0.5,
+            max_platen_speed: 0.5,
+            max_inertia_number: 1e-4,
+        }
+    }
+}
+
+impl ServoConfig {
+    /// Checks every field. Errors: [`crate::BoundaryError::InvalidParameter`] naming it.
+    pub fn validate(&self) -> Result<()> {
+        check_param(
+            "alpha",
+            self.alpha,
+            self.alpha > 0.0 && self.alpha < 1.0,
+            "servo relaxation factor must be in (0, 1)",
+        )?;
+        check_param(
+            "max_lateral_speed",
+            self.max_lateral_speed,
+            self.max_lateral_speed > 0.0,
+            "must be > 0 [m/s]",
+        )?;
+        check_param(
+            "max_platen_speed",
+            self.max_platen_speed,
+            self.max_platen_speed > 0.0,
+            "must be > 0 [m/s]",
+        )?;
+        check_param(
+            "max_inertia_number",
+            self.max_inertia_number,
+            self.max_inertia_number > 0.0,
+            "must be > 0",
+        )?;
+        Ok(())
+    }
+}
+
+/// How the world's time step is kept below the boundary's limit.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
+pub enum TimeStepPolicy {
+    /// Before each step, if the neighbour list was rebuilt or a wall contact appeared,
+    /// set the world's step to the combined stable estimate (particles and boundary,
+    /// safety factor included). The step only changes at those events, deterministically.
+    #[default]
+    Auto,
+    /// Keep the world's step; return [`crate::BoundaryError::UnstableTimeStep`] when it is
+    /// above the boundary's limit.
+    Check,
+}

@@ -1,0 +1,589 @@
+//! Six planar rigid walls: four frictionless lateral walls servo-controlled, two platens.
+
+use crate::boundary::{Boundary, BoundaryKind, BoundaryState, SurfaceLaw};
+use crate::common::{apply_time_step, check_axial, sample_scales, servo_speed, PairStiffness};
+use crate::control::{AxialControl, LateralControl, ServoConfig, TimeStepPolicy};
+use crate::error::{check_param, BoundaryError, Result};
+use dem_core::law::{plane_contact, SphereState};
+use dem_core::{BodyEnergy, ContactHistory, Domain, Particles, Vec3, World};
+use granular_stats::Contact;
+use serde::{Deserialize, Serialize};
+use std::marker::PhantomData;
+
+/// Number of walls.
+pub const WALLS: usize = 6;
+/// Wall index of the bottom platen (lower Z face).
+pub const BOTTOM: usize = 4;
+/// Wall index of the top platen (upper Z face).
+pub const TOP: usize = 5;
+
+/// Settings of a [`RigidBox`].
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct RigidBoxConfig {
+    /// Lower corner of the box [m] (wall positions x-, y-, bottom platen).
+    pub lo: Vec3,
+    /// Upper corner [m] (x+, y+, top platen).
+    pub hi: Vec3,
+    /// Sliding friction between particles and the platens [-], >= 0. Default 0
+    /// (frictionless, the paper's rigid-wall case). Lateral walls are always frictionless
+    /// (SPEC §4.1).
+    pub platen_friction: f64,
+    /// Servo settings.
+    pub servo: ServoConfig,
+    /// Time-step policy.
+    pub time_step: TimeStepPolicy,
+}
+
+impl RigidBoxConfig {
+    /// A box from its corners [m] with default servo, frictionless platens, auto time step.
+    pub fn new(lo: Vec3, hi: Vec3) -> Self {
+        Self {
+            lo,
+            hi,
+            platen_friction: 0.0,
+            servo: ServoConfig::default(),
+            time_step: TimeStepPolicy::Auto,
+        }
+    }
+}
+
+/// One wall–particle contact of the last step.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct WallContact {
+    /// Wall index: 0 x-, 1 x+, 2 y-, 3 y+, 4 bottom, 5 top.
+    pub wall: usize,
+    /// Particle index.
+    pub particle: usize,
+    /// Particle centre [m].
+    pub centre: Vec3,
+    /// Contact point [m].
+    pub point: Vec3,
+    /// Force of the wall on the particle [N].
+    pub force_on_particle: Vec3,
+    /// Overlap [m].
+    pub overlap: f64,
+}
+
+/// Six planar rigid walls around the particles (SPEC §4.8): walls 0–3 are the lateral
+/// faces x-, x+, y-, y+ (frictionless, servo-controlled to the lateral stress or moved to
+/// keep the volume), wall 4 the fixed bottom platen and wall 5 the top platen (driven by
+/// the axial control). The walls are infinite planes, so corners are closed and no grain
+/// can slip past an edge.
+///
+/// Wall–particle contacts use the world's law with `R2 = 0`, the face's friction and no
+/// rolling resistance ([`SurfaceLaw`]), with a [`ContactHistory`] per (wall, particle).
+/// Walls are kinematic (PFC/YADE style): their velocity comes from the servo, their mass
+/// plays no role. The stress on a face is the normal force of the grains on it over the
+/// current face area (compression positive).
+///
+/// Works with `Domain::Open` worlds only.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(bound = "")]
+pub struct RigidBox<L> {
+    #[serde(skip)]
+    _law: PhantomData<fn() -> L>,
+    cfg: RigidBoxConfig,
+    n: usize,
+    /// Wall coordinate along its axis [m].
+    pos: [f64; WALLS],
+    /// Wall velocity along its axis (+ = towards +axis) [m/s], used during the next step.
+    vel: [f64; WALLS],
+    history: Vec<ContactHistory>,
+    /// Normal force of the grains on each wall [N], compression positive.
+    face_force: [f64; WALLS],
+    /// Sum of contact normal stiffnesses on each wall [N/m].
+    face_k: [f64; WALLS],
+    contacts: Vec<WallContact>,
+    lateral: LateralControl,
+    axial: AxialControl,
+    /// Reference sizes Wx0, Wy0, H0 [m] for strains.
+    ref_size: [f64; 3],
+    /// Volume, widths and centre kept by constant-volume mode.
+    cv: Option<(f64, [f64; 2], [f64; 2])>,
+    energy: BodyEnergy,
+    d_mean: f64,
+    rho: f64,
+    saturated: bool,
+    measured: bool,
+    #[serde(skip)]
+    kcache: PairStiffness,
+    #[serde(skip)]
+    near_walls: usize,
+}
+
+fn sphere(p: &Particles, i: usize) -> SphereState {
+    SphereState {
+        position: p.position[i],
+        velocity: p.velocity[i],
+        angular_velocity: p.angular_velocity[i],
+        radius: p.radius[i],
+        mass: p.mass[i],
+    }
+}
+
+impl<L: SurfaceLaw> RigidBox<L> {
+    /// Builds the box around the particles of `world`. Controls start as `Fixed`.
+    ///
+    /// Errors: [`BoundaryError::ZeroSize`] for `hi <= lo` on an axis or non-finite corners,
+    /// [`BoundaryError::InvalidParameter`] for a bad friction or servo setting,
+    /// [`BoundaryError::DomainMismatch`] for a periodic world,
+    /// [`BoundaryError::ParticleOutside`] for a particle centre outside the box.
+    pub fn new(world: &World<L>, cfg: RigidBoxConfig) -> Result<Self> {
+        if !matches!(world.domain(), Domain::Open) {
+            return Err(BoundaryError::DomainMismatch(
+                "RigidBox needs an open domain (its walls bound the particles)",
+            ));
+        }
+        for a in 0..3 {
+            let w = cfg.hi[a] - cfg.lo[a];
+            if !(w.is_finite() && w > 0.0) {
+                return Err(BoundaryError::ZeroSize { axis: a, value: w });
+            }
+        }
+        check_param(
+            "platen_friction",
+            cfg.platen_friction,
+            cfg.platen_friction >= 0.0,
+            "must be finite and >= 0",
+        )?;
+        cfg.servo.validate()?;
+        let p = world.particles();
+        for i in 0..p.len() {
+            let x = p.position[i];
+            if (0..3).any(|a| !(x[a] >= cfg.lo[a] && x[a] <= cfg.hi[a])) {
+                return Err(BoundaryError::ParticleOutside {
+                    index: i,
+                    position: x.into(),
+                    step: world.step_count(),
+                });
+            }
+        }
+        let (d_mean, rho) = sample_scales(p);
+        let pos = [cfg.lo.x, cfg.hi.x, cfg.lo.y, cfg.hi.y, cfg.lo.z, cfg.hi.z];
+        let mut b = Self {
+            _law: PhantomData,
+            cfg,
+            n: p.len(),
+            pos,
+            vel: [0.0; WALLS],
+            history: vec![ContactHistory::default(); WALLS * p.len()],
+            face_force: [0.0; WALLS],
+            face_k: [0.0; WALLS],
+            contacts: Vec::new(),
+            lateral: LateralControl::Fixed,
+            axial: AxialControl::Fixed,
+            ref_size: [0.0; 3],
+            cv: None,
+            energy: BodyEnergy::default(),
+            d_mean,
+            rho,
+            saturated: false,
+            measured: false,
+            kcache: PairStiffness::default(),
+            near_walls: 0,
+        };
+        b.reset_reference_sizes();
+        Ok(b)
+    }
+
+    fn reset_reference_sizes(&mut self) {
+        self.ref_size = self.sizes();
+    }
+
+    /// Current sizes `[Wx, Wy, H]` [m].
+    pub fn sizes(&self) -> [f64; 3] {
+        [
+            self.pos[1] - self.pos[0],
+            self.pos[3] - self.pos[2],
+            self.pos[5] - self.pos[4],
+        ]
+    }
+
+    /// Wall coordinates along their axes [m]: x-, x+, y-, y+, bottom, top.
+    pub fn wall_positions(&self) -> [f64; WALLS] {
+        self.pos
+    }
+
+    /// Wall velocities along their axes [m/s] (+ = towards +axis) for the next step.
+    pub fn wall_velocities(&self) -> [f64; WALLS] {
+        self.vel
+    }
+
+    /// Normal force of the grains on each wall [N] at the last step, compression positive.
+    pub fn wall_forces(&self) -> [f64; WALLS] {
+        self.face_force
+    }
+
+    /// Sum of the normal stiffnesses of the contacts on each wall [N/m] (the servo's `k`).
+    pub fn wall_stiffness(&self) -> [f64; WALLS] {
+        self.face_k
+    }
+
+    /// Wall–particle contacts of the last step.
+    pub fn wall_contacts(&self) -> &[WallContact] {
+        &self.contacts
+    }
+
+    /// Settings.
+    pub fn config(&self) -> &RigidBoxConfig {
+        &self.cfg
+    }
+
+    /// Area of wall `w` [m^2] from the current sizes.
+    fn area(&self, w: usize) -> f64 {
+        let s = self.sizes();
+        match w / 2 {
+            0 => s[1] * s[2],
+            1 => s[0] * s[2],
+            _ => s[0] * s[1],
+        }
+    }
+
+    fn face_stress(&self, w: usize) -> f64 {
+        self.face_force[w] / self.area(w)
+    }
+
+    /// Inward unit normal of wall `w`.
+    fn inward(w: usize) -> Vec3 {
+        let mut n = Vec3::zeros();
+        n[w / 2] = if w % 2 == 0 { 1.0 } else { -1.0 };
+        n
+    }
+
+    fn p_ref(&self) -> f64 {
+        match self.lateral {
+            LateralControl::Stress { target } => target,
+            _ => {
+                if self.measured {
+                    self.snapshot().mean_stress()
+                } else {
+                    0.0
+                }
+            }
+        }
+    }
+
+    fn wall_limit(&mut self, world: &World<L>) -> (f64, bool) {
+        let event = self.kcache.refresh(world);
+        let p = world.particles();
+        let law = world.law().surface_law(0.0);
+        let skin = world.skin();
+        let mut dt = f64::INFINITY;
+        let mut near = 0usize;
+        for i in 0..p.len() {
+            let (x, r) = (p.position[i], p.radius[i]);
+            let mut kw = 0.0;
+            let mut krw = 0.0;
+            for w in 0..WALLS {
+                let a = w / 2;
+                let gap = if w % 2 == 0 {
+                    x[a] - self.pos[w]
+                } else {
+                    self.pos[w] - x[a]
+                };
+                if gap < r + skin {
+                    let s = dem_core::ContactLaw::stiffness(&law, r, 0.0);
+                    kw += s.normal + s.tangential;
+                    krw += s.tangential * r * r + s.rolling;
+                }
+            }
+            if kw > 0.0 {
+                near += 1;
+                dt = dt
+                    .min((p.mass[i] / (self.kcache.kt[i] + kw)).sqrt())
+                    .min((p.inertia[i] / (self.kcache.kr[i] + krw)).sqrt());
+            }
+        }
+        let changed = near != self.near_walls;
+        self.near_walls = near;
+        let limit = (world.config().safety_factor * dt).min(self.kcache.world_dt);
+        (limit, event || changed)
+    }
+
+    fn add_wall_forces(&mut self, world: &mut World<L>) -> Result<()> {
+        let base = world.law().clone();
+        let laws = [
+            base.surface_law(0.0),
+            base.surface_law(self.cfg.platen_friction),
+        ];
+        let (p, _, dt, mut sink) = world.force_sink();
+        self.contacts.clear();
+        self.face_force = [0.0; WALLS];
+        self.face_k = [0.0; WALLS];
+        let mut stored = 0.0;
+        for w in 0..WALLS {
+            let law = if w >= BOTTOM { &laws[1] } else { &laws[0] };
+            let n_in = Self::inward(w);
+            let axis = w / 2;
+            let mut point = Vec3::zeros();
+            point[axis] = self.pos[w];
+            let mut v_wall = Vec3::zeros();
+            v_wall[axis] = self.vel[w];
+            for i in 0..p.len() {
+                // Cheap rejection before the law call: most grains are far from any wall.
+                let gap = (p.position[i][axis] - self.pos[w]) * n_in[axis];
+                let h = &mut self.history[w * self.n + i];
+                if gap >= p.radius[i] && h.is_fresh() {
+                    continue;
+                }
+                let s = sphere(p, i);
+                let (c, lost) = plane_contact(law, &s, point, n_in, v_wall, h, dt);
+                self.energy.dissipated += lost;
+                if let Some(c) = c {
+                    sink.add(i, c.force, c.torque)?;
+                    self.face_force[w] += c.force.dot(&n_in);
+                    self.face_k[w] += dem_core::ContactLaw::stiffness(law, p.radius[i], 0.0).normal;
+                    self.energy.dissipated += c.output.friction_dissipation
+                        + c.output.rolling_dissipation
+                        + c.output.viscous_dissipation;
+                    // Work of the moving wall on the grain over this step.
+                    self.energy.work_input += c.force.dot(&v_wall) * dt;
+                    stored += dem_core::ContactLaw::stored_energy(
+                        law,
+                        p.radius[i],
+                        0.0,
+                        c.overlap,
+                        &self.history[w * self.n + i],
+                    );
+                    self.contacts.push(WallContact {
+                        wall: w,
+                        particle: i,
+                        centre: p.position[i],
+                        point: c.point,
+                        force_on_particle: c.force,
+                        overlap: c.overlap,
+                    });
+                }
+            }
+        }
+        self.energy.stored_elastic = stored;
+        self.measured = true;
+        Ok(())
+    }
+
+    /// New wall velocities from this step's forces, then the walls move by `vel * dt`.
+    fn update_walls(&mut self, dt: f64) {
+        let servo = self.cfg.servo;
+        let mut saturated = false;
+        let sizes = self.sizes();
+        // Axial: top platen only, bottom fixed.
+        let v_top = match self.axial {
+            AxialControl::Fixed => 0.0,
+            AxialControl::StrainRate { rate, .. } => -rate * self.ref_size[2],
+            AxialControl::Stress { target } => {
+                let (u, sat) = servo_speed(
+                    self.face_stress(TOP),
+                    target,
+                    self.area(TOP),
+                    self.face_k[TOP],
+                    dt,
+                    servo.alpha,
+                    servo.max_platen_speed,
+                );
+                saturated |= sat;
+                u
+            }
+        };
+        self.vel[BOTTOM] = 0.0;
+        self.vel[TOP] = v_top;
+        let h_new = sizes[2] + v_top * dt;
+        match self.lateral {
+            LateralControl::Fixed => {
+                self.vel[..4].copy_from_slice(&[0.0; 4]);
+            }
+            LateralControl::Stress { target } => {
+                for a in 0..2 {
+                    let (lo, hi) = (2 * a, 2 * a + 1);
+                    let area = self.area(lo);
+                    let s = 0.5 * (self.face_force[lo] + self.face_force[hi]) / area;
+                    let k = 0.5 * (self.face_k[lo] + self.face_k[hi]);
+                    let (u, sat) =
+                        servo_speed(s, target, area, k, dt, servo.alpha, servo.max_lateral_speed);
+                    saturated |= sat;
+                    self.vel[lo] = -u;
+                    self.vel[hi] = u;
+                }
+            }
+            LateralControl::ConstantVolume => {
+                let (v0, w0, c) = self.cv.unwrap_or((
+                    sizes[0] * sizes[1] * sizes[2],
+                    [sizes[0], sizes[1]],
+                    [
+                        0.5 * (self.pos[0] + self.pos[1]),
+                        0.5 * (self.pos[2] + self.pos[3]),
+                    ],
+                ));
+                let s = (v0 / (w0[0] * w0[1] * h_new)).sqrt();
+                for a in 0..2 {
+                    let half = 0.5 * w0[a] * s;
+                    self.vel[2 * a] = (c[a] - half - self.pos[2 * a]) / dt;
+                    self.vel[2 * a + 1] = (c[a] + half - self.pos[2 * a + 1]) / dt;
+                    if self.vel[2 * a].abs().max(self.vel[2 * a + 1].abs())
+                        > servo.max_lateral_speed
+                    {
+                        saturated = true;
+                    }
+                }
+                // Set positions exactly (no round-off drift of the volume).
+                for a in 0..2 {
+                    let half = 0.5 * w0[a] * s;
+                    self.pos[2 * a] = c[a] - half;
+                    self.pos[2 * a + 1] = c[a] + half;
+                }
+                self.pos[TOP] += v_top * dt;
+                self.saturated = saturated;
+                return;
+            }
+        }
+        for w in 0..WALLS {
+            self.pos[w] += self.vel[w] * dt;
+        }
+        self.saturated = saturated;
+    }
+
+    fn snapshot(&self) -> BoundaryState {
+        let s = self.sizes();
+        let r = self.ref_size;
+        let v = s[0] * s[1] * s[2];
+        let v0 = r[0] * r[1] * r[2];
+        let lat = |a: usize| {
+            0.5 * (self.face_force[2 * a] + self.face_force[2 * a + 1]) / self.area(2 * a)
+        };
+        BoundaryState {
+            kind: BoundaryKind::RigidBox,
+            volume: v,
+            height: s[2],
+            lateral_size: [s[0], s[1]],
+            axial_strain: -(s[2] - r[2]) / r[2],
+            lateral_strain: [-(s[0] - r[0]) / r[0], -(s[1] - r[1]) / r[1]],
+            volumetric_strain: -(v - v0) / v0,
+            axial_stress_top: self.face_stress(TOP),
+            axial_stress_bottom: self.face_stress(BOTTOM),
+            lateral_stress: [lat(0), lat(1)],
+            saturated: self.saturated,
+        }
+    }
+
+    fn check_inside(&self, world: &World<L>) -> Result<()> {
+        let p = world.particles();
+        for i in 0..p.len() {
+            let x = p.position[i];
+            for a in 0..3 {
+                if !(x[a] >= self.pos[2 * a] && x[a] <= self.pos[2 * a + 1]) {
+                    return Err(BoundaryError::ParticleOutside {
+                        index: i,
+                        position: x.into(),
+                        step: world.step_count(),
+                    });
+                }
+            }
+        }
+        Ok(())
+    }
+}
+
+impl<L: SurfaceLaw> Boundary<L> for RigidBox<L> {
+    fn kind(&self) -> BoundaryKind {
+        BoundaryKind::RigidBox
+    }
+
+    fn name(&self) -> &'static str {
+        "RigidBox"
+    }
+
+    fn set_lateral_control(&mut self, control: LateralControl) -> Result<()> {
+        control.validate()?;
+        if control == LateralControl::ConstantVolume {
+            if self.lateral != LateralControl::ConstantVolume || self.cv.is_none() {
+                let s = self.sizes();
+                self.cv = Some((
+                    s[0] * s[1] * s[2],
+                    [s[0], s[1]],
+                    [
+                        0.5 * (self.pos[0] + self.pos[1]),
+                        0.5 * (self.pos[2] + self.pos[3]),
+                    ],
+                ));
+            }
+        } else {
+            self.cv = None;
+        }
+        self.lateral = control;
+        Ok(())
+    }
+
+    fn set_axial_control(&mut self, control: AxialControl) -> Result<()> {
+        check_axial(
+            &control,
+            &self.cfg.servo,
+            self.ref_size[2],
+            self.d_mean,
+            self.rho,
+            self.p_ref(),
+        )?;
+        self.axial = control;
+        Ok(())
+    }
+
+    fn lateral_control(&self) -> LateralControl {
+        self.lateral
+    }
+
+    fn axial_control(&self) -> AxialControl {
+        self.axial
+    }
+
+    fn step(&mut self, world: &mut World<L>) -> Result<()> {
+        if world.particles().len() != self.n {
+            return Err(BoundaryError::ParticleCountMismatch {
+                expected: self.n,
+                got: world.particles().len(),
+            });
+        }
+        let (limit, event) = self.wall_limit(world);
+        apply_time_step(world, self.cfg.time_step, limit, event)?;
+        world.compute_forces()?;
+        self.add_wall_forces(world)?;
+        world.integrate()?;
+        let dt = world.time_step();
+        self.update_walls(dt);
+        self.check_inside(world)
+    }
+
+    fn state(&self) -> BoundaryState {
+        self.snapshot()
+    }
+
+    fn reset_reference(&mut self) {
+        self.reset_reference_sizes();
+    }
+
+    fn stable_time_step(&self, world: &World<L>) -> f64 {
+        let mut c = self.clone();
+        c.kcache = PairStiffness::default();
+        c.wall_limit(world).0
+    }
+
+    fn boundary_contacts(&self) -> Vec<Contact> {
+        self.contacts
+            .iter()
+            .filter_map(|c| {
+                // Branch from the particle centre to the contact point; force of the
+                // particle on the wall. A contact point never coincides with the centre
+                // (overlap < 2r), so `between` only fails on non-finite data.
+                Contact::between(
+                    c.particle,
+                    self.n + c.wall,
+                    c.centre,
+                    c.point,
+                    -c.force_on_particle,
+                )
+                .ok()
+            })
+            .collect()
+    }
+
+    fn energy(&self) -> BodyEnergy {
+        self.energy
+    }
+}

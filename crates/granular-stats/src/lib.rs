@@ -16,6 +16,7 @@
 //! | Love–Weber average stress, p, q | [`love_weber_stress`], [`StressInvariants`] |
 //! | best-fit velocity gradient and strain rate (Eq. 9–11) | [`fit_velocity_gradient`] |
 //! | strain matrix integrated over time | [`StrainAccumulator`] |
+//! | strain from boundary motion (eps_a = -dH/H0, eps_v = -dV/V0) | [`axial_strain_from_height`], [`volumetric_strain_from_volume`] |
 //! | porosity / void ratio in a measurement sphere (exact lens volumes) | [`porosity_in_sphere`], [`MeasurementSphere`] |
 //! | PSD by mass, D10…D60, Cu, Cc, generation of radii, Toyoura preset | [`Psd`], [`percent_passing_by_mass`] |
 //! | inertia number I | [`inertia_number`] |
@@ -85,7 +86,10 @@ pub use psd::{
     mean_diameter, percent_passing_by_mass, Grading, Psd, PsdTable, TOYOURA_E_MAX, TOYOURA_E_MIN,
     TOYOURA_GRAIN_DENSITY, TOYOURA_SPECIFIC_GRAVITY,
 };
-pub use strain::{fit_velocity_gradient, StrainAccumulator, StrainFitConfig, VelocityGradientFit};
+pub use strain::{
+    axial_strain_from_height, fit_velocity_gradient, volumetric_strain_from_volume,
+    StrainAccumulator, StrainFitConfig, VelocityGradientFit,
+};
 pub use stress::{
     deviator_stress, love_weber_stress, mean_stress, symmetric_part, StressInvariants,
 };

@@ -210,6 +210,34 @@ pub fn fit_velocity_gradient(
     })
 }
 
+/// Engineering axial strain from the specimen height (SPEC §3):
+/// `eps_a = -(H - H0) / H0`, dimensionless, shortening positive. `h0` and `h`
+/// in m. This is the boundary-motion strain the SPEC asks to compare with the
+/// particle fit; for homogeneous shortening the fit's accumulated (logarithmic)
+/// strain equals `-ln(1 - eps_a)`.
+///
+/// # Errors
+/// [`StatsError::NonPositive`] / [`StatsError::NonFinite`] for a height <= 0 or
+/// NaN.
+pub fn axial_strain_from_height(h0: f64, h: f64) -> Result<f64> {
+    check_positive("initial height H0", h0)?;
+    check_positive("height H", h)?;
+    Ok(-(h - h0) / h0)
+}
+
+/// Engineering volumetric strain from the specimen volume (SPEC §3):
+/// `eps_v = -(V - V0) / V0`, dimensionless, contraction positive; volumes in
+/// m^3 (e.g. the membrane volume of Eq. 8).
+///
+/// # Errors
+/// [`StatsError::NonPositive`] / [`StatsError::NonFinite`] for a volume <= 0 or
+/// NaN.
+pub fn volumetric_strain_from_volume(v0: f64, v: f64) -> Result<f64> {
+    check_positive("initial volume V0", v0)?;
+    check_positive("volume V", v)?;
+    Ok(-(v - v0) / v0)
+}
+
 /// Two partial sums (scatter matrix, position–velocity moment) added together
 /// by [`chunked_sum2`].
 #[derive(Clone, Copy)]
@@ -567,7 +595,24 @@ mod tests {
         let h_end = h0 - speed * t_end;
         let log_strain = (h0 / h_end).ln();
         assert_relative_eq!(acc.axial_strain(Axis::Z), log_strain, max_relative = 1e-6);
-        assert!((acc.axial_strain(Axis::Z) - 0.1).abs() > 5e-3); // not the engineering strain
+        // not the engineering strain, but its logarithmic transform
+        let eng = axial_strain_from_height(h0, h_end).unwrap();
+        assert_relative_eq!(eng, 0.1, max_relative = 1e-12);
+        assert!((acc.axial_strain(Axis::Z) - eng).abs() > 5e-3);
+        assert_relative_eq!(
+            acc.axial_strain(Axis::Z),
+            -(1.0 - eng).ln(),
+            max_relative = 1e-6
+        );
+        // isochoric: the volume-based engineering strain is zero too
+        let v = |h: f64| h * (h0 / h); // cross-section grows as H0/H
+        assert!(
+            volumetric_strain_from_volume(v(h0), v(h_end))
+                .unwrap()
+                .abs()
+                < 1e-15
+        );
+        assert!(axial_strain_from_height(0.0, 1.0).is_err());
         assert_relative_eq!(acc.strain()[(0, 0)], -0.5 * log_strain, max_relative = 1e-6);
         assert!(acc.volumetric_strain().abs() < 1e-12);
         assert_relative_eq!(acc.elapsed(), t_end, max_relative = 1e-12);

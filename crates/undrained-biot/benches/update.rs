@@ -18,6 +18,11 @@ fn increments(len: usize) -> Vec<f64> {
     (0..len).map(|_| rng.gen_range(-1e-7..1e-7)).collect()
 }
 
+/// Absolute pore pressure at u = 0: one atmosphere plus 200 kPa back pressure. The laws'
+/// saturation is given at this pressure, so both run with free air (the Henry law's
+/// dissolution pressure is then about 4.5e5 Pa).
+const REFERENCE: f64 = 101_325.0 + 200e3;
+
 fn bench_update(c: &mut Criterion) {
     let steps = increments(1024);
     let n = 0.44;
@@ -27,6 +32,7 @@ fn bench_update(c: &mut Criterion) {
             "quasi_saturated_boyle",
             QuasiSaturated::new(QuasiSaturatedConfig {
                 saturation: 0.99,
+                reference_pressure: REFERENCE,
                 ..Default::default()
             })
             .unwrap()
@@ -37,6 +43,7 @@ fn bench_update(c: &mut Criterion) {
             QuasiSaturated::new(QuasiSaturatedConfig {
                 saturation: 0.99,
                 henry_coefficient: 0.02,
+                reference_pressure: REFERENCE,
                 ..Default::default()
             })
             .unwrap()

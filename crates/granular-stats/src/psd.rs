@@ -399,6 +399,55 @@ impl Psd {
         Ok(radii)
     }
 
+    /// Number-weighted mean of `d^3` implied by this mass grading, m^3, so that
+    /// N grains drawn from it have an expected solid volume
+    /// `N (pi/6) mean_cube_diameter()`.
+    pub fn mean_cube_diameter(&self) -> f64 {
+        NumberSampler::new(self).mean_cube()
+    }
+
+    /// Scales the grading (a pure factor, shape unchanged) so that `n_particles`
+    /// grains fill `volume` (m^3) at solid fraction `solid_fraction` (= 1 - n):
+    /// the paper's "the real PSD of the sand is scaled to fit this specified
+    /// number of particles and the size of the specimen" (Section 3.1). Use the
+    /// solid fraction of the (loose) initial cloud for sample preparation.
+    ///
+    /// Note: for the paper's cylinder (200 x 300 mm) at e = 0.668 (solid
+    /// fraction 0.6), 7,500 grains with the Toyoura shape need diameters of
+    /// 5.9–29.3 mm; with the paper's 4–20 mm range the same volume takes about
+    /// 24,000 grains. The paper gives both "7500+ spheres" and "4–20 mm"; it
+    /// does not say which one yields.
+    ///
+    /// # Errors
+    /// [`StatsError::TooFew`] for `n_particles == 0`;
+    /// [`StatsError::NonPositive`] / [`StatsError::NonFinite`] for a bad volume;
+    /// [`StatsError::NonPositive`] for a solid fraction outside (0, 1).
+    pub fn scaled_to_fill(
+        &self,
+        n_particles: usize,
+        volume: f64,
+        solid_fraction: f64,
+    ) -> Result<Self> {
+        if n_particles == 0 {
+            return Err(StatsError::TooFew {
+                what: "particles to fill a volume",
+                min: 1,
+                got: 0,
+            });
+        }
+        check_positive("volume", volume)?;
+        check_positive("solid fraction", solid_fraction)?;
+        if solid_fraction >= 1.0 {
+            return Err(StatsError::NonPositive {
+                quantity: "1 - solid fraction (solid fraction must be < 1)",
+                value: 1.0 - solid_fraction,
+            });
+        }
+        let per_grain = solid_fraction * volume / n_particles as f64;
+        let cube = per_grain / (std::f64::consts::PI / 6.0 * self.mean_cube_diameter());
+        self.scaled_by(cube.cbrt())
+    }
+
     /// Fraction of the grains **by number** finer than or equal to `d` (m), in
     /// percent, implied by this mass grading (see the module docs); the
     /// number-weighted counterpart of [`Self::percent_passing_at`].
@@ -420,6 +469,8 @@ struct NumberSampler<'a> {
     /// `(d_ref / d)^3` at each row, with `d_ref` the largest diameter (keeps the
     /// numbers near 1 whatever the units).
     inv3: Vec<f64>,
+    /// Sum of the unnormalised number weights, E_mass[(d_ref / d)^3].
+    total: f64,
 }
 
 impl<'a> NumberSampler<'a> {
@@ -442,7 +493,18 @@ impl<'a> NumberSampler<'a> {
             cum.push(acc / total);
         }
         cum[m - 1] = 1.0;
-        Self { psd, cum, inv3 }
+        Self {
+            psd,
+            cum,
+            inv3,
+            total,
+        }
+    }
+
+    /// Number mean of d^3, m^3: the number weights sum to E_mass[(d_ref/d)^3]
+    /// (mass fractions sum to 1), and E_number[d^3] = 1 / E_mass[d^-3].
+    fn mean_cube(&self) -> f64 {
+        self.psd.d_max().powi(3) / self.total
     }
 
     /// Diameter (m) at number quantile `u` in [0, 1).
@@ -664,6 +726,40 @@ mod tests {
         let m1: f64 = a[..half].iter().sum::<f64>() / half as f64;
         let m2: f64 = a[half..].iter().sum::<f64>() / half as f64;
         assert!((m1 / m2 - 1.0).abs() < 0.02);
+    }
+
+    /// Paper scale: 7,500 grains filling the 200 x 300 mm cylinder at a solid
+    /// fraction of 0.6 (e = 0.668). The generated solid volume matches the
+    /// target and a two-size hand case checks E_number[d^3] exactly.
+    #[test]
+    fn scaled_to_fill_gives_the_requested_solid_volume() {
+        let volume = std::f64::consts::PI * 0.1 * 0.1 * 0.3;
+        let n = 7_500;
+        let psd = Psd::toyoura().scaled_to_fill(n, volume, 0.6).unwrap();
+        let radii = psd.generate_radii(n, 3).unwrap();
+        let solid: f64 = radii.iter().map(|&r| crate::sphere_volume(r)).sum();
+        println!(
+            "solid {solid:e} vs {:e}; d range {:?} mm",
+            0.6 * volume,
+            (psd.d_min() * 1e3, psd.d_max() * 1e3)
+        );
+        // measured: 0.07 % off
+        assert_relative_eq!(solid, 0.6 * volume, max_relative = 2e-3);
+        // 7,500 Toyoura-shaped grains need 5.9-29.3 mm here, not the paper's 4-20 mm
+        assert!((psd.d_min() - 5.88e-3).abs() < 0.01e-3);
+        // the grading shape is kept (pure scaling)
+        let ratio = psd.d_max() / psd.d_min();
+        assert_relative_eq!(ratio, 4.99, max_relative = 1e-12);
+        // Hand case: half the mass at exactly d = 1 (atom), half spread
+        // log-uniformly on [1, 2]: E_mass[d^-3] = 1/2 + 1/2 (1 - 1/8) / (3 ln 2).
+        let hand = Psd::from_rows(&[(1.0, 50.0), (2.0, 100.0)]).unwrap();
+        let e_inv3 = 0.5 + 0.5 * (1.0 - 0.125) / (3.0 * 2f64.ln());
+        assert_relative_eq!(
+            hand.mean_cube_diameter(),
+            1.0 / e_inv3,
+            max_relative = 1e-14
+        );
+        assert!(Psd::toyoura().scaled_to_fill(n, volume, 1.0).is_err());
     }
 
     #[test]

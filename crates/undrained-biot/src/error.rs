@@ -139,6 +139,21 @@ pub enum BiotError {
         absolute_pressure: f64,
     },
 
+    /// A fluid law returned a NaN compression (or a non-finite, non-positive modulus, which
+    /// is reported as [`BiotError::InvalidBulkModulus`]).
+    ///
+    /// Fix: this comes from a user [`crate::FluidModulus`]; make `compression` return a
+    /// finite value (or negative infinity at p + dp = 0 for a gas) for every valid interval.
+    #[error("fluid law returned {quantity} = {value} at absolute pressure {absolute_pressure} Pa")]
+    InvalidLawOutput {
+        /// What the law returned (for example `"compression"`).
+        quantity: &'static str,
+        /// The returned value.
+        value: f64,
+        /// The absolute pressure at the start of the interval \[Pa\].
+        absolute_pressure: f64,
+    },
+
     /// The implicit pressure update did not converge. With the laws shipped here this has
     /// not been observed; a user law whose `compression` is not monotonic can cause it.
     ///

@@ -190,7 +190,7 @@ pub fn porosity_after_volumetric_strain(initial_porosity: f64, eps_v: f64) -> Re
 /// # How one step is computed
 ///
 /// * Constant K_f ([`FluidModulus::constant_modulus`] is `Some`): the closed form above,
-///   one multiply-add, exact; there is no stability limit on the size of d(eps_v) because
+///   three floating-point operations, exact to round-off; there is no stability limit on the size of d(eps_v) because
 ///   nothing is iterated (K_f = 1e10 Pa at n = 0.3 is as exact as 1e8 Pa).
 /// * Pressure-dependent K_f: the step solves, at the porosity n given for that step,
 ///   zeta(p, du) + beta du = alpha d(eps_v) / n, beta = (alpha - n)/(n K_s),
@@ -198,7 +198,9 @@ pub fn porosity_after_volumetric_strain(initial_porosity: f64, eps_v: f64) -> Re
 ///   the integral of Eq. 12 over the step, not an explicit Euler step with K_f frozen, so
 ///   the result does not depend on how a strain path is cut into steps (at fixed n) and an
 ///   air-bearing fluid can never be driven to negative absolute pressure by a large
-///   dilation. A safeguarded Newton iteration on a bracket converges in a few iterations.
+///   dilation. A safeguarded Newton iteration on a bracket, started from the explicit
+///   (tangent) predictor, needs about 5 to 7 law evaluations per DEM-size step (tested:
+///   at most 10, also across the dissolution kink of the Henry law).
 ///
 /// The stability concern of a stiff fluid is therefore not this update but the
 /// mechanical system it feeds: see [`crate::stability`].
@@ -285,7 +287,10 @@ impl<F: FluidModulus> PorePressure<F> {
     /// pressure (atmospheric + back pressure).
     pub fn new(config: PorePressureConfig, fluid: F) -> Result<Self> {
         config.validate()?;
-        fluid.bulk_modulus(config.reference_absolute_pressure())?;
+        check_modulus(
+            "fluid bulk modulus (from the law)",
+            fluid.bulk_modulus(config.reference_absolute_pressure())?,
+        )?;
         Ok(Self {
             config,
             fluid,
@@ -372,8 +377,17 @@ impl<F: FluidModulus> PorePressure<F> {
         };
         let target = alpha * d_eps_v / n;
         let p0 = self.absolute_pressure();
-        let g =
-            |dp: f64| -> Result<f64> { Ok(self.fluid.compression(p0, dp)? + beta * dp - target) };
+        let g = |dp: f64| -> Result<f64> {
+            let zeta = self.fluid.compression(p0, dp)?;
+            if zeta.is_nan() {
+                return Err(BiotError::InvalidLawOutput {
+                    quantity: "compression",
+                    value: zeta,
+                    absolute_pressure: p0,
+                });
+            }
+            Ok(zeta + beta * dp - target)
+        };
         let slope = |dp: f64| -> Result<f64> {
             let k = self.fluid.bulk_modulus(p0 + dp)?;
             check_modulus("fluid bulk modulus (from the law)", k)?;

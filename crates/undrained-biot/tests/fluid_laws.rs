@@ -269,3 +269,33 @@ fn boxed_user_law_drives_the_update_like_the_concrete_law() {
         );
     }
 }
+
+#[test]
+fn a_user_law_returning_nan_is_reported_not_propagated() {
+    use undrained_biot::{BiotError, PorePressure, PorePressureConfig};
+    struct Broken;
+    impl FluidModulus for Broken {
+        fn bulk_modulus(&self, _p: f64) -> Result<f64> {
+            Ok(1e8)
+        }
+        fn compression(&self, _p: f64, _dp: f64) -> Result<f64> {
+            Ok(f64::NAN)
+        }
+    }
+    let mut pore = PorePressure::new(PorePressureConfig::default(), Broken).unwrap();
+    for d in [1e-5, -1e-5] {
+        let e = pore.update(d, 0.4).unwrap_err();
+        assert!(matches!(e, BiotError::InvalidLawOutput { .. }), "{e:?}");
+    }
+    assert_eq!(pore.excess_pressure(), 0.0);
+    struct NegativeModulus;
+    impl FluidModulus for NegativeModulus {
+        fn bulk_modulus(&self, _p: f64) -> Result<f64> {
+            Ok(-1e8)
+        }
+    }
+    assert!(matches!(
+        PorePressure::new(PorePressureConfig::default(), NegativeModulus),
+        Err(BiotError::InvalidBulkModulus { .. })
+    ));
+}

@@ -222,37 +222,41 @@ impl GridBroadPhase {
             .iter()
             .map(|x| (x[0].inf(&x[1]).inf(&x[2]), x[0].sup(&x[1]).sup(&x[2])))
             .collect();
-        // A degenerate triangle cannot be measured exactly; it stays a
-        // candidate by its box, and the narrow phase reports it.
-        let frames: Vec<Option<TriangleFrame>> =
-            tri_x.iter().map(|x| TriangleFrame::new(x).ok()).collect();
-
         let per_sphere: Vec<Vec<u32>> = if triangles.is_empty() || centres.is_empty() {
             vec![Vec::new(); centres.len()]
         } else {
-            let grid = Grid::build(&boxes, radii, skin, self.config.cell_size);
+            // Per triangle: bounding sphere about the centroid and the frame,
+            // so most box-overlapping pairs are rejected by two cheap tests
+            // before the exact distance.
+            let shapes: Vec<TriangleShape> = tri_x.par_iter().map(TriangleShape::new).collect();
+            let grid = Grid::build(boxes, radii, skin, self.config.cell_size);
             self.cell_size = grid.h;
             centres
                 .par_iter()
                 .zip(radii.par_iter())
                 .map(|(c, &r)| {
                     let reach = r + skin;
-                    let mut found = grid.query(c, reach);
-                    found.retain(|&t| {
-                        let (lo, hi) = &boxes[t as usize];
-                        let overlap =
-                            (0..3).all(|k| c[k] + reach >= lo[k] && c[k] - reach <= hi[k]);
-                        overlap
-                            && match &frames[t as usize] {
-                                Some(f) => {
-                                    let x = &tri_x[t as usize];
-                                    closest_point_canonical(c, x, f, triangles[t as usize]).distance
-                                        <= reach
+                    grid.query(c, reach, |t| {
+                        let sh = &shapes[t as usize];
+                        let d = c - sh.centroid;
+                        let outer = reach + sh.bound;
+                        if d.norm_squared() > outer * outer {
+                            return false;
+                        }
+                        match &sh.frame {
+                            Some(f) => {
+                                if f.normal.dot(&d).abs() > reach {
+                                    return false;
                                 }
-                                None => true,
+                                let x = &tri_x[t as usize];
+                                closest_point_canonical(c, x, f, triangles[t as usize]).distance
+                                    <= reach
                             }
-                    });
-                    found
+                            // A degenerate triangle cannot be measured exactly;
+                            // it stays a candidate and the narrow phase reports it.
+                            None => true,
+                        }
+                    })
                 })
                 .collect()
         };
@@ -272,6 +276,26 @@ impl GridBroadPhase {
     }
 }
 
+struct TriangleShape {
+    centroid: Vector3<f64>,
+    /// Largest node distance from the centroid (with a relative margin for
+    /// round-off), m.
+    bound: f64,
+    frame: Option<TriangleFrame>,
+}
+
+impl TriangleShape {
+    fn new(x: &[Vector3<f64>; 3]) -> Self {
+        let centroid = (x[0] + x[1] + x[2]) / 3.0;
+        let bound = x.iter().map(|v| (v - centroid).norm()).fold(0.0, f64::max) * (1.0 + 1e-12);
+        Self {
+            centroid,
+            bound,
+            frame: TriangleFrame::new(x).ok(),
+        }
+    }
+}
+
 fn max_distance(a: &[Vector3<f64>], b: &[Vector3<f64>]) -> f64 {
     a.par_iter()
         .zip(b.par_iter())
@@ -285,11 +309,18 @@ struct Grid {
     dims: [usize; 3],
     start: Vec<u32>,
     items: Vec<u32>,
+    /// Lowest cell index per axis covered by each triangle's box.
+    first_cell: Vec<[usize; 3]>,
+    boxes: Vec<(Vector3<f64>, Vector3<f64>)>,
+    /// Per cell, the bounding box of its triangles' boxes clipped to the cell:
+    /// a query that misses it skips the cell's list (most grains are far from
+    /// the membrane, in cells that its triangles only graze).
+    content: Vec<(Vector3<f64>, Vector3<f64>)>,
 }
 
 impl Grid {
     fn build(
-        boxes: &[(Vector3<f64>, Vector3<f64>)],
+        boxes: Vec<(Vector3<f64>, Vector3<f64>)>,
         radii: &[f64],
         skin: f64,
         cell_size: Option<f64>,
@@ -297,7 +328,7 @@ impl Grid {
         let mut lo = boxes[0].0;
         let mut hi = boxes[0].1;
         let mut extent_sum = 0.0;
-        for (a, b) in boxes {
+        for (a, b) in &boxes {
             lo = lo.inf(a);
             hi = hi.sup(b);
             extent_sum += (b - a).max();
@@ -329,7 +360,7 @@ impl Grid {
         };
         let mut counts = vec![0u32; ncell + 1];
         let mut ranges = Vec::with_capacity(boxes.len());
-        for (a, b) in boxes {
+        for (a, b) in &boxes {
             let r = cell_range(a, b);
             for i in r[0].0..=r[0].1 {
                 for j in r[1].0..=r[1].1 {
@@ -345,13 +376,42 @@ impl Grid {
         }
         let mut fill = counts.clone();
         let mut items = vec![0u32; counts[ncell] as usize];
+        let empty = (
+            Vector3::repeat(f64::INFINITY),
+            Vector3::repeat(f64::NEG_INFINITY),
+        );
+        let mut content = vec![empty; ncell];
+        // Cell bounds, widened by a margin far above the round-off of the index
+        // computation, and open at the domain faces (where indices are clamped).
+        let margin = 1e-6 * h;
+        let bound = |k: usize, i: usize| -> (f64, f64) {
+            let a = if i == 0 {
+                f64::NEG_INFINITY
+            } else {
+                lo[k] + i as f64 * h - margin
+            };
+            let b = if i + 1 == dims[k] {
+                f64::INFINITY
+            } else {
+                lo[k] + (i + 1) as f64 * h + margin
+            };
+            (a, b)
+        };
         for (t, r) in ranges.iter().enumerate() {
+            let (bl, bh) = &boxes[t];
             for i in r[0].0..=r[0].1 {
+                let bx = bound(0, i);
                 for j in r[1].0..=r[1].1 {
+                    let by = bound(1, j);
                     for k in r[2].0..=r[2].1 {
+                        let bz = bound(2, k);
                         let c = (i * dims[1] + j) * dims[2] + k;
                         items[fill[c] as usize] = t as u32;
                         fill[c] += 1;
+                        let clip_lo = Vector3::new(bl.x.max(bx.0), bl.y.max(by.0), bl.z.max(bz.0));
+                        let clip_hi = Vector3::new(bh.x.min(bx.1), bh.y.min(by.1), bh.z.min(bz.1));
+                        content[c].0 = content[c].0.inf(&clip_lo);
+                        content[c].1 = content[c].1.sup(&clip_hi);
                     }
                 }
             }
@@ -362,11 +422,17 @@ impl Grid {
             dims,
             start: counts,
             items,
+            first_cell: ranges.iter().map(|r| [r[0].0, r[1].0, r[2].0]).collect(),
+            boxes,
+            content,
         }
     }
 
-    /// Triangles in the cells overlapped by the box `c ± reach`, sorted, unique.
-    fn query(&self, c: &Vector3<f64>, reach: f64) -> Vec<u32> {
+    /// Triangles whose boxes overlap the box `c ± reach` and pass `keep`, in
+    /// ascending id order. A triangle listed in several scanned cells is visited
+    /// only in the first cell (per axis) that both its box and the query box
+    /// cover, so no de-duplication pass is needed.
+    fn query(&self, c: &Vector3<f64>, reach: f64, mut keep: impl FnMut(u32) -> bool) -> Vec<u32> {
         let mut r = [(0usize, 0usize); 3];
         for k in 0..3 {
             let a = ((c[k] - reach - self.origin[k]) / self.h).floor();
@@ -376,19 +442,36 @@ impl Grid {
             }
             r[k] = (a.max(0.0) as usize, (b as usize).min(self.dims[k] - 1));
         }
+        let lo = c - Vector3::repeat(reach);
+        let hi = c + Vector3::repeat(reach);
         let mut out = Vec::new();
         for i in r[0].0..=r[0].1 {
             for j in r[1].0..=r[1].1 {
                 for k in r[2].0..=r[2].1 {
                     let cell = (i * self.dims[1] + j) * self.dims[2] + k;
-                    out.extend_from_slice(
-                        &self.items[self.start[cell] as usize..self.start[cell + 1] as usize],
-                    );
+                    let (cl, ch) = &self.content[cell];
+                    if !(0..3).all(|d| hi[d] >= cl[d] && lo[d] <= ch[d]) {
+                        continue;
+                    }
+                    for &t in &self.items[self.start[cell] as usize..self.start[cell + 1] as usize]
+                    {
+                        let first = self.first_cell[t as usize];
+                        if i != first[0].max(r[0].0)
+                            || j != first[1].max(r[1].0)
+                            || k != first[2].max(r[2].0)
+                        {
+                            continue;
+                        }
+                        let (bl, bh) = &self.boxes[t as usize];
+                        let overlap = (0..3).all(|d| hi[d] >= bl[d] && lo[d] <= bh[d]);
+                        if overlap && keep(t) {
+                            out.push(t);
+                        }
+                    }
                 }
             }
         }
         out.sort_unstable();
-        out.dedup();
         out
     }
 }

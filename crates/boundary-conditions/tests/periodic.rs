@@ -1,0 +1,188 @@
+//! PeriodicBoundary behaviour on a shared 250-sphere sample consolidated at 100 kPa.
+
+mod common;
+use boundary_conditions::*;
+use common::*;
+use dem_core::{Domain, PeriodicCell, Vec3, World, WorldConfig};
+
+#[test]
+fn isotropic_compaction_reaches_100_kpa_within_1_percent_and_unbalanced_below_1_percent() {
+    let p = periodic();
+    for r in [&p.first, &p.second] {
+        let s = r.state;
+        for v in [s.lateral_stress[0], s.lateral_stress[1], s.axial_stress_top] {
+            assert!(rel(v, P0) < 0.01, "stress {v} Pa vs {P0}");
+        }
+        assert!(r.unbalanced < 0.01, "unbalanced force ratio {}", r.unbalanced);
+    }
+    let s = p.first.state;
+    assert!(s.volumetric_strain > 0.3 && s.mean_stress() > 0.0);
+    // The reported stress is the Love-Weber stress of the contacts over the cell volume.
+    let lw = specimen_stress(&p.world, &p.boundary).unwrap();
+    let st = p.boundary.stress_tensor();
+    assert!((lw - st).norm() < 1e-6 * st.norm());
+    println!(
+        "periodic compaction: {} + {} steps, errors {:.2e} / {:.2e}, unbalanced {:.2e} / {:.2e}",
+        p.first.steps, p.second.steps, p.first.stress_error, p.second.stress_error,
+        p.first.unbalanced, p.second.unbalanced
+    );
+}
+
+#[test]
+fn drained_compression_holds_lateral_stress_within_2_percent_and_deviator_rises() {
+    let p = periodic();
+    let mut world = p.world.clone();
+    let mut b = p.boundary.clone();
+    b.reset_reference();
+    b.set_axial_control(AxialControl::StrainRate {
+        rate: 0.2,
+        allow_dynamic: true,
+    })
+    .unwrap();
+    let mut worst: f64 = 0.0;
+    let mut q_at = Vec::new();
+    run_to_strain(&mut b, &mut world, 0.004, 100, 60_000, |b, world| {
+        let s = b.state();
+        for v in s.lateral_stress {
+            worst = worst.max(rel(v, P0));
+        }
+        q_at.push((s.axial_strain, s.deviator()));
+        // Volume from the cell lengths is the world's cell volume, to round-off.
+        let Domain::Periodic(c) = world.domain() else {
+            panic!("periodic")
+        };
+        assert!((s.volume - c.volume()).abs() <= 1e-12 * s.volume);
+        let ev = 1.0
+            - (1.0 - s.lateral_strain[0]) * (1.0 - s.lateral_strain[1]) * (1.0 - s.axial_strain);
+        assert!((ev - s.volumetric_strain).abs() < 1e-12);
+    });
+    assert!(worst < 0.02, "lateral stress off target by {worst}");
+    let q = |e: f64| q_at.iter().find(|(ea, _)| *ea >= e).unwrap().1;
+    let (q1, q4) = (q(0.001), q(0.0039));
+    assert!(q1 > 0.0 && q4 > q1, "deviator {q1} Pa at 0.1 %, {q4} Pa at 0.39 %");
+    println!("periodic drained: worst lateral {worst:.4}, q(0.1%) = {q1:.0}, q(0.39%) = {q4:.0}");
+}
+
+#[test]
+fn constant_volume_keeps_volume_within_1e_4_up_to_5_percent_axial_strain() {
+    let p = periodic();
+    let mut world = p.world.clone();
+    let mut b = p.boundary.clone();
+    b.reset_reference();
+    b.set_lateral_control(LateralControl::ConstantVolume).unwrap();
+    b.set_axial_control(AxialControl::StrainRate {
+        rate: 2.0,
+        allow_dynamic: true,
+    })
+    .unwrap();
+    let v0 = b.state().volume;
+    let mut worst: f64 = 0.0;
+    run_to_strain(&mut b, &mut world, 0.05, 100, 100_000, |_, world| {
+        let Domain::Periodic(c) = world.domain() else {
+            panic!("periodic")
+        };
+        worst = worst.max(rel(c.volume(), v0));
+    });
+    let s = b.state();
+    assert!(s.axial_strain >= 0.05);
+    assert!(worst < 1e-4, "volume drift {worst}");
+    println!("periodic constant volume: drift {worst:e}, lateral stress {:?}", s.lateral_stress);
+}
+
+#[test]
+fn axial_stress_servo_tracks_a_sinusoidal_deviator() {
+    let p = periodic();
+    let mut world = p.world.clone();
+    let mut b = p.boundary.clone();
+    let amp = 30e3;
+    let period = 0.01;
+    let t0 = world.time();
+    let mut worst: f64 = 0.0;
+    while world.time() - t0 < period {
+        let t = world.time() - t0;
+        let target = P0 + amp * (2.0 * std::f64::consts::PI * t / period).sin();
+        b.set_axial_control(AxialControl::Stress { target }).unwrap();
+        b.step(&mut world).unwrap();
+        if t > 0.1 * period {
+            worst = worst.max((b.state().axial_stress_top - target).abs() / amp);
+        }
+    }
+    assert!(worst < 0.1, "tracking error {worst} of the amplitude");
+    println!("periodic sine servo: worst error {worst:.4} x amplitude");
+}
+
+#[test]
+fn drained_run_is_bitwise_identical_with_1_and_2_threads() {
+    let p = periodic();
+    let run = |threads: usize| {
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap();
+        pool.install(|| {
+            let mut world = p.world.clone();
+            let mut b = p.boundary.clone();
+            b.set_axial_control(AxialControl::StrainRate {
+                rate: 0.2,
+                allow_dynamic: true,
+            })
+            .unwrap();
+            for _ in 0..500 {
+                b.step(&mut world).unwrap();
+            }
+            (world.particles().position.clone(), b.state())
+        })
+    };
+    let (x1, s1) = run(1);
+    let (x2, s2) = run(2);
+    assert_eq!(x1, x2);
+    assert_eq!(s1, s2);
+}
+
+/// Two grains pressed together and sheared, drifting across the x face of a fixed cell:
+/// the pair keeps one contact and its shear spring through the wrap.
+#[test]
+fn a_grain_crossing_the_periodic_face_keeps_its_contact_and_shear_history() {
+    let r = 3e-3;
+    let l = 0.03;
+    let x0 = l - 2.0 * r; // pair straddles nothing yet; drifts towards x = l
+    let particles = dem_core::Particles::new(
+        vec![Vec3::new(x0, 0.015, 0.015), Vec3::new(x0 + 1.99 * r, 0.015, 0.015)],
+        vec![r, r],
+        2650.0,
+    )
+    .unwrap();
+    let cell = PeriodicCell::orthorhombic(Vec3::zeros(), Vec3::new(l, l, l)).unwrap();
+    let cfg = WorldConfig {
+        local_damping: 0.0,
+        ..Default::default()
+    };
+    let mut world = World::new(particles, Domain::Periodic(cell), shear_law(), cfg).unwrap();
+    // Both drift +x at 1 m/s; grain 1 also slides in y relative to grain 0 (sticking contact).
+    world.particles_mut().set_velocity(0, Vec3::new(1.0, 0.0, 0.0)).unwrap();
+    world.particles_mut().set_velocity(1, Vec3::new(1.0, 1e-3, 0.0)).unwrap();
+    world.set_prescribed_velocity(0, Some(Vec3::new(1.0, 0.0, 0.0))).unwrap();
+    world.set_prescribed_velocity(1, Some(Vec3::new(1.0, 1e-3, 0.0))).unwrap();
+    let mut b = PeriodicBoundary::new(&world, PeriodicConfig::default()).unwrap();
+    let mut shear = Vec::new();
+    let mut wrapped = [false; 2];
+    let start = world.particles().position.clone();
+    for _ in 0..4000 {
+        b.step(&mut world).unwrap();
+        let c: Vec<_> = world.contacts().collect();
+        assert_eq!(c.len(), 1, "exactly one contact at every step");
+        shear.push(c[0].shear_force.norm());
+        for k in 0..2 {
+            if world.particles().position[k].x < start[k].x {
+                wrapped[k] = true;
+            }
+        }
+    }
+    assert!(wrapped[0] && wrapped[1], "both grains crossed the face");
+    // Sticking contact, constant relative velocity: the shear force grows linearly, with no
+    // reset at the wrap (a reset would drop it to ~0).
+    for w in shear.windows(2).skip(1) {
+        assert!(w[1] >= w[0] * (1.0 - 1e-9), "shear force fell {} -> {}", w[0], w[1]);
+    }
+    assert!(shear[shear.len() - 1] > 100.0 * shear[1]);
+}

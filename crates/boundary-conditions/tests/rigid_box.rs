@@ -1,0 +1,223 @@
+//! RigidBox behaviour on a shared 250-sphere sample consolidated at 100 kPa.
+
+mod common;
+use boundary_conditions::*;
+use common::*;
+use dem_core::{Domain, World};
+
+#[test]
+fn isotropic_compaction_reaches_100_kpa_within_1_percent_and_unbalanced_below_1_percent() {
+    let p = rigid();
+    for r in [&p.first, &p.second] {
+        let s = r.state;
+        for (what, v) in [
+            ("x", s.lateral_stress[0]),
+            ("y", s.lateral_stress[1]),
+            ("top", s.axial_stress_top),
+            ("bottom", s.axial_stress_bottom),
+        ] {
+            assert!(rel(v, P0) < 0.01, "{what} stress {v} Pa vs {P0}");
+        }
+        assert!(r.unbalanced < 0.01, "unbalanced force ratio {}", r.unbalanced);
+    }
+    // Compression positive: the loose cloud contracted and the packing pushes outwards.
+    let s = p.first.state;
+    assert!(s.volumetric_strain > 0.3, "eps_v = {}", s.volumetric_strain);
+    assert!(s.axial_strain > 0.0 && s.lateral_strain[0] > 0.0 && s.lateral_strain[1] > 0.0);
+    assert!(s.mean_stress() > 0.0);
+    println!(
+        "rigid compaction: {} + {} steps, errors {:.2e} / {:.2e}, unbalanced {:.2e} / {:.2e}",
+        p.first.steps, p.second.steps, p.first.stress_error, p.second.stress_error,
+        p.first.unbalanced, p.second.unbalanced
+    );
+}
+
+#[test]
+fn wall_stress_equals_love_weber_stress_with_wall_contacts_within_2_percent() {
+    let p = rigid();
+    let s = p.boundary.state();
+    let lw = specimen_stress(&p.world, &p.boundary).unwrap();
+    let pairs = [
+        (lw[(0, 0)], s.lateral_stress[0]),
+        (lw[(1, 1)], s.lateral_stress[1]),
+        (lw[(2, 2)], s.axial_stress()),
+    ];
+    for (a, b) in pairs {
+        assert!(rel(a, b) < 0.02, "Love-Weber {a} Pa vs wall {b} Pa");
+    }
+    // Moment balance of every grain makes the tensor symmetric in equilibrium (the
+    // off-diagonal terms themselves need not vanish: wall resultants can be off-centre).
+    let asym = (lw - lw.transpose()).abs().max();
+    assert!(asym < 0.02 * P0, "antisymmetric part {asym} Pa");
+    println!("LW {:?} walls {:?}", [lw[(0, 0)], lw[(1, 1)], lw[(2, 2)]], pairs);
+}
+
+#[test]
+fn drained_compression_holds_lateral_stress_within_2_percent_and_deviator_rises() {
+    let p = rigid();
+    let mut world = p.world.clone();
+    let mut b = p.boundary.clone();
+    b.reset_reference();
+    // I = 0.2 * 6 mm * sqrt(2650 / 1e5) = 2e-4: twice the paper's cap, to keep the test short.
+    b.set_axial_control(AxialControl::StrainRate {
+        rate: 0.2,
+        allow_dynamic: true,
+    })
+    .unwrap();
+    let mut worst: f64 = 0.0;
+    let mut q_at = Vec::new();
+    run_to_strain(&mut b, &mut world, 0.004, 100, 60_000, |b, _| {
+        let s = b.state();
+        for v in s.lateral_stress {
+            worst = worst.max(rel(v, P0));
+        }
+        q_at.push((s.axial_strain, s.deviator()));
+        // Volume from the walls is exactly the product of the wall separations.
+        let w = b.sizes();
+        assert_eq!(s.volume, w[0] * w[1] * w[2]);
+        let ev = 1.0 - (1.0 - s.lateral_strain[0]) * (1.0 - s.lateral_strain[1]) * (1.0 - s.axial_strain);
+        assert!((ev - s.volumetric_strain).abs() < 1e-12);
+    });
+    assert!(worst < 0.02, "lateral stress off target by {worst}");
+    let q = |e: f64| q_at.iter().find(|(ea, _)| *ea >= e).unwrap().1;
+    let (q1, q4) = (q(0.001), q(0.0039));
+    assert!(q1 > 0.0 && q4 > q1, "deviator {q1} Pa at 0.1 %, {q4} Pa at 0.39 %");
+    println!("rigid drained: worst lateral {worst:.4}, q(0.1%) = {q1:.0}, q(0.39%) = {q4:.0}");
+}
+
+#[test]
+fn constant_volume_keeps_volume_within_1e_4_up_to_5_percent_axial_strain() {
+    let p = rigid();
+    let mut world = p.world.clone();
+    let mut b = p.boundary.clone();
+    b.reset_reference();
+    b.set_lateral_control(LateralControl::ConstantVolume).unwrap();
+    // A geometric check: rate 2/s (I ~ 2e-3, dynamic on purpose) reaches 5 % quickly.
+    b.set_axial_control(AxialControl::StrainRate {
+        rate: 2.0,
+        allow_dynamic: true,
+    })
+    .unwrap();
+    let v0 = b.state().volume;
+    let mut worst: f64 = 0.0;
+    run_to_strain(&mut b, &mut world, 0.05, 100, 100_000, |b, _| {
+        worst = worst.max(rel(b.state().volume, v0));
+    });
+    let s = b.state();
+    assert!(s.axial_strain >= 0.05);
+    assert!(worst < 1e-4, "volume drift {worst}");
+    // The lateral walls moved out equally: eps_x = eps_y = -(eps_a)/2 to first order.
+    assert!((s.lateral_strain[0] - s.lateral_strain[1]).abs() < 1e-12);
+    assert!((s.lateral_strain[0] + 0.5 * s.axial_strain).abs() < 0.1 * s.axial_strain);
+    println!("rigid constant volume: drift {worst:e}, lateral stress {:?}", s.lateral_stress);
+}
+
+#[test]
+fn axial_stress_servo_tracks_a_sinusoidal_deviator() {
+    let p = rigid();
+    let mut world = p.world.clone();
+    let mut b = p.boundary.clone();
+    let amp = 30e3;
+    let period = 0.01;
+    let t0 = world.time();
+    let mut worst: f64 = 0.0;
+    let mut n = 0;
+    while world.time() - t0 < period {
+        let t = world.time() - t0;
+        let target = P0 + amp * (2.0 * std::f64::consts::PI * t / period).sin();
+        b.set_axial_control(AxialControl::Stress { target }).unwrap();
+        b.step(&mut world).unwrap();
+        n += 1;
+        if t > 0.1 * period {
+            worst = worst.max((b.state().axial_stress_top - target).abs() / amp);
+        }
+    }
+    assert!(worst < 0.1, "tracking error {worst} of the amplitude");
+    println!("rigid sine servo: {n} steps, worst error {worst:.4} x amplitude");
+}
+
+#[test]
+fn fast_grains_never_escape_a_closing_box() {
+    let spec = testing::CloudSpec::for_solid_fraction(120, 2e-3, 4e-3, 0.15, 1.0, 5, false);
+    let mut particles = testing::random_cloud(&spec).unwrap();
+    for i in 0..particles.len() {
+        let u = |k| 2.0 * testing::seeded_unit(9, (3 * i + k) as u64) - 1.0;
+        let v = dem_core::Vec3::new(u(0), u(1), u(2)) * 3.0; // up to 3 m/s per component
+        particles.set_velocity(i, v).unwrap();
+    }
+    let cfg = common::world_config();
+    let mut world = World::new(particles, Domain::Open, common::prep_law(), cfg).unwrap();
+    let mut b = RigidBox::new(&world, RigidBoxConfig::new(spec.lo, spec.hi)).unwrap();
+    b.set_isotropic_target(1e6).unwrap(); // walls close at the speed cap
+    for _ in 0..4000 {
+        b.step(&mut world).unwrap();
+    }
+    let pos = b.wall_positions();
+    let pr = world.particles();
+    let mut inside = 0;
+    for i in 0..pr.len() {
+        let x = pr.position[i];
+        if (0..3).all(|a| x[a] > pos[2 * a] && x[a] < pos[2 * a + 1]) {
+            inside += 1;
+        }
+    }
+    assert_eq!(inside, pr.len());
+    assert!(b.state().volumetric_strain > 0.05, "the box closed in");
+}
+
+#[test]
+fn drained_run_is_bitwise_identical_with_1_and_2_threads() {
+    let p = rigid();
+    let run = |threads: usize| {
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap();
+        pool.install(|| {
+            let mut world = p.world.clone();
+            let mut b = p.boundary.clone();
+            b.set_axial_control(AxialControl::StrainRate {
+                rate: 0.2,
+                allow_dynamic: true,
+            })
+            .unwrap();
+            for _ in 0..500 {
+                b.step(&mut world).unwrap();
+            }
+            (world.particles().position.clone(), b.wall_positions(), b.state())
+        })
+    };
+    let (x1, w1, s1) = run(1);
+    let (x2, w2, s2) = run(2);
+    assert_eq!(x1, x2);
+    assert_eq!(w1, w2);
+    assert_eq!(s1, s2);
+}
+
+#[test]
+fn extension_gives_negative_axial_strain_and_compression_positive() {
+    let p = rigid();
+    for (rate, sign) in [(0.5, 1.0), (-0.5, -1.0)] {
+        let mut world = p.world.clone();
+        let mut b = p.boundary.clone();
+        b.set_axial_control(AxialControl::StrainRate {
+            rate,
+            allow_dynamic: true,
+        })
+        .unwrap();
+        for _ in 0..2000 {
+            b.step(&mut world).unwrap();
+        }
+        let s = b.state();
+        let expected = rate * (world.time() - p.world.time());
+        assert!(
+            (s.axial_strain - expected).abs() < 1e-9,
+            "eps_a {} vs rate x t {}",
+            s.axial_strain,
+            expected
+        );
+        assert!(s.axial_strain * sign > 0.0);
+        // Loading raises the axial stress above the confinement, unloading lowers it.
+        assert!((s.axial_stress_top - P0) * sign > 0.0, "top {}", s.axial_stress_top);
+    }
+}

@@ -325,6 +325,65 @@ mod tests {
         assert_eq!(m.n_rattlers, 3);
     }
 
+    /// Reference: remove all current rattlers simultaneously, round after
+    /// round, recounting from scratch (the k-core peeling definition).
+    fn rounds_reference(n: usize, contacts: &[Contact], k: usize) -> Vec<bool> {
+        let mut removed = vec![false; n];
+        loop {
+            let mut count = vec![0usize; n];
+            for c in contacts.iter().filter(|c| c.force.norm() > 0.0) {
+                if !removed[c.i] && !removed[c.j] {
+                    count[c.i] += 1;
+                    count[c.j] += 1;
+                }
+            }
+            let new: Vec<usize> = (0..n).filter(|&p| !removed[p] && count[p] < k).collect();
+            if new.is_empty() {
+                return removed;
+            }
+            for p in new {
+                removed[p] = true;
+            }
+        }
+    }
+
+    proptest::proptest! {
+        /// On random contact graphs the stack-based removal gives the same set
+        /// as round-by-round peeling, and every survivor keeps at least
+        /// `min_contacts` loaded contacts with other survivors.
+        #[test]
+        fn rattler_removal_matches_round_based_peeling(
+            n in 2usize..40,
+            pairs in proptest::collection::vec((0usize..40, 0usize..40, 0u8..4), 0..120),
+            k in 1usize..5,
+        ) {
+            let contacts: Vec<Contact> = pairs
+                .iter()
+                .filter(|(i, j, _)| i % n != j % n)
+                .map(|&(i, j, f)| contact(i % n, j % n, f as f64))
+                .collect();
+            let cfg = RattlerConfig { min_contacts: k, force_tol: 0.0 };
+            let m = mechanical_coordination(n, &contacts, None, &cfg).unwrap();
+            proptest::prop_assert_eq!(&m.rattler, &rounds_reference(n, &contacts, k));
+            let mut count = vec![0usize; n];
+            for c in contacts.iter().filter(|c| c.force.norm() > 0.0) {
+                if !m.rattler[c.i] && !m.rattler[c.j] {
+                    count[c.i] += 1;
+                    count[c.j] += 1;
+                }
+            }
+            for p in 0..n {
+                proptest::prop_assert!(m.rattler[p] || count[p] >= k);
+            }
+            let kept = n - m.n_rattlers;
+            if kept > 0 {
+                let z = 2.0 * m.n_network_contacts as f64 / kept as f64;
+                proptest::prop_assert_eq!(m.z_mech, z);
+                proptest::prop_assert!(m.z_mech >= k as f64);
+            }
+        }
+    }
+
     #[test]
     fn bad_indices_and_sizes_are_errors() {
         assert!(matches!(

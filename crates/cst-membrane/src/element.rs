@@ -178,7 +178,18 @@ pub(crate) fn element_state(
     material: &MembraneMaterial,
     wrinkling: Wrinkling,
 ) -> ElementState {
-    let f = reference.deformation_gradient(x);
+    element_state_from(&reference.dm_inv, x, material, wrinkling)
+}
+
+/// The element state from the inverse reference edge matrix alone (the hot-loop form).
+#[inline]
+pub(crate) fn element_state_from(
+    dm_inv: &Matrix2<f64>,
+    x: &[Vector3<f64>; 3],
+    material: &MembraneMaterial,
+    wrinkling: Wrinkling,
+) -> ElementState {
+    let f = Matrix3x2::from_columns(&[x[1] - x[0], x[2] - x[0]]) * dm_inv;
     let green = (f.transpose() * f - Matrix2::identity()) * 0.5;
     let elastic = material.svk_stress(&green);
     let (pk2, energy_density) = match wrinkling {
@@ -205,6 +216,21 @@ pub(crate) fn element_state(
         pk2,
         energy_density,
     }
+}
+
+/// Corner forces `A0 t F S grad N_a` from a state; the first is minus the sum of the other
+/// two, so the three sum to zero exactly in floating point. Also returns `P = A0 t F S`.
+#[inline]
+pub(crate) fn corner_forces(
+    st: &ElementState,
+    dm_inv: &Matrix2<f64>,
+    area_t: f64,
+) -> ([Vector3<f64>; 3], Matrix3x2<f64>) {
+    let p = st.f * st.pk2 * area_t;
+    // grad N2 and grad N3 are the rows of dm_inv.
+    let f1 = p * Vector2::new(dm_inv[(0, 0)], dm_inv[(0, 1)]);
+    let f2 = p * Vector2::new(dm_inv[(1, 0)], dm_inv[(1, 1)]);
+    ([-(f1 + f2), f1, f2], p)
 }
 
 /// Internal nodal forces `r^int` \[N\] of one triangle (Eq. 6, the vector subtracted in

@@ -5,9 +5,9 @@ use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
 use crate::element::{
-    critical_step_from_score, element_internal_forces, element_resultants, element_state,
-    linear_critical_step, stiffening, ElementReference, MembraneMaterial, TriangleResultants,
-    Wrinkling,
+    corner_forces, critical_step_from_score, element_internal_forces, element_resultants,
+    element_state_from, linear_critical_step, stiffening, ElementReference, MembraneMaterial,
+    TriangleResultants, Wrinkling,
 };
 use crate::error::{MembraneError, Result};
 use crate::geometry::{self, ClosingCaps, TriangleGeometry};
@@ -88,6 +88,18 @@ pub struct StepReport {
     pub critical: TimeStepEstimate,
 }
 
+/// What the per-step element loop reads, packed in one 64-byte record per triangle (the
+/// output-only reference frame stays in `references`).
+#[derive(Debug, Clone, Copy)]
+struct HotElement {
+    dm_inv: nalgebra::Matrix2<f64>,
+    /// A0 t \[m^3\].
+    area_t: f64,
+    /// `1 / base_dt^2` \[1/s^2\] (exact linear limit, no mass scaling).
+    inv_base_dt2: f64,
+    nodes: [u32; 3],
+}
+
 /// Everything needed to resume a run bitwise (serde): configuration, connectivity,
 /// reference and current state, loads, constraints, clock. Build it with
 /// [`Membrane::checkpoint`], resume with [`Membrane::from_checkpoint`]. Through JSON the
@@ -124,8 +136,7 @@ pub struct Membrane {
     config: MembraneConfig,
     triangles: Vec<[usize; 3]>,
     references: Vec<ElementReference>,
-    /// `1 / base_dt^2` per element \[1/s^2\] (exact linear limit, no mass scaling).
-    inv_base_dt2: Vec<f64>,
+    hot: Vec<HotElement>,
     reference_positions: Vec<Vector3<f64>>,
     positions: Vec<Vector3<f64>>,
     velocities: Vec<Vector3<f64>>,
@@ -151,6 +162,14 @@ impl Membrane {
         config.validate()?;
         let n = mesh.n_nodes();
         let ne = mesh.n_triangles();
+        // Node and corner indices are stored as u32 to keep the hot records small.
+        if 3 * ne > u32::MAX as usize || n > u32::MAX as usize {
+            return Err(MembraneError::InvalidParameter {
+                name: "mesh size (triangles)",
+                value: ne as f64,
+                reason: "at most (2^32 - 1) / 3 triangles and 2^32 - 1 nodes",
+            });
+        }
         let positions = mesh.positions().to_vec();
         let triangles = mesh.triangles().to_vec();
         // Node -> (element, corner) incidence in CSR, sorted by element: this order fixes
@@ -177,7 +196,7 @@ impl Membrane {
             config,
             triangles,
             references: Vec::new(),
-            inv_base_dt2: Vec::new(),
+            hot: Vec::new(),
             reference_positions: Vec::new(),
             velocities: vec![Vector3::zeros(); n],
             masses: vec![0.0; n],
@@ -444,9 +463,15 @@ impl Membrane {
                 masses[i] += m;
             }
         }
-        self.inv_base_dt2 = refs
+        self.hot = refs
             .iter()
-            .map(|r| linear_critical_step(r, mat).powi(-2))
+            .zip(&self.triangles)
+            .map(|(r, t)| HotElement {
+                dm_inv: r.dm_inv,
+                area_t: r.area * mat.thickness,
+                inv_base_dt2: linear_critical_step(r, mat).powi(-2),
+                nodes: t.map(|i| i as u32),
+            })
             .collect();
         self.references = refs;
         self.masses = masses;
@@ -462,22 +487,18 @@ impl Membrane {
         let (best_score, best_e) = self
             .element_forces
             .par_iter_mut()
-            .zip(self.references.par_iter())
-            .zip(self.triangles.par_iter())
-            .zip(self.inv_base_dt2.par_iter())
+            .zip(self.hot.par_iter())
             .enumerate()
             .with_min_len(MIN_PAR_LEN)
-            .map(|(e, (((out, r), t), &inv_base))| {
-                let x = t.map(|i| positions[i]);
-                let st = element_state(r, &x, &cfg.material, cfg.wrinkling);
-                let scale = r.area * cfg.material.thickness;
-                let p = st.f * st.pk2 * scale;
-                let g = r.shape_gradients();
+            .map(|(e, (out, h))| {
+                let x = h.nodes.map(|i| positions[i as usize]);
+                let st = element_state_from(&h.dm_inv, &x, &cfg.material, cfg.wrinkling);
+                let (f, _) = corner_forces(&st, &h.dm_inv, h.area_t);
                 let fp = (x[1] - x[0]).cross(&(x[2] - x[0])) * (-pressure / 6.0);
                 for k in 0..3 {
-                    out[k] = fp - p * g[k];
+                    out[k] = fp - f[k];
                 }
-                (stiffening(&st.green) * inv_base, e)
+                (stiffening(&st.green) * h.inv_base_dt2, e)
             })
             .reduce(|| (f64::NEG_INFINITY, usize::MAX), max_score);
         score_estimate(best_score, best_e, &cfg)
@@ -555,16 +576,14 @@ impl Membrane {
         let cfg = self.config;
         let positions = &self.positions;
         let (score, element) = self
-            .references
+            .hot
             .par_iter()
-            .zip(self.triangles.par_iter())
-            .zip(self.inv_base_dt2.par_iter())
             .enumerate()
             .with_min_len(MIN_PAR_LEN)
-            .map(|(e, ((r, t), &inv_base))| {
-                let x = t.map(|i| positions[i]);
-                let st = element_state(r, &x, &cfg.material, cfg.wrinkling);
-                (stiffening(&st.green) * inv_base, e)
+            .map(|(e, h)| {
+                let x = h.nodes.map(|i| positions[i as usize]);
+                let st = element_state_from(&h.dm_inv, &x, &cfg.material, cfg.wrinkling);
+                (stiffening(&st.green) * h.inv_base_dt2, e)
             })
             .reduce(|| (f64::NEG_INFINITY, usize::MAX), max_score);
         score_estimate(score, element, &cfg)

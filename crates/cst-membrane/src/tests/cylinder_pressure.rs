@@ -68,7 +68,7 @@ fn pressurised_cylinder(n_circ: usize) -> Errors {
         radial: (radial - radial_exact).abs() / radial_exact,
     };
     eprintln!(
-        "n_circ {n_circ}: {} triangles, {steps} steps: hoop {hoop:.6e} (exact {hoop_exact:.6e}, err {:.3e}), axial err {:.3e}, radial {radial:.6e} (exact {radial_exact:.6e}, err {:.3e})",
+        "n_circ {n_circ}: {} triangles, dt {dt:.3e} s, {steps} steps: hoop {hoop:.6e} (exact {hoop_exact:.6e}, err {:.3e}), axial err {:.3e}, radial {radial:.6e} (exact {radial_exact:.6e}, err {:.3e})",
         m.n_triangles(), e.hoop, e.axial, e.radial
     );
     e

@@ -760,6 +760,63 @@ mod tests {
     }
 
     #[test]
+    fn grain_sliding_round_the_inside_of_a_coarse_membrane_cylinder_keeps_one_contact() {
+        // Inside of a cylinder is concave as seen from the grains: every facet
+        // crease has a band where both facets overlap the sphere.
+        let (nt, nz, radius, height) = (24usize, 6usize, 0.1, 0.06);
+        let mut nodes = Vec::new();
+        for j in 0..=nz {
+            for i in 0..nt {
+                let a = i as f64 * std::f64::consts::TAU / nt as f64;
+                nodes.push(Vector3::new(
+                    radius * a.cos(),
+                    radius * a.sin(),
+                    height * j as f64 / nz as f64,
+                ));
+            }
+        }
+        let id = |i: usize, j: usize| (j * nt + i % nt) as u32;
+        let mut tris = Vec::new();
+        for j in 0..nz {
+            for i in 0..nt {
+                tris.push([id(i, j), id(i + 1, j), id(i + 1, j + 1)]);
+                tris.push([id(i, j), id(i + 1, j + 1), id(i, j + 1)]);
+            }
+        }
+        let r = 0.005;
+        // Centre 1 mm beyond touching the facet mid-planes.
+        let rho = radius * (std::f64::consts::PI / nt as f64).cos() - r + 0.001;
+        let steps = 6000;
+        let path = |s: f64| {
+            let a = 0.3 + 1.2 * s; // crosses several creases
+            Vector3::new(rho * a.cos(), rho * a.sin(), 0.031 + 0.004 * s)
+        };
+        let (found, total) = slide(&nodes, &tris, r, &path, steps);
+        let ds = (path(1.0) - path(0.0)).norm() / steps as f64 * 1.01;
+        let crease = std::f64::consts::TAU / nt as f64;
+        let mut max_turn = 0.0f64;
+        let mut faces = std::collections::BTreeSet::new();
+        for k in 0..found.len() {
+            assert_eq!(found[k].len(), 1, "step {k}: {:?}", found[k]);
+            faces.insert(found[k][0].triangle);
+            if k > 0 {
+                let (a, b) = (&found[k - 1][0].contact, &found[k][0].contact);
+                assert!(
+                    (a.overlap - b.overlap).abs() <= ds,
+                    "overlap jump at step {k}"
+                );
+                max_turn = max_turn.max(a.normal.angle(&b.normal));
+            }
+        }
+        assert!(faces.len() >= 4, "several facets crossed: {faces:?}");
+        assert!(
+            max_turn <= crease + 1e-9,
+            "normal turned {max_turn} > crease {crease}"
+        );
+        assert_eq!((total.created, total.broken), (1, 0));
+    }
+
+    #[test]
     fn a_sharp_groove_gives_two_contacts() {
         // 90° V groove: the faces are separate supports.
         let (nodes, tris) = folded_pair(std::f64::consts::FRAC_PI_4, true);

@@ -27,6 +27,8 @@
 //!   a node moved more than half the skin.
 //! * [`kinematics`] — contact-point velocity from the node velocities.
 //! * [`assembly`] — contact loads → nodal force array, deterministic.
+//! * [`stability`] — time-step limit from the contact springs on nodes and
+//!   spheres (Gershgorin bound).
 //!
 //! ## One coupled step (what the binding will do)
 //!
@@ -110,6 +112,7 @@ pub mod kinematics;
 pub mod mesh_contacts;
 pub mod nodal_forces;
 pub mod sphere_triangle;
+pub mod stability;
 #[cfg(any(test, feature = "proptest"))]
 pub mod strategies;
 

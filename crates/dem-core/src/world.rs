@@ -253,6 +253,8 @@ pub struct World<L> {
     forces_ready: bool,
     ext_force: Vec<Vec3>,
     ext_torque: Vec<Vec3>,
+    /// `ext_force`/`ext_torque` may be non-zero (a sink was handed out since the last clear).
+    ext_dirty: bool,
     ledger: EnergyLedger,
     #[serde(skip)]
     out: Vec<PairOut>,
@@ -369,6 +371,7 @@ impl<L: ContactLaw> World<L> {
             forces_ready: false,
             ext_force: vec![Vec3::zeros(); n],
             ext_torque: vec![Vec3::zeros(); n],
+            ext_dirty: false,
             ledger: EnergyLedger::default(),
             out: Vec::new(),
             timing: Timing::default(),
@@ -708,7 +711,8 @@ impl<L: ContactLaw> World<L> {
                         continue;
                     }
                     let dist = dist2.sqrt();
-                    let nrm = d / dist;
+                    // One division instead of three (vector / scalar divides per component).
+                    let nrm = d * (1.0 / dist);
                     let overlap = rsum - dist;
                     let li = ri - 0.5 * overlap;
                     let lj = rj - 0.5 * overlap;
@@ -771,8 +775,11 @@ impl<L: ContactLaw> World<L> {
                     tc[k] = t;
                 }
             });
-        for v in self.ext_force.iter_mut().chain(self.ext_torque.iter_mut()) {
-            *v = Vec3::zeros();
+        if self.ext_dirty {
+            for v in self.ext_force.iter_mut().chain(self.ext_torque.iter_mut()) {
+                *v = Vec3::zeros();
+            }
+            self.ext_dirty = false;
         }
         self.forces_ready = true;
         self.timing.forces += t0.elapsed().as_secs_f64();
@@ -782,6 +789,7 @@ impl<L: ContactLaw> World<L> {
     /// Between [`World::compute_forces`] and [`World::integrate`]: read-only particles, the
     /// law, the time step, and a sink for external forces.
     pub fn force_sink(&mut self) -> (&Particles, &L, f64, ForceSink<'_>) {
+        self.ext_dirty = true;
         (
             &self.particles,
             &self.law,

@@ -816,6 +816,53 @@ mod tests {
         assert_eq!((total.created, total.broken), (1, 0));
     }
 
+    proptest::proptest! {
+        #![proptest_config(proptest::prelude::ProptestConfig::with_cases(300))]
+
+        /// On a randomly wrinkled sheet: keys are unique, the deepest overlap of
+        /// any triangle is kept, and a flat sheet never gives two contacts.
+        #[test]
+        fn dedup_keeps_the_deepest_contact_and_unique_keys(
+            seed in 0u64..1000,
+            wrinkle in proptest::prop_oneof![proptest::strategy::Just(0.0), 0.0..0.004f64],
+            cx in 0.005..0.055f64,
+            cy in 0.005..0.055f64,
+            cz in -0.006..0.006f64,
+            r in 0.002..0.012f64,
+        ) {
+            let (mut nodes, tris) = flat_mesh(6, 6, 0.01, 0.25, seed);
+            let mut rng = ChaCha8Rng::seed_from_u64(seed + 1);
+            for v in &mut nodes {
+                v.z = rng.gen_range(-1.0..=1.0) * wrinkle;
+            }
+            let c = Vector3::new(cx, cy, cz);
+            let found = sphere_mesh_contacts(&c, r, &nodes, &tris, &all(&tris), &PatchConfig::default()).unwrap();
+            let deepest = tris
+                .iter()
+                .filter_map(|t| {
+                    let x = t.map(|k| nodes[k as usize]);
+                    crate::sphere_triangle::sphere_triangle(&c, r, &x).unwrap().map(|m| m.overlap)
+                })
+                .fold(None, |a: Option<f64>, o| Some(a.map_or(o, |a| a.max(o))));
+            let kept = found.iter().map(|m| m.contact.overlap).fold(None, |a: Option<f64>, o| Some(a.map_or(o, |a| a.max(o))));
+            match (deepest, kept) {
+                (None, None) => {}
+                (Some(d), Some(k)) => proptest::prop_assert!((d - k).abs() <= 1e-15 * r, "deepest {} kept {}", d, k),
+                other => proptest::prop_assert!(false, "{:?}", other),
+            }
+            for w in found.windows(2) {
+                proptest::prop_assert!(w[0].key < w[1].key);
+            }
+            for m in &found {
+                let ids = tris[m.triangle as usize];
+                proptest::prop_assert_eq!(m.key, FeatureKey::from_local(m.triangle, ids, m.contact.feature));
+            }
+            if wrinkle == 0.0 && cz.abs() > 1e-9 {
+                proptest::prop_assert!(found.len() <= 1, "{:?}", found);
+            }
+        }
+    }
+
     #[test]
     fn a_sharp_groove_gives_two_contacts() {
         // 90° V groove: the faces are separate supports.

@@ -1,7 +1,16 @@
 //! # triaxial
 //!
-//! **Not implemented yet.** It will hold sample preparation, the drained/undrained monotonic and cyclic protocols, records (CSV, VTK) and progress reporting (SPEC §4.9, §6).
+//! The thin top of the `dem-triaxial` workspace (SPEC §4.9, §6): records and output for
+//! now; sample preparation and the protocols follow.
 //!
-//! This crate is an empty member of the workspace so the layout of `SPEC.md` §2
-//! exists from the start; it exports nothing and nothing in it pretends to work.
-//! Its place in the workspace: the thin top of the workspace; it uses every other crate.
+//! # Conventions
+//! SI units; compression positive for every public stress and strain (SPEC §3); Z axial.
+
+mod error;
+pub mod progress;
+pub mod record;
+pub mod vtk;
+
+pub use error::{Result, TriaxialError};
+pub use progress::Progress;
+pub use record::{csv_header, read_csv, read_csv_file, to_csv, write_csv_file, Record, COLUMNS};

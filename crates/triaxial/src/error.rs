@@ -1,0 +1,141 @@
+//! The crate's error type.
+
+/// Everything that can go wrong when preparing a sample, running a protocol or reading and
+/// writing output. Each variant names the bad value and says how to fix it; nothing in this
+/// crate panics on user input.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum TriaxialError {
+    /// A configuration number is outside its admissible range (or NaN).
+    /// Fix: see the field's documentation for its range and unit.
+    #[error("invalid parameter {name} = {value}: {reason}")]
+    InvalidParameter {
+        /// Field name.
+        name: &'static str,
+        /// The rejected value.
+        value: f64,
+        /// Admissible range.
+        reason: &'static str,
+    },
+    /// The requested feature exists in the SPEC but not in the workspace yet (e.g. the
+    /// FlexibleMembrane boundary).
+    /// Fix: use a boundary that exists (RigidBox, PeriodicCell) until the named crate lands.
+    #[error("{what} is not available yet: {reason}")]
+    Unavailable {
+        /// What was asked for.
+        what: &'static str,
+        /// Why it is missing.
+        reason: &'static str,
+    },
+    /// The random cloud could not place a sphere without overlap.
+    /// Fix: lower `cloud_solid_fraction` in the sample spec, or use fewer/smaller grains.
+    #[error("cloud too dense: no free place for sphere {index} of radius {radius} m after {tries} tries (solid fraction {solid_fraction})")]
+    CloudTooDense {
+        /// Index (in the largest-first order) of the sphere that found no place.
+        index: usize,
+        /// Its radius [m].
+        radius: f64,
+        /// Tries made.
+        tries: usize,
+        /// Solid fraction of the cloud region [-].
+        solid_fraction: f64,
+    },
+    /// A quasi-static check failed: the inertia number exceeded the cap while the policy
+    /// was [`crate::InertiaPolicy::Error`].
+    /// Fix: lower the strain rate (or lengthen the cyclic period), raise the cap, or choose
+    /// [`crate::InertiaPolicy::Warn`].
+    #[error(
+        "inertia number {inertia_number:e} > cap {cap:e} at step {step} (eps_a = {axial_strain})"
+    )]
+    NotQuasiStatic {
+        /// Measured inertia number [-].
+        inertia_number: f64,
+        /// The cap [-].
+        cap: f64,
+        /// World step.
+        step: u64,
+        /// Axial strain reached [-].
+        axial_strain: f64,
+    },
+    /// The target void ratio lies outside what the preparation friction can reach.
+    /// Fix: widen the friction bracket, change the grading, or pick a reachable target
+    /// (the message gives the void ratios at both ends of the bracket).
+    #[error("target void ratio {target} outside the reachable range [{e_low}, {e_high}] for preparation friction in [{mu_low}, {mu_high}]")]
+    VoidRatioUnreachable {
+        /// Target [-].
+        target: f64,
+        /// Void ratio at the lowest friction [-].
+        e_low: f64,
+        /// Void ratio at the highest friction [-].
+        e_high: f64,
+        /// Lowest friction tried [-].
+        mu_low: f64,
+        /// Highest friction tried [-].
+        mu_high: f64,
+    },
+    /// A protocol used its step budget without reaching its end criterion.
+    /// Fix: raise `max_steps`, raise the rate, or lower the target.
+    #[error("step budget {max_steps} used up at eps_a = {axial_strain} (target not reached)")]
+    StepBudget {
+        /// The budget.
+        max_steps: u64,
+        /// Axial strain reached [-].
+        axial_strain: f64,
+    },
+    /// A file could not be read or written.
+    /// Fix: check the path and permissions (the message carries the OS error).
+    #[error("i/o error on {path}: {message}")]
+    Io {
+        /// The path.
+        path: String,
+        /// The OS error text.
+        message: String,
+    },
+    /// A CSV, VTK or JSON text could not be parsed.
+    /// Fix: the file was not written by this crate or is truncated; the message says where.
+    #[error("parse error at line {line}: {reason}")]
+    Parse {
+        /// 1-based line number (0 when not known).
+        line: usize,
+        /// What was wrong.
+        reason: String,
+    },
+    /// An error of the boundary.
+    /// Fix: see its message.
+    #[error("boundary-conditions: {0}")]
+    Boundary(#[from] boundary_conditions::BoundaryError),
+    /// An error of the DEM engine.
+    /// Fix: see its message.
+    #[error("dem-core: {0}")]
+    Engine(#[from] dem_core::Error),
+    /// An error of a measurement.
+    /// Fix: see its message (usually no contacts yet, or a non-finite state).
+    #[error("granular-stats: {0}")]
+    Stats(#[from] granular_stats::StatsError),
+    /// An error of the pore-pressure model.
+    /// Fix: see its message.
+    #[error("undrained-biot: {0}")]
+    Biot(#[from] undrained_biot::BiotError),
+}
+
+/// Result alias of the crate.
+pub type Result<T> = std::result::Result<T, TriaxialError>;
+
+/// Returns `value` if it is finite and `ok`, else [`TriaxialError::InvalidParameter`].
+pub(crate) fn check(name: &'static str, value: f64, ok: bool, reason: &'static str) -> Result<f64> {
+    if value.is_finite() && ok {
+        Ok(value)
+    } else {
+        Err(TriaxialError::InvalidParameter {
+            name,
+            value,
+            reason,
+        })
+    }
+}
+
+pub(crate) fn io_err(path: &std::path::Path, e: std::io::Error) -> TriaxialError {
+    TriaxialError::Io {
+        path: path.display().to_string(),
+        message: e.to_string(),
+    }
+}

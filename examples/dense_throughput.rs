@@ -4,11 +4,11 @@
 //! cargo run --release --example dense_throughput -- [--steps N] [--threads T] [--file PATH]
 //! ```
 //! Loads a LAMMPS dump (`id radius x y z`, periodic box bounds; default
-//! `benches/data/dense7500.dump`), steps it `N` times (default 5000) with `T` rayon threads
-//! (default: all cores) using the parameters of the LIGGGHTS reference run (linear spring
-//! k_n = 1e6 N/m, k_t = 2.857e5 N/m, friction 0.5, rolling friction 0.1, viscous damping
-//! 2e4 / 1e4 1/s, dt = 2e-6 s, skin 1 mm, no local damping, density 2650 kg/m^3) and
-//! prints exactly one line:
+//! `benches/data/dense7500.dump`), steps it `N` times (default 20000, about 15 s on two
+//! idle cores) with `T` rayon threads (default: all cores) using the parameters of the
+//! LIGGGHTS reference run (linear spring k_n = 1e6 N/m, k_t = 2.857e5 N/m, friction 0.5,
+//! rolling friction 0.1, viscous damping 2e4 / 1e4 1/s, dt = 2e-6 s, skin 1 mm, no local
+//! damping, density 2650 kg/m^3) and prints exactly one line:
 //! `particle_steps_per_s=<number> threads=<T> coordination=<Z>`
 //! with Z = 2 N_c / N over all particles (positive overlap) at the end of the run.
 
@@ -25,7 +25,7 @@ struct Args {
 
 fn parse_args() -> Result<Args, String> {
     let mut a = Args {
-        steps: 5000,
+        steps: 20_000,
         threads: None,
         file: PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("benches/data/dense7500.dump"),
     };
@@ -51,7 +51,9 @@ fn parse_args() -> Result<Args, String> {
             }
             "--file" => a.file = PathBuf::from(value()?),
             "-h" | "--help" => {
-                return Err("usage: dense_throughput [--steps N] [--threads T] [--file PATH]".into())
+                return Err(
+                    "usage: dense_throughput [--steps N] [--threads T] [--file PATH]".into(),
+                )
             }
             other => return Err(format!("unknown argument '{other}' (try --help)")),
         }
@@ -86,16 +88,18 @@ fn run(args: &Args) -> Result<(f64, usize, f64), Box<dyn std::error::Error>> {
             LinearSpring::liggghts_benchmark(),
             cfg,
         )?;
-        // The reference codes run this packing at 2e-6 s, slightly above dem-core's
-        // conservative sqrt(m / sum k) estimate for the smallest grains: force it.
-        if w.set_time_step(2e-6).is_err() {
-            w.force_time_step(2e-6)?;
-        }
+        // The reference step; checked against the stable estimate (3.2e-6 s for the
+        // shipped packing), so a packing that needs a smaller step is reported, not run.
+        w.set_time_step(2e-6)?;
         let t = std::time::Instant::now();
         w.run(args.steps)?;
         let secs = t.elapsed().as_secs_f64();
         let n = w.particles().len() as f64;
-        Ok((n * args.steps as f64 / secs, threads, w.coordination_number()))
+        Ok((
+            n * args.steps as f64 / secs,
+            threads,
+            w.coordination_number(),
+        ))
     })?;
     Ok(out)
 }

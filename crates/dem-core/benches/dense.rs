@@ -33,11 +33,9 @@ fn world(p: &Packing, law: LinearSpring) -> World<LinearSpring> {
         ..Default::default()
     };
     let mut w = World::new(parts, Domain::Periodic(cell), law, cfg).unwrap();
-    // LIGGGHTS runs this packing at 2e-6 s; the engine's conservative estimate is below it
-    // for the smallest grains, so the step is forced (see docs/performance.md).
-    if w.set_time_step(2e-6).is_err() {
-        w.force_time_step(2e-6).unwrap();
-    }
+    // 2e-6 s is below the engine's stable estimate for this packing (3.2e-6 s), so the
+    // checked setter accepts it.
+    w.set_time_step(2e-6).unwrap();
     w
 }
 

@@ -4,14 +4,23 @@
 //! with 1 and 2 rayon threads.
 //!
 //! Run: `cargo bench -p cst-membrane --bench membrane_step`
-//! (the group is configured short: 10 samples, 1 s warm-up, 3 s measurement).
+//! (the groups are configured short: 10 samples, 1 s warm-up, 3 s measurement).
+//!
+//! Two groups: `membrane_step` measures wall-clock time (1 and 2 threads);
+//! `membrane_step_cpu` measures the process CPU time (user + system, from
+//! `/proc/self/stat`, 10 ms ticks; flat sampling keeps each sample at hundreds of ms) with
+//! 1 thread. On a shared machine the CPU time does not count the time spent waiting for a
+//! core, so it stays meaningful when other jobs load the machine; wall-clock does not.
 
 // criterion_group! generates an undocumented pub fn.
 #![allow(missing_docs)]
 
 use std::time::Duration;
 
-use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion, Throughput};
+use criterion::measurement::{Measurement, ValueFormatter};
+use criterion::{
+    criterion_group, criterion_main, BenchmarkId, Criterion, SamplingMode, Throughput,
+};
 use cst_membrane::{cylinder, CylinderSpec, Membrane, MembraneConfig};
 use nalgebra::Vector3;
 
@@ -51,6 +60,109 @@ fn setup(n_circ: usize) -> (Membrane, Vec<Vector3<f64>>, f64) {
     (m, ext, dt)
 }
 
+/// Process CPU time (utime + stime) in seconds, from `/proc/self/stat`, assuming the
+/// Linux USER_HZ of 100 ticks per second. NaN where unavailable.
+fn process_cpu_seconds() -> f64 {
+    let Ok(stat) = std::fs::read_to_string("/proc/self/stat") else {
+        return f64::NAN;
+    };
+    // Fields after the parenthesised command name; utime and stime are fields 14 and 15.
+    let Some(rest) = stat.rfind(')').map(|i| &stat[i + 2..]) else {
+        return f64::NAN;
+    };
+    let fields: Vec<&str> = rest.split_whitespace().collect();
+    let tick = |k: usize| fields.get(k).and_then(|f| f.parse::<f64>().ok());
+    match (tick(11), tick(12)) {
+        (Some(u), Some(s)) => (u + s) / 100.0,
+        _ => f64::NAN,
+    }
+}
+
+/// Criterion measurement of process CPU time, in nanoseconds.
+struct CpuTime;
+
+struct NsFormatter;
+
+impl ValueFormatter for NsFormatter {
+    fn scale_values(&self, typical: f64, values: &mut [f64]) -> &'static str {
+        let (factor, unit) = if typical < 1e3 {
+            (1.0, "ns (cpu)")
+        } else if typical < 1e6 {
+            (1e-3, "us (cpu)")
+        } else {
+            (1e-6, "ms (cpu)")
+        };
+        for v in values {
+            *v *= factor;
+        }
+        unit
+    }
+
+    fn scale_throughputs(&self, _typical: f64, t: &Throughput, values: &mut [f64]) -> &'static str {
+        // Report CPU ns per element (triangle).
+        let n = match t {
+            Throughput::Elements(n) | Throughput::Bytes(n) | Throughput::BytesDecimal(n) => *n,
+        } as f64;
+        for v in values {
+            *v /= n;
+        }
+        "ns (cpu)/triangle"
+    }
+
+    fn scale_for_machines(&self, _values: &mut [f64]) -> &'static str {
+        "ns"
+    }
+}
+
+impl Measurement for CpuTime {
+    type Intermediate = f64;
+    type Value = f64;
+
+    fn start(&self) -> f64 {
+        process_cpu_seconds()
+    }
+
+    fn end(&self, start: f64) -> f64 {
+        (process_cpu_seconds() - start) * 1e9
+    }
+
+    fn add(&self, a: &f64, b: &f64) -> f64 {
+        a + b
+    }
+
+    fn zero(&self) -> f64 {
+        0.0
+    }
+
+    fn to_f64(&self, v: &f64) -> f64 {
+        *v
+    }
+
+    fn formatter(&self) -> &dyn ValueFormatter {
+        &NsFormatter
+    }
+}
+
+fn bench_step_cpu(c: &mut Criterion<CpuTime>) {
+    let mut group = c.benchmark_group("membrane_step_cpu");
+    group.sampling_mode(SamplingMode::Flat);
+    for n_circ in [46usize, 102, 228] {
+        let (mut m, ext, dt) = setup(n_circ);
+        let tris = m.n_triangles();
+        group.throughput(Throughput::Elements(tris as u64));
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(1)
+            .build()
+            .expect("thread pool");
+        group.bench_with_input(BenchmarkId::new("1thr", tris), &tris, |b, _| {
+            pool.install(|| {
+                b.iter(|| m.step(dt, &ext).expect("stable step"));
+            })
+        });
+    }
+    group.finish();
+}
+
 fn bench_step(c: &mut Criterion) {
     let mut group = c.benchmark_group("membrane_step");
     for n_circ in [46usize, 102, 228] {
@@ -84,4 +196,13 @@ criterion_group! {
         .measurement_time(Duration::from_secs(3));
     targets = bench_step
 }
-criterion_main!(benches);
+criterion_group! {
+    name = benches_cpu;
+    config = Criterion::default()
+        .with_measurement(CpuTime)
+        .sample_size(10)
+        .warm_up_time(Duration::from_secs(1))
+        .measurement_time(Duration::from_secs(3));
+    targets = bench_step_cpu
+}
+criterion_main!(benches, benches_cpu);

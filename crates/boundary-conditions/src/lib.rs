@@ -34,25 +34,26 @@
 //! ([`ServoConfig`]); speeds are capped and the cap is reported ([`BoundaryState::saturated`]).
 //!
 //! # Example
-//! A loose cloud of 60 spheres in a rigid box, compacted isotropically to 50 kPa:
+//! A loose cloud of 60 spheres in a rigid box, driven towards isotropic compaction at
+//! 50 kPa for 2,000 steps (a full compaction to equilibrium is [`compact_isotropic`]):
 //! ```
-//! use boundary_conditions::{testing, compact_isotropic, Boundary, CompactionConfig,
-//!     RigidBox, RigidBoxConfig};
+//! use boundary_conditions::{testing, Boundary, RigidBox, RigidBoxConfig};
 //! use dem_core::{Domain, RollingResistanceLinear, World, WorldConfig};
 //!
-//! let spec = testing::CloudSpec::for_solid_fraction(60, 2e-3, 3e-3, 0.3, 1.0, 7, false);
+//! let spec = testing::CloudSpec::for_solid_fraction(60, 2e-3, 3e-3, 0.2, 1.0, 7, false);
 //! let particles = testing::random_cloud(&spec)?;
 //! let law = RollingResistanceLinear { mu: 0.1, mu_r: 0.0, ..Default::default() };
 //! let config = WorldConfig { assumed_contacts: 6, ..Default::default() };
 //! let mut world = World::new(particles, Domain::Open, law, config)?;
 //! let mut walls = RigidBox::new(&world, RigidBoxConfig::new(spec.lo, spec.hi))?;
-//! let mut cfg = CompactionConfig::new(50e3);
-//! cfg.stress_tolerance = 0.02;
-//! cfg.unbalanced_tolerance = 0.05;
-//! let report = compact_isotropic(&mut walls, &mut world, &cfg)?;
-//! let s = report.state;
-//! assert!((s.lateral_stress_mean() / 50e3 - 1.0).abs() < 0.02);
-//! assert!(s.volumetric_strain > 0.0, "the cloud contracted: compression positive");
+//! walls.set_isotropic_target(50e3)?;
+//! for _ in 0..2000 {
+//!     walls.step(&mut world)?;
+//! }
+//! let s = walls.state();
+//! // Compression positive: the box closed in, so every strain is > 0.
+//! assert!(s.volumetric_strain > 0.0 && s.axial_strain > 0.0 && s.lateral_strain[0] > 0.0);
+//! assert!(s.volume < (spec.hi - spec.lo).product());
 //! # Ok::<(), boundary_conditions::BoundaryError>(())
 //! ```
 

@@ -93,6 +93,8 @@ pub struct RigidBox<L> {
     face_force: [f64; WALLS],
     /// Sum of contact normal stiffnesses on each wall [N/m].
     face_k: [f64; WALLS],
+    /// Axis component of the total force of each wall on the grains [N].
+    face_push: [f64; WALLS],
     contacts: Vec<WallContact>,
     lateral: LateralControl,
     axial: AxialControl,
@@ -169,6 +171,7 @@ impl<L: SurfaceLaw> RigidBox<L> {
             history: vec![ContactHistory::default(); WALLS * p.len()],
             face_force: [0.0; WALLS],
             face_k: [0.0; WALLS],
+            face_push: [0.0; WALLS],
             contacts: Vec::new(),
             lateral: LateralControl::Fixed,
             axial: AxialControl::Fixed,
@@ -310,6 +313,7 @@ impl<L: SurfaceLaw> RigidBox<L> {
         self.contacts.clear();
         self.face_force = [0.0; WALLS];
         self.face_k = [0.0; WALLS];
+        self.face_push = [0.0; WALLS];
         let mut stored = 0.0;
         for w in 0..WALLS {
             let law = if w >= BOTTOM { &laws[1] } else { &laws[0] };
@@ -332,12 +336,11 @@ impl<L: SurfaceLaw> RigidBox<L> {
                 if let Some(c) = c {
                     sink.add(i, c.force, c.torque)?;
                     self.face_force[w] += c.force.dot(&n_in);
+                    self.face_push[w] += c.force[axis];
                     self.face_k[w] += dem_core::ContactLaw::stiffness(law, p.radius[i], 0.0).normal;
                     self.energy.dissipated += c.output.friction_dissipation
                         + c.output.rolling_dissipation
                         + c.output.viscous_dissipation;
-                    // Work of the moving wall on the grain over this step.
-                    self.energy.work_input += c.force.dot(&v_wall) * dt;
                     stored += dem_core::ContactLaw::stored_energy(
                         law,
                         p.radius[i],
@@ -363,6 +366,16 @@ impl<L: SurfaceLaw> RigidBox<L> {
 
     /// New wall velocities from this step's forces, then the walls move by `vel * dt`.
     fn update_walls(&mut self, dt: f64) {
+        let before = self.pos;
+        self.move_walls(dt);
+        // Work of the walls on the grains: the force at t times the wall displacement over
+        // the step (the same leapfrog pairing as the grains' own work).
+        for w in 0..WALLS {
+            self.energy.work_input += self.face_push[w] * (self.pos[w] - before[w]);
+        }
+    }
+
+    fn move_walls(&mut self, dt: f64) {
         let servo = self.cfg.servo;
         let mut saturated = false;
         let sizes = self.sizes();

@@ -14,7 +14,10 @@ fn small_world(periodic: bool) -> (World<Law>, CloudSpec) {
     } else {
         Domain::Open
     };
-    (World::new(p, d, Law::default(), WorldConfig::default()).unwrap(), spec)
+    (
+        World::new(p, d, Law::default(), WorldConfig::default()).unwrap(),
+        spec,
+    )
 }
 
 fn rigid() -> (World<Law>, RigidBox<Law>) {
@@ -69,7 +72,8 @@ fn zero_size_or_inverted_box_is_rejected() {
 #[test]
 fn axial_rate_above_the_quasi_static_cap_is_rejected_unless_forced() {
     let (_, mut b) = rigid();
-    b.set_lateral_control(LateralControl::Stress { target: 100e3 }).unwrap();
+    b.set_lateral_control(LateralControl::Stress { target: 100e3 })
+        .unwrap();
     // d_mean = 5 mm, rho = 2650, p' = 100 kPa: I = rate * 5e-3 * 0.1628; the cap 1e-4
     // allows about 0.12 1/s.
     match b.set_axial_control(AxialControl::StrainRate {
@@ -84,7 +88,10 @@ fn axial_rate_above_the_quasi_static_cap_is_rejected_unless_forced() {
         }) => {
             assert_eq!(rate, 1.0);
             assert_eq!(cap, 1e-4);
-            assert!(inertia_number > 7e-4 && inertia_number < 9e-4, "{inertia_number}");
+            assert!(
+                inertia_number > 7e-4 && inertia_number < 9e-4,
+                "{inertia_number}"
+            );
         }
         other => panic!("expected RateAboveQuasiStaticCap, got {other:?}"),
     }
@@ -135,8 +142,10 @@ fn periodic_boundary_rejects_open_domain_and_rigid_box_rejects_periodic() {
         RigidBox::new(&per, RigidBoxConfig::new(spec.lo, spec.hi)),
         Err(BoundaryError::DomainMismatch(_))
     ));
-    let mut cfg = PeriodicConfig::default();
-    cfg.affine_interval = 0;
+    let cfg = PeriodicConfig {
+        affine_interval: 0,
+        ..Default::default()
+    };
     assert!(PeriodicBoundary::new(&per, cfg).is_err());
 }
 
@@ -165,8 +174,8 @@ fn a_time_step_above_the_wall_limit_is_an_error_under_the_check_policy() {
     // stiffness of a same-size pair) raises both the translational and the rotational
     // stiffness by 1.5x over dem-core's one assumed contact, so the limit drops by sqrt(1.5).
     let r = 3e-3;
-    let p = dem_core::Particles::new(vec![Vec3::new(0.01, 0.01, 0.999 * r)], vec![r], 2650.0)
-        .unwrap();
+    let p =
+        dem_core::Particles::new(vec![Vec3::new(0.01, 0.01, 0.999 * r)], vec![r], 2650.0).unwrap();
     let law = Law {
         mu_r: 0.0,
         ..Default::default()
@@ -178,10 +187,16 @@ fn a_time_step_above_the_wall_limit_is_an_error_under_the_check_policy() {
     let mut b = RigidBox::new(&w, cfg).unwrap();
     let limit = b.stable_time_step(&w);
     let ratio = limit / w.stable_time_step();
-    assert!((ratio - 1.5f64.sqrt().recip()).abs() < 1e-12, "ratio {ratio}");
+    assert!(
+        (ratio - 1.5f64.sqrt().recip()).abs() < 1e-12,
+        "ratio {ratio}"
+    );
     w.force_time_step(limit * 1.01).unwrap();
     match b.step(&mut w) {
-        Err(BoundaryError::UnstableTimeStep { requested, limit: l }) => {
+        Err(BoundaryError::UnstableTimeStep {
+            requested,
+            limit: l,
+        }) => {
             assert!(requested > l);
             assert!((l - limit).abs() < 1e-12 * limit);
         }

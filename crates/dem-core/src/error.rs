@@ -103,6 +103,10 @@ pub enum Error {
         /// What went wrong (line number included where known).
         reason: String,
     },
+    /// A world was created without particles.
+    /// Fix: pass at least one particle.
+    #[error("empty sample: a world needs at least one particle")]
+    EmptySample,
     /// An external body reported an error from its `add_forces`.
     /// Fix: see the body's message.
     #[error("external body: {0}")]

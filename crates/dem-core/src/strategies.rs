@@ -3,7 +3,8 @@
 use crate::Vec3;
 use proptest::prelude::*;
 
-/// A random unit vector (uniform enough for tests: normalised Gaussian-like cube sample).
+/// A random unit vector: a point of the cube `[-1, 1]^3` outside a small ball, normalised
+/// (not exactly uniform on the sphere; enough for property tests).
 pub fn unit_vector() -> impl Strategy<Value = Vec3> {
     (-1.0f64..1.0, -1.0f64..1.0, -1.0f64..1.0)
         .prop_filter("not too short", |(x, y, z)| x * x + y * y + z * z > 0.01)

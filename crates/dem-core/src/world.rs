@@ -301,7 +301,8 @@ impl<L: ContactLaw> World<L> {
     /// the stable estimate ([`World::stable_time_step`]).
     ///
     /// Errors: invalid law parameters or config ([`Error::InvalidParameter`]), a periodic
-    /// cell too small for the cut-off ([`Error::InvalidCell`]), non-finite particle data.
+    /// cell too small for the cut-off ([`Error::InvalidCell`]), non-finite particle data,
+    /// no particles ([`Error::EmptySample`]).
     pub fn new(
         particles: Particles,
         domain: Domain,
@@ -311,6 +312,9 @@ impl<L: ContactLaw> World<L> {
         law.validate()?;
         check_config(&config)?;
         let n = particles.len();
+        if n == 0 {
+            return Err(Error::EmptySample);
+        }
         for i in 0..n {
             for (what, v) in [
                 ("position", &particles.position[i]),
@@ -801,8 +805,9 @@ impl<L: ContactLaw> World<L> {
         )
     }
 
-    /// Phase 2 of a step: leapfrog update of velocities (with local damping and gravity)
-    /// and positions, then time and cell advance. Computes the forces first if
+    /// Phase 2 of a step: leapfrog (central-difference) update of velocities and angular
+    /// velocities (with local damping and gravity), then positions, time and cell advance.
+    /// Sphere orientations are not tracked (nothing in the contact laws depends on them). Computes the forces first if
     /// [`World::compute_forces`] was not called for this step.
     ///
     /// After it, `particles().force` holds the total force of the step (contacts, external,

@@ -548,6 +548,16 @@ fn bad_input_returns_errors_naming_the_value() {
         PeriodicCell::orthorhombic(Vec3::zeros(), Vec3::new(1.0, -1.0, 1.0)),
         Err(Error::InvalidCell { .. })
     ));
+    assert_eq!(
+        World::new(
+            Particles::new(vec![], vec![], RHO).unwrap(),
+            Domain::Open,
+            RollingResistanceLinear::default(),
+            WorldConfig::default()
+        )
+        .unwrap_err(),
+        Error::EmptySample
+    );
     let cfg = WorldConfig {
         local_damping: 1.5,
         ..Default::default()

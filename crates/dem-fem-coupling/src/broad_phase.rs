@@ -109,7 +109,7 @@ impl GridBroadPhase {
 
     /// Number of spheres in the current lists.
     pub fn sphere_count(&self) -> usize {
-        self.start.len() - 1
+        self.start.len().saturating_sub(1)
     }
 
     /// Total number of listed sphere–triangle pairs.

@@ -18,9 +18,11 @@
 //!    points are computed from the edge's end with the lower node id, so two
 //!    triangles sharing an edge report bit-identical edge contacts.
 //! 2. A report on an edge or vertex is dropped if another reporting triangle
-//!    contains that edge or vertex but reports a different feature: that
-//!    triangle has a closer point, so the edge or vertex point is not a local
-//!    minimum of the distance over the surface. (On a flat sheet this removes the
+//!    contains that edge or vertex but reports a different feature closer by
+//!    more than 1e-10 × radius: that triangle has a closer point, so the edge
+//!    or vertex point is not a local minimum of the distance over the surface
+//!    (the margin keeps round-off ties near a vertex from eliminating each
+//!    other; near-ties are merged in step 3). (On a flat sheet this removes the
 //!    neighbours' edge points that surround a face contact; on a concave patch
 //!    it removes the edge that a deeper face already contains.)
 //! 3. The remaining reports (local minima) are grouped into patches: take the deepest report (largest
@@ -230,28 +232,39 @@ pub fn sphere_mesh_contacts(
             });
         }
     }
-    Ok(group_reports(reports, cos_max))
+    Ok(group_reports(reports, cos_max, radius))
 }
 
 /// Whether report `r`'s feature is also a part of a reporting triangle whose
 /// closest point is elsewhere: then `r`'s point is not a local minimum of the
 /// distance over the surface (one can move from it into that triangle towards
 /// that triangle's closest point), so it is not a contact of its own.
-fn dominated(r: &Report, reports: &[Report]) -> bool {
+///
+/// "Elsewhere" means closer by more than `margin` (m): near a vertex the edge
+/// and vertex distances of neighbouring triangles can round to the same value,
+/// and two reports must not eliminate each other; near-ties survive this step
+/// and are merged by the patch grouping.
+fn dominated(r: &Report, reports: &[Report], margin: f64) -> bool {
     let nodes: &[u32] = match &r.key {
         FeatureKey::Face(_) => return false,
         FeatureKey::Edge(a, b) => &[*a, *b],
         FeatureKey::Vertex(a) => &[*a],
     };
-    reports
-        .iter()
-        .any(|o| o.key != r.key && nodes.iter().all(|n| o.ids.contains(n)))
+    reports.iter().any(|o| {
+        o.key != r.key
+            && o.contact.distance < r.contact.distance - margin
+            && nodes.iter().all(|n| o.ids.contains(n))
+    })
 }
 
-fn group_reports(reports: Vec<Report>, cos_max: f64) -> Vec<MeshContact> {
+/// Margin of [`dominated`], relative to the sphere radius.
+const DOMINANCE_MARGIN: f64 = 1e-10;
+
+fn group_reports(reports: Vec<Report>, cos_max: f64, radius: f64) -> Vec<MeshContact> {
+    let margin = DOMINANCE_MARGIN * radius;
     let mut reports: Vec<Report> = reports
         .iter()
-        .filter(|r| !dominated(r, &reports))
+        .filter(|r| !dominated(r, &reports, margin))
         .copied()
         .collect();
     // Deepest first; ties broken by key then triangle, so the outcome is a
@@ -860,6 +873,41 @@ mod tests {
             if wrinkle == 0.0 && cz.abs() > 1e-9 {
                 proptest::prop_assert!(found.len() <= 1, "{:?}", found);
             }
+        }
+    }
+
+    proptest::proptest! {
+        #![proptest_config(proptest::prelude::ProptestConfig::with_cases(500))]
+
+        /// Centres within round-off of an interior node or a point of an
+        /// interior edge of a flat, jittered mesh: always exactly one contact,
+        /// at the exact depth.
+        #[test]
+        fn exactly_one_contact_at_round_off_distance_from_edges_and_vertices(
+            seed in 0u64..200,
+            node in 0usize..25,
+            t in proptest::prop_oneof![proptest::strategy::Just(0.0), 0.0..1.0f64],
+            neighbour in 0usize..6,
+            dx in -1e-13..1e-13f64,
+            dy in -1e-13..1e-13f64,
+        ) {
+            let (nodes, tris) = flat_mesh(6, 6, 0.01, 0.25, seed);
+            // Interior nodes are (i, j) with 1 <= i, j <= 5.
+            let (i, j) = (1 + node % 5, 1 + node / 5);
+            let a = (j * 7 + i) as u32;
+            let ring: Vec<u32> = tris
+                .iter()
+                .filter(|t| t.contains(&a))
+                .flat_map(|t| t.iter().copied())
+                .filter(|&b| b != a)
+                .collect();
+            let b = ring[neighbour % ring.len()];
+            let p = nodes[a as usize] * (1.0 - t) + nodes[b as usize] * t;
+            let (r, depth) = (0.003, 2e-4);
+            let c = Vector3::new(p.x + dx, p.y + dy, r - depth);
+            let found = sphere_mesh_contacts(&c, r, &nodes, &tris, &all(&tris), &PatchConfig::default()).unwrap();
+            proptest::prop_assert_eq!(found.len(), 1, "{:?}", found);
+            proptest::prop_assert!((found[0].contact.overlap - depth).abs() <= 1e-15);
         }
     }
 

@@ -188,8 +188,9 @@ pub fn mechanical_coordination(
         None => degree.clone(),
     };
     let mut rattler = vec![false; n_particles];
-    // Ascending index order makes the removal order, hence nothing observable,
-    // depend only on the input; the final set does not depend on the order.
+    // Peeling with a work stack touches each contact at most twice; the set it
+    // ends with does not depend on the removal order (tested against
+    // round-by-round peeling).
     let mut stack: Vec<usize> = (0..n_particles)
         .rev()
         .filter(|&p| count[p] < config.min_contacts)

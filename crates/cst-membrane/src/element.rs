@@ -258,7 +258,8 @@ pub fn element_internal_forces(
 /// the symmetric `L^T (B B^T) L` with `C = L L^T`. By the element eigenvalue theorem the
 /// assembled mesh's `w_max` is at most the largest element `w_max`, so the minimum of this
 /// over the triangles is a safe step for the mesh. (The popular `h_min / c` is *not* safe
-/// for CSTs: it exceeds this limit by up to about 9 % for right triangles.)
+/// for CSTs: it exceeds this limit by 8.7 % for a right triangle with legs 0.50 and 0.71 at
+/// nu = 0.)
 pub fn linear_critical_step(reference: &ElementReference, material: &MembraneMaterial) -> f64 {
     let (y, nu) = (material.young_modulus, material.poisson_ratio);
     let d = y / (1.0 - nu * nu);

@@ -53,9 +53,9 @@
 //! computed once per reference), then scaled by `sqrt(mass_scale)`, reduced for large
 //! stretches (St Venant–Kirchhoff stiffening) and for damping; the minimum over triangles
 //! is [`Membrane::critical_time_step`]. The usual `h_min / c` with the dilatational speed
-//! `c = sqrt(E / (rho (1 - nu^2)))` was tried first and rejected: for right triangles it
-//! exceeds the true limit by up to ~9 % (found by the property test
-//! `critical_step_estimate_equals_exact_element_limit`). [`Membrane::step`] refuses a dt above
+//! `c = sqrt(E / (rho (1 - nu^2)))` was tried first and rejected: the property test
+//! `critical_step_estimate_equals_exact_element_limit` found a right triangle (legs 0.50 and
+//! 0.71, nu = 0) where it exceeds the true limit by 8.7 % (kept in `proptest-regressions/`). [`Membrane::step`] refuses a dt above
 //! the estimate with [`MembraneError::TimeStepTooLarge`] ([`Membrane::step_forced`]
 //! overrides). A blow-up (non-finite state or a node faster than
 //! `divergence_speed_factor` times c) is returned as [`MembraneError::Diverged`] and the

@@ -86,3 +86,25 @@ fn closed_cylinder_under_pressure_matches_thin_wall_solution_with_refinement() {
     assert!(fine.radial < 0.01, "radial error {}", fine.radial);
     assert!(fine.axial < 0.01, "axial error {}", fine.axial);
 }
+
+/// Longer validation: one more refinement keeps the second-order rate (error / 4 per
+/// halving of the element size).
+#[test]
+#[ignore = "about 6 s in release; run with: cargo test -p cst-membrane --release -- --ignored cylinder_fine_mesh_keeps_second_order"]
+fn cylinder_fine_mesh_keeps_second_order() {
+    let coarse = pressurised_cylinder(48);
+    let fine = pressurised_cylinder(96);
+    assert!(
+        fine.hoop < 0.35 * coarse.hoop,
+        "{} vs {}",
+        fine.hoop,
+        coarse.hoop
+    );
+    assert!(
+        fine.radial < 0.35 * coarse.radial,
+        "{} vs {}",
+        fine.radial,
+        coarse.radial
+    );
+    assert!(fine.hoop < 1e-3 && fine.radial < 1e-3);
+}

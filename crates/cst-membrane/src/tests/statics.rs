@@ -178,7 +178,15 @@ fn svk_stretches(mat: &MembraneMaterial, sx: f64, sy: f64) -> (f64, f64) {
     (lx, ly)
 }
 
-fn stretch_sheet(sx_over_e: f64, sy_over_e: f64, lx: f64, ly: f64, nx: usize, ny: usize) {
+fn stretch_sheet(
+    sx_over_e: f64,
+    sy_over_e: f64,
+    lx: f64,
+    ly: f64,
+    nx: usize,
+    ny: usize,
+    small_strain: bool,
+) {
     let mat = MembraneMaterial::default();
     let mesh = rectangle(lx, ly, nx, ny).unwrap();
     let (sx, sy) = (sx_over_e * mat.young_modulus, sy_over_e * mat.young_modulus);
@@ -190,8 +198,9 @@ fn stretch_sheet(sx_over_e: f64, sy_over_e: f64, lx: f64, ly: f64, nx: usize, ny
         ..MembraneConfig::default()
     };
     let mut m = Membrane::new(mesh, cfg).unwrap();
-    let dt = 0.9 * m.critical_time_step().dt;
+    // The stable step shrinks as the sheet stiffens under large stretch: re-estimate it.
     for _ in 0..6000 {
+        let dt = 0.9 * m.critical_time_step().dt;
         m.step(dt, &loads).unwrap();
     }
     let (lam_x, lam_y) = svk_stretches(&mat, sx, sy);
@@ -204,11 +213,13 @@ fn stretch_sheet(sx_over_e: f64, sy_over_e: f64, lx: f64, ly: f64, nx: usize, ny
     let (mx, my) = (span(0) / lx, span(1) / ly);
     assert!((mx - lam_x).abs() <= 1e-6, "stretch x {mx} vs SVK {lam_x}");
     assert!((my - lam_y).abs() <= 1e-6, "stretch y {my} vs SVK {lam_y}");
-    // Small-strain plane-stress elasticity (Hooke), to the strain's own order.
-    let hooke_x = (sx - mat.poisson_ratio * sy) / mat.young_modulus;
-    let hooke_y = (sy - mat.poisson_ratio * sx) / mat.young_modulus;
-    assert!(((mx - 1.0) - hooke_x).abs() <= 2e-3 * hooke_x.abs().max(hooke_y.abs()));
-    assert!(((my - 1.0) - hooke_y).abs() <= 2e-3 * hooke_x.abs().max(hooke_y.abs()));
+    if small_strain {
+        // Small-strain plane-stress elasticity (Hooke), to the strain's own order.
+        let hooke_x = (sx - mat.poisson_ratio * sy) / mat.young_modulus;
+        let hooke_y = (sy - mat.poisson_ratio * sx) / mat.young_modulus;
+        assert!(((mx - 1.0) - hooke_x).abs() <= 2e-3 * hooke_x.abs().max(hooke_y.abs()));
+        assert!(((my - 1.0) - hooke_y).abs() <= 2e-3 * hooke_x.abs().max(hooke_y.abs()));
+    }
     // Every element carries the uniform true membrane force: applied force over current
     // length, i.e. t s_x / lambda_y along x and t s_y / lambda_x along y (compression
     // positive, so negative here).
@@ -237,12 +248,19 @@ fn stretch_sheet(sx_over_e: f64, sy_over_e: f64, lx: f64, ly: f64, nx: usize, ny
 
 #[test]
 fn uniaxial_strip_matches_plane_stress_elasticity() {
-    stretch_sheet(1e-3, 0.0, 0.2, 0.02, 20, 2);
+    stretch_sheet(1e-3, 0.0, 0.2, 0.02, 20, 2, true);
+}
+
+/// Large strain (stretch ~1.17): the exact St Venant–Kirchhoff response, no small-strain
+/// approximation, to 1e-6 in the stretch.
+#[test]
+fn uniaxial_strip_at_large_stretch_matches_exact_svk_response() {
+    stretch_sheet(0.2, 0.0, 0.2, 0.02, 20, 2, false);
 }
 
 #[test]
 fn biaxial_sheet_matches_plane_stress_elasticity() {
-    stretch_sheet(1e-3, 0.5e-3, 0.1, 0.1, 8, 8);
+    stretch_sheet(1e-3, 0.5e-3, 0.1, 0.1, 8, 8, true);
 }
 
 #[test]

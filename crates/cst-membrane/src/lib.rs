@@ -62,6 +62,12 @@
 //! state stays at the last good step. The coupling must also respect its contact springs,
 //! `sqrt(m_i / k_contact)` from [`Membrane::lumped_masses`].
 //!
+//! ## Meshes
+//! [`Mesh::new`] validates any triangle list (errors name the element or node);
+//! [`cylinder`] builds the triaxial membrane with its two rings, [`rectangle`] flat
+//! sheets, [`sphere`] a closed balloon; [`Mesh::boundary_loops`] finds the open rings of
+//! any mesh.
+//!
 //! ## Geometry and output
 //! [`Membrane::enclosed_volume`] (Eq. 8, with optional planar caps closing the rings),
 //! [`Membrane::node_normals`], [`Membrane::triangle_geometry`],
@@ -117,4 +123,4 @@ pub use element::{
 pub use error::{MembraneError, Result};
 pub use geometry::{enclosed_volume, ClosingCaps, TriangleGeometry};
 pub use membrane::{Membrane, MembraneCheckpoint, MembraneConfig, StepReport, TimeStepEstimate};
-pub use mesh::{cylinder, rectangle, CylinderMesh, CylinderSpec, Mesh};
+pub use mesh::{cylinder, rectangle, sphere, CylinderMesh, CylinderSpec, Mesh};

@@ -400,3 +400,85 @@ pub fn rectangle(lx: f64, ly: f64, nx: usize, ny: usize) -> Result<Mesh> {
     }
     Mesh::new(positions, triangles)
 }
+
+/// A closed sphere (balloon) of radius `radius` [m] centred at the origin: an icosahedron
+/// whose faces are split `subdivisions` times into four (20 * 4^s triangles), with the new
+/// nodes projected onto the sphere. Normals point outward. Useful as a closed vessel
+/// (no caps needed) and as a second analytic check (pressurised sphere).
+///
+/// Errors: [`MembraneError::InvalidParameter`] for a non-positive radius or more than 7
+/// subdivisions (327,680 triangles).
+pub fn sphere(radius: f64, subdivisions: usize) -> Result<Mesh> {
+    let r = positive("radius", radius)?;
+    if subdivisions > 7 {
+        return Err(MembraneError::InvalidParameter {
+            name: "subdivisions",
+            value: subdivisions as f64,
+            reason: "must be <= 7",
+        });
+    }
+    let g = (1.0 + 5f64.sqrt()) / 2.0;
+    let mut p: Vec<Vector3<f64>> = [
+        (-1.0, g, 0.0),
+        (1.0, g, 0.0),
+        (-1.0, -g, 0.0),
+        (1.0, -g, 0.0),
+        (0.0, -1.0, g),
+        (0.0, 1.0, g),
+        (0.0, -1.0, -g),
+        (0.0, 1.0, -g),
+        (g, 0.0, -1.0),
+        (g, 0.0, 1.0),
+        (-g, 0.0, -1.0),
+        (-g, 0.0, 1.0),
+    ]
+    .iter()
+    .map(|&(x, y, z)| Vector3::new(x, y, z).normalize())
+    .collect();
+    let mut t: Vec<[usize; 3]> = vec![
+        [0, 11, 5],
+        [0, 5, 1],
+        [0, 1, 7],
+        [0, 7, 10],
+        [0, 10, 11],
+        [1, 5, 9],
+        [5, 11, 4],
+        [11, 10, 2],
+        [10, 7, 6],
+        [7, 1, 8],
+        [3, 9, 4],
+        [3, 4, 2],
+        [3, 2, 6],
+        [3, 6, 8],
+        [3, 8, 9],
+        [4, 9, 5],
+        [2, 4, 11],
+        [6, 2, 10],
+        [8, 6, 7],
+        [9, 8, 1],
+    ];
+    for _ in 0..subdivisions {
+        let mut mid: HashMap<(usize, usize), usize> = HashMap::new();
+        let mut next = Vec::with_capacity(4 * t.len());
+        for tri in &t {
+            let mut m = [0usize; 3];
+            for k in 0..3 {
+                let (a, b) = (tri[k], tri[(k + 1) % 3]);
+                let key = (a.min(b), a.max(b));
+                m[k] = *mid.entry(key).or_insert_with(|| {
+                    p.push(((p[a] + p[b]) * 0.5).normalize());
+                    p.len() - 1
+                });
+            }
+            next.push([tri[0], m[0], m[2]]);
+            next.push([m[0], tri[1], m[1]]);
+            next.push([m[2], m[1], tri[2]]);
+            next.push([m[0], m[1], m[2]]);
+        }
+        t = next;
+    }
+    for q in &mut p {
+        *q *= r;
+    }
+    Mesh::new(p, t)
+}

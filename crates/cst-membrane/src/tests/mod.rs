@@ -5,6 +5,7 @@ mod cylinder_pressure;
 mod dynamics;
 mod element_props;
 mod mesh_checks;
+mod sphere;
 mod statics;
 mod volume;
 

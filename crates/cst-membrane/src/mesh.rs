@@ -401,7 +401,7 @@ pub fn rectangle(lx: f64, ly: f64, nx: usize, ny: usize) -> Result<Mesh> {
     Mesh::new(positions, triangles)
 }
 
-/// A closed sphere (balloon) of radius `radius` [m] centred at the origin: an icosahedron
+/// A closed sphere (balloon) of radius `radius` \[m\] centred at the origin: an icosahedron
 /// whose faces are split `subdivisions` times into four (20 * 4^s triangles), with the new
 /// nodes projected onto the sphere. Normals point outward. Useful as a closed vessel
 /// (no caps needed) and as a second analytic check (pressurised sphere).

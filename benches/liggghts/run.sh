@@ -110,6 +110,12 @@ loadavg() { cut -d' ' -f1-3 /proc/loadavg 2>/dev/null || echo "n/a"; }
 CPU_MODEL=$(lscpu 2>/dev/null | sed -n 's/^Model name: *//p' | head -1)
 echo "== dense packing throughput: $(date -u '+%Y-%m-%d %H:%M UTC')"
 echo "   machine: ${CPU_MODEL:-unknown CPU}, $(getconf _NPROCESSORS_ONLN) logical CPUs; load average at start: $(loadavg)"
+# MPI ranks busy-wait on each other: with other work on the cores, 2-rank figures collapse.
+if awk -v l="$(cut -d' ' -f1 /proc/loadavg 2>/dev/null || echo 0)" -v n="$(getconf _NPROCESSORS_ONLN)" \
+        'BEGIN { exit !(l > 0.25 * n) }'; then
+    echo "   warning: the machine is busy (1-min load average above a quarter of the CPUs);" \
+         "figures, above all the multi-rank ones, will be low and noisy"
+fi
 echo "   packing: $DUMP"
 echo "   warm-up $WARMUP steps, then 2 x $STEPS timed steps per run; ranks/threads: $RANKS"
 

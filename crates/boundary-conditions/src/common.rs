@@ -17,13 +17,21 @@ pub(crate) struct PairStiffness {
     pub world_dt: f64,
     /// Rebuild count the cache belongs to.
     pub rebuild: u64,
+    /// Step count and pair count when filled (a different world, e.g. after a law change,
+    /// can share the rebuild count).
+    pub step: u64,
+    pub pairs: usize,
     pub valid: bool,
 }
 
 impl PairStiffness {
     /// Refreshes the cache if the world rebuilt its list since. Returns true if refreshed.
     pub fn refresh<L: ContactLaw>(&mut self, world: &World<L>) -> bool {
-        if self.valid && self.rebuild == world.rebuild_count() {
+        if self.valid
+            && self.rebuild == world.rebuild_count()
+            && self.pairs == world.pairs().len()
+            && self.step <= world.step_count()
+        {
             return false;
         }
         let p = world.particles();
@@ -51,6 +59,8 @@ impl PairStiffness {
         }
         self.world_dt = world.stable_time_step();
         self.rebuild = world.rebuild_count();
+        self.step = world.step_count();
+        self.pairs = world.pairs().len();
         self.valid = true;
         true
     }

@@ -64,6 +64,8 @@ mod driver;
 mod error;
 mod periodic;
 mod rigid_box;
+#[cfg(any(test, feature = "proptest"))]
+pub mod strategies;
 pub mod testing;
 
 pub use boundary::{Boundary, BoundaryKind, BoundaryState, SurfaceLaw};

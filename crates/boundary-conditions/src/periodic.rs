@@ -84,6 +84,8 @@ pub struct PeriodicBoundary<L> {
     saturated: bool,
     measured: bool,
     last_rebuild: u64,
+    last_step: u64,
+    last_pairs: usize,
 }
 
 fn diag(l: [f64; 3]) -> Mat3 {
@@ -154,6 +156,8 @@ impl<L: SurfaceLaw> PeriodicBoundary<L> {
             saturated: false,
             measured: false,
             last_rebuild: u64::MAX,
+            last_step: 0,
+            last_pairs: usize::MAX,
         })
     }
 
@@ -367,12 +371,16 @@ impl<L: SurfaceLaw> Boundary<L> for PeriodicBoundary<L> {
             });
         }
         self.apply_pending(world)?;
-        let event = world.rebuild_count() != self.last_rebuild;
+        let event = world.rebuild_count() != self.last_rebuild
+            || world.step_count() < self.last_step
+            || world.pairs().len() != self.last_pairs;
         if event || self.cfg.time_step == TimeStepPolicy::Check {
             let limit = world.stable_time_step();
             apply_time_step(world, self.cfg.time_step, limit, event)?;
             self.last_rebuild = world.rebuild_count();
+            self.last_pairs = world.pairs().len();
         }
+        self.last_step = world.step_count();
         world.compute_forces()?;
         self.measure(world);
         world.integrate()?;

@@ -220,3 +220,28 @@ fn a_grain_crossing_the_periodic_face_keeps_its_contact_and_shear_history() {
     }
     assert!(shear[shear.len() - 1] > 100.0 * shear[1]);
 }
+
+#[test]
+fn a_checkpointed_cell_and_world_resume_bitwise() {
+    let p = periodic();
+    let mut world = p.world.clone();
+    let mut b = p.boundary.clone();
+    b.set_axial_control(AxialControl::StrainRate {
+        rate: 0.2,
+        allow_dynamic: true,
+    })
+    .unwrap();
+    for _ in 0..210 {
+        b.step(&mut world).unwrap();
+    }
+    let ws = serde_json::to_string(&world).unwrap();
+    let bs = serde_json::to_string(&b).unwrap();
+    let mut world2: World<Law> = serde_json::from_str(&ws).unwrap();
+    let mut b2: PeriodicBoundary<Law> = serde_json::from_str(&bs).unwrap();
+    for _ in 0..300 {
+        b.step(&mut world).unwrap();
+        b2.step(&mut world2).unwrap();
+    }
+    assert_eq!(world.particles().position, world2.particles().position);
+    assert_eq!(b.state(), b2.state());
+}

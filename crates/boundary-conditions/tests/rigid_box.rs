@@ -320,3 +320,29 @@ fn lateral_walls_are_frictionless_and_platen_friction_caps_the_shear_force() {
     // The lateral wall pushes along +x only.
     assert!(f1.x > 0.0 && f1.y == 0.0 && f1.z == 0.0, "{f1:?}");
 }
+
+#[test]
+fn a_checkpointed_box_and_world_resume_bitwise() {
+    let p = rigid();
+    let mut world = p.world.clone();
+    let mut b = p.boundary.clone();
+    b.set_axial_control(AxialControl::StrainRate {
+        rate: 0.2,
+        allow_dynamic: true,
+    })
+    .unwrap();
+    for _ in 0..200 {
+        b.step(&mut world).unwrap();
+    }
+    let ws = serde_json::to_string(&world).unwrap();
+    let bs = serde_json::to_string(&b).unwrap();
+    let mut world2: World<Law> = serde_json::from_str(&ws).unwrap();
+    let mut b2: RigidBox<Law> = serde_json::from_str(&bs).unwrap();
+    for _ in 0..300 {
+        b.step(&mut world).unwrap();
+        b2.step(&mut world2).unwrap();
+    }
+    assert_eq!(world.particles().position, world2.particles().position);
+    assert_eq!(b.wall_positions(), b2.wall_positions());
+    assert_eq!(b.state(), b2.state());
+}

@@ -54,7 +54,10 @@
 //! sphere whose owner triangle shares a node with the new owner (or that has
 //! the same feature), nearest contact point first; a matched patch keeps its
 //! history and takes the new feature and owner ("migration" when the feature
-//! changed). So a sphere sliding from one triangle to its neighbour keeps its
+//! changed). When patches split (a sphere entering a sharp groove), the new
+//! contact nearest the old one inherits the history and the other starts fresh;
+//! when they merge, the nearest old patch's history survives and the other is
+//! counted as broken. So a sphere sliding from one triangle to its neighbour keeps its
 //! shear history; the contact law then rotates the stored shear force onto the
 //! new tangent plane as it does every step. A patch that moves more than one
 //! ring of triangles in one step is not followed (it restarts with a default

@@ -1047,6 +1047,66 @@ mod tests {
     }
 
     #[test]
+    fn tracker_keeps_each_spheres_history_when_others_appear_and_vanish() {
+        let (nodes, tris) = flat_mesh(8, 2, 0.01, 0.0, 0);
+        let cfg = PatchConfig::default();
+        let detect = |spheres: &[(u32, f64)]| -> Vec<(u32, MeshContact)> {
+            spheres
+                .iter()
+                .flat_map(|&(s, x)| {
+                    let c = Vector3::new(x, 0.01, 0.0019);
+                    sphere_mesh_contacts(&c, 0.002, &nodes, &tris, &all(&tris), &cfg)
+                        .unwrap()
+                        .into_iter()
+                        .map(move |m| (s, m))
+                })
+                .collect()
+        };
+        let mut tracker: PatchTracker<u32> = PatchTracker::new();
+        let u = tracker
+            .update(&tris, &detect(&[(0, 0.005), (2, 0.055)]))
+            .unwrap();
+        assert_eq!(
+            u,
+            PatchUpdate {
+                created: 2,
+                ..Default::default()
+            }
+        );
+        for p in tracker.patches_mut() {
+            p.history = 100 + p.sphere;
+        }
+        // Sphere 1 appears between them, all move a little (0 and 2 across edges).
+        let u = tracker
+            .update(&tris, &detect(&[(0, 0.0105), (1, 0.03), (2, 0.0495)]))
+            .unwrap();
+        assert_eq!((u.created, u.broken, u.continued + u.migrated), (1, 0, 2));
+        let h: Vec<(u32, u32)> = tracker
+            .patches()
+            .iter()
+            .map(|p| (p.sphere, p.history))
+            .collect();
+        assert_eq!(h, vec![(0, 100), (1, 0), (2, 102)]);
+        // Sphere 0 leaves the sheet; the others stay.
+        let u = tracker
+            .update(&tris, &detect(&[(1, 0.031), (2, 0.049)]))
+            .unwrap();
+        assert_eq!((u.created, u.broken), (0, 1));
+        let h: Vec<(u32, u32)> = tracker
+            .patches()
+            .iter()
+            .map(|p| (p.sphere, p.history))
+            .collect();
+        assert_eq!(h, vec![(1, 0), (2, 102)]);
+        // A sphere that jumps far (not adjacent) starts a fresh history.
+        let u = tracker
+            .update(&tris, &detect(&[(1, 0.031), (2, 0.005)]))
+            .unwrap();
+        assert_eq!((u.created, u.broken), (1, 1));
+        assert_eq!(tracker.patches()[1].history, 0);
+    }
+
+    #[test]
     fn bad_inputs_return_named_errors() {
         let (nodes, tris) = flat_mesh(1, 1, 1.0, 0.0, 0);
         let c = Vector3::new(0.5, 0.5, 0.0);

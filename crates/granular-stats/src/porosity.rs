@@ -307,6 +307,30 @@ mod tests {
         }
     }
 
+    proptest! {
+        #![proptest_config(ProptestConfig::with_cases(64))]
+
+        /// A measurement sphere enclosing a whole non-overlapping packing sees
+        /// exactly the sum of the sphere volumes; and the solid seen by any
+        /// sphere never exceeds that sum.
+        #[test]
+        fn enclosing_sphere_counts_every_grain_whole(
+            p in crate::strategies::sphere_packing(1..60, 0.05, 2e-3, 8e-3),
+            c in crate::strategies::vector_in_box(0.02),
+            r in 0.005f64..0.05,
+        ) {
+            let total: f64 = p.radii.iter().map(|&r| sphere_volume(r)).sum();
+            let big = MeasurementSphere { centre: Vector3::zeros(), radius: 0.05 * 3f64.sqrt() + 1e-9 };
+            let m = porosity_in_sphere(&p.positions, &p.radii, &big).unwrap();
+            prop_assert!((m.solid_volume - total).abs() <= 1e-12 * total);
+            prop_assert_eq!(m.n_intersecting, p.radii.len());
+            if let Ok(part) = porosity_in_sphere(&p.positions, &p.radii, &MeasurementSphere { centre: c, radius: r }) {
+                prop_assert!(part.solid_volume <= total * (1.0 + 1e-12));
+                prop_assert!(part.porosity > 0.0 && part.porosity < 1.0);
+            }
+        }
+    }
+
     #[test]
     fn lens_volume_is_continuous_at_tangency_and_containment() {
         let (r1, r2) = (1.0, 0.6);

@@ -98,3 +98,68 @@ pub fn radii(
 ) -> impl Strategy<Value = Vec<f64>> {
     prop::collection::vec(r_min..=r_max, sizes)
 }
+
+/// A set of spheres that do not overlap, as plain data.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SpherePacking {
+    /// Centres, m.
+    pub positions: Vec<Vector3<f64>>,
+    /// Radii, m.
+    pub radii: Vec<f64>,
+}
+
+/// Loose random packings: `n` spheres (n from `sizes`) with radii uniform in
+/// `[r_min, r_max]` (m), centres placed by random sequential addition inside
+/// the cube `[-half_extent, half_extent]^3` (m, spheres entirely inside) with no
+/// overlap. Generated from a proptest-drawn seed with `ChaCha8Rng`; draws
+/// where the cube is too small to place every sphere within 1,000 attempts
+/// each are rejected, so keep the solid fraction below about 0.2.
+pub fn sphere_packing(
+    sizes: std::ops::Range<usize>,
+    half_extent: f64,
+    r_min: f64,
+    r_max: f64,
+) -> impl Strategy<Value = SpherePacking> {
+    (sizes, any::<u64>()).prop_filter_map(
+        "cube too small for random sequential addition",
+        move |(n, seed)| {
+            use rand::{Rng, SeedableRng};
+            let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
+            let mut positions: Vec<Vector3<f64>> = Vec::with_capacity(n);
+            let mut radii: Vec<f64> = Vec::with_capacity(n);
+            for _ in 0..n {
+                let r = if r_max > r_min {
+                    rng.gen_range(r_min..=r_max)
+                } else {
+                    r_min
+                };
+                let room = half_extent - r;
+                if room <= 0.0 {
+                    return None;
+                }
+                let mut placed = false;
+                for _ in 0..1_000 {
+                    let x = Vector3::new(
+                        rng.gen_range(-room..=room),
+                        rng.gen_range(-room..=room),
+                        rng.gen_range(-room..=room),
+                    );
+                    let free = positions
+                        .iter()
+                        .zip(&radii)
+                        .all(|(p, &q)| (p - x).norm() >= r + q);
+                    if free {
+                        positions.push(x);
+                        radii.push(r);
+                        placed = true;
+                        break;
+                    }
+                }
+                if !placed {
+                    return None;
+                }
+            }
+            Some(SpherePacking { positions, radii })
+        },
+    )
+}

@@ -180,3 +180,64 @@ fn tension_field_is_slack_in_compression_and_uniaxial_when_wrinkled() {
     assert!(taut.pk2[(1, 1)] > 0.0);
     assert!((taut.pk2 - wrinkled.pk2).norm() <= 1e-4 * taut.pk2.norm());
 }
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(64))]
+
+    /// On random small cylinder meshes with random nodal displacements: the assembled
+    /// internal forces balance (zero resultant and moment), and with both rings capped the
+    /// follower pressure is the exact negative gradient of `p V` (so it sums to zero on the
+    /// closed surface and is conservative), checked by central differences of the volume.
+    #[test]
+    fn assembled_forces_balance_and_capped_pressure_is_minus_p_grad_v(
+        mesh in strategies::small_cylinder_mesh(),
+        seed in 0u64..1_000_000,
+        pressure in -1e3f64..1e3,
+    ) {
+        let loops = mesh.boundary_loops();
+        let mut m = crate::Membrane::new(mesh.clone(), crate::MembraneConfig::default()).unwrap();
+        // Deterministic pseudo-random displacements of 5 % of the node spread.
+        let scale = 0.05 * mesh.positions().iter().map(|p| p.norm()).fold(0.0, f64::max);
+        let mut s = seed;
+        let mut rnd = || {
+            s = s.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            ((s >> 11) as f64 / (1u64 << 53) as f64) * 2.0 - 1.0
+        };
+        let x: Vec<Vector3<f64>> = mesh
+            .positions()
+            .iter()
+            .map(|p| p + Vector3::new(rnd(), rnd(), rnd()) * scale)
+            .collect();
+        m.set_positions(&x).unwrap();
+        let f = m.internal_forces();
+        let fmax = f.iter().map(|v| v.norm()).fold(0.0, f64::max);
+        let lever = x.iter().map(|p| p.norm()).fold(0.0, f64::max);
+        let sum: Vector3<f64> = f.iter().sum();
+        let moment: Vector3<f64> = x.iter().zip(&f).map(|(p, v)| p.cross(v)).sum();
+        prop_assert!(sum.norm() <= 1e-12 * fmax * f.len() as f64);
+        prop_assert!(moment.norm() <= 1e-12 * fmax * lever * f.len() as f64);
+
+        m.set_pressure(pressure).unwrap();
+        m.set_pressure_caps(loops.clone()).unwrap();
+        let caps = m.closing_caps(loops).unwrap();
+        let fp = m.pressure_forces();
+        let pmax = fp.iter().map(|v| v.norm()).fold(0.0, f64::max);
+        let psum: Vector3<f64> = fp.iter().sum();
+        prop_assert!(psum.norm() <= 1e-12 * pmax.max(1e-300) * fp.len() as f64);
+        let node = (seed as usize) % x.len();
+        let h = 1e-6 * scale.max(1e-9);
+        for d in 0..3 {
+            let mut xp = x.clone();
+            let mut xm = x.clone();
+            xp[node][d] += h;
+            xm[node][d] -= h;
+            let vp = crate::geometry::enclosed_volume(&xp, m.triangles(), &caps);
+            let vm = crate::geometry::enclosed_volume(&xm, m.triangles(), &caps);
+            let grad = (vp - vm) / (2.0 * h);
+            prop_assert!(
+                (fp[node][d] + pressure * grad).abs() <= 1e-6 * pmax.max(1e-300),
+                "node {node} dir {d}: {} vs {}", fp[node][d], -pressure * grad
+            );
+        }
+    }
+}

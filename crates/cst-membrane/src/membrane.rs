@@ -508,7 +508,8 @@ impl Membrane {
     fn gather(&mut self, external: &[Vector3<f64>], pressure: f64) {
         let offsets = &self.incidence_offsets;
         let incidence = &self.incidence;
-        let ef = &self.element_forces;
+        // Corner c of element e is entry 3 e + c of the flattened buffer.
+        let ef = self.element_forces.as_flattened();
         self.nodal_forces
             .par_iter_mut()
             .enumerate()
@@ -520,8 +521,7 @@ impl Membrane {
                     external[i]
                 };
                 for &code in &incidence[offsets[i]..offsets[i + 1]] {
-                    let c = code as usize;
-                    s += ef[c / 3][c % 3];
+                    s += ef[code as usize];
                 }
                 *f = s;
             });

@@ -11,7 +11,8 @@
 
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion};
 use dem_fem_coupling::broad_phase::{BroadPhaseConfig, GridBroadPhase};
-use dem_fem_coupling::mesh_contacts::{mesh_contacts_all, PatchConfig};
+use dem_fem_coupling::mesh_contacts::{mesh_contacts_all, PatchConfig, PatchTracker};
+use dem_fem_coupling::nodal_forces::nodal_forces_at_barycentric;
 use dem_fem_coupling::sphere_triangle::closest_point_on_triangle;
 use nalgebra::{Point3, Vector3};
 use parry3d_f64::bounding_volume::Aabb;
@@ -23,6 +24,9 @@ use rayon::prelude::*;
 const RADIUS: f64 = 0.1;
 const HEIGHT: f64 = 0.3;
 const SKIN: f64 = 1e-3;
+
+/// Triangle nodes, barycentric point, force, moment.
+type KernelInput = ([Vector3<f64>; 3], [f64; 3], Vector3<f64>, Vector3<f64>);
 
 struct Scene {
     centres: Vec<Vector3<f64>>,
@@ -166,6 +170,48 @@ fn bench(c: &mut Criterion) {
         contacts,
         grid.cell_size()
     );
+
+    // Kernel cost: 10,000 contact loads to nodal forces.
+    let mut rng = ChaCha8Rng::seed_from_u64(2);
+    let kernel: Vec<KernelInput> = (0..10_000)
+        .map(|k| {
+            let t = s.tris[k % s.tris.len()];
+            let x = t.map(|n| s.nodes[n as usize]);
+            let (u, v): (f64, f64) = (rng.gen(), rng.gen());
+            let (u, v) = if u + v > 1.0 {
+                (1.0 - u, 1.0 - v)
+            } else {
+                (u, v)
+            };
+            let f = Vector3::new(rng.gen(), rng.gen(), rng.gen());
+            let m = Vector3::new(rng.gen(), rng.gen(), rng.gen()) * 1e-3;
+            (x, [1.0 - u - v, u, v], f, m)
+        })
+        .collect();
+    g.bench_function("nodal_forces_10000_contacts", |b| {
+        b.iter(|| {
+            let mut acc = Vector3::zeros();
+            for (x, l, f, m) in &kernel {
+                acc += nodal_forces_at_barycentric(x, l, f, m).unwrap().forces[0];
+            }
+            acc
+        })
+    });
+    // Patch tracking of the scene's contacts (history carried, same contacts).
+    let found = mesh_contacts_all(
+        &s.centres,
+        &s.radii,
+        &s.nodes,
+        &s.tris,
+        &grid,
+        &PatchConfig::default(),
+    )
+    .unwrap();
+    let mut tracker: PatchTracker<[f64; 3]> = PatchTracker::new();
+    tracker.update(&s.tris, &found).unwrap();
+    g.bench_function("patch_tracker_update", |b| {
+        b.iter(|| tracker.update(&s.tris, &found).unwrap())
+    });
 
     for h in [0.006, 0.010, 0.015] {
         let mut g2 = GridBroadPhase::new(BroadPhaseConfig {

@@ -62,6 +62,12 @@
 //! rayon threads (parallel per sphere or per contact, sequential fixed-order
 //! accumulation).
 //!
+//! Checkpoints: the contacts found do not depend on when the broad phase was
+//! last rebuilt (only on positions), so a resumed run need not store it; the
+//! [`mesh_contacts::PatchTracker`] (with its histories) is serde-serialisable.
+//! With serde_json, enable its `float_roundtrip` feature, or some f64 come back
+//! one ulp off and the resumed run is no longer bitwise identical (tested).
+//!
 //! ## Example
 //!
 //! ```

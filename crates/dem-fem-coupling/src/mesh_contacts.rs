@@ -1107,6 +1107,111 @@ mod tests {
     }
 
     #[test]
+    fn contacts_do_not_depend_on_when_the_broad_phase_was_built() {
+        // So a resumed run need not checkpoint the broad phase: old (valid)
+        // lists and fresh lists give the same bits.
+        let (mut nodes, tris) = flat_mesh(16, 16, 0.01, 0.25, 4);
+        let mut rng = ChaCha8Rng::seed_from_u64(5);
+        for v in &mut nodes {
+            v.z = rng.gen_range(-0.002..0.002);
+        }
+        let centres: Vec<Vector3<f64>> = (0..300)
+            .map(|_| {
+                Vector3::new(
+                    rng.gen_range(0.0..0.16),
+                    rng.gen_range(0.0..0.16),
+                    rng.gen_range(-0.006..0.006),
+                )
+            })
+            .collect();
+        let radii: Vec<f64> = (0..300).map(|_| rng.gen_range(0.002..0.006)).collect();
+        let cfg = BroadPhaseConfig {
+            skin: 0.002,
+            cell_size: None,
+        };
+        let mut old = GridBroadPhase::new(cfg).unwrap();
+        old.update(&centres, &radii, &nodes, &tris).unwrap();
+        let moved_c: Vec<_> = centres
+            .iter()
+            .map(|c| c + Vector3::new(0.0006, -0.0004, 0.0003))
+            .collect();
+        let moved_n: Vec<_> = nodes
+            .iter()
+            .map(|v| v + Vector3::new(0.0, 0.0, 0.0009))
+            .collect();
+        assert!(!old.update(&moved_c, &radii, &moved_n, &tris).unwrap());
+        let mut fresh = GridBroadPhase::new(cfg).unwrap();
+        fresh.update(&moved_c, &radii, &moved_n, &tris).unwrap();
+        assert!(
+            old.pair_count() != fresh.pair_count(),
+            "the lists themselves differ"
+        );
+        let a = mesh_contacts_all(
+            &moved_c,
+            &radii,
+            &moved_n,
+            &tris,
+            &old,
+            &PatchConfig::default(),
+        )
+        .unwrap();
+        let b = mesh_contacts_all(
+            &moved_c,
+            &radii,
+            &moved_n,
+            &tris,
+            &fresh,
+            &PatchConfig::default(),
+        )
+        .unwrap();
+        assert!(a.len() > 50);
+        assert_eq!(a, b);
+    }
+
+    #[test]
+    fn configs_and_tracker_round_trip_through_json_bitwise() {
+        let (nodes, tris) = flat_mesh(2, 2, 0.01, 0.25, 1);
+        let c = Vector3::new(0.0103, 0.0071, 0.0019);
+        let found = sphere_mesh_contacts(
+            &c,
+            0.002,
+            &nodes,
+            &tris,
+            &all(&tris),
+            &PatchConfig::default(),
+        )
+        .unwrap();
+        let mut tracker: PatchTracker<[f64; 3]> = PatchTracker::new();
+        tracker
+            .update(&tris, &found.iter().map(|m| (0, *m)).collect::<Vec<_>>())
+            .unwrap();
+        tracker.patches_mut()[0].history = [0.1, -1.0 / 3.0, 2e-300];
+        let json = serde_json::to_string(&tracker).unwrap();
+        let back: PatchTracker<[f64; 3]> = serde_json::from_str(&json).unwrap();
+        assert_eq!(back, tracker);
+        let p = back.patches()[0].contact.contact.point;
+        assert_eq!(
+            p.map(f64::to_bits),
+            tracker.patches()[0].contact.contact.point.map(f64::to_bits)
+        );
+        let cfg = PatchConfig {
+            max_normal_angle: 0.3,
+        };
+        assert_eq!(
+            serde_json::from_str::<PatchConfig>(&serde_json::to_string(&cfg).unwrap()).unwrap(),
+            cfg
+        );
+        let bp = BroadPhaseConfig {
+            skin: 2e-3,
+            cell_size: Some(0.01),
+        };
+        assert_eq!(
+            serde_json::from_str::<BroadPhaseConfig>(&serde_json::to_string(&bp).unwrap()).unwrap(),
+            bp
+        );
+    }
+
+    #[test]
     fn bad_inputs_return_named_errors() {
         let (nodes, tris) = flat_mesh(1, 1, 1.0, 0.0, 0);
         let c = Vector3::new(0.5, 0.5, 0.0);

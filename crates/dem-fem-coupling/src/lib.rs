@@ -25,6 +25,8 @@
 //!   patches, and the [`mesh_contacts::PatchTracker`] that carries history.
 //! * [`broad_phase`] — uniform grid with a Verlet skin, rebuilt when a sphere or
 //!   a node moved more than half the skin.
+//! * [`detector`] — broad phase + narrow phase + patch tracking in one object,
+//!   called once per step.
 //! * [`kinematics`] — contact-point velocity from the node velocities.
 //! * [`assembly`] — contact loads → nodal force array, deterministic.
 //! * [`stability`] — time-step limit from the contact springs on nodes and
@@ -36,7 +38,8 @@
 //!    node positions (rebuilds only when needed).
 //! 2. [`mesh_contacts::mesh_contacts_all`] → de-duplicated contacts, sorted by
 //!    (sphere, feature); [`mesh_contacts::PatchTracker::update`] carries each
-//!    patch's history (dem-core's shear spring) to its new feature.
+//!    patch's history (dem-core's shear spring) to its new feature. Steps 1–2
+//!    are [`detector::MeshContactDetector::detect`].
 //! 3. For each patch, the contact law of SPEC §4.1 from dem-core, as for a wall:
 //!    R2 = 0, so r = R1 and K_n = E_mod π R1² / R1 (Eq. A2 as printed), shear
 //!    stiffness K_n/(kn/ks), Coulomb cap μ|f_n|, **no rolling resistance** (paper
@@ -112,6 +115,7 @@
 
 pub mod assembly;
 pub mod broad_phase;
+pub mod detector;
 mod error;
 mod geometry;
 pub mod kinematics;

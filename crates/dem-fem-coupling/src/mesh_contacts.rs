@@ -121,7 +121,7 @@ impl Default for PatchConfig {
 }
 
 impl PatchConfig {
-    fn validate(&self) -> Result<f64, CouplingError> {
+    pub(crate) fn validate(&self) -> Result<f64, CouplingError> {
         let a = self.max_normal_angle;
         if !(a.is_finite() && (0.0..=std::f64::consts::PI).contains(&a)) {
             return Err(CouplingError::InvalidConfig {

@@ -181,8 +181,9 @@ pub(crate) fn element_state(
     element_state_from(&reference.dm_inv, x, material, wrinkling)
 }
 
-/// The element state from the inverse reference edge matrix alone (the hot-loop form).
-#[inline]
+/// The element state from the inverse reference edge matrix alone (the hot-loop form;
+/// forced inline so the unused energy density is optimised away in the step loop).
+#[inline(always)]
 pub(crate) fn element_state_from(
     dm_inv: &Matrix2<f64>,
     x: &[Vector3<f64>; 3],

@@ -123,6 +123,11 @@ impl GridBroadPhase {
         self.start.len().saturating_sub(1)
     }
 
+    /// Number of mesh nodes at the last build.
+    pub fn node_count(&self) -> usize {
+        self.ref_nodes.len()
+    }
+
     /// Total number of listed sphere–triangle pairs.
     pub fn pair_count(&self) -> usize {
         self.list.len()

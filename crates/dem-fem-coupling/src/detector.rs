@@ -6,9 +6,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::broad_phase::{BroadPhaseConfig, GridBroadPhase};
 use crate::error::CouplingError;
-use crate::mesh_contacts::{
-    mesh_contacts_all, ContactPatch, PatchConfig, PatchTracker, PatchUpdate,
-};
+use crate::mesh_contacts::{contacts_all, ContactPatch, PatchConfig, PatchTracker, PatchUpdate};
 
 /// Configuration of a [`MeshContactDetector`].
 #[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
@@ -69,7 +67,7 @@ impl<H: Clone + Default> MeshContactDetector<H> {
     /// (sphere, feature).
     ///
     /// # Errors
-    /// Those of [`GridBroadPhase::update`], [`mesh_contacts_all`] and
+    /// Those of [`GridBroadPhase::update`], [`crate::mesh_contacts::mesh_contacts_all`] and
     /// [`PatchTracker::update`]; on error the patches are unchanged.
     pub fn detect(
         &mut self,
@@ -79,13 +77,15 @@ impl<H: Clone + Default> MeshContactDetector<H> {
         triangles: &[[u32; 3]],
     ) -> Result<PatchUpdate, CouplingError> {
         self.broad.update(centres, radii, nodes, triangles)?;
-        let found = mesh_contacts_all(
+        // The lists were just brought up to date: no need to re-check them.
+        let found = contacts_all(
             centres,
             radii,
             nodes,
             triangles,
             &self.broad,
             &self.config.patch,
+            false,
         )?;
         self.tracker.update(triangles, &found)
     }

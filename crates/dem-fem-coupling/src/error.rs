@@ -106,6 +106,20 @@ pub enum CouplingError {
         /// Number of triangles supplied.
         triangle_count: usize,
     },
+    /// The broad-phase lists are out of date: a sphere or node moved
+    /// `displacement` m since they were built, more than half the skin, so they
+    /// may miss contacts.
+    /// Fix: call `GridBroadPhase::update` with the current positions first.
+    #[error(
+        "broad phase is stale: something moved {displacement:e} m since its build, \
+         more than half the skin ({limit:e} m)"
+    )]
+    StaleBroadPhase {
+        /// Largest sphere or node displacement since the build, m.
+        displacement: f64,
+        /// Half the skin, m.
+        limit: f64,
+    },
     /// Two parallel input slices have different lengths.
     /// Fix: pass one entry per sphere (or node) in each slice.
     #[error("{what}: expected {expected} entries, got {got}")]

@@ -325,7 +325,9 @@ fn group_reports(reports: Vec<Report>, cos_max: f64, radius: f64) -> Vec<MeshCon
 ///
 /// # Errors
 /// [`CouplingError::LengthMismatch`] if the slices or the broad phase disagree
-/// on the sphere count, and the errors of [`sphere_mesh_contacts`].
+/// on the sphere or node count; [`CouplingError::StaleBroadPhase`] if a sphere
+/// or node has moved more than half the skin since the lists were built (they
+/// could miss contacts); and the errors of [`sphere_mesh_contacts`].
 pub fn mesh_contacts_all(
     centres: &[Vector3<f64>],
     radii: &[f64],
@@ -333,6 +335,20 @@ pub fn mesh_contacts_all(
     triangles: &[[u32; 3]],
     broad_phase: &GridBroadPhase,
     config: &PatchConfig,
+) -> Result<Vec<(u32, MeshContact)>, CouplingError> {
+    contacts_all(centres, radii, nodes, triangles, broad_phase, config, true)
+}
+
+/// [`mesh_contacts_all`]; `check_stale = false` when the caller has just
+/// updated the broad phase with these positions.
+pub(crate) fn contacts_all(
+    centres: &[Vector3<f64>],
+    radii: &[f64],
+    nodes: &[Vector3<f64>],
+    triangles: &[[u32; 3]],
+    broad_phase: &GridBroadPhase,
+    config: &PatchConfig,
+    check_stale: bool,
 ) -> Result<Vec<(u32, MeshContact)>, CouplingError> {
     if radii.len() != centres.len() {
         return Err(CouplingError::LengthMismatch {
@@ -347,6 +363,25 @@ pub fn mesh_contacts_all(
             expected: centres.len(),
             got: broad_phase.sphere_count(),
         });
+    }
+    if check_stale {
+        let half = 0.5 * broad_phase.config().skin;
+        match broad_phase.displacement_since_build(centres, nodes) {
+            Some((ds, dn)) if ds <= half && dn <= half => {}
+            Some((ds, dn)) => {
+                return Err(CouplingError::StaleBroadPhase {
+                    displacement: ds.max(dn),
+                    limit: half,
+                })
+            }
+            None => {
+                return Err(CouplingError::LengthMismatch {
+                    what: "mesh nodes (broad phase built with another count)",
+                    expected: nodes.len(),
+                    got: broad_phase.node_count(),
+                })
+            }
+        }
     }
     let per_sphere: Vec<Vec<MeshContact>> = (0..centres.len())
         .into_par_iter()
@@ -1237,6 +1272,23 @@ mod tests {
                 }
             ),
             Err(CouplingError::InvalidConfig { .. })
+        ));
+        // Lists built, then the sphere moved by more than half the skin.
+        let mut bp = GridBroadPhase::new(BroadPhaseConfig {
+            skin: 0.01,
+            cell_size: None,
+        })
+        .unwrap();
+        bp.update(&[c], &[0.1], &nodes, &tris).unwrap();
+        let moved = [c + Vector3::new(0.0, 0.0, 0.006)];
+        assert!(matches!(
+            mesh_contacts_all(&moved, &[0.1], &nodes, &tris, &bp, &cfg),
+            Err(CouplingError::StaleBroadPhase { displacement, .. }) if (displacement - 0.006).abs() < 1e-12
+        ));
+        let fewer_nodes = &nodes[..3];
+        assert!(matches!(
+            mesh_contacts_all(&[c], &[0.1], fewer_nodes, &tris[..0], &bp, &cfg),
+            Err(CouplingError::LengthMismatch { .. })
         ));
         let mut tracker: PatchTracker<()> = PatchTracker::new();
         let m = sphere_mesh_contacts(&c, 0.1, &nodes, &tris, &[0, 1], &cfg).unwrap()[0];

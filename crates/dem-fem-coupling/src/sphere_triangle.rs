@@ -19,6 +19,14 @@
 //! [`crate::mesh_contacts`] relies on it. The point found is continuous in **p**
 //! across all region boundaries.
 //!
+//! Sidedness: the contact is two-sided (the normal follows the centre), so a
+//! sphere whose centre crossed the triangle would be pushed on through. That
+//! needs an overlap above the radius; with the membrane contact stiffness
+//! K_n = E_mod π R1 (Eq. A2, R2 = 0) it takes a force of about E_mod π R1², i.e.
+//! 5.7 kN for E_mod = 450 MPa and R1 = 2 mm, against a few newtons per grain at
+//! 400 kPa. The binding should still treat an overlap above the radius as an
+//! error (time step too large) rather than carry on.
+//!
 //! Conventions: lengths in m. The contact normal points from the closest point
 //! towards the sphere centre (the direction of the force on the sphere). The
 //! overlap is radius − distance, positive when the sphere penetrates.

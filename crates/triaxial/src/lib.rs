@@ -14,3 +14,8 @@ pub mod vtk;
 pub use error::{Result, TriaxialError};
 pub use progress::Progress;
 pub use record::{csv_header, read_csv, read_csv_file, to_csv, write_csv_file, Record, COLUMNS};
+pub mod sample;
+pub use sample::{
+    generate_cloud, prepare, prepare_to_void_ratio, Cloud, PreparationReport, PreparedSample,
+    PsdChoice, SampleBoundary, SampleSpec, Sizing, SpecimenShape, VoidRatioSearch,
+};

@@ -1,0 +1,856 @@
+//! Sample preparation (SPEC §4.9, paper Section 3.1): a seeded contact-free cloud with a
+//! scaled grading, isotropic compaction with a preparation friction, then the shearing
+//! contact law; a search on the preparation friction for a target void ratio; save and
+//! reload (serde JSON).
+
+use crate::error::{check, io_err, Result, TriaxialError};
+use boundary_conditions::{
+    compact_isotropic, Boundary, BoundaryKind, CompactionConfig, PeriodicBoundary, PeriodicConfig,
+    RigidBox, RigidBoxConfig, ServoConfig,
+};
+use dem_core::{
+    Domain, Particles, PeriodicCell, RollingResistanceLinear, Vec3, World, WorldConfig,
+};
+use granular_stats::{Psd, PsdTable};
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use serde::{Deserialize, Serialize};
+use std::path::Path;
+
+/// The contact law of the prepared samples (paper Appendix A).
+pub type Law = RollingResistanceLinear;
+
+/// Specimen geometry after consolidation (approximately: a rigid box or periodic cell
+/// shrinks from the loose cloud to about this size; the exact size depends on the void
+/// ratio reached). Lengths in m.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "shape", rename_all = "snake_case")]
+pub enum SpecimenShape {
+    /// A rectangular box or periodic cell (paper: 0.2 x 0.2 x 0.3 m).
+    Box {
+        /// Width along X [m].
+        width_x: f64,
+        /// Width along Y [m].
+        width_y: f64,
+        /// Height along Z [m].
+        height: f64,
+    },
+    /// A cylinder with its axis along Z (the membrane specimen, paper: 0.2 x 0.3 m).
+    Cylinder {
+        /// Diameter [m].
+        diameter: f64,
+        /// Height [m].
+        height: f64,
+    },
+}
+
+impl SpecimenShape {
+    /// Volume [m^3].
+    pub fn volume(&self) -> f64 {
+        match *self {
+            SpecimenShape::Box {
+                width_x,
+                width_y,
+                height,
+            } => width_x * width_y * height,
+            SpecimenShape::Cylinder { diameter, height } => {
+                std::f64::consts::PI * 0.25 * diameter * diameter * height
+            }
+        }
+    }
+
+    /// The same shape with every length multiplied by `f`.
+    pub fn scaled(&self, f: f64) -> Self {
+        match *self {
+            SpecimenShape::Box {
+                width_x,
+                width_y,
+                height,
+            } => SpecimenShape::Box {
+                width_x: f * width_x,
+                width_y: f * width_y,
+                height: f * height,
+            },
+            SpecimenShape::Cylinder { diameter, height } => SpecimenShape::Cylinder {
+                diameter: f * diameter,
+                height: f * height,
+            },
+        }
+    }
+
+    fn validate(&self) -> Result<()> {
+        let dims: Vec<(&'static str, f64)> = match *self {
+            SpecimenShape::Box {
+                width_x,
+                width_y,
+                height,
+            } => vec![
+                ("width_x", width_x),
+                ("width_y", width_y),
+                ("height", height),
+            ],
+            SpecimenShape::Cylinder { diameter, height } => {
+                vec![("diameter", diameter), ("height", height)]
+            }
+        };
+        for (n, v) in dims {
+            check(n, v, v > 0.0, "specimen size must be finite and > 0 [m]")?;
+        }
+        Ok(())
+    }
+}
+
+/// Which grading.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "psd", rename_all = "snake_case")]
+pub enum PsdChoice {
+    /// Toyoura sand ([`granular_stats::Psd::toyoura`]), shape kept, sizes scaled.
+    Toyoura,
+    /// A user table (diameters [m] and percent passing by mass); shape kept, sizes scaled.
+    Table(PsdTable),
+}
+
+impl PsdChoice {
+    /// The validated PSD. Errors: [`TriaxialError::Stats`] for a bad table.
+    pub fn psd(&self) -> Result<Psd> {
+        Ok(match self {
+            PsdChoice::Toyoura => Psd::toyoura(),
+            PsdChoice::Table(t) => Psd::try_from(t.clone())?,
+        })
+    }
+}
+
+/// How the grain sizes are fixed (paper Section 3.1: "the real PSD of the sand is scaled to
+/// fit this specified number of particles and the size of the specimen").
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "sizing", rename_all = "snake_case")]
+pub enum Sizing {
+    /// `n` grains: the grading is scaled (shape unchanged) so that they fill the specimen
+    /// volume at `expected_solid_fraction`.
+    Count {
+        /// Number of grains (>= 10).
+        n: usize,
+    },
+    /// Diameters mapped onto `[d_min, d_max]` [m] (log-affinely, see
+    /// [`granular_stats::Psd::scaled_to_range`]); the count follows from the specimen
+    /// volume and `expected_solid_fraction`. The paper's 4–20 mm in 0.2 x 0.3 m gives about
+    /// 24,000 grains (granular-stats documents the paper's inconsistency with "7500+").
+    Range {
+        /// Smallest diameter [m].
+        d_min: f64,
+        /// Largest diameter [m].
+        d_max: f64,
+    },
+}
+
+/// Everything that defines a prepared sample, as plain data (serde; one JSON file).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct SampleSpec {
+    /// Boundary that prepares and later shears the sample.
+    pub boundary: BoundaryKind,
+    /// Specimen geometry after consolidation (approximate) [m].
+    pub shape: SpecimenShape,
+    /// Grading.
+    pub psd: PsdChoice,
+    /// Grain count or size range.
+    pub sizing: Sizing,
+    /// Grain density [kg/m^3] (default 2650, Toyoura Gs = 2.65).
+    pub grain_density: f64,
+    /// Seed of the radii and the cloud positions.
+    pub seed: u64,
+    /// Solid fraction of the loose cloud (its region is the specimen scaled by
+    /// `(expected / cloud)^(1/3)`) [-], in (0, 0.35]. Default 0.3.
+    pub cloud_solid_fraction: f64,
+    /// Solid fraction expected after consolidation, used to size grains and cloud [-], in
+    /// (0, 0.74). Default 0.6 (e = 0.667, the paper's dense sample).
+    pub expected_solid_fraction: f64,
+    /// Isotropic consolidation stress [Pa] (paper: 400 kPa).
+    pub confining_stress: f64,
+    /// Sliding friction during compaction [-] (lower = denser). Rolling resistance is off
+    /// during compaction.
+    pub preparation_friction: f64,
+    /// Contact law for shearing (paper Table 1; see dem-core for the kn/ks assumption).
+    pub shear_law: Law,
+    /// Sliding friction particle–platen for a rigid box [-] (default 0: the paper's
+    /// frictionless rigid walls; lateral walls are always frictionless).
+    pub platen_friction: f64,
+    /// Engine settings (damping, safety factor, skin).
+    pub world: WorldConfig,
+    /// Boundary servo settings (default: boundary-conditions' defaults with the speed caps
+    /// raised to 2 m/s, so the faces close the loose cloud quickly; shearing servo speeds
+    /// stay far below the caps).
+    pub servo: ServoConfig,
+    /// Relative tolerance on every boundary stress at the end of consolidation [-]
+    /// (default 0.01). The first (preparation-friction) stage stops at five times this
+    /// tolerance and five times `unbalanced_tolerance`, one check passing; the second stage
+    /// (shearing law) must meet both, three checks in a row.
+    pub stress_tolerance: f64,
+    /// Bound on the unbalanced force ratio at the end of consolidation [-] (default 0.01).
+    pub unbalanced_tolerance: f64,
+    /// Step budget of each of the two consolidation stages (default 400 000).
+    pub max_steps: u64,
+}
+
+impl SampleSpec {
+    /// A spec with the paper's material (Table 1, Toyoura grading, 2650 kg/m^3) for `n`
+    /// grains in `shape`, consolidated to `confining_stress` [Pa] in `boundary`.
+    pub fn new(
+        boundary: BoundaryKind,
+        shape: SpecimenShape,
+        n: usize,
+        confining_stress: f64,
+    ) -> Self {
+        Self {
+            boundary,
+            shape,
+            psd: PsdChoice::Toyoura,
+            sizing: Sizing::Count { n },
+            grain_density: granular_stats::TOYOURA_GRAIN_DENSITY,
+            seed: 1,
+            cloud_solid_fraction: 0.3,
+            expected_solid_fraction: 0.6,
+            confining_stress,
+            preparation_friction: 0.1,
+            shear_law: Law::default(),
+            platen_friction: 0.0,
+            world: WorldConfig {
+                assumed_contacts: 6,
+                ..Default::default()
+            },
+            servo: ServoConfig {
+                max_lateral_speed: 2.0,
+                max_platen_speed: 2.0,
+                ..Default::default()
+            },
+            stress_tolerance: 0.01,
+            unbalanced_tolerance: 0.01,
+            max_steps: 400_000,
+        }
+    }
+
+    /// Checks every number. Errors: [`TriaxialError::InvalidParameter`] naming the field,
+    /// [`TriaxialError::Unavailable`] for the membrane (a cylinder is only meaningful there).
+    pub fn validate(&self) -> Result<()> {
+        self.shape.validate()?;
+        check(
+            "grain_density",
+            self.grain_density,
+            self.grain_density > 0.0,
+            "must be > 0 [kg/m^3]",
+        )?;
+        check(
+            "cloud_solid_fraction",
+            self.cloud_solid_fraction,
+            self.cloud_solid_fraction > 0.0 && self.cloud_solid_fraction <= 0.35,
+            "must be in (0, 0.35] (random addition jams above)",
+        )?;
+        check(
+            "expected_solid_fraction",
+            self.expected_solid_fraction,
+            self.expected_solid_fraction > 0.0 && self.expected_solid_fraction < 0.74,
+            "must be in (0, 0.74)",
+        )?;
+        check(
+            "confining_stress",
+            self.confining_stress,
+            self.confining_stress > 0.0,
+            "must be > 0 [Pa]",
+        )?;
+        check(
+            "preparation_friction",
+            self.preparation_friction,
+            self.preparation_friction >= 0.0,
+            "must be >= 0",
+        )?;
+        check(
+            "platen_friction",
+            self.platen_friction,
+            self.platen_friction >= 0.0,
+            "must be >= 0",
+        )?;
+        check(
+            "stress_tolerance",
+            self.stress_tolerance,
+            self.stress_tolerance > 0.0,
+            "must be > 0",
+        )?;
+        check(
+            "unbalanced_tolerance",
+            self.unbalanced_tolerance,
+            self.unbalanced_tolerance > 0.0,
+            "must be > 0",
+        )?;
+        if let Sizing::Count { n } = self.sizing {
+            if n < 10 {
+                return Err(TriaxialError::InvalidParameter {
+                    name: "sizing.n",
+                    value: n as f64,
+                    reason: "need at least 10 grains",
+                });
+            }
+        }
+        match (self.boundary, self.shape) {
+            (BoundaryKind::FlexibleMembrane, _) => Err(TriaxialError::Unavailable {
+                what: "FlexibleMembrane boundary",
+                reason: "boundary-conditions has no membrane yet (issue 6); use RigidBox or PeriodicCell",
+            }),
+            (_, SpecimenShape::Cylinder { .. }) => Err(TriaxialError::InvalidParameter {
+                name: "shape (cylinder)",
+                value: f64::NAN,
+                reason: "a cylinder needs the FlexibleMembrane boundary; use a box shape",
+            }),
+            _ => Ok(()),
+        }
+    }
+
+    /// The scaled PSD and the number of grains.
+    ///
+    /// Errors: [`TriaxialError::Stats`] for a bad grading or size range,
+    /// [`TriaxialError::InvalidParameter`] for a range that gives fewer than 10 grains.
+    pub fn grading(&self) -> Result<(Psd, usize)> {
+        let base = self.psd.psd()?;
+        let v = self.shape.volume();
+        match self.sizing {
+            Sizing::Count { n } => {
+                Ok((base.scaled_to_fill(n, v, self.expected_solid_fraction)?, n))
+            }
+            Sizing::Range { d_min, d_max } => {
+                let psd = base.scaled_to_range(d_min, d_max)?;
+                let per = std::f64::consts::PI / 6.0 * psd.mean_cube_diameter();
+                let n = (self.expected_solid_fraction * v / per).round();
+                if !(n >= 10.0) {
+                    return Err(TriaxialError::InvalidParameter {
+                        name: "sizing (grains that fit the specimen)",
+                        value: n,
+                        reason: "the size range gives fewer than 10 grains: use smaller grains or a larger specimen",
+                    });
+                }
+                Ok((psd, n as usize))
+            }
+        }
+    }
+}
+
+/// A contact-free cloud: positions [m] and radii [m], plus the region `[lo, hi]` it fills.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Cloud {
+    /// Sphere centres [m].
+    pub positions: Vec<Vec3>,
+    /// Radii [m].
+    pub radii: Vec<f64>,
+    /// Lower corner of the region [m].
+    pub lo: Vec3,
+    /// Upper corner of the region [m].
+    pub hi: Vec3,
+    /// True for a periodic region (no overlap across faces, minimum image).
+    pub periodic: bool,
+}
+
+/// Generates the seeded contact-free cloud of `spec` (random sequential addition, largest
+/// grains first, with a cell grid so the cost grows linearly with the count). The region is
+/// the specimen shape scaled to `cloud_solid_fraction`; a box lies in `[0, W] x [0, W] x [0, H]`,
+/// a cylinder is centred on the Z axis with its base at z = 0.
+///
+/// Bitwise reproducible for a given spec (ChaCha8 generator seeded from `spec.seed`).
+///
+/// Errors: as [`SampleSpec::grading`]; [`TriaxialError::CloudTooDense`] when a sphere finds
+/// no free place in 20,000 tries; invalid numbers in the spec.
+pub fn generate_cloud(spec: &SampleSpec) -> Result<Cloud> {
+    spec.shape.validate()?;
+    check(
+        "cloud_solid_fraction",
+        spec.cloud_solid_fraction,
+        spec.cloud_solid_fraction > 0.0 && spec.cloud_solid_fraction <= 0.35,
+        "must be in (0, 0.35]",
+    )?;
+    let (psd, n) = spec.grading()?;
+    let mut radii = psd.generate_radii(n, spec.seed)?;
+    radii.sort_by(|a, b| b.total_cmp(a));
+    let f = (spec.expected_solid_fraction / spec.cloud_solid_fraction).cbrt();
+    let shape = spec.shape.scaled(f);
+    let periodic = spec.boundary == BoundaryKind::PeriodicCell;
+    let (lo, hi) = bounding_region(spec)?;
+    let r_max = radii[0];
+    let size = hi - lo;
+    for a in 0..3 {
+        let room = if periodic {
+            size[a]
+        } else {
+            size[a] - 2.0 * r_max
+        };
+        check(
+            "cloud region (size minus largest diameter)",
+            room,
+            room > 0.0,
+            "grains too large for the specimen",
+        )?;
+    }
+    let cell = 2.0 * r_max;
+    let dims: [usize; 3] = std::array::from_fn(|a| ((size[a] / cell).floor() as usize).max(1));
+    // With fewer than 3 cells along an axis of a periodic region the +-1 neighbourhood would
+    // visit a cell twice; checking every placed sphere is exact and cheap at that size.
+    let brute = periodic && dims.iter().any(|&d| d < 3);
+    let mut grid: Vec<Vec<u32>> = vec![Vec::new(); dims[0] * dims[1] * dims[2]];
+    let cell_of = |x: &Vec3| -> [usize; 3] {
+        std::array::from_fn(|a| {
+            let t = ((x[a] - lo[a]) / size[a] * dims[a] as f64).floor() as isize;
+            t.clamp(0, dims[a] as isize - 1) as usize
+        })
+    };
+    let min_image = |mut d: Vec3| {
+        if periodic {
+            for a in 0..3 {
+                d[a] -= size[a] * (d[a] / size[a]).round();
+            }
+        }
+        d
+    };
+    let mut rng = ChaCha8Rng::seed_from_u64(spec.seed ^ 0x5EED_C10D_0000_0001);
+    let mut pos: Vec<Vec3> = Vec::with_capacity(n);
+    const TRIES: usize = 20_000;
+    for (k, &r) in radii.iter().enumerate() {
+        let mut placed = false;
+        for _ in 0..TRIES {
+            let x = match shape {
+                SpecimenShape::Cylinder { diameter, height } => {
+                    let rr = 0.5 * diameter - r;
+                    let mut p;
+                    loop {
+                        p = Vec3::new(rng.gen_range(-rr..rr), rng.gen_range(-rr..rr), 0.0);
+                        if p.x * p.x + p.y * p.y <= rr * rr {
+                            break;
+                        }
+                    }
+                    p.z = rng.gen_range(r..height - r);
+                    p
+                }
+                SpecimenShape::Box { .. } => Vec3::from_fn(|a, _| {
+                    if periodic {
+                        rng.gen_range(lo[a]..hi[a])
+                    } else {
+                        rng.gen_range(lo[a] + r..hi[a] - r)
+                    }
+                }),
+            };
+            let overlaps = |j: usize| {
+                let d = min_image(x - pos[j]);
+                let s = r + radii[j];
+                d.norm_squared() <= s * s
+            };
+            let free = if brute {
+                !(0..pos.len()).any(overlaps)
+            } else {
+                let c = cell_of(&x);
+                let mut free = true;
+                'outer: for dx in -1isize..=1 {
+                    for dy in -1isize..=1 {
+                        for dz in -1isize..=1 {
+                            let mut idx = [0usize; 3];
+                            let mut skip = false;
+                            for (a, dd) in [dx, dy, dz].into_iter().enumerate() {
+                                let t = c[a] as isize + dd;
+                                let m = dims[a] as isize;
+                                if periodic {
+                                    idx[a] = t.rem_euclid(m) as usize;
+                                } else if t < 0 || t >= m {
+                                    skip = true;
+                                } else {
+                                    idx[a] = t as usize;
+                                }
+                            }
+                            if skip {
+                                continue;
+                            }
+                            let g = (idx[2] * dims[1] + idx[1]) * dims[0] + idx[0];
+                            if grid[g].iter().any(|&j| overlaps(j as usize)) {
+                                free = false;
+                                break 'outer;
+                            }
+                        }
+                    }
+                }
+                free
+            };
+            if free {
+                let c = cell_of(&x);
+                grid[(c[2] * dims[1] + c[1]) * dims[0] + c[0]].push(pos.len() as u32);
+                pos.push(x);
+                placed = true;
+                break;
+            }
+        }
+        if !placed {
+            return Err(TriaxialError::CloudTooDense {
+                index: k,
+                radius: r,
+                tries: TRIES,
+                solid_fraction: spec.cloud_solid_fraction,
+            });
+        }
+    }
+    Ok(Cloud {
+        positions: pos,
+        radii,
+        lo,
+        hi,
+        periodic,
+    })
+}
+
+/// The boundary of a prepared sample, as concrete serialisable data.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(tag = "kind")]
+pub enum SampleBoundary {
+    /// Six rigid walls.
+    RigidBox(RigidBox<Law>),
+    /// Periodic cell.
+    PeriodicCell(PeriodicBoundary<Law>),
+}
+
+impl SampleBoundary {
+    /// The boundary behind the trait.
+    pub fn as_dyn_mut(&mut self) -> &mut dyn Boundary<Law> {
+        match self {
+            SampleBoundary::RigidBox(b) => b,
+            SampleBoundary::PeriodicCell(b) => b,
+        }
+    }
+    /// The boundary behind the trait (shared).
+    pub fn as_dyn(&self) -> &dyn Boundary<Law> {
+        match self {
+            SampleBoundary::RigidBox(b) => b,
+            SampleBoundary::PeriodicCell(b) => b,
+        }
+    }
+}
+
+/// What preparation reached.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct PreparationReport {
+    /// Number of grains.
+    pub n_particles: usize,
+    /// Smallest and largest diameter [m].
+    pub diameter_range: [f64; 2],
+    /// Steps of the compaction with the preparation friction.
+    pub compaction_steps: u64,
+    /// Steps of the re-consolidation with the shearing law.
+    pub consolidation_steps: u64,
+    /// Boundary stresses at the end [Pa]: lateral x, lateral y, top, bottom.
+    pub stresses: [f64; 4],
+    /// Largest relative deviation of those from the target [-].
+    pub stress_error: f64,
+    /// Unbalanced force ratio at the end [-].
+    pub unbalanced: f64,
+    /// Porosity from the boundary volume and the grain volume [-].
+    pub porosity: f64,
+    /// Void ratio [-].
+    pub void_ratio: f64,
+}
+
+/// A consolidated sample ready for shearing: the world (shearing law), its boundary (strain
+/// reference reset at the end of consolidation, controls holding the confining stress), the
+/// spec it came from and what preparation reached. Serde: save it once, shear it many times.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct PreparedSample {
+    /// The spec.
+    pub spec: SampleSpec,
+    /// The engine state.
+    pub world: World<Law>,
+    /// The boundary state.
+    pub boundary: SampleBoundary,
+    /// What preparation reached.
+    pub report: PreparationReport,
+}
+
+/// Total grain volume [m^3].
+pub fn solid_volume(p: &Particles) -> f64 {
+    p.radius
+        .iter()
+        .map(|&r| granular_stats::sphere_volume(r))
+        .sum()
+}
+
+/// Porosity [-] of the specimen from its boundary volume [m^3] (rigid box and periodic cell:
+/// grains are inside, or counted once across periodic faces).
+pub fn boundary_porosity(p: &Particles, volume: f64) -> f64 {
+    1.0 - solid_volume(p) / volume
+}
+
+/// Prepares `spec`: cloud, compaction with the preparation friction (no rolling
+/// resistance) to `confining_stress`, switch to `shear_law` (shear springs restart from
+/// zero), re-consolidation, strain reference reset.
+///
+/// Errors: [`SampleSpec::validate`]; cloud generation; [`TriaxialError::Boundary`] for a
+/// compaction that does not converge within `max_steps` (raise it or loosen the tolerances).
+pub fn prepare(spec: &SampleSpec) -> Result<PreparedSample> {
+    spec.validate()?;
+    let cloud = generate_cloud(spec)?;
+    let particles = Particles::new(
+        cloud.positions.clone(),
+        cloud.radii.clone(),
+        spec.grain_density,
+    )?;
+    let prep_law = Law {
+        mu: spec.preparation_friction,
+        mu_r: 0.0,
+        ..spec.shear_law
+    };
+    let domain = match spec.boundary {
+        BoundaryKind::PeriodicCell => {
+            Domain::Periodic(PeriodicCell::orthorhombic(cloud.lo, cloud.hi)?)
+        }
+        _ => Domain::Open,
+    };
+    let world = World::new(particles, domain, prep_law, spec.world.clone())?;
+    let (mut world, mut boundary) = (world.clone(), new_boundary(spec, &world)?);
+    let cfg = CompactionConfig {
+        stress_tolerance: spec.stress_tolerance,
+        unbalanced_tolerance: spec.unbalanced_tolerance,
+        max_steps: spec.max_steps,
+        ..CompactionConfig::new(spec.confining_stress)
+    };
+    // The first stage only has to bring the cloud to the target; equilibrium to the full
+    // tolerances is reached in the second stage, with the shearing law.
+    let loose = CompactionConfig {
+        stress_tolerance: 5.0 * cfg.stress_tolerance,
+        unbalanced_tolerance: 5.0 * cfg.unbalanced_tolerance,
+        checks_in_a_row: 1,
+        ..cfg
+    };
+    let first = compact_isotropic(boundary.as_dyn_mut(), &mut world, &loose)?;
+    // Second stage from rest with the shearing law, in a boundary
+    // rebuilt at the compacted geometry (its grain density and contact springs restart;
+    // normal forces follow from the geometry and are unchanged).
+    let p = world.particles();
+    let true_p = Particles::new(p.position.clone(), p.radius.clone(), spec.grain_density)?;
+    let mut domain = world.domain().clone();
+    if let Domain::Periodic(c) = &mut domain {
+        c.set_velocity_gradient(dem_core::Mat3::zeros())?;
+    }
+    let mut world = World::new(true_p, domain, spec.shear_law, spec.world.clone())?;
+    let mut boundary = match boundary {
+        SampleBoundary::RigidBox(b) => {
+            let w = b.wall_positions();
+            let mut c = *b.config();
+            c.lo = Vec3::new(w[0], w[2], w[4]);
+            c.hi = Vec3::new(w[1], w[3], w[5]);
+            SampleBoundary::RigidBox(RigidBox::new(&world, c)?)
+        }
+        SampleBoundary::PeriodicCell(b) => {
+            SampleBoundary::PeriodicCell(PeriodicBoundary::new(&world, *b.config())?)
+        }
+    };
+    let second = compact_isotropic(boundary.as_dyn_mut(), &mut world, &cfg)?;
+    boundary.as_dyn_mut().reset_reference();
+    let s = second.state;
+    let porosity = boundary_porosity(world.particles(), s.volume);
+    let report = PreparationReport {
+        n_particles: world.particles().len(),
+        diameter_range: [
+            2.0 * cloud.radii.iter().copied().fold(f64::INFINITY, f64::min),
+            2.0 * cloud.radii[0],
+        ],
+        compaction_steps: first.steps,
+        consolidation_steps: second.steps,
+        stresses: [
+            s.lateral_stress[0],
+            s.lateral_stress[1],
+            s.axial_stress_top,
+            s.axial_stress_bottom,
+        ],
+        stress_error: second.stress_error,
+        unbalanced: second.unbalanced,
+        porosity,
+        void_ratio: porosity / (1.0 - porosity),
+    };
+    Ok(PreparedSample {
+        spec: spec.clone(),
+        world,
+        boundary,
+        report,
+    })
+}
+
+fn new_boundary(spec: &SampleSpec, world: &World<Law>) -> Result<SampleBoundary> {
+    Ok(match world.domain() {
+        Domain::Open => {
+            let mut c = RigidBoxConfig::new(Vec3::zeros(), Vec3::zeros());
+            let (lo, hi) = bounding_region(spec)?;
+            c.lo = lo;
+            c.hi = hi;
+            c.servo = spec.servo;
+            c.platen_friction = spec.platen_friction;
+            SampleBoundary::RigidBox(RigidBox::new(world, c)?)
+        }
+        Domain::Periodic(_) => {
+            let cfg = PeriodicConfig {
+                servo: spec.servo,
+                ..Default::default()
+            };
+            SampleBoundary::PeriodicCell(PeriodicBoundary::new(world, cfg)?)
+        }
+    })
+}
+
+/// The cloud region `[lo, hi]` of `spec` [m] (see [`generate_cloud`]).
+fn bounding_region(spec: &SampleSpec) -> Result<(Vec3, Vec3)> {
+    let f = (spec.expected_solid_fraction / spec.cloud_solid_fraction).cbrt();
+    Ok(match spec.shape.scaled(f) {
+        SpecimenShape::Box {
+            width_x,
+            width_y,
+            height,
+        } => (Vec3::zeros(), Vec3::new(width_x, width_y, height)),
+        SpecimenShape::Cylinder { diameter, height } => (
+            Vec3::new(-0.5 * diameter, -0.5 * diameter, 0.0),
+            Vec3::new(0.5 * diameter, 0.5 * diameter, height),
+        ),
+    })
+}
+
+impl PreparedSample {
+    /// Saves as JSON (exact floats: serde_json's `float_roundtrip` is enabled in the
+    /// workspace). Errors: [`TriaxialError::Io`], [`TriaxialError::Parse`].
+    pub fn save(&self, path: &Path) -> Result<()> {
+        let text = serde_json::to_string(self).map_err(|e| TriaxialError::Parse {
+            line: 0,
+            reason: e.to_string(),
+        })?;
+        if let Some(dir) = path.parent() {
+            if !dir.as_os_str().is_empty() {
+                std::fs::create_dir_all(dir).map_err(|e| io_err(dir, e))?;
+            }
+        }
+        std::fs::write(path, text).map_err(|e| io_err(path, e))
+    }
+
+    /// Loads a sample saved by [`PreparedSample::save`]. Errors: [`TriaxialError::Io`],
+    /// [`TriaxialError::Parse`] (with serde's line).
+    pub fn load(path: &Path) -> Result<Self> {
+        let text = std::fs::read_to_string(path).map_err(|e| io_err(path, e))?;
+        serde_json::from_str(&text).map_err(|e| TriaxialError::Parse {
+            line: e.line(),
+            reason: e.to_string(),
+        })
+    }
+}
+
+/// One trial of [`prepare_to_void_ratio`].
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct FrictionTrial {
+    /// Preparation friction [-].
+    pub friction: f64,
+    /// Void ratio reached [-].
+    pub void_ratio: f64,
+}
+
+/// What [`prepare_to_void_ratio`] reached.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct VoidRatioSearch {
+    /// Target void ratio [-].
+    pub target: f64,
+    /// Void ratio reached by the returned sample [-].
+    pub reached: f64,
+    /// Its preparation friction [-].
+    pub friction: f64,
+    /// Every trial in order (the bracket ends first).
+    pub trials: Vec<FrictionTrial>,
+    /// True if `|reached - target| <= tolerance`.
+    pub converged: bool,
+}
+
+/// Prepares `spec` with the preparation friction chosen in `[mu_low, mu_high]` so that the
+/// void ratio is within `tolerance` of `target` (regula falsi with the Illinois
+/// modification on `e(mu) - target`; the void ratio grows with the friction). Each trial is
+/// a full preparation of the same cloud, so the result is reproducible. After `max_trials`
+/// the trial closest to the target is returned with `converged = false`.
+///
+/// Errors: [`TriaxialError::VoidRatioUnreachable`] when the target is outside the void
+/// ratios of the two bracket ends; invalid bracket; errors of [`prepare`].
+pub fn prepare_to_void_ratio(
+    spec: &SampleSpec,
+    target: f64,
+    tolerance: f64,
+    mu_low: f64,
+    mu_high: f64,
+    max_trials: usize,
+) -> Result<(PreparedSample, VoidRatioSearch)> {
+    check("target void ratio", target, target > 0.0, "must be > 0")?;
+    check("tolerance", tolerance, tolerance > 0.0, "must be > 0")?;
+    check("mu_low", mu_low, mu_low >= 0.0, "must be >= 0")?;
+    check("mu_high", mu_high, mu_high > mu_low, "must be > mu_low")?;
+    let run = |mu: f64| -> Result<PreparedSample> {
+        let mut s = spec.clone();
+        s.preparation_friction = mu;
+        prepare(&s)
+    };
+    let mut trials = Vec::new();
+    let mut best: Option<PreparedSample> = None;
+    let keep =
+        |s: PreparedSample, trials: &mut Vec<FrictionTrial>, best: &mut Option<PreparedSample>| {
+            trials.push(FrictionTrial {
+                friction: s.spec.preparation_friction,
+                void_ratio: s.report.void_ratio,
+            });
+            let better = best.as_ref().is_none_or(|b| {
+                (s.report.void_ratio - target).abs() < (b.report.void_ratio - target).abs()
+            });
+            if better {
+                *best = Some(s);
+            }
+        };
+    let lo = run(mu_low)?;
+    let (mut a, mut fa) = (mu_low, lo.report.void_ratio - target);
+    keep(lo, &mut trials, &mut best);
+    let hi = run(mu_high)?;
+    let (mut b, mut fb) = (mu_high, hi.report.void_ratio - target);
+    keep(hi, &mut trials, &mut best);
+    if fa * fb > 0.0 {
+        return Err(TriaxialError::VoidRatioUnreachable {
+            target,
+            e_low: fa + target,
+            e_high: fb + target,
+            mu_low,
+            mu_high,
+        });
+    }
+    let close = |b: &Option<PreparedSample>| {
+        b.as_ref()
+            .is_some_and(|s| (s.report.void_ratio - target).abs() <= tolerance)
+    };
+    let mut side = 0i32;
+    while !close(&best) && trials.len() < max_trials.max(2) {
+        let mut c = (a * fb - b * fa) / (fb - fa);
+        if !(c > a.min(b) && c < a.max(b)) {
+            c = 0.5 * (a + b);
+        }
+        let s = run(c)?;
+        let fc = s.report.void_ratio - target;
+        keep(s, &mut trials, &mut best);
+        if fc * fb > 0.0 {
+            b = c;
+            fb = fc;
+            if side == -1 {
+                fa *= 0.5;
+            }
+            side = -1;
+        } else {
+            a = c;
+            fa = fc;
+            if side == 1 {
+                fb *= 0.5;
+            }
+            side = 1;
+        }
+    }
+    let converged = close(&best);
+    let sample = best.expect("two trials were kept");
+    let search = VoidRatioSearch {
+        target,
+        reached: sample.report.void_ratio,
+        friction: sample.spec.preparation_friction,
+        trials,
+        converged,
+    };
+    Ok((sample, search))
+}

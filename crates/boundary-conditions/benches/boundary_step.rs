@@ -81,8 +81,9 @@ fn bench(c: &mut Criterion) {
             .num_threads(threads)
             .build()
             .unwrap();
-        g.bench_function(format!("world_only_open_{threads}t"), |bch| {
-            let mut w = wr.clone();
+        // Baseline: the same periodic world stepped by dem-core alone (cell L frozen).
+        g.bench_function(format!("world_only_periodic_{threads}t"), |bch| {
+            let mut w = wp.clone();
             bch.iter(|| pool.install(|| w.step().unwrap()))
         });
         g.bench_function(format!("rigid_box_{threads}t"), |bch| {

@@ -25,13 +25,17 @@ pub(crate) struct PairStiffness {
 }
 
 impl PairStiffness {
-    /// Refreshes the cache if the world rebuilt its list since. Returns true if refreshed.
-    pub fn refresh<L: ContactLaw>(&mut self, world: &World<L>) -> bool {
-        if self.valid
+    /// True when the cache describes the world's current neighbour list.
+    pub fn is_current<L: ContactLaw>(&self, world: &World<L>) -> bool {
+        self.valid
             && self.rebuild == world.rebuild_count()
             && self.pairs == world.pairs().len()
             && self.step <= world.step_count()
-        {
+    }
+
+    /// Refreshes the cache if the world rebuilt its list since. Returns true if refreshed.
+    pub fn refresh<L: ContactLaw>(&mut self, world: &World<L>) -> bool {
+        if self.is_current(world) {
             return false;
         }
         let p = world.particles();

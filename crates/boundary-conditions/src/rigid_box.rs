@@ -109,8 +109,6 @@ pub struct RigidBox<L> {
     measured: bool,
     #[serde(skip)]
     kcache: PairStiffness,
-    #[serde(skip)]
-    near_walls: usize,
 }
 
 fn sphere(p: &Particles, i: usize) -> SphereState {
@@ -183,7 +181,6 @@ impl<L: SurfaceLaw> RigidBox<L> {
             saturated: false,
             measured: false,
             kcache: PairStiffness::default(),
-            near_walls: 0,
         };
         b.reset_reference_sizes();
         Ok(b)
@@ -268,11 +265,17 @@ impl<L: SurfaceLaw> RigidBox<L> {
 
     fn wall_limit(&mut self, world: &World<L>) -> (f64, bool) {
         let event = self.kcache.refresh(world);
+        // Only a rebuild counts as an event (the step may then rise again); a grain coming
+        // near a wall can only lower the limit, which the policy handles every step.
+        (self.limit_with(world, &self.kcache), event)
+    }
+
+    /// Combined limit of the particles and the walls with a given pair-stiffness cache.
+    fn limit_with(&self, world: &World<L>, cache: &PairStiffness) -> f64 {
         let p = world.particles();
         let law = world.law().surface_law(0.0);
         let skin = world.skin();
         let mut dt = f64::INFINITY;
-        let mut near = 0usize;
         for i in 0..p.len() {
             let (x, r) = (p.position[i], p.radius[i]);
             let mut kw = 0.0;
@@ -291,16 +294,12 @@ impl<L: SurfaceLaw> RigidBox<L> {
                 }
             }
             if kw > 0.0 {
-                near += 1;
                 dt = dt
-                    .min((p.mass[i] / (self.kcache.kt[i] + kw)).sqrt())
-                    .min((p.inertia[i] / (self.kcache.kr[i] + krw)).sqrt());
+                    .min((p.mass[i] / (cache.kt[i] + kw)).sqrt())
+                    .min((p.inertia[i] / (cache.kr[i] + krw)).sqrt());
             }
         }
-        let changed = near != self.near_walls;
-        self.near_walls = near;
-        let limit = (world.config().safety_factor * dt).min(self.kcache.world_dt);
-        (limit, event || changed)
+        (world.config().safety_factor * dt).min(cache.world_dt)
     }
 
     fn add_wall_forces(&mut self, world: &mut World<L>) -> Result<()> {
@@ -572,9 +571,13 @@ impl<L: SurfaceLaw> Boundary<L> for RigidBox<L> {
     }
 
     fn stable_time_step(&self, world: &World<L>) -> f64 {
-        let mut c = self.clone();
-        c.kcache = PairStiffness::default();
-        c.wall_limit(world).0
+        if self.kcache.is_current(world) {
+            self.limit_with(world, &self.kcache)
+        } else {
+            let mut cache = PairStiffness::default();
+            cache.refresh(world);
+            self.limit_with(world, &cache)
+        }
     }
 
     fn boundary_contacts(&self) -> Vec<Contact> {

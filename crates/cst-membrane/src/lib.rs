@@ -24,9 +24,17 @@
 //! (ii) forces sum to zero and have no net moment, (iii) an undamped run conserves energy
 //! up to the O(dt^2) error of central differences. At small strain it reduces to Eq. 6,
 //! `B^T E_m B d A t` in the rotated local frame. A co-rotational CST would need a polar
-//! decomposition or a frame-tracking rule per element and per step for the same result in
-//! the small-strain regime of latex (< 10 %); SVK is simpler and has no branch choices.
-//! Its known weakness, softening in strong compression, is irrelevant for a membrane.
+//! decomposition or a frame-tracking rule per element and per step to reach the same
+//! rotation invariance; SVK gets it exactly from `F^T F`, with no branch choices.
+//! Limits: SVK is a linear law in Green strain, accurate for the strains of a triaxial
+//! membrane (a few to some tens of percent) but stiffer than rubber (neo-Hookean) at very
+//! large stretch, and it softens in strong compression, which a membrane never carries for
+//! long (it wrinkles).
+//!
+//! Eq. 5 as printed in the paper has a garbled second row (`E/(1-nu^2), 0, 0`); the
+//! standard isotropic plane-stress matrix `E/(1-nu^2) [[1, nu, 0], [nu, 1, 0], [0, 0,
+//! (1-nu)/2]]` is used (engineering shear strain). Eq. 2 is the consistent mass; its
+//! row-sum lumping (one third per node for a CST) is used, as explicit codes do.
 //!
 //! ## Wrinkling
 //! [`Wrinkling::Elastic`] (default, the paper's Flac3D model) or
@@ -54,13 +62,26 @@
 //! stretches (St Venant–Kirchhoff stiffening) and for damping; the minimum over triangles
 //! is [`Membrane::critical_time_step`]. The usual `h_min / c` with the dilatational speed
 //! `c = sqrt(E / (rho (1 - nu^2)))` was tried first and rejected: the property test
-//! `critical_step_estimate_equals_exact_element_limit` found a right triangle (legs 0.50 and
-//! 0.71, nu = 0) where it exceeds the true limit by 8.7 % (kept in `proptest-regressions/`). [`Membrane::step`] refuses a dt above
-//! the estimate with [`MembraneError::TimeStepTooLarge`] ([`Membrane::step_forced`]
+//! `critical_step_estimate_equals_exact_element_limit` found a right triangle (legs 0.50
+//! and 0.71, nu = 0) where it exceeds the true limit by 8.7 % (kept in
+//! `proptest-regressions/`). [`Membrane::step`] refuses a dt above the estimate with [`MembraneError::TimeStepTooLarge`] ([`Membrane::step_forced`]
 //! overrides). A blow-up (non-finite state or a node faster than
 //! `divergence_speed_factor` times c) is returned as [`MembraneError::Diverged`] and the
 //! state stays at the last good step. The coupling must also respect its contact springs,
 //! `sqrt(m_i / k_contact)` from [`Membrane::lumped_masses`].
+//!
+//! ## The calls a DEM coupling makes
+//! Once: [`cylinder`] -> [`Membrane::new`]; [`Membrane::prescribe_velocity`] on the rings;
+//! [`Membrane::lumped_masses`] for the contact time step. Every DEM step: read
+//! [`Membrane::positions`], [`Membrane::velocities`] (half step), [`Membrane::triangles`],
+//! [`Membrane::triangle_geometry`]; compute contact forces into one `Vector3` per node;
+//! [`Membrane::set_pressure`] (effective cell pressure, undrained tests change it);
+//! [`Membrane::prescribe_velocity`] with the platen velocities; [`Membrane::step`] with the
+//! DEM dt (fails rather than run unstable); [`Membrane::enclosed_volume`] with the two
+//! platen caps ([`Membrane::closing_caps`], built once). After consolidation:
+//! [`Membrane::reset_reference`]. For records: [`Membrane::triangle_resultants`],
+//! [`Membrane::strain_energy`], [`Membrane::kinetic_energy`]; for restarts:
+//! [`Membrane::checkpoint`] / [`Membrane::from_checkpoint`].
 //!
 //! ## Meshes
 //! [`Mesh::new`] validates any triangle list (errors name the element or node);

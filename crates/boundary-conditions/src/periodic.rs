@@ -70,6 +70,8 @@ pub struct PeriodicBoundary<L> {
     stress: Mat3,
     /// Affine stiffness per direction [Pa].
     k_eq: [f64; 3],
+    /// Affine stiffness matrix `K_ab` [Pa].
+    k_mat: Mat3,
     /// Velocity gradient applied in the world [1/s] (diagonal).
     applied: [f64; 3],
     /// Velocity gradient to apply at the next step [1/s].
@@ -146,6 +148,7 @@ impl<L: SurfaceLaw> PeriodicBoundary<L> {
             size,
             stress: Mat3::zeros(),
             k_eq: [0.0; 3],
+            k_mat: Mat3::zeros(),
             applied,
             pending: applied,
             affine: applied,
@@ -168,9 +171,16 @@ impl<L: SurfaceLaw> PeriodicBoundary<L> {
     }
 
     /// Affine equivalent stiffness per direction `(1/V) sum_c K_n (n_a l_a)^2` [Pa] (the
-    /// servo's `k`).
+    /// diagonal of [`Self::stiffness_matrix`]).
     pub fn equivalent_stiffness(&self) -> [f64; 3] {
         self.k_eq
+    }
+
+    /// Affine stiffness matrix `K_ab = (1/V) sum_c K_n (n_a l_a)(n_b l_b)` [Pa]: the change
+    /// of the normal stresses per unit strain rate of the cell lengths
+    /// (`d sigma_aa = -sum_b K_ab L_bb dt`, compression positive), normal springs only.
+    pub fn stiffness_matrix(&self) -> Mat3 {
+        self.k_mat
     }
 
     /// Velocity gradient diagonal applied during the last step [1/s] (extension positive,
@@ -242,80 +252,130 @@ impl<L: SurfaceLaw> PeriodicBoundary<L> {
         let law = world.law();
         let p = world.particles();
         let mut s = Mat3::zeros();
-        let mut k = [0.0; 3];
+        let mut k = Mat3::zeros();
         for c in world.contacts() {
             // Force of i on j is minus the force on i.
             let f = -c.force;
             s += f * c.branch.transpose();
             let kn = law.stiffness(p.radius[c.i], p.radius[c.j]).normal;
-            for (a, ka) in k.iter_mut().enumerate() {
-                let nl = c.normal[a] * c.branch[a];
-                *ka += kn * nl * nl;
-            }
+            let nl = c.normal.component_mul(&c.branch);
+            k += kn * nl * nl.transpose();
         }
         self.stress = s / v;
-        self.k_eq = [k[0] / v, k[1] / v, k[2] / v];
+        self.k_mat = k / v;
+        self.k_eq = [k[(0, 0)] / v, k[(1, 1)] / v, k[(2, 2)] / v];
         self.measured = true;
     }
 
     /// New velocity gradient from this step's stress (measured at the step's start).
+    ///
+    /// The stress-controlled directions are solved together with the affine stiffness
+    /// matrix `K_ab = (1/V) sum_c K_n (n_a l_a)(n_b l_b)` [Pa], so that the coupling
+    /// between directions (compressing X also loads Y and Z) and the strain rate imposed on
+    /// the other directions are accounted for: `sum_b K_ab L_b = alpha (sigma_a -
+    /// target_a) / dt` for each servo direction `a`. Without contacts (or a singular `K`)
+    /// each direction falls back to the single-face law (moving at the cap when there is
+    /// no stiffness at all).
     fn servo(&mut self, dt: f64) {
         let servo = self.cfg.servo;
+        let caps = [
+            servo.max_lateral_speed / self.size[0],
+            servo.max_lateral_speed / self.size[1],
+            servo.max_platen_speed / self.size[2],
+        ];
         let mut saturated = false;
         let mut l = [0.0; 3];
-        l[2] = match self.axial {
-            AxialControl::Fixed => 0.0,
-            AxialControl::StrainRate { rate, .. } => -rate * self.ref_size[2] / self.size[2],
-            AxialControl::Stress { target } => {
-                // Strain rate: the face speed divided by the length, capped likewise.
-                let (u, sat) = servo_speed(
-                    self.stress[(2, 2)],
-                    target,
-                    1.0,
-                    self.k_eq[2],
-                    dt,
-                    servo.alpha,
-                    servo.max_platen_speed / self.size[2],
-                );
-                saturated |= sat;
-                u
+        let mut targets: [Option<f64>; 3] = [None; 3];
+        match self.axial {
+            AxialControl::Fixed => {}
+            AxialControl::StrainRate { rate, .. } => {
+                l[2] = -rate * self.ref_size[2] / self.size[2];
             }
-        };
-        match self.lateral {
-            LateralControl::Fixed => {}
-            LateralControl::Stress { target } => {
-                for a in 0..2 {
-                    let (u, sat) = servo_speed(
-                        self.stress[(a, a)],
-                        target,
-                        1.0,
-                        self.k_eq[a],
-                        dt,
-                        servo.alpha,
-                        servo.max_lateral_speed / self.size[a],
-                    );
-                    saturated |= sat;
-                    l[a] = u;
+            AxialControl::Stress { target } => targets[2] = Some(target),
+        }
+        if let LateralControl::Stress { target } = self.lateral {
+            targets[0] = Some(target);
+            targets[1] = Some(target);
+        }
+        if targets.iter().any(|t| t.is_some()) {
+            let coupled = self.lateral != LateralControl::ConstantVolume;
+            let solved = if coupled {
+                self.coupled_rates(&targets, &l, dt, servo.alpha)
+            } else {
+                None
+            };
+            for a in 0..3 {
+                let Some(t) = targets[a] else { continue };
+                let v = match solved {
+                    Some(x) => x[a],
+                    None => {
+                        servo_speed(
+                            self.stress[(a, a)],
+                            t,
+                            1.0,
+                            self.k_eq[a],
+                            dt,
+                            servo.alpha,
+                            caps[a],
+                        )
+                        .0
+                    }
+                };
+                if v.abs() > caps[a] {
+                    saturated = true;
+                    l[a] = caps[a] * v.signum();
+                } else {
+                    l[a] = v;
                 }
             }
-            LateralControl::ConstantVolume => {
-                let (v0, w0) = self.cv.unwrap_or((
-                    self.size[0] * self.size[1] * self.size[2],
-                    [self.size[0], self.size[1]],
-                ));
-                let h_new = self.size[2] * (1.0 + l[2] * dt);
-                let s = (v0 / (w0[0] * w0[1] * h_new)).sqrt();
-                for a in 0..2 {
-                    // Exact target length after the step: W_new = (1 + L dt) W.
-                    l[a] = (w0[a] * s / self.size[a] - 1.0) / dt;
-                    if (l[a] * self.size[a]).abs() > servo.max_lateral_speed {
-                        saturated = true;
-                    }
+        }
+        if self.lateral == LateralControl::ConstantVolume {
+            let (v0, w0) = self.cv.unwrap_or((
+                self.size[0] * self.size[1] * self.size[2],
+                [self.size[0], self.size[1]],
+            ));
+            let h_new = self.size[2] * (1.0 + l[2] * dt);
+            let s = (v0 / (w0[0] * w0[1] * h_new)).sqrt();
+            for a in 0..2 {
+                // Exact target length after the step: W_new = (1 + L dt) W.
+                l[a] = (w0[a] * s / self.size[a] - 1.0) / dt;
+                if (l[a] * self.size[a]).abs() > servo.max_lateral_speed {
+                    saturated = true;
                 }
             }
         }
         self.pending = l;
         self.saturated = saturated;
+    }
+
+    /// Solves the coupled servo system; `None` when a servo direction has no stiffness or
+    /// the system is singular.
+    fn coupled_rates(
+        &self,
+        targets: &[Option<f64>; 3],
+        known: &[f64; 3],
+        dt: f64,
+        alpha: f64,
+    ) -> Option<[f64; 3]> {
+        let mut m = Mat3::identity();
+        let mut rhs = Vec3::new(known[0], known[1], known[2]);
+        for a in 0..3 {
+            if let Some(t) = targets[a] {
+                if self.k_eq[a].is_nan() || self.k_eq[a] <= 0.0 {
+                    return None;
+                }
+                for b in 0..3 {
+                    m[(a, b)] = self.k_mat[(a, b)];
+                }
+                rhs[a] = alpha * (self.stress[(a, a)] - t) / dt;
+            }
+        }
+        let x = m.try_inverse()? * rhs;
+        if x.iter().all(|v| v.is_finite()) {
+            Some([x[0], x[1], x[2]])
+        } else {
+            None
+        }
     }
 }
 

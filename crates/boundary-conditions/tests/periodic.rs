@@ -245,3 +245,67 @@ fn a_checkpointed_cell_and_world_resume_bitwise() {
     assert_eq!(world.particles().position, world2.particles().position);
     assert_eq!(b.state(), b2.state());
 }
+
+#[test]
+fn extension_gives_negative_axial_strain_and_compression_positive() {
+    let p = periodic();
+    for (rate, sign) in [(0.5, 1.0), (-0.5, -1.0)] {
+        let mut world = p.world.clone();
+        let mut b = p.boundary.clone();
+        b.reset_reference();
+        b.set_axial_control(AxialControl::StrainRate {
+            rate,
+            allow_dynamic: true,
+        })
+        .unwrap();
+        for _ in 0..2000 {
+            b.step(&mut world).unwrap();
+        }
+        let s = b.state();
+        assert!(s.axial_strain * sign > 0.0, "eps_a {}", s.axial_strain);
+        // Engineering rate: eps_a = rate x t up to the first step, where the previous
+        // (consolidation) gradient was still applied.
+        let expected = rate * (world.time() - p.world.time());
+        assert!((s.axial_strain - expected).abs() < 0.01 * expected.abs());
+        assert!(
+            (s.axial_stress_top - P0) * sign > 0.0,
+            "s_a {}",
+            s.axial_stress_top
+        );
+        // The lateral servo keeps the confinement in both cases.
+        assert!(rel(s.lateral_stress_mean(), P0) < 0.02);
+    }
+}
+
+#[test]
+fn a_20_percent_step_of_the_isotropic_target_settles_without_overshoot() {
+    let p = periodic();
+    let mut world = p.world.clone();
+    let mut b = p.boundary.clone();
+    let target = 1.2 * P0;
+    b.set_isotropic_target(target).unwrap();
+    let mut peak: f64 = 0.0;
+    let mut reached = None;
+    for k in 0..3000 {
+        b.step(&mut world).unwrap();
+        let s = b.state();
+        let m = s.lateral_stress[0]
+            .max(s.lateral_stress[1])
+            .max(s.axial_stress_top);
+        peak = peak.max(m);
+        if reached.is_none() && s.lateral_stress_mean() > 0.98 * target {
+            reached = Some(k);
+        }
+    }
+    let s = b.state();
+    assert!(
+        peak < 1.01 * target,
+        "overshoot: peak {peak} Pa for {target} Pa"
+    );
+    assert!(reached.unwrap() < 200, "98 % reached at step {reached:?}");
+    assert!(rel(s.lateral_stress_mean(), target) < 0.01);
+    println!(
+        "step response: peak {:.4} x target, 98 % at step {reached:?}",
+        peak / target
+    );
+}

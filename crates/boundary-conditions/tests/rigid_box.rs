@@ -346,3 +346,36 @@ fn a_checkpointed_box_and_world_resume_bitwise() {
     assert_eq!(b.wall_positions(), b2.wall_positions());
     assert_eq!(b.state(), b2.state());
 }
+
+#[test]
+fn a_20_percent_step_of_the_isotropic_target_settles_without_overshoot() {
+    let p = rigid();
+    let mut world = p.world.clone();
+    let mut b = p.boundary.clone();
+    let target = 1.2 * P0;
+    b.set_isotropic_target(target).unwrap();
+    let mut peak: f64 = 0.0;
+    let mut reached = None;
+    for k in 0..3000 {
+        b.step(&mut world).unwrap();
+        let s = b.state();
+        let m = s.lateral_stress[0]
+            .max(s.lateral_stress[1])
+            .max(s.axial_stress_top);
+        peak = peak.max(m);
+        if reached.is_none() && s.lateral_stress_mean() > 0.98 * target {
+            reached = Some(k);
+        }
+    }
+    let s = b.state();
+    assert!(
+        peak < 1.01 * target,
+        "overshoot: peak {peak} Pa for {target} Pa"
+    );
+    assert!(reached.unwrap() < 200, "98 % reached at step {reached:?}");
+    assert!(rel(s.lateral_stress_mean(), target) < 0.01);
+    println!(
+        "step response: peak {:.4} x target, 98 % at step {reached:?}",
+        peak / target
+    );
+}

@@ -3,8 +3,8 @@
 
 use boundary_conditions::testing::{self, CloudSpec};
 use boundary_conditions::{
-    compact_isotropic, Boundary, CompactionConfig, CompactionReport, PeriodicBoundary,
-    PeriodicConfig, RigidBox, RigidBoxConfig,
+    Boundary, CompactionConfig, CompactionReport, PeriodicBoundary, PeriodicConfig, RigidBox,
+    RigidBoxConfig,
 };
 use dem_core::{Domain, RollingResistanceLinear, World, WorldConfig};
 use std::sync::OnceLock;
@@ -52,10 +52,8 @@ pub struct Prepared<B> {
 
 fn consolidate<B: Boundary<Law>>(mut b: B, world: World<Law>) -> Prepared<B> {
     let cfg = CompactionConfig::new(P0);
-    let mut world = world;
-    let first = compact_isotropic(&mut b, &mut world, &cfg).expect("compaction");
-    let mut world = testing::with_law(&world, shear_law()).expect("switch law");
-    let second = compact_isotropic(&mut b, &mut world, &cfg).expect("re-consolidation");
+    let (world, first, second) =
+        testing::compact_then_switch(&mut b, world, shear_law(), &cfg).expect("compaction");
     b.reset_reference();
     Prepared {
         world,

@@ -303,17 +303,19 @@ pub fn linear_critical_step(reference: &ElementReference, material: &MembraneMat
     2.0 / w2.sqrt()
 }
 
-/// Stiffening factor `k >= 1` of one triangle in its current state: the St Venant–Kirchhoff
-/// tangent modulus along the largest principal stretch `lambda` is
-/// `E (3 lambda^2 - 1) / 2 = E (1 + 3 E1)` with `E1` the major principal Green strain. `E1`
-/// is bounded from above by Gershgorin (`max(E11, E22) + |E12|`, no square root on the hot
-/// path; the bound is exact for principal axes along the frame and otherwise errs on the
-/// safe side by at most `|E12|`).
+/// Stiffening factor `k >= 1` of one triangle in its current state: how much a stretched
+/// St Venant–Kirchhoff triangle's highest frequency squared exceeds the linear one. In
+/// uniaxial stretch the tangent is `dP/dlambda = E (3 lambda^2 - 1) / 2 = E (1 + 3 E1)`
+/// (`E1` the major principal Green strain); in equibiaxial stretch the material part
+/// scales with `lambda^2 = 1 + 2 E1` and the geometric (stress) stiffness adds about
+/// `S / C11 = (1 + nu) E1`, so `k ≈ 1 + (3 + nu) E1`. `k = 1 + 4 E1` covers both. `E1` is
+/// bounded from above by Gershgorin (`max(E11, E22) + |E12|`: no square root on the hot
+/// path, errs on the safe side by at most `|E12|`).
 #[inline]
 pub(crate) fn stiffening(green: &Matrix2<f64>) -> f64 {
     let b = (0.5 * (green[(0, 1)] + green[(1, 0)])).abs();
     let e1 = green[(0, 0)].max(green[(1, 1)]) + b;
-    1.0 + 3.0 * e1.max(0.0)
+    1.0 + 4.0 * e1.max(0.0)
 }
 
 /// Critical step \[s\] from the largest element score `k / base_dt^2` \[1/s^2\] (`base_dt` from

@@ -291,14 +291,77 @@ fn extreme_moduli_and_poisson_ratios_are_stable_at_their_own_critical_step() {
             if nu == 0.3 {
                 dts.push(dt);
             }
-            let drift = run_tube(&mut m, &caps, 1.0, 1500)
-                .unwrap_or_else(|err| panic!("E = {e}, nu = {nu}: {err}"));
-            assert!(drift < 1e-2, "E = {e}, nu = {nu}: energy variation {drift}");
+            // Four windows of 1000 steps: the energy beats between modes (observed
+            // 3e-4 .. 3e-3) but stays bounded; an instability grows exponentially and
+            // would leave any bound within a few hundred steps.
+            let windows: Vec<f64> = (0..4)
+                .map(|_| {
+                    run_tube(&mut m, &caps, 1.0, 1000)
+                        .unwrap_or_else(|err| panic!("E = {e}, nu = {nu}: {err}"))
+                })
+                .collect();
+            eprintln!("extremes: E = {e:e} Pa, nu = {nu}: dt {dt:.3e} s, energy variation per 1000 steps {:?}",
+                windows.iter().map(|w| format!("{w:.1e}")).collect::<Vec<_>>());
+            assert!(
+                windows.iter().all(|&w| w < 1e-2),
+                "E = {e}, nu = {nu}: energy variation {windows:?}"
+            );
         }
     }
     // The step scales as 1 / sqrt(E).
     assert!((dts[0] / dts[1] - 10.0).abs() < 1e-9 * 10.0);
     assert!((dts[1] / dts[2] - (1e3f64).sqrt()).abs() < 1e-9 * 31.7);
+}
+
+/// The same inflation pressure (3 Pa: hoop strain 1e-3 at E = 1 MPa) on membranes of
+/// E = 1e4 .. 1e9 Pa, damped (alpha = 2 c / R) and stepped at 1.0 x the current estimate
+/// every step: the soft membrane reaches its static state at large strain (Green
+/// strain ~0.07, where the stretch stiffening of the estimate matters), the stiff one at
+/// ~1e-6. Undamped, the soft tube at this strain goes into a large-amplitude irregular
+/// motion at any step size (0.5 x included), which is physics of a membrane without bending
+/// stiffness, not a time-step effect; hence damping here.
+#[test]
+fn soft_and_stiff_membranes_under_the_same_pressure_settle_at_their_critical_step() {
+    for e in [1e4, 1e6, 1e9] {
+        for nu in [0.0, 0.49, 0.499] {
+            let mat = MembraneMaterial {
+                young_modulus: e,
+                poisson_ratio: nu,
+                ..MembraneMaterial::default()
+            };
+            let c = cylinder(&CylinderSpec::square_cells(0.1, 0.2, 0.0, 16)).unwrap();
+            let cfg = MembraneConfig {
+                material: mat,
+                damping: 2.0 * mat.wave_speed() / 0.1,
+                ..MembraneConfig::default()
+            };
+            let mut m = Membrane::new(c.mesh, cfg).unwrap();
+            m.set_pressure_caps(vec![c.bottom_ring, c.top_ring])
+                .unwrap();
+            m.set_pressure(-3.0).unwrap();
+            let mut steps = 0;
+            for _ in 0..4000 {
+                let dt = m.critical_time_step().dt;
+                m.step(dt, &[])
+                    .unwrap_or_else(|err| panic!("E = {e}, nu = {nu}: {err}"));
+                steps += 1;
+            }
+            let e1 = m
+                .triangle_resultants()
+                .iter()
+                .map(|t| -t.principal_strains[1])
+                .fold(0.0, f64::max);
+            let (ke, u) = (m.kinetic_energy(), m.strain_energy());
+            eprintln!("same pressure: E = {e:e}, nu = {nu}: {steps} steps, max Green strain {e1:.3e}, KE/U {:.1e}", ke / u);
+            assert!(
+                ke < 1e-12 * u,
+                "E = {e}, nu = {nu}: not settled, KE {ke} U {u}"
+            );
+            if e == 1e4 {
+                assert!(e1 > 0.05, "soft membrane must be at large strain: {e1}");
+            }
+        }
+    }
 }
 
 #[test]

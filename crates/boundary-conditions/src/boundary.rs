@@ -23,42 +23,42 @@ pub enum BoundaryKind {
 pub struct BoundaryState {
     /// Boundary kind.
     pub kind: BoundaryKind,
-    /// Specimen volume from the boundary geometry [m^3].
+    /// Specimen volume from the boundary geometry \[m^3\].
     pub volume: f64,
-    /// Specimen height (platen to platen, or cell length along Z) [m].
+    /// Specimen height (platen to platen, or cell length along Z) \[m\].
     pub height: f64,
-    /// Lateral sizes along X and Y [m] (box widths, cell lengths; membrane: extent).
+    /// Lateral sizes along X and Y \[m\] (box widths, cell lengths; membrane: extent).
     pub lateral_size: [f64; 2],
-    /// Axial strain `eps_a = -(H - H0)/H0` [-] from boundary motion.
+    /// Axial strain `eps_a = -(H - H0)/H0` \[-\] from boundary motion.
     pub axial_strain: f64,
-    /// Lateral strains `-(W_k - W_k0)/W_k0` along X and Y [-].
+    /// Lateral strains `-(W_k - W_k0)/W_k0` along X and Y \[-\].
     pub lateral_strain: [f64; 2],
-    /// Volumetric strain `eps_v = -(V - V0)/V0` [-] (contraction positive).
+    /// Volumetric strain `eps_v = -(V - V0)/V0` \[-\] (contraction positive).
     pub volumetric_strain: f64,
-    /// Axial stress on the top platen [Pa] (force of the grains on it / its area).
+    /// Axial stress on the top platen \[Pa\] (force of the grains on it / its area).
     pub axial_stress_top: f64,
-    /// Axial stress on the bottom platen [Pa].
+    /// Axial stress on the bottom platen \[Pa\].
     pub axial_stress_bottom: f64,
-    /// Lateral stresses along X and Y [Pa] (mean of the two opposite faces).
+    /// Lateral stresses along X and Y \[Pa\] (mean of the two opposite faces).
     pub lateral_stress: [f64; 2],
     /// True when a face speed hit its cap during the last step (servo saturated).
     pub saturated: bool,
 }
 
 impl BoundaryState {
-    /// Mean axial stress of the two platens [Pa].
+    /// Mean axial stress of the two platens \[Pa\].
     pub fn axial_stress(&self) -> f64 {
         0.5 * (self.axial_stress_top + self.axial_stress_bottom)
     }
-    /// Mean lateral stress [Pa].
+    /// Mean lateral stress \[Pa\].
     pub fn lateral_stress_mean(&self) -> f64 {
         0.5 * (self.lateral_stress[0] + self.lateral_stress[1])
     }
-    /// Deviator `q = s_a - s_r` [Pa] (mean axial minus mean lateral).
+    /// Deviator `q = s_a - s_r` \[Pa\] (mean axial minus mean lateral).
     pub fn deviator(&self) -> f64 {
         self.axial_stress() - self.lateral_stress_mean()
     }
-    /// Mean stress `p = (s_a + 2 s_r)/3` [Pa].
+    /// Mean stress `p = (s_a + 2 s_r)/3` \[Pa\].
     pub fn mean_stress(&self) -> f64 {
         (self.axial_stress() + 2.0 * self.lateral_stress_mean()) / 3.0
     }
@@ -68,7 +68,7 @@ impl BoundaryState {
 /// stiffness definition with `R2 = 0` (SPEC §4.1), a given sliding friction, and no
 /// rolling resistance (paper 3.1: none against walls, platens or the membrane).
 pub trait SurfaceLaw: ContactLaw + Clone {
-    /// The law for a surface with sliding friction `mu` [-] (0 = frictionless) and no
+    /// The law for a surface with sliding friction `mu` \[-\] (0 = frictionless) and no
     /// rolling resistance.
     fn surface_law(&self, mu: f64) -> Self;
 }
@@ -127,7 +127,7 @@ pub trait Boundary<L: ContactLaw> {
     /// Current axial control.
     fn axial_control(&self) -> AxialControl;
 
-    /// Isotropic compaction (or consolidation) to `target` [Pa]: lateral and axial stress
+    /// Isotropic compaction (or consolidation) to `target` \[Pa\]: lateral and axial stress
     /// servo to the same target.
     fn set_isotropic_target(&mut self, target: f64) -> Result<()> {
         self.set_lateral_control(LateralControl::Stress { target })?;
@@ -144,18 +144,18 @@ pub trait Boundary<L: ContactLaw> {
     /// end of consolidation before shearing.
     fn reset_reference(&mut self);
 
-    /// Largest stable time step [s] of the particles together with this boundary (its
+    /// Largest stable time step \[s\] of the particles together with this boundary (its
     /// contact stiffness on the particles, its own mass for a membrane), safety factor of
     /// the world's config included.
     fn stable_time_step(&self, world: &World<L>) -> f64;
 
     /// Particle–boundary contacts of the last step as plain data for statistics: `i` the
     /// particle, `j = n_particles + face index`, `branch` from the particle centre to the
-    /// contact point, `force` exerted by the particle on the boundary [N]. Empty for a
+    /// contact point, `force` exerted by the particle on the boundary \[N\]. Empty for a
     /// periodic cell.
     fn boundary_contacts(&self) -> Vec<Contact>;
 
-    /// Energy of the boundary [J]: elastic energy in its contacts, cumulative dissipation
+    /// Energy of the boundary \[J\]: elastic energy in its contacts, cumulative dissipation
     /// in them, cumulative work done by the boundary's motion on the specimen.
     fn energy(&self) -> BodyEnergy;
 }

@@ -9,11 +9,11 @@ use dem_core::{ContactLaw, Particles, World};
 /// them, refreshed when the neighbour list is rebuilt.
 #[derive(Debug, Clone, Default)]
 pub(crate) struct PairStiffness {
-    /// Translational `sum (K_n + K_s)` [N/m], with dem-core's assumed minimum.
+    /// Translational `sum (K_n + K_s)` \[N/m\], with dem-core's assumed minimum.
     pub kt: Vec<f64>,
-    /// Rotational `sum (K_s r^2 + K_r)` [N m/rad], same minimum rule.
+    /// Rotational `sum (K_s r^2 + K_r)` \[N m/rad\], same minimum rule.
     pub kr: Vec<f64>,
-    /// World's own stable step (safety included) [s].
+    /// World's own stable step (safety included) \[s\].
     pub world_dt: f64,
     /// Rebuild count the cache belongs to.
     pub rebuild: u64,
@@ -70,7 +70,7 @@ impl PairStiffness {
     }
 }
 
-/// Mean diameter [m] and mean grain density [kg/m^3] (total mass / total volume).
+/// Mean diameter \[m\] and mean grain density \[kg/m^3\] (total mass / total volume).
 pub(crate) fn sample_scales(p: &Particles) -> (f64, f64) {
     let n = p.len().max(1) as f64;
     let d = p.radius.iter().map(|r| 2.0 * r).sum::<f64>() / n;
@@ -123,7 +123,7 @@ pub(crate) fn check_axial(
     Ok(())
 }
 
-/// Servo speed along the outward normal [m/s] (or strain rate when `area` is a volume
+/// Servo speed along the outward normal \[m/s\] (or strain rate when `area` is a volume
 /// ratio): `alpha (measured - target) area / (k dt)`, capped at `cap`. Returns
 /// `(speed, saturated)`. With no stiffness the face moves at the cap towards the target.
 pub(crate) fn servo_speed(
@@ -151,7 +151,7 @@ pub(crate) fn servo_speed(
     }
 }
 
-/// Applies the time-step policy: `limit` is the combined stable step [s].
+/// Applies the time-step policy: `limit` is the combined stable step \[s\].
 pub(crate) fn apply_time_step<L: ContactLaw>(
     world: &mut World<L>,
     policy: TimeStepPolicy,

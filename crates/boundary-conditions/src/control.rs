@@ -10,10 +10,10 @@ use serde::{Deserialize, Serialize};
 /// Control of the two lateral directions (X and Y).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub enum LateralControl {
-    /// Servo-control each lateral direction to this effective stress [Pa], compression
+    /// Servo-control each lateral direction to this effective stress \[Pa\], compression
     /// positive. An undrained test changes it every step (`sigma_c - u`).
     Stress {
-        /// Target lateral effective stress [Pa], `>= 0`.
+        /// Target lateral effective stress \[Pa\], `>= 0`.
         target: f64,
     },
     /// Move the lateral boundaries (both directions by the same factor) so that the
@@ -38,7 +38,7 @@ impl LateralControl {
 /// as in a laboratory cell).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub enum AxialControl {
-    /// Constant engineering strain rate [1/s], compression positive: the top platen moves
+    /// Constant engineering strain rate \[1/s\], compression positive: the top platen moves
     /// at `-rate * H0` along Z (`H0` the reference height). Negative = extension.
     ///
     /// The rate is checked against the quasi-static cap (inertia number
@@ -46,16 +46,16 @@ pub enum AxialControl {
     /// the platen speed against [`ServoConfig::max_platen_speed`], unless
     /// `allow_dynamic` is set (then only the speed cap applies).
     StrainRate {
-        /// Axial strain rate [1/s], compression positive.
+        /// Axial strain rate \[1/s\], compression positive.
         rate: f64,
         /// Skip the inertia-number check (for deliberately dynamic runs or fast tests).
         allow_dynamic: bool,
     },
-    /// Servo-control the axial stress on the top platen to this target [Pa], compression
+    /// Servo-control the axial stress on the top platen to this target \[Pa\], compression
     /// positive (cyclic tests change it every step). Platen speed capped by
     /// [`ServoConfig::max_platen_speed`].
     Stress {
-        /// Target axial effective stress [Pa], `>= 0`.
+        /// Target axial effective stress \[Pa\], `>= 0`.
         target: f64,
     },
     /// Platens do not move.
@@ -84,25 +84,28 @@ impl AxialControl {
 /// # Servo law (PFC / YADE style)
 /// A boundary face moves along its outward normal at
 /// `v = G (sigma_measured - sigma_target)` with gain `G = alpha * A / (k_total * dt)`:
-/// `A` [m^2] is the face area, `k_total` [N/m] the sum of the normal stiffnesses of the
+/// `A` \[m^2\] is the face area, `k_total` \[N/m\] the sum of the normal stiffnesses of the
 /// contacts the face carries, `dt` the time step. With a rigid face and rigid-backed
 /// contacts, one step would then remove the fraction `alpha` of the stress error; the
 /// grains behind the contacts are softer than that, so the real correction per step is
 /// smaller and `alpha < 1` never overshoots. The periodic cell uses the affine
-/// equivalent stiffness `k = (1/V) sum_c K_n (n_a l_a)^2` [Pa] per direction `a`.
+/// equivalent stiffness `k = (1/V) sum_c K_n (n_a l_a)^2` \[Pa\] per direction `a`.
 /// Face speeds are capped by `max_lateral_speed` / `max_platen_speed` (that is also the
 /// speed at which a face approaches a loose cloud that it does not touch yet).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct ServoConfig {
-    /// Relaxation factor `alpha` in `(0, 1)` [-]. Default 0.3: converges in a few hundred
-    /// steps on a few hundred grains without overshoot (tested); YADE's triaxial
-    /// controller and PFC examples use 0.5 or less for the same reason.
+    /// Relaxation factor `alpha` in `(0, 1)` \[-\]. Default 0.3: on the 250-grain test
+    /// samples a 20 % step of the isotropic target reaches 98 % within 10 steps with
+    /// < 0.2 % overshoot (tests `a_20_percent_step_of_the_isotropic_target_...`). Larger
+    /// values track a moving target more closely (see the crate docs' knob table) at a
+    /// higher risk of overshoot on softer or more inertial samples; PFC and YADE examples
+    /// use 0.5 or less.
     pub alpha: f64,
-    /// Largest speed of a lateral face [m/s], > 0. Default 0.5 m/s.
+    /// Largest speed of a lateral face \[m/s\], > 0. Default 0.5 m/s.
     pub max_lateral_speed: f64,
-    /// Largest speed of the top platen [m/s], > 0. Default 0.5 m/s.
+    /// Largest speed of the top platen \[m/s\], > 0. Default 0.5 m/s.
     pub max_platen_speed: f64,
-    /// Quasi-static cap on the inertia number of a strain-rate control [-], > 0.
+    /// Quasi-static cap on the inertia number of a strain-rate control \[-\], > 0.
     /// Default 1e-4 (paper Section 3.1).
     pub max_inertia_number: f64,
 }

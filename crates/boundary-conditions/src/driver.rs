@@ -20,7 +20,7 @@ pub fn particle_contacts<L: ContactLaw>(world: &World<L>) -> Vec<Contact> {
         .collect()
 }
 
-/// Love–Weber average stress [Pa] (compression positive) of the specimen: the
+/// Love–Weber average stress \[Pa\] (compression positive) of the specimen: the
 /// particle–particle contacts plus the particle–boundary contacts (branch from the centre
 /// to the contact point), over the boundary's volume. In static equilibrium this equals the
 /// stress from the boundary forces exactly (average stress theorem), whatever the size of
@@ -39,7 +39,7 @@ pub fn specimen_stress<L: ContactLaw>(
     )?)
 }
 
-/// Unbalanced force ratio [-]: mean magnitude of the net force on the particles over the
+/// Unbalanced force ratio \[-\]: mean magnitude of the net force on the particles over the
 /// mean magnitude of the contact forces (particle–particle and particle–boundary), after
 /// the last step (YADE's `unbalancedForce`). 0 in perfect equilibrium; `f64::INFINITY`
 /// when no contact carries force.
@@ -68,12 +68,12 @@ pub fn unbalanced_force_ratio<L: ContactLaw>(world: &World<L>, boundary: &dyn Bo
 /// Settings of [`compact_isotropic`].
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct CompactionConfig {
-    /// Target isotropic stress [Pa], compression positive, > 0.
+    /// Target isotropic stress \[Pa\], compression positive, > 0.
     pub target: f64,
-    /// Relative tolerance on every boundary stress (lateral x, y, top, bottom) [-], > 0.
+    /// Relative tolerance on every boundary stress (lateral x, y, top, bottom) \[-\], > 0.
     /// Default 0.01.
     pub stress_tolerance: f64,
-    /// Bound on the unbalanced force ratio [-], > 0. Default 0.01.
+    /// Bound on the unbalanced force ratio \[-\], > 0. Default 0.01.
     pub unbalanced_tolerance: f64,
     /// Steps between two convergence checks, >= 1. Default 100.
     pub check_interval: u64,
@@ -85,7 +85,7 @@ pub struct CompactionConfig {
 }
 
 impl CompactionConfig {
-    /// Defaults for a target stress [Pa].
+    /// Defaults for a target stress \[Pa\].
     pub fn new(target: f64) -> Self {
         Self {
             target,
@@ -105,9 +105,9 @@ pub struct CompactionReport {
     pub steps: u64,
     /// Boundary state at the end.
     pub state: BoundaryState,
-    /// Unbalanced force ratio at the end [-].
+    /// Unbalanced force ratio at the end \[-\].
     pub unbalanced: f64,
-    /// Largest relative stress error at the end [-].
+    /// Largest relative stress error at the end \[-\].
     pub stress_error: f64,
 }
 

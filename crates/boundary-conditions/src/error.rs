@@ -4,14 +4,14 @@
 /// bad value and says how to fix it; nothing in this crate panics on user input.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum BoundaryError {
-    /// A stress target [Pa] is negative, NaN or infinite (compression positive, so a
+    /// A stress target \[Pa\] is negative, NaN or infinite (compression positive, so a
     /// confining stress must be `>= 0`).
     /// Fix: pass a finite target `>= 0` in Pa (e.g. `100e3` for 100 kPa).
     #[error("{what} target {value} Pa is not finite and >= 0 (compression positive)")]
     InvalidStressTarget {
         /// Which target (e.g. "lateral stress").
         what: &'static str,
-        /// The rejected value [Pa].
+        /// The rejected value \[Pa\].
         value: f64,
     },
     /// A configuration number is out of its admissible range.
@@ -31,7 +31,7 @@ pub enum BoundaryError {
     ZeroSize {
         /// Axis index (0 = x, 1 = y, 2 = z).
         axis: usize,
-        /// The rejected size [m].
+        /// The rejected size \[m\].
         value: f64,
     },
     /// A particle centre lies outside the box at construction (or escaped during a step:
@@ -41,7 +41,7 @@ pub enum BoundaryError {
     ParticleOutside {
         /// Particle index.
         index: usize,
-        /// Its centre [m].
+        /// Its centre \[m\].
         position: [f64; 3],
         /// World step count when detected.
         step: u64,
@@ -51,22 +51,22 @@ pub enum BoundaryError {
     /// set `allow_dynamic: true` in [`crate::AxialControl::StrainRate`] on purpose.
     #[error("axial strain rate {rate} 1/s gives inertia number {inertia_number:e} > cap {cap:e} (p' = {p_ref} Pa)")]
     RateAboveQuasiStaticCap {
-        /// The requested rate [1/s].
+        /// The requested rate \[1/s\].
         rate: f64,
-        /// Its inertia number `I = rate d sqrt(rho / p')` [-].
+        /// Its inertia number `I = rate d sqrt(rho / p')` \[-\].
         inertia_number: f64,
-        /// The cap [-].
+        /// The cap \[-\].
         cap: f64,
-        /// The mean effective stress used [Pa].
+        /// The mean effective stress used \[Pa\].
         p_ref: f64,
     },
     /// The requested strain rate needs a platen speed above the configured cap.
     /// Fix: lower the rate or raise [`crate::ServoConfig::max_platen_speed`].
     #[error("platen speed {speed} m/s needed for the requested rate exceeds the cap {cap} m/s")]
     PlatenSpeedAboveCap {
-        /// Required speed [m/s].
+        /// Required speed \[m/s\].
         speed: f64,
-        /// The cap [m/s].
+        /// The cap \[m/s\].
         cap: f64,
     },
     /// The quasi-static check needs a confining stress but none is known (no stress target
@@ -76,9 +76,9 @@ pub enum BoundaryError {
         "cannot check the inertia number of rate {rate} 1/s: mean stress {p_ref} Pa is not > 0"
     )]
     NoConfinement {
-        /// The requested rate [1/s].
+        /// The requested rate \[1/s\].
         rate: f64,
-        /// The mean stress found [Pa].
+        /// The mean stress found \[Pa\].
         p_ref: f64,
     },
     /// The world's domain does not fit the boundary (e.g. a PeriodicCell boundary on an open
@@ -102,9 +102,9 @@ pub enum BoundaryError {
     /// [`crate::TimeStepPolicy::Auto`].
     #[error("time step {requested} s is above the boundary's stable limit {limit} s")]
     UnstableTimeStep {
-        /// The world's step [s].
+        /// The world's step \[s\].
         requested: f64,
-        /// The combined limit [s].
+        /// The combined limit \[s\].
         limit: f64,
     },
     /// This boundary kind does not support the requested control.
@@ -122,11 +122,11 @@ pub enum BoundaryError {
     NotConverged {
         /// Steps run.
         steps: u64,
-        /// Target [Pa].
+        /// Target \[Pa\].
         target: f64,
-        /// Last measured [lateral x, lateral y, axial top, axial bottom] stresses [Pa].
+        /// Last measured [lateral x, lateral y, axial top, axial bottom] stresses \[Pa\].
         stresses: [f64; 4],
-        /// Last unbalanced force ratio [-].
+        /// Last unbalanced force ratio \[-\].
         unbalanced: f64,
     },
     /// An error from the DEM engine.

@@ -33,6 +33,16 @@
 //! `G = alpha A / (k_total dt)` from the stiffness of the contacts the face carries
 //! ([`ServoConfig`]); speeds are capped and the cap is reported ([`BoundaryState::saturated`]).
 //!
+//! # Speed and accuracy knobs (SPEC §7)
+//! Measured on the 250-sphere samples of the tests (radii 2–4 mm, 100 kPa, dense), on a
+//! shared 2-core machine (timings are noisy, ± 30 %):
+//!
+//! | knob | values | effect measured |
+//! |---|---|---|
+//! | \[`ServoConfig::alpha`\] (RigidBox, axial stress servo following a 30 kPa sine of period 0.01 s) | 0.1 / 0.3 / 0.6 / 0.9 | worst tracking error 7.3 / 2.7 / 1.4 / 0.9 % of the amplitude; lateral stress error 0.29 / 0.11 / 0.06 / 0.04 % |
+//! | \[`PeriodicConfig::affine_interval`\] (drained, 0.2 1/s, 15 000 steps) | 1 / 20 / 100 | q at eps_a = 0.247 %: 99.2 / 101.2 / 99.8 kPa; eps_v -5.6e-4 / -5.4e-4 / -5.6e-4; lateral error 0.28 / 0.29 / 0.27 %; cost 430 / 81 / 65 µs per step (a neighbour rebuild per correction) |
+//! | [`ServoConfig::max_inertia_number`] | 1e-4 (paper) | the rate cap: 0.1 1/s for 6 mm grains at 100 kPa; tests run at 2e-4–2e-3 with `allow_dynamic` and say so |
+//!
 //! # Example
 //! A loose cloud of 60 spheres in a rigid box, driven towards isotropic compaction at
 //! 50 kPa for 2,000 steps (a full compaction to equilibrium is [`compact_isotropic`]):

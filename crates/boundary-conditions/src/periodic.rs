@@ -12,7 +12,7 @@ use std::marker::PhantomData;
 /// Settings of a [`PeriodicBoundary`].
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct PeriodicConfig {
-    /// Servo settings (speeds are those of the cell faces, `W_a |L_aa|` [m/s]).
+    /// Servo settings (speeds are those of the cell faces, `W_a |L_aa|` \[m/s\]).
     pub servo: ServoConfig,
     /// Time-step policy (the cell adds no stiffness; this follows the world's own limit).
     pub time_step: TimeStepPolicy,
@@ -36,7 +36,7 @@ impl Default for PeriodicConfig {
 }
 
 /// A homogeneously deformed periodic cell (SPEC §4.8): dem-core's orthorhombic
-/// [`dem_core::PeriodicCell`] with a diagonal velocity gradient `L` [1/s] set every step by
+/// [`dem_core::PeriodicCell`] with a diagonal velocity gradient `L` \[1/s\] set every step by
 /// the controls. The lateral lengths are servo-controlled so that the Love–Weber stress of
 /// the contacts equals the target; the axial length follows a strain rate, a stress servo
 /// or stays fixed; constant-volume mode scales the lateral lengths so that
@@ -60,23 +60,23 @@ pub struct PeriodicBoundary<L> {
     n: usize,
     lateral: LateralControl,
     axial: AxialControl,
-    /// Reference lengths [m].
+    /// Reference lengths \[m\].
     ref_size: [f64; 3],
-    /// Constant-volume reference: volume [m^3] and lateral lengths [m].
+    /// Constant-volume reference: volume \[m^3\] and lateral lengths \[m\].
     cv: Option<(f64, [f64; 2])>,
-    /// Current lengths [m].
+    /// Current lengths \[m\].
     size: [f64; 3],
-    /// Love–Weber stress of the last step [Pa], compression positive.
+    /// Love–Weber stress of the last step \[Pa\], compression positive.
     stress: Mat3,
-    /// Affine stiffness per direction [Pa].
+    /// Affine stiffness per direction \[Pa\].
     k_eq: [f64; 3],
-    /// Affine stiffness matrix `K_ab` [Pa].
+    /// Affine stiffness matrix `K_ab` \[Pa\].
     k_mat: Mat3,
-    /// Velocity gradient applied in the world [1/s] (diagonal).
+    /// Velocity gradient applied in the world \[1/s\] (diagonal).
     applied: [f64; 3],
-    /// Velocity gradient to apply at the next step [1/s].
+    /// Velocity gradient to apply at the next step \[1/s\].
     pending: [f64; 3],
-    /// Velocity gradient the particle velocities were last made consistent with [1/s].
+    /// Velocity gradient the particle velocities were last made consistent with \[1/s\].
     affine: [f64; 3],
     /// Steps since the last affine correction.
     since_affine: u32,
@@ -164,26 +164,26 @@ impl<L: SurfaceLaw> PeriodicBoundary<L> {
         })
     }
 
-    /// Love–Weber stress tensor of the last step [Pa], compression positive (force index
+    /// Love–Weber stress tensor of the last step \[Pa\], compression positive (force index
     /// first, branch second; symmetric in equilibrium).
     pub fn stress_tensor(&self) -> Mat3 {
         self.stress
     }
 
-    /// Affine equivalent stiffness per direction `(1/V) sum_c K_n (n_a l_a)^2` [Pa] (the
+    /// Affine equivalent stiffness per direction `(1/V) sum_c K_n (n_a l_a)^2` \[Pa\] (the
     /// diagonal of [`Self::stiffness_matrix`]).
     pub fn equivalent_stiffness(&self) -> [f64; 3] {
         self.k_eq
     }
 
-    /// Affine stiffness matrix `K_ab = (1/V) sum_c K_n (n_a l_a)(n_b l_b)` [Pa]: the change
+    /// Affine stiffness matrix `K_ab = (1/V) sum_c K_n (n_a l_a)(n_b l_b)` \[Pa\]: the change
     /// of the normal stresses per unit strain rate of the cell lengths
     /// (`d sigma_aa = -sum_b K_ab L_bb dt`, compression positive), normal springs only.
     pub fn stiffness_matrix(&self) -> Mat3 {
         self.k_mat
     }
 
-    /// Velocity gradient diagonal applied during the last step [1/s] (extension positive,
+    /// Velocity gradient diagonal applied during the last step \[1/s\] (extension positive,
     /// a kinematic rate).
     pub fn velocity_gradient(&self) -> [f64; 3] {
         self.applied
@@ -270,7 +270,7 @@ impl<L: SurfaceLaw> PeriodicBoundary<L> {
     /// New velocity gradient from this step's stress (measured at the step's start).
     ///
     /// The stress-controlled directions are solved together with the affine stiffness
-    /// matrix `K_ab = (1/V) sum_c K_n (n_a l_a)(n_b l_b)` [Pa], so that the coupling
+    /// matrix `K_ab = (1/V) sum_c K_n (n_a l_a)(n_b l_b)` \[Pa\], so that the coupling
     /// between directions (compressing X also loads Y and Z) and the strain rate imposed on
     /// the other directions are accounted for: `sum_b K_ab L_b = alpha (sigma_a -
     /// target_a) / dt` for each servo direction `a`. Without contacts (or a singular `K`)

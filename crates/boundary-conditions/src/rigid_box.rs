@@ -20,11 +20,11 @@ pub const TOP: usize = 5;
 /// Settings of a [`RigidBox`].
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct RigidBoxConfig {
-    /// Lower corner of the box [m] (wall positions x-, y-, bottom platen).
+    /// Lower corner of the box \[m\] (wall positions x-, y-, bottom platen).
     pub lo: Vec3,
-    /// Upper corner [m] (x+, y+, top platen).
+    /// Upper corner \[m\] (x+, y+, top platen).
     pub hi: Vec3,
-    /// Sliding friction between particles and the platens [-], >= 0. Default 0
+    /// Sliding friction between particles and the platens \[-\], >= 0. Default 0
     /// (frictionless, the paper's rigid-wall case). Lateral walls are always frictionless
     /// (SPEC §4.1).
     pub platen_friction: f64,
@@ -35,7 +35,7 @@ pub struct RigidBoxConfig {
 }
 
 impl RigidBoxConfig {
-    /// A box from its corners [m] with default servo, frictionless platens, auto time step.
+    /// A box from its corners \[m\] with default servo, frictionless platens, auto time step.
     pub fn new(lo: Vec3, hi: Vec3) -> Self {
         Self {
             lo,
@@ -54,13 +54,13 @@ pub struct WallContact {
     pub wall: usize,
     /// Particle index.
     pub particle: usize,
-    /// Particle centre [m].
+    /// Particle centre \[m\].
     pub centre: Vec3,
-    /// Contact point [m].
+    /// Contact point \[m\].
     pub point: Vec3,
-    /// Force of the wall on the particle [N].
+    /// Force of the wall on the particle \[N\].
     pub force_on_particle: Vec3,
-    /// Overlap [m].
+    /// Overlap \[m\].
     pub overlap: f64,
 }
 
@@ -84,21 +84,21 @@ pub struct RigidBox<L> {
     _law: PhantomData<fn() -> L>,
     cfg: RigidBoxConfig,
     n: usize,
-    /// Wall coordinate along its axis [m].
+    /// Wall coordinate along its axis \[m\].
     pos: [f64; WALLS],
-    /// Wall velocity along its axis (+ = towards +axis) [m/s], used during the next step.
+    /// Wall velocity along its axis (+ = towards +axis) \[m/s\], used during the next step.
     vel: [f64; WALLS],
     history: Vec<ContactHistory>,
-    /// Normal force of the grains on each wall [N], compression positive.
+    /// Normal force of the grains on each wall \[N\], compression positive.
     face_force: [f64; WALLS],
-    /// Sum of contact normal stiffnesses on each wall [N/m].
+    /// Sum of contact normal stiffnesses on each wall \[N/m\].
     face_k: [f64; WALLS],
-    /// Axis component of the total force of each wall on the grains [N].
+    /// Axis component of the total force of each wall on the grains \[N\].
     face_push: [f64; WALLS],
     contacts: Vec<WallContact>,
     lateral: LateralControl,
     axial: AxialControl,
-    /// Reference sizes Wx0, Wy0, H0 [m] for strains.
+    /// Reference sizes Wx0, Wy0, H0 \[m\] for strains.
     ref_size: [f64; 3],
     /// Volume, widths and centre kept by constant-volume mode.
     cv: Option<(f64, [f64; 2], [f64; 2])>,
@@ -190,7 +190,7 @@ impl<L: SurfaceLaw> RigidBox<L> {
         self.ref_size = self.sizes();
     }
 
-    /// Current sizes `[Wx, Wy, H]` [m].
+    /// Current sizes `[Wx, Wy, H]` \[m\].
     pub fn sizes(&self) -> [f64; 3] {
         [
             self.pos[1] - self.pos[0],
@@ -199,22 +199,22 @@ impl<L: SurfaceLaw> RigidBox<L> {
         ]
     }
 
-    /// Wall coordinates along their axes [m]: x-, x+, y-, y+, bottom, top.
+    /// Wall coordinates along their axes \[m\]: x-, x+, y-, y+, bottom, top.
     pub fn wall_positions(&self) -> [f64; WALLS] {
         self.pos
     }
 
-    /// Wall velocities along their axes [m/s] (+ = towards +axis) for the next step.
+    /// Wall velocities along their axes \[m/s\] (+ = towards +axis) for the next step.
     pub fn wall_velocities(&self) -> [f64; WALLS] {
         self.vel
     }
 
-    /// Normal force of the grains on each wall [N] at the last step, compression positive.
+    /// Normal force of the grains on each wall \[N\] at the last step, compression positive.
     pub fn wall_forces(&self) -> [f64; WALLS] {
         self.face_force
     }
 
-    /// Sum of the normal stiffnesses of the contacts on each wall [N/m] (the servo's `k`).
+    /// Sum of the normal stiffnesses of the contacts on each wall \[N/m\] (the servo's `k`).
     pub fn wall_stiffness(&self) -> [f64; WALLS] {
         self.face_k
     }
@@ -229,7 +229,7 @@ impl<L: SurfaceLaw> RigidBox<L> {
         &self.cfg
     }
 
-    /// Area of wall `w` [m^2] from the current sizes.
+    /// Area of wall `w` \[m^2\] from the current sizes.
     fn area(&self, w: usize) -> f64 {
         let s = self.sizes();
         match w / 2 {

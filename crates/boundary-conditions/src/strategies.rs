@@ -32,7 +32,7 @@ pub fn lateral_control() -> impl Strategy<Value = LateralControl> {
 }
 
 /// Valid axial controls: stress targets 0–1 MPa, or dynamic-allowed strain rates within
-/// ±`max_rate` [1/s].
+/// ±`max_rate` \[1/s\].
 pub fn axial_control(max_rate: f64) -> impl Strategy<Value = AxialControl> {
     prop_oneof![
         (0.0..1e6f64).prop_map(|target| AxialControl::Stress { target }),

@@ -16,15 +16,15 @@ use serde::{Deserialize, Serialize};
 pub struct CloudSpec {
     /// Number of spheres.
     pub n: usize,
-    /// Smallest radius [m], > 0.
+    /// Smallest radius \[m\], > 0.
     pub r_min: f64,
-    /// Largest radius [m], >= `r_min`.
+    /// Largest radius \[m\], >= `r_min`.
     pub r_max: f64,
-    /// Lower corner of the region [m].
+    /// Lower corner of the region \[m\].
     pub lo: Vec3,
-    /// Upper corner [m].
+    /// Upper corner \[m\].
     pub hi: Vec3,
-    /// Grain density [kg/m^3], > 0.
+    /// Grain density \[kg/m^3\], > 0.
     pub density: f64,
     /// Seed of the generator.
     pub seed: u64,
@@ -62,7 +62,7 @@ impl CloudSpec {
     }
 }
 
-/// `E[r^3]` for `r` uniform in `[a, b]` [m^3].
+/// `E\[r^3\]` for `r` uniform in `[a, b]` \[m^3\].
 fn mean_cube(a: f64, b: f64) -> f64 {
     if b > a {
         (b.powi(4) - a.powi(4)) / (4.0 * (b - a))
@@ -179,7 +179,7 @@ pub fn periodic_domain(spec: &CloudSpec) -> Result<Domain> {
     )?))
 }
 
-/// Compacts with the world's current law to `target` [Pa], then switches to `shear_law`
+/// Compacts with the world's current law to `target` \[Pa\], then switches to `shear_law`
 /// and consolidates again at the same target (same tolerances). Returns the new world and
 /// both reports.
 pub fn compact_then_switch<L: ContactLaw>(

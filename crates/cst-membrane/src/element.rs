@@ -310,7 +310,11 @@ pub fn linear_critical_step(reference: &ElementReference, material: &MembraneMat
 /// scales with `lambda^2 = 1 + 2 E1` and the geometric (stress) stiffness adds about
 /// `S / C11 = (1 + nu) E1`, so `k ≈ 1 + (3 + nu) E1`. `k = 1 + 4 E1` covers both. `E1` is
 /// bounded from above by Gershgorin (`max(E11, E22) + |E12|`: no square root on the hot
-/// path, errs on the safe side by at most `|E12|`).
+/// path, errs on the safe side by at most `|E12|`). The property test
+/// `stretched_critical_step_estimate_is_below_the_tangent_limit` checks the estimate
+/// against the exact tangent limit for stretches up to 1.3; with `1 + 3 E1` it finds a
+/// near-equibiaxial counterexample (stretches 1.053 and 1.048, kept in
+/// `proptest-regressions/`).
 #[inline]
 pub(crate) fn stiffening(green: &Matrix2<f64>) -> f64 {
     let b = (0.5 * (green[(0, 1)] + green[(1, 0)])).abs();

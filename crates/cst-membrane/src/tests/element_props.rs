@@ -241,3 +241,59 @@ proptest! {
         }
     }
 }
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(256))]
+
+    /// At a stretched state (in-plane principal stretches up to 1.3, any orientation, plus a
+    /// rigid rotation) the step estimate `base_dt / sqrt(k)` stays below the exact limit
+    /// `2 / w_max` of the element's *tangent* stiffness (material + geometric, by central
+    /// differences of the nonlinear forces at that state).
+    #[test]
+    fn stretched_critical_step_estimate_is_below_the_tangent_limit(
+        tri in strategies::triangle(1.0),
+        l1 in 0.9f64..1.3,
+        l2 in 0.9f64..1.3,
+        angle in 0.0f64..3.2,
+        nu in 0.0f64..0.499,
+        axis in strategies::point(1.0).prop_filter("axis", |a| a.norm() > 0.1),
+        turn in -3.2f64..3.2,
+    ) {
+        let mat = MembraneMaterial { poisson_ratio: nu, ..MembraneMaterial::default() };
+        let r = ElementReference::new(&tri).unwrap();
+        // In-plane stretch U = Q diag(l1, l2) Q^T in the reference frame, then a rotation.
+        let (c, s) = (angle.cos(), angle.sin());
+        let u2 = nalgebra::Matrix2::new(c, -s, s, c)
+            * nalgebra::Matrix2::new(l1, 0.0, 0.0, l2)
+            * nalgebra::Matrix2::new(c, s, -s, c);
+        let rot = rotation(axis, turn);
+        let x: [Vector3<f64>; 3] = tri.map(|p| {
+            let local = r.frame.transpose() * (p - tri[0]);
+            rot * (r.frame * (u2 * local))
+        });
+        let h = 1e-7 * r.min_altitude;
+        let mut k = DMatrix::<f64>::zeros(9, 9);
+        for b in 0..3 {
+            for e in 0..3 {
+                let mut xp = x;
+                let mut xm = x;
+                xp[b][e] += h;
+                xm[b][e] -= h;
+                let fp = forces(&r, &xp, &mat, Wrinkling::Elastic);
+                let fm = forces(&r, &xm, &mat, Wrinkling::Elastic);
+                for a in 0..3 {
+                    for d in 0..3 {
+                        k[(3 * a + d, 3 * b + e)] = (fp[a][d] - fm[a][d]) / (2.0 * h);
+                    }
+                }
+            }
+        }
+        let k = (&k + k.transpose()) * 0.5;
+        let m = mat.density * mat.thickness * r.area / 3.0;
+        let w2max = SymmetricEigen::new(k / m).eigenvalues.max();
+        let exact = 2.0 / w2max.sqrt();
+        let st = element_state(&r, &x, &mat, Wrinkling::Elastic);
+        let est = linear_critical_step(&r, &mat) / crate::element::stiffening(&st.green).sqrt();
+        prop_assert!(est <= exact * (1.0 + 1e-6), "estimate {est} exact {exact} (l1 {l1}, l2 {l2})");
+    }
+}

@@ -594,7 +594,8 @@ impl Membrane {
     /// `x_{n+1} = x_n + dt v_{n+1/2}`; nodes with prescribed motion take their velocity.
     /// `external_forces` \[N\]: one per node (grain contact forces, point loads), or empty.
     ///
-    /// Errors (state unchanged in every case): [`MembraneError::InvalidParameter`] for a
+    /// Errors (positions, velocities, time and step count unchanged in every case; after
+    /// `Diverged` only [`Membrane::nodal_forces`] holds the failed step's forces): [`MembraneError::InvalidParameter`] for a
     /// non-positive or non-finite dt, [`MembraneError::LengthMismatch`] /
     /// [`MembraneError::NonFinite`] for bad forces, [`MembraneError::TimeStepTooLarge`] if
     /// dt exceeds the critical step (use [`Membrane::step_forced`] to override),

@@ -5,7 +5,9 @@ use crate::common::{apply_time_step, check_axial, sample_scales, servo_speed, Pa
 use crate::control::{AxialControl, LateralControl, ServoConfig, TimeStepPolicy};
 use crate::error::{check_param, BoundaryError, Result};
 use dem_core::law::{plane_contact, SphereState};
-use dem_core::{BodyEnergy, ContactHistory, Domain, Particles, Vec3, World};
+use dem_core::{
+    BodyEnergy, ContactHistory, Domain, ExternalBody, ForceSink, Particles, Vec3, World,
+};
 use granular_stats::Contact;
 use serde::{Deserialize, Serialize};
 use std::marker::PhantomData;
@@ -302,13 +304,17 @@ impl<L: SurfaceLaw> RigidBox<L> {
         (world.config().safety_factor * dt).min(cache.world_dt)
     }
 
-    fn add_wall_forces(&mut self, world: &mut World<L>) -> Result<()> {
-        let base = world.law().clone();
+    fn add_wall_forces(
+        &mut self,
+        p: &Particles,
+        base: &L,
+        dt: f64,
+        sink: &mut ForceSink<'_>,
+    ) -> std::result::Result<(), dem_core::Error> {
         let laws = [
             base.surface_law(0.0),
             base.surface_law(self.cfg.platen_friction),
         ];
-        let (p, _, dt, mut sink) = world.force_sink();
         self.contacts.clear();
         self.face_force = [0.0; WALLS];
         self.face_k = [0.0; WALLS];
@@ -476,8 +482,7 @@ impl<L: SurfaceLaw> RigidBox<L> {
         }
     }
 
-    fn check_inside(&self, world: &World<L>) -> Result<()> {
-        let p = world.particles();
+    fn check_inside(&self, p: &Particles, step: u64) -> Result<()> {
         for i in 0..p.len() {
             let x = p.position[i];
             for a in 0..3 {
@@ -485,7 +490,7 @@ impl<L: SurfaceLaw> RigidBox<L> {
                     return Err(BoundaryError::ParticleOutside {
                         index: i,
                         position: x.into(),
-                        step: world.step_count(),
+                        step,
                     });
                 }
             }
@@ -555,11 +560,14 @@ impl<L: SurfaceLaw> Boundary<L> for RigidBox<L> {
         let (limit, event) = self.wall_limit(world);
         apply_time_step(world, self.cfg.time_step, limit, event)?;
         world.compute_forces()?;
-        self.add_wall_forces(world)?;
+        {
+            let (p, law, dt, mut sink) = world.force_sink();
+            self.add_wall_forces(p, law, dt, &mut sink)?;
+        }
         world.integrate()?;
         let dt = world.time_step();
         self.update_walls(dt);
-        self.check_inside(world)
+        self.check_inside(world.particles(), world.step_count())
     }
 
     fn state(&self) -> BoundaryState {
@@ -597,6 +605,37 @@ impl<L: SurfaceLaw> Boundary<L> for RigidBox<L> {
                 .ok()
             })
             .collect()
+    }
+
+    fn energy(&self) -> BodyEnergy {
+        self.energy
+    }
+}
+
+/// The walls as a plain dem-core external body, for a caller that steps the world itself
+/// with [`World::step_with`] next to other bodies: forces in `add_forces`, servo update and
+/// wall motion in `after_integration`. The time-step policy is not applied on this path
+/// (call [`Boundary::stable_time_step`] yourself); a grain outside the box is reported as
+/// [`dem_core::Error::Body`].
+impl<L: SurfaceLaw> ExternalBody<L> for RigidBox<L> {
+    fn add_forces(
+        &mut self,
+        particles: &Particles,
+        law: &L,
+        dt: f64,
+        sink: &mut ForceSink<'_>,
+    ) -> std::result::Result<(), dem_core::Error> {
+        self.add_wall_forces(particles, law, dt, sink)
+    }
+
+    fn after_integration(
+        &mut self,
+        particles: &Particles,
+        dt: f64,
+    ) -> std::result::Result<(), dem_core::Error> {
+        self.update_walls(dt);
+        self.check_inside(particles, 0)
+            .map_err(|e| dem_core::Error::Body(e.to_string()))
     }
 
     fn energy(&self) -> BodyEnergy {

@@ -379,3 +379,32 @@ fn a_20_percent_step_of_the_isotropic_target_settles_without_overshoot() {
         peak / target
     );
 }
+
+#[test]
+fn stepping_as_a_dem_core_external_body_gives_the_same_bits() {
+    let p = rigid();
+    let pos = p.boundary.wall_positions();
+    let mut cfg = *p.boundary.config();
+    cfg.lo = dem_core::Vec3::new(pos[0], pos[2], pos[4]);
+    cfg.hi = dem_core::Vec3::new(pos[1], pos[3], pos[5]);
+    cfg.time_step = TimeStepPolicy::Check;
+    let mut w1 = p.world.clone();
+    let mut b1 = RigidBox::new(&w1, cfg).unwrap();
+    let dt = 0.9 * b1.stable_time_step(&w1);
+    w1.set_time_step(dt).unwrap();
+    b1.set_lateral_control(LateralControl::Stress { target: P0 })
+        .unwrap();
+    b1.set_axial_control(AxialControl::StrainRate {
+        rate: 0.2,
+        allow_dynamic: true,
+    })
+    .unwrap();
+    let (mut w2, mut b2) = (w1.clone(), b1.clone());
+    for _ in 0..300 {
+        b1.step(&mut w1).unwrap();
+        w2.step_with(&mut [&mut b2]).unwrap();
+    }
+    assert_eq!(w1.particles().position, w2.particles().position);
+    assert_eq!(b1.wall_positions(), b2.wall_positions());
+    assert!(b1.state().axial_strain > 0.0);
+}

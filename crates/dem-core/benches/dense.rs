@@ -16,6 +16,20 @@ use std::path::Path;
 
 const STEPS: u64 = 50;
 
+/// Process CPU time (user + system) [s] from `/proc/self/stat` (Linux; 0 elsewhere). On a
+/// machine shared with other jobs it does not count time spent waiting for a core.
+fn cpu_seconds() -> f64 {
+    let Ok(stat) = std::fs::read_to_string("/proc/self/stat") else {
+        return 0.0;
+    };
+    // Fields after the parenthesised command name; utime and stime are fields 14 and 15.
+    let rest = stat.rsplit(')').next().unwrap_or("");
+    let f: Vec<&str> = rest.split_whitespace().collect();
+    let ticks = |k: usize| f.get(k).and_then(|v| v.parse::<f64>().ok()).unwrap_or(0.0);
+    // Field 14 is at index 11 after the state field (index 0 = field 3).
+    (ticks(11) + ticks(12)) / 100.0
+}
+
 fn packing() -> Packing {
     let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../benches/data/dense7500.dump");
     read_lammps_dump(&path).expect("benches/data/dense7500.dump")
@@ -71,13 +85,16 @@ fn bench(c: &mut Criterion) {
                 let id = BenchmarkId::new(format!("{name}/{lname}"), format!("{threads}t"));
                 let mut steps = 0u64;
                 let mut wall = 0.0f64;
+                let mut cpu = 0.0f64;
                 g.bench_function(id, |b| {
                     b.iter_custom(|iters| {
+                        let c0 = cpu_seconds();
                         let t = std::time::Instant::now();
                         for _ in 0..iters {
                             pool.install(|| w.run(STEPS)).unwrap();
                         }
                         let e = t.elapsed();
+                        cpu += cpu_seconds() - c0;
                         steps += iters * STEPS;
                         wall += e.as_secs_f64();
                         e
@@ -87,8 +104,9 @@ fn bench(c: &mut Criterion) {
                 let total = t.neighbour + t.forces + t.integrate;
                 println!(
                     "dense {name} {lname} threads={threads}: particle_steps_per_s={:.3e} \
-                     neighbour_share={:.1}% rebuilds={} Z={:.2}",
+                     per_cpu_second={:.3e} neighbour_share={:.1}% rebuilds={} Z={:.2}",
                     (n * steps) as f64 / wall,
+                    (n * steps) as f64 / cpu,
                     100.0 * t.neighbour / total,
                     w.rebuild_count(),
                     w.coordination_number()

@@ -16,21 +16,22 @@ use serde::{Deserialize, Serialize};
 /// Per-contact memory carried from step to step (and across neighbour rebuilds).
 ///
 /// All zeros = a fresh contact. A contact that opens (overlap <= 0) is reset to zero.
+/// The previous normal is not stored: the vectors are carried onto the current tangent
+/// plane by projection and magnitude restoration, which is the rotation by the change of
+/// normal to second order in the step (see [`ContactLaw`] implementations).
 #[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
 pub struct ContactHistory {
-    /// Elastic shear force on body 1 [N], in the tangent plane of `normal`.
+    /// Elastic shear force on body 1 [N], in the tangent plane of the contact.
     pub shear_force: Vec3,
     /// Elastic rolling (bending) moment on body 1 [N m], in the tangent plane.
     pub rolling_moment: Vec3,
-    /// Contact normal of the previous step (zero vector for a fresh contact); used to
-    /// rotate the stored vectors onto the current tangent plane (objectivity).
-    pub normal: Vec3,
 }
 
 impl ContactHistory {
     /// `true` when nothing is stored (fresh or reset contact).
+    #[inline(always)]
     pub fn is_fresh(&self) -> bool {
-        self.normal == Vec3::zeros()
+        self.shear_force == Vec3::zeros() && self.rolling_moment == Vec3::zeros()
     }
 }
 
@@ -129,19 +130,19 @@ pub fn rolling_radius(r1: f64, r2: f64) -> f64 {
     }
 }
 
-/// Rotates a stored tangential vector from the old tangent plane onto the new one:
-/// tilt by the rotation taking `n_old` to `n`, spin by `spin` [rad] about `n`, project onto
-/// the plane of `n`, and restore the original magnitude (so that rigid rotations, however
-/// large in total, neither create nor destroy force).
+/// Carries a stored tangential vector of the previous step onto the current contact frame
+/// (objectivity): spin it by `spin` [rad] about `n` (the rigid twist of the pair), project
+/// it onto the plane normal to `n`, and restore its magnitude. For a normal that turned by
+/// a small angle `a` the projection plus rescaling equals the rotation by the change of
+/// normal up to O(a^2) per step, without storing the old normal; restoring the magnitude
+/// means rigid rotations, however large in total, neither create nor destroy force.
 #[inline(always)]
-fn rotate_tangential(v: Vec3, n_old: &Vec3, n: &Vec3, spin: f64) -> Vec3 {
+fn rotate_tangential(v: Vec3, n: &Vec3, spin: f64) -> Vec3 {
     let mag2 = v.norm_squared();
     if mag2 == 0.0 {
         return v;
     }
-    let tilt = n_old.cross(n);
-    let mut w = v + tilt.cross(&v);
-    w += spin * n.cross(&w);
+    let mut w = v + spin * n.cross(&v);
     w -= w.dot(n) * n;
     let m2 = w.norm_squared();
     if m2 > 0.0 {
@@ -177,21 +178,14 @@ fn spring_with_cap(old: Vec3, trial: Vec3, k: f64, cap: f64) -> (Vec3, f64, bool
     }
 }
 
-/// Brings a history from the previous step onto the current contact frame (or clears it
-/// for a fresh contact). `rolling` = also rotate the rolling moment.
+/// Brings a history from the previous step onto the current contact frame.
+/// `rolling` = also carry the rolling moment.
 #[inline(always)]
 fn objective_history(h: &mut ContactHistory, g: &ContactGeometry, rolling: bool) {
-    if h.is_fresh() {
-        h.shear_force = Vec3::zeros();
-        h.rolling_moment = Vec3::zeros();
-    } else {
-        h.shear_force = rotate_tangential(h.shear_force, &h.normal, &g.normal, g.mean_spin_normal);
-        if rolling {
-            h.rolling_moment =
-                rotate_tangential(h.rolling_moment, &h.normal, &g.normal, g.mean_spin_normal);
-        }
+    h.shear_force = rotate_tangential(h.shear_force, &g.normal, g.mean_spin_normal);
+    if rolling {
+        h.rolling_moment = rotate_tangential(h.rolling_moment, &g.normal, g.mean_spin_normal);
     }
-    h.normal = g.normal;
 }
 
 /// How the contact radius `r` of Eq. A2 is chosen in [`RollingResistanceLinear`].
@@ -209,7 +203,8 @@ pub enum ContactRadius {
 ///
 /// - Normal: `f_n = K_n d`, `K_n = E_mod pi r^2 / (R1 + R2)` (Eq. A1–A2), no tension.
 /// - Shear: incremental `f_s = f_s0 + K_s dd_s` (Eq. A3), `K_s = K_n / kn_ks`, the stored
-///   `f_s0` rotated onto the current tangent plane every step, Coulomb cap `|f_s| <= mu f_n` (A4).
+///   `f_s0` carried onto the current tangent plane every step (spin about the normal
+///   removed, projected, magnitude kept: objective), Coulomb cap `|f_s| <= mu f_n` (A4).
 /// - Rolling: `K_r = K_s R_m^2` (A5), `1/R_m = 1/R1 + 1/R2` (A6, `R_m = R1` for a wall),
 ///   `dM_r = K_r dtheta_b` with the bend increment only (A8), cap `|M_r| <= mu_r f_n R_m` (A7).
 ///   With `mu_r == 0` the rolling code is skipped by one branch before any rolling arithmetic.

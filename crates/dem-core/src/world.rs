@@ -315,32 +315,7 @@ impl<L: ContactLaw> World<L> {
         if n == 0 {
             return Err(Error::EmptySample);
         }
-        for i in 0..n {
-            for (what, v) in [
-                ("position", &particles.position[i]),
-                ("velocity", &particles.velocity[i]),
-                ("angular velocity", &particles.angular_velocity[i]),
-            ] {
-                if !v.iter().all(|c| c.is_finite()) {
-                    return Err(Error::NonFiniteVector {
-                        index: i,
-                        what,
-                        value: (*v).into(),
-                    });
-                }
-            }
-            if !(particles.radius[i].is_finite() && particles.radius[i] > 0.0) {
-                return Err(Error::InvalidRadius {
-                    index: i,
-                    value: particles.radius[i],
-                });
-            }
-            for m in [particles.mass[i], particles.inertia[i]] {
-                if !(m.is_finite() && m > 0.0) {
-                    return Err(Error::InvalidMass { index: i, value: m });
-                }
-            }
-        }
+        validate_particles(&particles)?;
         let skin = config.skin.unwrap_or_else(|| {
             if n > 0 {
                 0.5 * particles.min_radius()
@@ -542,6 +517,17 @@ impl<L: ContactLaw> World<L> {
 
     fn rebuild(&mut self) -> Result<(), Error> {
         let t0 = Instant::now();
+        if self.needs_rebuild {
+            // The particles may have been edited through `particles_mut`.
+            validate_particles(&self.particles)?;
+            if self.particles.len() != self.ext_force.len() {
+                return Err(Error::LengthMismatch {
+                    what: "particles (changed through particles_mut)",
+                    got: self.particles.len(),
+                    expected: self.ext_force.len(),
+                });
+            }
+        }
         let n = self.particles.len();
         // Wrap into the cell and re-express the stored images.
         if let Domain::Periodic(cell) = &self.domain {
@@ -1054,6 +1040,58 @@ fn sgn(x: f64) -> f64 {
     } else {
         0.0
     }
+}
+
+/// Checks every particle: finite state, radius, mass and inertia finite and > 0.
+fn validate_particles(particles: &Particles) -> Result<(), Error> {
+    let n = particles.len();
+    for (what, len) in [
+        ("velocity", particles.velocity.len()),
+        ("angular_velocity", particles.angular_velocity.len()),
+        ("force", particles.force.len()),
+        ("torque", particles.torque.len()),
+        ("radius", particles.radius.len()),
+        ("mass", particles.mass.len()),
+        ("inertia", particles.inertia.len()),
+        ("fixed", particles.fixed.len()),
+        ("prescribed_velocity", particles.prescribed_velocity.len()),
+        ("id", particles.id.len()),
+    ] {
+        if len != n {
+            return Err(Error::LengthMismatch {
+                what,
+                got: len,
+                expected: n,
+            });
+        }
+    }
+    for i in 0..n {
+        for (what, v) in [
+            ("position", &particles.position[i]),
+            ("velocity", &particles.velocity[i]),
+            ("angular velocity", &particles.angular_velocity[i]),
+        ] {
+            if !v.iter().all(|c| c.is_finite()) {
+                return Err(Error::NonFiniteVector {
+                    index: i,
+                    what,
+                    value: (*v).into(),
+                });
+            }
+        }
+        if !(particles.radius[i].is_finite() && particles.radius[i] > 0.0) {
+            return Err(Error::InvalidRadius {
+                index: i,
+                value: particles.radius[i],
+            });
+        }
+        for m in [particles.mass[i], particles.inertia[i]] {
+            if !(m.is_finite() && m > 0.0) {
+                return Err(Error::InvalidMass { index: i, value: m });
+            }
+        }
+    }
+    Ok(())
 }
 
 fn check_dt(dt: f64) -> Result<(), Error> {

@@ -358,7 +358,6 @@ fn rigid_rotation_keeps_shear_and_rolling_magnitude_and_turns_them_with_the_pair
         let mut h = ContactHistory {
             shear_force: fs0,
             rolling_moment: m0,
-            normal: n0,
         };
         let steps = 2000;
         let total = 0.5 * PI;

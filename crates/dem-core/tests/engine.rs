@@ -548,6 +548,22 @@ fn bad_input_returns_errors_naming_the_value() {
         PeriodicCell::orthorhombic(Vec3::zeros(), Vec3::new(1.0, -1.0, 1.0)),
         Err(Error::InvalidCell { .. })
     ));
+    // Edits through particles_mut are validated at the next step.
+    let mut w2 = World::new(
+        p.clone(),
+        Domain::Open,
+        RollingResistanceLinear::default(),
+        WorldConfig::default(),
+    )
+    .unwrap();
+    w2.particles_mut().radius[1] = -0.002;
+    assert_eq!(
+        w2.step().unwrap_err(),
+        Error::InvalidRadius {
+            index: 1,
+            value: -0.002
+        }
+    );
     assert_eq!(
         World::new(
             Particles::new(vec![], vec![], RHO).unwrap(),

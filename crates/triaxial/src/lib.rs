@@ -19,3 +19,8 @@ pub use sample::{
     generate_cloud, prepare, prepare_to_void_ratio, Cloud, PreparationReport, PreparedSample,
     PsdChoice, SampleBoundary, SampleSpec, Sizing, SpecimenShape, VoidRatioSearch,
 };
+pub mod protocol;
+pub use protocol::{
+    run_cyclic, run_monotonic, CyclicConfig, Drainage, Fluid, InertiaPolicy, MonotonicConfig,
+    QuasiStatic, RecordConfig, StopReason, TestResult, VolumeSource, VtkSnapshot,
+};

@@ -318,7 +318,7 @@ impl SampleSpec {
                 let psd = base.scaled_to_range(d_min, d_max)?;
                 let per = std::f64::consts::PI / 6.0 * psd.mean_cube_diameter();
                 let n = (self.expected_solid_fraction * v / per).round();
-                if !(n >= 10.0) {
+                if n.is_nan() || n < 10.0 {
                     return Err(TriaxialError::InvalidParameter {
                         name: "sizing (grains that fit the specimen)",
                         value: n,
@@ -500,6 +500,7 @@ pub fn generate_cloud(spec: &SampleSpec) -> Result<Cloud> {
 /// The boundary of a prepared sample, as concrete serialisable data.
 #[derive(Debug, Clone, Serialize, Deserialize)]
 #[serde(tag = "kind")]
+#[allow(clippy::large_enum_variant)] // one per sample; boxing would only add an indirection
 pub enum SampleBoundary {
     /// Six rigid walls.
     RigidBox(RigidBox<Law>),
@@ -808,8 +809,8 @@ pub fn prepare_to_void_ratio(
     if fa * fb > 0.0 {
         return Err(TriaxialError::VoidRatioUnreachable {
             target,
-            e_low: fa + target,
-            e_high: fb + target,
+            e_low: trials[0].void_ratio,
+            e_high: trials[1].void_ratio,
             mu_low,
             mu_high,
         });
@@ -853,4 +854,21 @@ pub fn prepare_to_void_ratio(
         converged,
     };
     Ok((sample, search))
+}
+
+impl PreparedSample {
+    /// Runs [`crate::run_monotonic`] on a copy of this sample (the sample is unchanged, so
+    /// one packing serves several tests).
+    pub fn run_monotonic(&self, cfg: &crate::MonotonicConfig) -> Result<crate::TestResult> {
+        let mut world = self.world.clone();
+        let mut b = self.boundary.clone();
+        crate::run_monotonic(&mut world, b.as_dyn_mut(), cfg)
+    }
+
+    /// Runs [`crate::run_cyclic`] on a copy of this sample.
+    pub fn run_cyclic(&self, cfg: &crate::CyclicConfig) -> Result<crate::TestResult> {
+        let mut world = self.world.clone();
+        let mut b = self.boundary.clone();
+        crate::run_cyclic(&mut world, b.as_dyn_mut(), cfg)
+    }
 }

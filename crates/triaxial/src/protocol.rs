@@ -1,0 +1,913 @@
+//! Test protocols on any [`Boundary`] (SPEC §4.6, §4.9): drained and undrained monotonic
+//! compression (strain controlled) and undrained cyclic loading (stress controlled), each
+//! recording [`Record`] rows and checking quasi-static validity (inertia number).
+//!
+//! # Sign conventions
+//! Compression positive for every stress and strain; `u > 0` when the sample tends to
+//! contract. The boundary measures effective stresses (what the grains carry); total
+//! stresses are effective + u. The cell pressure `sigma_c` is a total stress.
+//!
+//! # Undrained coupling on rigid and periodic boundaries
+//! The lateral boundary is servo-controlled to the effective cell pressure
+//! `sigma_c - u(eps_v)`. A stiff fluid makes that target depend strongly on the lateral
+//! motion itself (`du = (K_f/n) d eps_v`), which would multiply the servo's loop gain by
+//! `1 + r`, `r = alpha M C` (M the Biot modulus, C the lateral compliance of the servo:
+//! volumetric strain per unit stress correction, measured from the boundary's contact
+//! stiffness as the boundary's servo computes it). For K_f of order 1e9 Pa, `r` is 10 or
+//! more and the explicit loop diverges. The protocols therefore hand the boundary the
+//! target `T = sigma_c - u + e r/(1+r)` with `e = s_r - sigma_c + u` the total-stress
+//! error: the servo then corrects the total-stress error by the boundary's own fraction per
+//! step, whatever K_f. With `r = 0` (no fluid, K_f = 0) the target is exactly `sigma_c`,
+//! the drained test. Targets below zero (a liquefied sample) are set to zero.
+
+use crate::error::{check, Result, TriaxialError};
+use crate::progress::Progress;
+use crate::record::Record;
+use boundary_conditions::{
+    particle_contacts, AxialControl, Boundary, BoundaryKind, LateralControl, SurfaceLaw,
+};
+use dem_core::{Domain, Vec3, World};
+use granular_stats::{
+    coordination_number, mechanical_coordination, Axis, Fabric, RattlerConfig, StrainAccumulator,
+    StrainFitConfig,
+};
+use serde::{Deserialize, Serialize};
+use std::time::Duration;
+use undrained_biot::{ConstantModulus, FluidModel, PorePressure, PorePressureConfig};
+
+/// What happens when the inertia number exceeds the cap.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+pub enum InertiaPolicy {
+    /// Keep running; count the records above the cap in [`TestResult::warnings`].
+    #[default]
+    Warn,
+    /// Stop with [`TriaxialError::NotQuasiStatic`].
+    Error,
+}
+
+/// Quasi-static validity check (SPEC §4.2, paper 3.1).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct QuasiStatic {
+    /// Cap on `I = |d eps_a/dt| d_mean sqrt(rho/p')` [-]. Default 1e-4 (the paper).
+    pub max_inertia_number: f64,
+    /// What to do above the cap. Default [`InertiaPolicy::Warn`].
+    pub policy: InertiaPolicy,
+}
+
+impl Default for QuasiStatic {
+    fn default() -> Self {
+        Self {
+            max_inertia_number: granular_stats::QUASI_STATIC_LIMIT,
+            policy: InertiaPolicy::Warn,
+        }
+    }
+}
+
+/// The pore fluid of a Biot-coupled undrained test.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "fluid", rename_all = "snake_case")]
+pub enum Fluid {
+    /// Constant `K_f` [Pa], >= 0. `0` means no fluid stiffness: `u` stays 0 and the test is
+    /// the drained one (bitwise, tested).
+    Constant {
+        /// Effective fluid bulk modulus [Pa] (paper: 8e8 to 2e9).
+        bulk_modulus: f64,
+    },
+    /// One of undrained-biot's laws (constant or quasi-saturated).
+    Law(FluidModel),
+}
+
+/// Which volumetric strain drives the pore pressure.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+pub enum VolumeSource {
+    /// The boundary's volume (`-dV/V0`; membrane: Eq. 8).
+    #[default]
+    Boundary,
+    /// The trace of the particle strain fit (paper Section 2.3), updated every
+    /// `fit_interval` steps.
+    StrainFit,
+}
+
+/// Drainage condition.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "drainage", rename_all = "snake_case")]
+pub enum Drainage {
+    /// Volume free, `u = 0`, lateral effective stress = `sigma_c`.
+    Drained,
+    /// Pore pressure from undrained-biot: `du = (K_f/n) alpha d eps_v` (SPEC §4.6).
+    Biot {
+        /// Fluid law.
+        fluid: Fluid,
+        /// Coupling parameters (Biot coefficient, grain modulus, pressures).
+        config: PorePressureConfig,
+        /// Volumetric strain used.
+        source: VolumeSource,
+    },
+    /// Classical constant-volume test (rigid and periodic): lateral boundaries keep the
+    /// volume; `u = sigma_c - s_r'`.
+    ConstantVolume,
+}
+
+/// How often and what to record.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct RecordConfig {
+    /// Steps between records, >= 1 (default 500). A record is also taken at the start and
+    /// at the end.
+    pub interval: u64,
+    /// Steps between strain fits (Eq. 9–11), >= 1 (default 10); the fitted strain rate is
+    /// integrated over the interval (rectangle rule). Also the interval at which the
+    /// undrained servo compliance is re-measured.
+    pub fit_interval: u64,
+    /// Rattler criterion of `Z_mech`.
+    pub rattler: RattlerConfig,
+}
+
+impl Default for RecordConfig {
+    fn default() -> Self {
+        Self {
+            interval: 500,
+            fit_interval: 10,
+            rattler: RattlerConfig::default(),
+        }
+    }
+}
+
+/// Drained or undrained monotonic compression, strain controlled.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct MonotonicConfig {
+    /// Total cell pressure `sigma_c` [Pa], > 0.
+    pub cell_pressure: f64,
+    /// Axial strain rate [1/s], compression positive, != 0.
+    pub axial_strain_rate: f64,
+    /// Axial strain at which the test stops [-] (same sign as the rate).
+    pub target_axial_strain: f64,
+    /// Drainage.
+    pub drainage: Drainage,
+    /// Recording.
+    pub records: RecordConfig,
+    /// Quasi-static check.
+    pub quasi_static: QuasiStatic,
+    /// Step budget (error when used up).
+    pub max_steps: u64,
+    /// Axial strains [-] at which a particle VTK snapshot is kept in the result.
+    pub vtk_at: Vec<f64>,
+    /// Print a progress line on stderr (every 2 s).
+    pub progress: bool,
+}
+
+impl MonotonicConfig {
+    /// A drained test at `cell_pressure` [Pa] to `target_axial_strain` [-] at `rate` [1/s].
+    pub fn drained(cell_pressure: f64, rate: f64, target_axial_strain: f64) -> Self {
+        Self {
+            cell_pressure,
+            axial_strain_rate: rate,
+            target_axial_strain,
+            drainage: Drainage::Drained,
+            records: RecordConfig::default(),
+            quasi_static: QuasiStatic::default(),
+            max_steps: 10_000_000,
+            vtk_at: Vec::new(),
+            progress: false,
+        }
+    }
+}
+
+/// Undrained (or drained) cyclic loading, stress controlled: the deviator follows
+/// `q(t) = q_cyc sin(2 pi t / T)` about the consolidated state, `q_cyc = 2 CSR p'_0`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct CyclicConfig {
+    /// Total cell pressure `sigma_c` [Pa], > 0.
+    pub cell_pressure: f64,
+    /// Cyclic stress ratio `CSR = q_cyc / (2 p'_0)` [-], > 0.
+    pub csr: f64,
+    /// Period `T` of one cycle [s] (simulated time), > 0.
+    pub period: f64,
+    /// Drainage.
+    pub drainage: Drainage,
+    /// Stop after this many cycles [-] (> 0).
+    pub max_cycles: f64,
+    /// Stop at this double-amplitude axial strain within a cycle [-] (default 0.05).
+    pub max_double_amplitude: f64,
+    /// Stop at this pore pressure ratio `u/p'_0` [-] (default 0.95).
+    pub max_pore_pressure_ratio: f64,
+    /// Recording.
+    pub records: RecordConfig,
+    /// Quasi-static check.
+    pub quasi_static: QuasiStatic,
+    /// Step budget (the test then stops with [`StopReason::StepBudget`]).
+    pub max_steps: u64,
+    /// Print a progress line on stderr (every 2 s).
+    pub progress: bool,
+}
+
+impl CyclicConfig {
+    /// Defaults for a cyclic test: 5 % double amplitude and `r_u = 0.95` stops.
+    pub fn new(
+        cell_pressure: f64,
+        csr: f64,
+        period: f64,
+        max_cycles: f64,
+        drainage: Drainage,
+    ) -> Self {
+        Self {
+            cell_pressure,
+            csr,
+            period,
+            drainage,
+            max_cycles,
+            max_double_amplitude: 0.05,
+            max_pore_pressure_ratio: 0.95,
+            records: RecordConfig::default(),
+            quasi_static: QuasiStatic::default(),
+            max_steps: 10_000_000,
+            progress: false,
+        }
+    }
+}
+
+/// Why a test stopped.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+pub enum StopReason {
+    /// The target axial strain was reached (monotonic).
+    TargetStrain,
+    /// The cycle count was reached.
+    Cycles,
+    /// The double-amplitude axial strain reached its limit.
+    DoubleAmplitude,
+    /// The pore pressure ratio reached its limit.
+    PorePressureRatio,
+    /// The step budget of a cyclic test ran out.
+    StepBudget,
+}
+
+/// A particle snapshot as legacy VTK text.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct VtkSnapshot {
+    /// Axial strain at the snapshot [-].
+    pub axial_strain: f64,
+    /// World step.
+    pub step: u64,
+    /// The file's text ([`crate::vtk::particles_vtk`]).
+    pub text: String,
+}
+
+/// What a protocol returns.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct TestResult {
+    /// Boundary name.
+    pub boundary: String,
+    /// Records in time order (first at the start of shearing).
+    pub records: Vec<Record>,
+    /// Why it stopped.
+    pub stop: StopReason,
+    /// Largest inertia number recorded [-].
+    pub max_inertia_number: f64,
+    /// Records whose inertia number exceeded the cap.
+    pub records_above_inertia_cap: usize,
+    /// Human-readable warnings (quasi-static check, clamped targets).
+    pub warnings: Vec<String>,
+    /// Particle snapshots requested by `vtk_at`.
+    pub vtk: Vec<VtkSnapshot>,
+}
+
+impl TestResult {
+    /// The record with the largest deviator.
+    pub fn peak(&self) -> Option<&Record> {
+        self.records.iter().max_by(|a, b| a.q.total_cmp(&b.q))
+    }
+}
+
+enum Coupling {
+    Drained,
+    Biot {
+        pore: Option<PorePressure<FluidModel>>,
+        source: VolumeSource,
+    },
+    ConstantVolume,
+}
+
+/// Shared machinery of the protocols.
+struct Runner {
+    sigma_c: f64,
+    coupling: Coupling,
+    rec: RecordConfig,
+    qs: QuasiStatic,
+    acc: StrainAccumulator,
+    t0: f64,
+    solids: f64,
+    d_mean: f64,
+    rho: f64,
+    p0: f64,
+    x0: Vec<Vec3>,
+    u: f64,
+    compliance: f64,
+    last: Option<(f64, f64)>,
+    since_fit: u64,
+    result: TestResult,
+    clamped: u64,
+}
+
+fn lateral_compliance<L: SurfaceLaw>(world: &World<L>, b: &dyn Boundary<L>) -> f64 {
+    let p = world.particles();
+    let law = world.law();
+    let s = b.state();
+    match b.kind() {
+        BoundaryKind::RigidBox => {
+            let n = p.len();
+            let mut k = [0.0; 4];
+            for c in b.boundary_contacts() {
+                let w = c.j - n;
+                if w < 4 {
+                    k[w] += law.stiffness(p.radius[c.i], 0.0).normal;
+                }
+            }
+            let (wx, wy, h) = (s.lateral_size[0], s.lateral_size[1], s.height);
+            let area = [wy * h, wx * h];
+            let width = [wx, wy];
+            (0..2)
+                .map(|a| {
+                    let ka = 0.5 * (k[2 * a] + k[2 * a + 1]);
+                    if ka > 0.0 {
+                        2.0 * area[a] / (ka * width[a])
+                    } else {
+                        0.0
+                    }
+                })
+                .sum()
+        }
+        _ => {
+            let v = s.volume;
+            let mut k = [0.0; 2];
+            for c in world.contacts() {
+                let kn = law.stiffness(p.radius[c.i], p.radius[c.j]).normal;
+                for (a, ka) in k.iter_mut().enumerate() {
+                    let nl = c.normal[a] * c.branch[a];
+                    *ka += kn * nl * nl;
+                }
+            }
+            k.iter()
+                .map(|&ka| if ka > 0.0 { v / ka } else { 0.0 })
+                .sum()
+        }
+    }
+}
+
+fn mean_scales(world: &World<impl dem_core::ContactLaw>) -> (f64, f64, f64) {
+    let p = world.particles();
+    let n = p.len().max(1) as f64;
+    let d = p.radius.iter().map(|r| 2.0 * r).sum::<f64>() / n;
+    let vs: f64 = p
+        .radius
+        .iter()
+        .map(|&r| granular_stats::sphere_volume(r))
+        .sum();
+    let m: f64 = p.mass.iter().sum();
+    (d, m / vs, vs)
+}
+
+impl Runner {
+    fn new<L: SurfaceLaw>(
+        world: &World<L>,
+        b: &mut dyn Boundary<L>,
+        sigma_c: f64,
+        drainage: &Drainage,
+        rec: RecordConfig,
+        qs: QuasiStatic,
+        name: &str,
+    ) -> Result<Self> {
+        check("cell_pressure", sigma_c, sigma_c > 0.0, "must be > 0 [Pa]")?;
+        if rec.interval == 0 || rec.fit_interval == 0 {
+            return Err(TriaxialError::InvalidParameter {
+                name: "records.interval / records.fit_interval",
+                value: 0.0,
+                reason: "must be >= 1 step",
+            });
+        }
+        check(
+            "max_inertia_number",
+            qs.max_inertia_number,
+            qs.max_inertia_number > 0.0,
+            "must be > 0",
+        )?;
+        if b.kind() == BoundaryKind::FlexibleMembrane {
+            return Err(TriaxialError::Unavailable {
+                what: "protocols on FlexibleMembrane",
+                reason: "the membrane boundary does not exist yet (issue 6)",
+            });
+        }
+        let coupling = match *drainage {
+            Drainage::Drained => Coupling::Drained,
+            Drainage::ConstantVolume => Coupling::ConstantVolume,
+            Drainage::Biot {
+                fluid,
+                config,
+                source,
+            } => {
+                let pore = match fluid {
+                    Fluid::Constant { bulk_modulus } => {
+                        check(
+                            "bulk_modulus",
+                            bulk_modulus,
+                            bulk_modulus >= 0.0,
+                            "must be >= 0 [Pa]",
+                        )?;
+                        if bulk_modulus == 0.0 {
+                            None
+                        } else {
+                            Some(PorePressure::new(
+                                config,
+                                FluidModel::Constant(ConstantModulus::new(bulk_modulus)?),
+                            )?)
+                        }
+                    }
+                    Fluid::Law(m) => Some(PorePressure::new(config, m)?),
+                };
+                Coupling::Biot { pore, source }
+            }
+        };
+        b.reset_reference();
+        let s = b.state();
+        let (d_mean, rho, solids) = mean_scales(world);
+        let p0 = s.mean_stress();
+        check(
+            "initial mean effective stress",
+            p0,
+            p0 > 0.0,
+            "consolidate the sample first (p'_0 must be > 0)",
+        )?;
+        let mut r = Self {
+            sigma_c,
+            coupling,
+            rec,
+            qs,
+            acc: StrainAccumulator::new(),
+            t0: world.time(),
+            solids,
+            d_mean,
+            rho,
+            p0,
+            x0: world.particles().position.clone(),
+            u: 0.0,
+            compliance: 0.0,
+            last: None,
+            since_fit: 0,
+            result: TestResult {
+                boundary: name.to_string(),
+                records: Vec::new(),
+                stop: StopReason::TargetStrain,
+                max_inertia_number: 0.0,
+                records_above_inertia_cap: 0,
+                warnings: Vec::new(),
+                vtk: Vec::new(),
+            },
+            clamped: 0,
+        };
+        r.compliance = lateral_compliance(world, b);
+        match r.coupling {
+            Coupling::ConstantVolume => b.set_lateral_control(LateralControl::ConstantVolume)?,
+            _ => b.set_lateral_control(LateralControl::Stress { target: sigma_c })?,
+        }
+        Ok(r)
+    }
+
+    /// Lateral control for the next step.
+    fn lateral<L: SurfaceLaw>(&mut self, b: &mut dyn Boundary<L>) -> Result<()> {
+        if let Coupling::Biot {
+            pore: Some(pore), ..
+        } = &self.coupling
+        {
+            let s = b.state();
+            let n = 1.0 - self.solids / s.volume;
+            let m = pore.volumetric_stiffness(n)?;
+            let r = m * self.compliance;
+            let e = s.lateral_stress_mean() - self.sigma_c + self.u;
+            let mut t = self.sigma_c - self.u + e * (r / (1.0 + r));
+            if t < 0.0 {
+                t = 0.0;
+                self.clamped += 1;
+            }
+            b.set_lateral_control(LateralControl::Stress { target: t })?;
+        }
+        Ok(())
+    }
+
+    /// After a step: strain fit, pore pressure.
+    fn after_step<L: SurfaceLaw>(&mut self, world: &World<L>, b: &dyn Boundary<L>) -> Result<()> {
+        self.since_fit += 1;
+        let fitted = if self.since_fit >= self.rec.fit_interval {
+            let p = world.particles();
+            let dt = world.time_step() * self.since_fit as f64;
+            self.acc
+                .add_particles(&p.position, &p.velocity, dt, &StrainFitConfig::default())?;
+            self.since_fit = 0;
+            if matches!(self.coupling, Coupling::Biot { pore: Some(_), .. }) {
+                self.compliance = lateral_compliance(world, b);
+            }
+            true
+        } else {
+            false
+        };
+        let s = b.state();
+        match &mut self.coupling {
+            Coupling::Drained => {}
+            Coupling::ConstantVolume => {
+                self.u = undrained_biot::constant_volume::equivalent_pore_pressure(
+                    self.sigma_c,
+                    s.lateral_stress_mean(),
+                )?;
+            }
+            Coupling::Biot { pore, source } => {
+                if let Some(pore) = pore {
+                    let n = 1.0 - self.solids / s.volume;
+                    match source {
+                        VolumeSource::Boundary => {
+                            pore.update_to_strain(s.volumetric_strain, n)?;
+                        }
+                        VolumeSource::StrainFit => {
+                            if fitted {
+                                pore.update_to_strain(self.acc.volumetric_strain(), n)?;
+                            }
+                        }
+                    }
+                    self.u = pore.excess_pressure();
+                }
+            }
+        }
+        Ok(())
+    }
+
+    fn record<L: SurfaceLaw>(
+        &mut self,
+        world: &World<L>,
+        b: &dyn Boundary<L>,
+        cycle: f64,
+    ) -> Result<Record> {
+        let s = b.state();
+        let p = world.particles();
+        let n = p.len();
+        let contacts = particle_contacts(world);
+        let z = coordination_number(n, &contacts)?;
+        let mut bc = vec![0usize; n];
+        for c in b.boundary_contacts() {
+            if c.force.norm() > self.rec.rattler.force_tol {
+                bc[c.i] += 1;
+            }
+        }
+        let z_mech = mechanical_coordination(n, &contacts, Some(&bc), &self.rec.rattler)?.z_mech;
+        let fabric_a = if contacts.is_empty() {
+            0.0
+        } else {
+            Fabric::from_contacts(&contacts, None)?.anisotropy(Axis::Z)
+        };
+        let (sa, sr) = (s.axial_stress(), s.lateral_stress_mean());
+        let p_eff = (sa + 2.0 * sr) / 3.0;
+        let time = world.time() - self.t0;
+        let eps_a = s.axial_strain;
+        let rate = match self.last {
+            Some((t, e)) if time > t => (eps_a - e) / (time - t),
+            _ => match b.axial_control() {
+                AxialControl::StrainRate { rate, .. } => rate,
+                _ => 0.0,
+            },
+        };
+        self.last = Some((time, eps_a));
+        let inertia = if rate == 0.0 {
+            0.0
+        } else if p_eff > 0.0 {
+            granular_stats::inertia_number(rate, self.d_mean, self.rho, p_eff)?
+        } else {
+            f64::INFINITY
+        };
+        let porosity = 1.0 - self.solids / s.volume;
+        let e = self.acc.strain();
+        let r = Record {
+            step: world.step_count(),
+            time,
+            dt: world.time_step(),
+            eps_a,
+            eps_v: s.volumetric_strain,
+            eps_x: s.lateral_strain[0],
+            eps_y: s.lateral_strain[1],
+            eps_a_fit: e[(2, 2)],
+            eps_v_fit: e.trace(),
+            strain_xx: e[(0, 0)],
+            strain_xy: e[(0, 1)],
+            strain_xz: e[(0, 2)],
+            strain_yx: e[(1, 0)],
+            strain_yy: e[(1, 1)],
+            strain_yz: e[(1, 2)],
+            strain_zx: e[(2, 0)],
+            strain_zy: e[(2, 1)],
+            strain_zz: e[(2, 2)],
+            s_a: sa,
+            s_r: sr,
+            s_x: s.lateral_stress[0],
+            s_y: s.lateral_stress[1],
+            p: p_eff + self.u,
+            p_eff,
+            q: sa - sr,
+            q_top: s.axial_stress_top - sr,
+            q_bottom: s.axial_stress_bottom - sr,
+            u: self.u,
+            r_u: self.u / self.p0,
+            porosity,
+            void_ratio: porosity / (1.0 - porosity),
+            z,
+            z_mech,
+            fabric_a,
+            inertia,
+            kinetic_energy: p.kinetic_energy_translational() + p.kinetic_energy_rotational(),
+            cycle,
+        };
+        self.result.max_inertia_number = self.result.max_inertia_number.max(inertia);
+        if inertia > self.qs.max_inertia_number {
+            self.result.records_above_inertia_cap += 1;
+            if self.qs.policy == InertiaPolicy::Error {
+                return Err(TriaxialError::NotQuasiStatic {
+                    inertia_number: inertia,
+                    cap: self.qs.max_inertia_number,
+                    step: r.step,
+                    axial_strain: eps_a,
+                });
+            }
+        }
+        self.result.records.push(r);
+        Ok(r)
+    }
+
+    fn vtk<L: SurfaceLaw>(&mut self, world: &World<L>, eps_a: f64) -> Result<()> {
+        let p = world.particles();
+        let disp: Vec<[f64; 3]> = p
+            .position
+            .iter()
+            .zip(&self.x0)
+            .map(|(x, x0)| {
+                let d = match world.domain() {
+                    Domain::Periodic(c) => c.minimum_image(x0, x),
+                    Domain::Open => x - x0,
+                };
+                [d.x, d.y, d.z]
+            })
+            .collect();
+        let pos: Vec<[f64; 3]> = p.position.iter().map(|x| [x.x, x.y, x.z]).collect();
+        let vel: Vec<[f64; 3]> = p.velocity.iter().map(|x| [x.x, x.y, x.z]).collect();
+        let title = format!(
+            "{} eps_a = {eps_a} step {}",
+            self.result.boundary,
+            world.step_count()
+        );
+        let text = crate::vtk::particles_vtk(&title, &pos, &p.radius, &vel, &disp)?;
+        self.result.vtk.push(VtkSnapshot {
+            axial_strain: eps_a,
+            step: world.step_count(),
+            text,
+        });
+        Ok(())
+    }
+
+    fn finish(mut self, stop: StopReason) -> TestResult {
+        if self.result.records_above_inertia_cap > 0 {
+            self.result.warnings.push(format!(
+                "{} of {} records above the quasi-static cap I <= {:e} (max {:e})",
+                self.result.records_above_inertia_cap,
+                self.result.records.len(),
+                self.qs.max_inertia_number,
+                self.result.max_inertia_number
+            ));
+        }
+        if self.clamped > 0 {
+            self.result.warnings.push(format!(
+                "lateral effective target clamped to 0 on {} steps (u >= sigma_c: liquefied)",
+                self.clamped
+            ));
+        }
+        self.result.stop = stop;
+        self.result
+    }
+}
+
+/// Drained or undrained monotonic compression of a consolidated sample (SPEC §4.9):
+/// the top platen moves at `axial_strain_rate` until `target_axial_strain`; the lateral
+/// boundary holds `sigma_c - u` (drained: `sigma_c`) or the volume. The boundary's strain
+/// reference is reset at the start.
+///
+/// The quasi-static check: the rate's inertia number at `p'_0` is checked before the run
+/// and each record's (from the measured axial rate and p') after; above the cap the policy
+/// decides (the boundary's own check is bypassed with `allow_dynamic`, this one replaces it).
+///
+/// Deterministic: the same bits with any number of rayon threads (tested).
+///
+/// Errors: invalid config ([`TriaxialError::InvalidParameter`]),
+/// [`TriaxialError::NotQuasiStatic`] under [`InertiaPolicy::Error`],
+/// [`TriaxialError::StepBudget`], [`TriaxialError::Unavailable`] for a membrane, and errors
+/// of the boundary, engine, measurements or pore-pressure model.
+pub fn run_monotonic<L: SurfaceLaw>(
+    world: &mut World<L>,
+    boundary: &mut dyn Boundary<L>,
+    cfg: &MonotonicConfig,
+) -> Result<TestResult> {
+    let rate = check(
+        "axial_strain_rate",
+        cfg.axial_strain_rate,
+        cfg.axial_strain_rate != 0.0,
+        "must be finite and != 0 [1/s]",
+    )?;
+    let target = check(
+        "target_axial_strain",
+        cfg.target_axial_strain,
+        cfg.target_axial_strain * rate > 0.0 && cfg.target_axial_strain.abs() < 1.0,
+        "must have the sign of the rate and |eps| < 1",
+    )?;
+    let name = boundary.name();
+    let mut run = Runner::new(
+        world,
+        boundary,
+        cfg.cell_pressure,
+        &cfg.drainage,
+        cfg.records,
+        cfg.quasi_static,
+        name,
+    )?;
+    let i0 = granular_stats::inertia_number(rate, run.d_mean, run.rho, run.p0)?;
+    if i0 > cfg.quasi_static.max_inertia_number {
+        match cfg.quasi_static.policy {
+            InertiaPolicy::Error => {
+                return Err(TriaxialError::NotQuasiStatic {
+                    inertia_number: i0,
+                    cap: cfg.quasi_static.max_inertia_number,
+                    step: world.step_count(),
+                    axial_strain: 0.0,
+                })
+            }
+            InertiaPolicy::Warn => run.result.warnings.push(format!(
+                "rate {rate} 1/s gives I = {i0:e} at p'_0 = {} Pa, above the cap {:e}",
+                run.p0, cfg.quasi_static.max_inertia_number
+            )),
+        }
+    }
+    boundary.set_axial_control(AxialControl::StrainRate {
+        rate,
+        allow_dynamic: true,
+    })?;
+    let mut progress = if cfg.progress {
+        Progress::new(name, target, "eps_a", Duration::from_secs(2))
+    } else {
+        Progress::silent()
+    };
+    let mut vtk_at: Vec<f64> = cfg.vtk_at.clone();
+    vtk_at.sort_by(f64::total_cmp);
+    let mut next_vtk = 0;
+    run.record(world, boundary, 0.0)?;
+    let mut steps = 0u64;
+    let mut since = 0u64;
+    loop {
+        let eps = boundary.state().axial_strain;
+        while next_vtk < vtk_at.len() && eps.abs() >= vtk_at[next_vtk].abs() {
+            run.vtk(world, eps)?;
+            next_vtk += 1;
+        }
+        if eps.abs() >= target.abs() {
+            if since > 0 {
+                run.record(world, boundary, 0.0)?;
+            }
+            return Ok(run.finish(StopReason::TargetStrain));
+        }
+        if steps >= cfg.max_steps {
+            return Err(TriaxialError::StepBudget {
+                max_steps: cfg.max_steps,
+                axial_strain: eps,
+            });
+        }
+        run.lateral(boundary)?;
+        boundary.step(world)?;
+        run.after_step(world, boundary)?;
+        steps += 1;
+        since += 1;
+        if since >= cfg.records.interval {
+            since = 0;
+            let r = run.record(world, boundary, 0.0)?;
+            progress.update(r.eps_a);
+        }
+    }
+}
+
+/// Cyclic loading of a consolidated sample (SPEC §4.9): the top platen's stress servo
+/// follows the effective axial target `sigma_c + q(t) - u` with
+/// `q(t) = 2 CSR p'_0 sin(2 pi t/T)`, the lateral boundary as in [`run_monotonic`]. Stops
+/// at `max_cycles`, at the double-amplitude axial strain (peak to peak within the current
+/// or the previous cycle) or at `r_u = u/p'_0`, whichever comes first. An axial target below
+/// zero (extension beyond a liquefied state) is set to zero and counted in the warnings.
+///
+/// Errors: as [`run_monotonic`] (a cyclic test ends with [`StopReason::StepBudget`]
+/// instead of an error when the budget runs out).
+pub fn run_cyclic<L: SurfaceLaw>(
+    world: &mut World<L>,
+    boundary: &mut dyn Boundary<L>,
+    cfg: &CyclicConfig,
+) -> Result<TestResult> {
+    check("csr", cfg.csr, cfg.csr > 0.0, "must be > 0")?;
+    check("period", cfg.period, cfg.period > 0.0, "must be > 0 [s]")?;
+    check(
+        "max_cycles",
+        cfg.max_cycles,
+        cfg.max_cycles > 0.0,
+        "must be > 0",
+    )?;
+    check(
+        "max_double_amplitude",
+        cfg.max_double_amplitude,
+        cfg.max_double_amplitude > 0.0,
+        "must be > 0",
+    )?;
+    check(
+        "max_pore_pressure_ratio",
+        cfg.max_pore_pressure_ratio,
+        cfg.max_pore_pressure_ratio > 0.0,
+        "must be > 0",
+    )?;
+    let name = boundary.name();
+    let mut run = Runner::new(
+        world,
+        boundary,
+        cfg.cell_pressure,
+        &cfg.drainage,
+        cfg.records,
+        cfg.quasi_static,
+        name,
+    )?;
+    let q_amp = 2.0 * cfg.csr * run.p0;
+    let mut progress = if cfg.progress {
+        Progress::new(name, cfg.max_cycles, "cycles", Duration::from_secs(2))
+    } else {
+        Progress::silent()
+    };
+    // Start from the consolidated axial stress so the first step does not jump.
+    let s_a0 = boundary.state().axial_stress();
+    let mut clamped_axial = 0u64;
+    let mut window = [(f64::INFINITY, f64::NEG_INFINITY); 2];
+    let mut cycle_index = 0u64;
+    run.record(world, boundary, 0.0)?;
+    let mut steps = 0u64;
+    let mut since = 0u64;
+    let stop = loop {
+        let time = world.time() - run.t0;
+        let cycle = time / cfg.period;
+        let s = boundary.state();
+        let k = cycle.floor() as u64;
+        if k > cycle_index {
+            cycle_index = k;
+            window = [window[1], (f64::INFINITY, f64::NEG_INFINITY)];
+        }
+        let w = &mut window[1];
+        w.0 = w.0.min(s.axial_strain);
+        w.1 = w.1.max(s.axial_strain);
+        let da = window
+            .iter()
+            .map(|(lo, hi)| if hi >= lo { hi - lo } else { 0.0 })
+            .fold(0.0, f64::max);
+        let stop = if run.u / run.p0 >= cfg.max_pore_pressure_ratio {
+            Some(StopReason::PorePressureRatio)
+        } else if da >= cfg.max_double_amplitude {
+            Some(StopReason::DoubleAmplitude)
+        } else if cycle >= cfg.max_cycles {
+            Some(StopReason::Cycles)
+        } else if steps >= cfg.max_steps {
+            Some(StopReason::StepBudget)
+        } else {
+            None
+        };
+        if let Some(stop) = stop {
+            if since > 0 {
+                run.record(world, boundary, cycle)?;
+            }
+            break stop;
+        }
+        let q = q_amp * (2.0 * std::f64::consts::PI * cycle).sin();
+        // Effective axial target: total sigma_c + q minus u; the consolidated offset
+        // (s_a0 - sigma_c, zero after a perfect consolidation) is kept so q starts at 0.
+        let mut t = s_a0 + q - run.u;
+        if t < 0.0 {
+            t = 0.0;
+            clamped_axial += 1;
+        }
+        boundary.set_axial_control(AxialControl::Stress { target: t })?;
+        run.lateral(boundary)?;
+        boundary.step(world)?;
+        run.after_step(world, boundary)?;
+        steps += 1;
+        since += 1;
+        if since >= cfg.records.interval {
+            since = 0;
+            let c = (world.time() - run.t0) / cfg.period;
+            run.record(world, boundary, c)?;
+            progress.update(c);
+        }
+    };
+    let mut result = run.finish(stop);
+    if clamped_axial > 0 {
+        result.warnings.push(format!(
+            "axial effective target clamped to 0 on {clamped_axial} steps (extension beyond liquefaction)"
+        ));
+    }
+    Ok(result)
+}

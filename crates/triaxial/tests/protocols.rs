@@ -1,0 +1,376 @@
+//! Preparation and protocol behaviour on small samples (a few hundred spheres at 100 kPa).
+
+use boundary_conditions::BoundaryKind;
+use std::sync::OnceLock;
+use triaxial::*;
+use undrained_biot::PorePressureConfig;
+
+const P0: f64 = 100e3;
+
+fn spec(kind: BoundaryKind, n: usize) -> SampleSpec {
+    let shape = SpecimenShape::Box {
+        width_x: 0.04,
+        width_y: 0.04,
+        height: 0.06,
+    };
+    let mut s = SampleSpec::new(kind, shape, n, P0);
+    s.preparation_friction = 0.3;
+    // No rolling resistance in these short tests (the paper's mu_r = 0.38 is the default).
+    s.shear_law.mu = 0.5;
+    s.shear_law.mu_r = 0.0;
+    s.seed = 3;
+    s
+}
+
+fn periodic() -> &'static PreparedSample {
+    static S: OnceLock<PreparedSample> = OnceLock::new();
+    S.get_or_init(|| prepare(&spec(BoundaryKind::PeriodicCell, 300)).expect("periodic sample"))
+}
+
+fn rigid() -> &'static PreparedSample {
+    static S: OnceLock<PreparedSample> = OnceLock::new();
+    S.get_or_init(|| prepare(&spec(BoundaryKind::RigidBox, 300)).expect("rigid sample"))
+}
+
+/// A rate whose inertia number at P0 is `i` for this sample.
+fn rate_for(s: &PreparedSample, i: f64) -> f64 {
+    let p = s.world.particles();
+    let d = p.radius.iter().map(|r| 2.0 * r).sum::<f64>() / p.len() as f64;
+    i / (d * (2650.0f64 / P0).sqrt())
+}
+
+fn drained(s: &PreparedSample, eps: f64) -> MonotonicConfig {
+    let mut c = MonotonicConfig::drained(P0, rate_for(s, 5e-4), eps);
+    c.records.interval = 200;
+    // Twice... five times the paper's cap, to keep the suite short: warn, do not stop.
+    c.quasi_static.max_inertia_number = 1e-3;
+    c
+}
+
+fn biot(kf: f64) -> Drainage {
+    Drainage::Biot {
+        fluid: Fluid::Constant { bulk_modulus: kf },
+        config: PorePressureConfig::default(),
+        source: VolumeSource::Boundary,
+    }
+}
+
+fn at(r: &TestResult, eps: f64) -> &Record {
+    r.records
+        .iter()
+        .find(|x| x.eps_a >= eps)
+        .expect("strain reached")
+}
+
+#[test]
+fn consolidation_reaches_the_target_stress_within_1_percent_on_every_face() {
+    for s in [periodic(), rigid()] {
+        for v in s.report.stresses {
+            assert!(((v - P0) / P0).abs() < 0.01, "{v} Pa vs {P0} Pa");
+        }
+        assert!(s.report.unbalanced < 0.01);
+        assert!(
+            s.report.void_ratio > 0.4 && s.report.void_ratio < 1.0,
+            "{:?}",
+            s.report
+        );
+        println!("{:?}", s.report);
+    }
+}
+
+#[test]
+fn same_seed_gives_the_same_sample_bitwise_and_another_seed_does_not() {
+    let mut sp = spec(BoundaryKind::RigidBox, 60);
+    let a = generate_cloud(&sp).unwrap();
+    let b = generate_cloud(&sp).unwrap();
+    assert_eq!(a, b);
+    for i in 0..a.radii.len() {
+        for j in 0..i {
+            let d = a.positions[i] - a.positions[j];
+            assert!(d.norm() > a.radii[i] + a.radii[j], "overlap {i} {j}");
+        }
+    }
+    let pa = prepare(&sp).unwrap();
+    let pb = prepare(&sp).unwrap();
+    assert_eq!(pa.world.particles(), pb.world.particles());
+    assert_eq!(pa.report, pb.report);
+    sp.seed += 1;
+    assert_ne!(generate_cloud(&sp).unwrap().positions, a.positions);
+}
+
+#[test]
+fn void_ratio_search_reaches_the_target_within_0_01() {
+    let sp = spec(BoundaryKind::PeriodicCell, 300);
+    let target = 0.695;
+    let (sample, search) = prepare_to_void_ratio(&sp, target, 0.01, 0.1, 0.6, 8).unwrap();
+    println!("{search:?}");
+    assert!(search.converged);
+    assert!(
+        search.trials.len() > 2,
+        "the bracket ends alone were not enough: {search:?}"
+    );
+    assert!((sample.report.void_ratio - target).abs() <= 0.01);
+    assert_eq!(search.reached, sample.report.void_ratio);
+    // The void ratio grows with the preparation friction (the premise of the search).
+    let (lo, hi) = (search.trials[0], search.trials[1]);
+    assert!(lo.void_ratio < hi.void_ratio);
+    // An unreachable target is an error naming both ends (a small rigid sample: cheap).
+    let small = spec(BoundaryKind::RigidBox, 60);
+    match prepare_to_void_ratio(&small, 5.0, 0.01, 0.2, 0.4, 4) {
+        Err(TriaxialError::VoidRatioUnreachable { e_low, e_high, .. }) => {
+            assert!(
+                e_low < 5.0 && e_high < 5.0 && e_low > 0.3,
+                "{e_low} {e_high}"
+            )
+        }
+        other => panic!("{other:?}"),
+    }
+}
+
+#[test]
+fn drained_deviator_rises_lateral_stress_holds_and_the_sample_contracts_first() {
+    for s in [periodic(), rigid()] {
+        let r = s.run_monotonic(&drained(s, 0.01)).unwrap();
+        assert_eq!(r.stop, StopReason::TargetStrain);
+        let first = &r.records[0];
+        assert!(first.q.abs() < 0.02 * P0, "q starts at {} Pa", first.q);
+        let q1 = at(&r, 0.001).q;
+        let q5 = at(&r, 0.005).q;
+        assert!(
+            q1 > 0.05 * P0 && q5 > q1,
+            "{}: q {q1} then {q5}",
+            r.boundary
+        );
+        let mut worst: f64 = 0.0;
+        for x in &r.records[1..] {
+            worst = worst.max(((x.s_r - P0) / P0).abs());
+            assert_eq!(x.u, 0.0);
+        }
+        assert!(
+            worst < 0.03,
+            "{}: lateral stress off by {worst}",
+            r.boundary
+        );
+        // Contraction first: eps_v > 0 at small strain.
+        let ev = at(&r, 0.002).eps_v;
+        assert!(ev > 0.0, "{}: eps_v = {ev} at 0.2 %", r.boundary);
+        println!(
+            "{}: q(0.1%) {q1:.0} q(0.5%) {q5:.0} eps_v(0.2%) {ev:.2e} lateral {worst:.4} I {:e}",
+            r.boundary, r.max_inertia_number
+        );
+    }
+}
+
+#[test]
+fn drained_run_is_identical_with_1_and_2_threads() {
+    let s = rigid();
+    let cfg = drained(s, 0.002);
+    let run = |n| {
+        rayon::ThreadPoolBuilder::new()
+            .num_threads(n)
+            .build()
+            .unwrap()
+            .install(|| s.run_monotonic(&cfg).unwrap())
+    };
+    let (a, b) = (run(1), run(2));
+    assert!(a.records.len() > 5);
+    assert_eq!(to_csv(&a.records, &[]), to_csv(&b.records, &[]));
+}
+
+#[test]
+fn undrained_with_zero_fluid_modulus_equals_the_drained_test_bitwise() {
+    let s = periodic();
+    let d = s.run_monotonic(&drained(s, 0.002)).unwrap();
+    let mut c = drained(s, 0.002);
+    c.drainage = biot(0.0);
+    let u = s.run_monotonic(&c).unwrap();
+    assert_eq!(to_csv(&d.records, &[]), to_csv(&u.records, &[]));
+}
+
+#[test]
+fn undrained_with_stiff_fluid_approaches_the_constant_volume_test() {
+    let s = periodic();
+    let eps = 0.004;
+    let mut cv = drained(s, eps);
+    cv.drainage = Drainage::ConstantVolume;
+    let cv = s.run_monotonic(&cv).unwrap();
+    let mut stiff = drained(s, eps);
+    stiff.drainage = biot(2e9);
+    let stiff = s.run_monotonic(&stiff).unwrap();
+    let mut soft = drained(s, eps);
+    soft.drainage = biot(2e8);
+    let soft = s.run_monotonic(&soft).unwrap();
+    let (a, b, c) = (
+        at(&cv, eps * 0.99),
+        at(&stiff, eps * 0.99),
+        at(&soft, eps * 0.99),
+    );
+    println!("cv: q {} u {} ev {}", a.q, a.u, a.eps_v);
+    println!("2e9: q {} u {} ev {}", b.q, b.u, b.eps_v);
+    println!("2e8: q {} u {} ev {}", c.q, c.u, c.eps_v);
+    assert!(
+        b.eps_v.abs() < 1e-4,
+        "stiff fluid keeps the volume: {}",
+        b.eps_v
+    );
+    let scale = a.q.abs().max(a.u.abs());
+    assert!((b.q - a.q).abs() < 0.1 * scale, "q {} vs {}", b.q, a.q);
+    assert!((b.u - a.u).abs() < 0.1 * scale, "u {} vs {}", b.u, a.u);
+    // A soft fluid lets the sample change volume more.
+    assert!(c.eps_v.abs() > b.eps_v.abs());
+    // Total lateral stress s_r + u stays at the cell pressure, up to the servo lag: the
+    // lateral servo trails the motion by about rate dt / alpha in strain, which a fluid of
+    // modulus K_f turns into (K_f / n) times that in pressure (6 % here at K_f = 2e9 Pa,
+    // I = 5e-4; it scales with the rate).
+    for (r, tol) in [(b, 0.1), (c, 0.03)] {
+        assert!(
+            ((r.s_r + r.u - P0) / P0).abs() < tol,
+            "s_r + u = {}",
+            r.s_r + r.u
+        );
+    }
+}
+
+#[test]
+fn cyclic_deviator_follows_the_amplitude_and_the_stop_criteria_fire() {
+    let s = periodic();
+    let csr = 0.1;
+    let period = 0.02;
+    let mut c = CyclicConfig::new(P0, csr, period, 1.0, Drainage::Drained);
+    c.records.interval = 100;
+    c.quasi_static.max_inertia_number = 1e-2;
+    let r = s.run_cyclic(&c).unwrap();
+    assert_eq!(r.stop, StopReason::Cycles);
+    let q_amp = 2.0 * csr * s.report.stresses.iter().sum::<f64>() / 4.0;
+    let (qmax, qmin) = r
+        .records
+        .iter()
+        .fold((f64::MIN, f64::MAX), |(a, b), x| (a.max(x.q), b.min(x.q)));
+    println!("q in [{qmin}, {qmax}] for amplitude {q_amp}");
+    assert!(
+        (qmax - q_amp).abs() < 0.1 * q_amp,
+        "max q {qmax} vs {q_amp}"
+    );
+    assert!(
+        (qmin + q_amp).abs() < 0.1 * q_amp,
+        "min q {qmin} vs {}",
+        -q_amp
+    );
+    let last = r.records.last().unwrap();
+    assert!(last.cycle >= 1.0 && last.cycle < 1.05);
+
+    // Constant-volume cyclic at a large CSR: the pore pressure ratio stop fires.
+    let mut c = CyclicConfig::new(P0, 0.4, period, 20.0, Drainage::ConstantVolume);
+    c.records.interval = 100;
+    c.max_pore_pressure_ratio = 0.3;
+    let r = s.run_cyclic(&c).unwrap();
+    assert_eq!(
+        r.stop,
+        StopReason::PorePressureRatio,
+        "{:?}",
+        r.records.last()
+    );
+    assert!(r.records.last().unwrap().r_u >= 0.3);
+
+    // Drained at a large CSR with a tight strain limit: the double-amplitude stop fires.
+    let mut c = CyclicConfig::new(P0, 0.4, period, 20.0, Drainage::Drained);
+    c.records.interval = 100;
+    c.max_double_amplitude = 0.002;
+    let r = s.run_cyclic(&c).unwrap();
+    assert_eq!(r.stop, StopReason::DoubleAmplitude);
+}
+
+#[test]
+fn a_saved_sample_reloads_to_the_same_state_and_the_same_test() {
+    let s = periodic();
+    let dir = std::env::temp_dir().join(format!("triaxial-test-{}", std::process::id()));
+    let path = dir.join("sample.json");
+    s.save(&path).unwrap();
+    let back = PreparedSample::load(&path).unwrap();
+    assert_eq!(back.world.particles(), s.world.particles());
+    assert_eq!(back.spec, s.spec);
+    let cfg = drained(s, 0.001);
+    let a = s.run_monotonic(&cfg).unwrap();
+    let b = back.run_monotonic(&cfg).unwrap();
+    // dem-core does not serialise the per-contact forces of the last step, so the first
+    // record of a reloaded sample sees unloaded contacts: Z_mech (force-bearing contacts)
+    // reads 0 there. Everything after the first step is the same bits.
+    assert_eq!(b.records[0].z_mech, 0.0);
+    let mut r0 = b.records[0];
+    r0.z_mech = a.records[0].z_mech;
+    assert_eq!(r0, a.records[0]);
+    for (k, (x, y)) in a.records.iter().zip(&b.records).enumerate().skip(1) {
+        if x != y {
+            let d: Vec<_> = COLUMNS[1..]
+                .iter()
+                .zip(x.values().iter().zip(y.values()))
+                .filter(|(_, (p, q))| **p != *q)
+                .map(|(c, (p, q))| (c.0, *p, q))
+                .collect();
+            panic!("record {k} differs: {d:?}");
+        }
+    }
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+#[test]
+fn records_write_to_csv_with_units_and_parse_back() {
+    let s = periodic();
+    let r = s.run_monotonic(&drained(s, 0.0005)).unwrap();
+    let dir = std::env::temp_dir().join(format!("triaxial-csv-{}", std::process::id()));
+    let path = dir.join("drained.csv");
+    write_csv_file(&path, &r.records, &["drained test".into()]).unwrap();
+    let text = std::fs::read_to_string(&path).unwrap();
+    assert!(text.lines().nth(1).unwrap().contains("q[Pa]"));
+    let back = read_csv_file(&path).unwrap();
+    assert_eq!(back, r.records);
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+#[test]
+fn quasi_static_error_policy_stops_a_fast_test_and_warn_policy_reports_it() {
+    let s = periodic();
+    let mut c = drained(s, 0.001);
+    c.axial_strain_rate = rate_for(s, 5e-3);
+    c.quasi_static.policy = InertiaPolicy::Error;
+    assert!(matches!(
+        s.run_monotonic(&c),
+        Err(TriaxialError::NotQuasiStatic { inertia_number, .. }) if inertia_number > 4e-3
+    ));
+    c.quasi_static.policy = InertiaPolicy::Warn;
+    let r = s.run_monotonic(&c).unwrap();
+    assert!(r.records_above_inertia_cap > 0 && !r.warnings.is_empty());
+    assert!(r.max_inertia_number > 1e-3);
+}
+
+#[test]
+fn bad_input_and_the_missing_membrane_are_errors_naming_the_value() {
+    let s = periodic();
+    let mut c = drained(s, 0.001);
+    c.cell_pressure = -5.0;
+    assert!(matches!(
+        s.run_monotonic(&c),
+        Err(TriaxialError::InvalidParameter { name: "cell_pressure", value, .. }) if value == -5.0
+    ));
+    let mut c = drained(s, 0.001);
+    c.target_axial_strain = -0.01;
+    assert!(s.run_monotonic(&c).is_err());
+    let mut sp = spec(BoundaryKind::FlexibleMembrane, 100);
+    sp.shape = SpecimenShape::Cylinder {
+        diameter: 0.04,
+        height: 0.06,
+    };
+    assert!(matches!(
+        prepare(&sp),
+        Err(TriaxialError::Unavailable { .. })
+    ));
+    let mut sp = spec(BoundaryKind::RigidBox, 100);
+    sp.cloud_solid_fraction = 0.5;
+    assert!(matches!(
+        prepare(&sp),
+        Err(TriaxialError::InvalidParameter {
+            name: "cloud_solid_fraction",
+            ..
+        })
+    ));
+}

@@ -49,6 +49,13 @@ impl Default for PeriodicConfig {
 /// waiting for a wave from the periodic faces, as periodic DEM codes do. The change is
 /// applied before the force computation of the next step.
 ///
+/// Energy: [`Boundary::energy`] reports `work_input = -sum_steps V sigma : L dt` (the
+/// macroscopic work of the cell deformation, compression positive stress), no stored or
+/// dissipated part (the cell has no contacts of its own). The kinetic energy added by
+/// the affine velocity corrections is not booked separately, and dem-core's ledger does
+/// not see the work done through the periodic images, so the world's own balance drifts by
+/// about this work; it is not tested to close.
+///
 /// "Top" and "bottom" platen stresses are both the `zz` component of the Love–Weber stress
 /// (a periodic cell has no platens).
 #[derive(Debug, Clone, Serialize, Deserialize)]

@@ -385,7 +385,16 @@ mod tests {
             let tol = 8.0 * f64::EPSILON * vmax / (0.1 * fit.eigen_ratio);
             let err = (fit.velocity_gradient - field.gradient).amax();
             prop_assert!(err <= tol, "err {err:e} > tol {tol:e}");
-            prop_assert!(fit.residual_rms <= tol * 0.1 * 2.0);
+            // The exact gradient leaves only the rounding of the centred data,
+            // |v| eps and |L| |x| eps per component; the computed fit, a
+            // least-squares minimiser up to its own rounding, cannot do worse
+            // by more than a few of those.
+            let xmax = x.iter().map(|p| p.amax()).fold(0.0, f64::max);
+            let res_tol = 32.0 * f64::EPSILON * (vmax + field.gradient.amax() * xmax);
+            prop_assert!(
+                fit.residual_rms <= res_tol,
+                "residual {:e} > {res_tol:e} (ratio {:e})", fit.residual_rms, fit.eigen_ratio
+            );
             let sym = -(field.gradient + field.gradient.transpose()) * 0.5;
             prop_assert!((fit.strain_rate() - sym).amax() <= tol);
         }

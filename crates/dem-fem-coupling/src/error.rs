@@ -120,6 +120,35 @@ pub enum CouplingError {
         /// Half the skin, m.
         limit: f64,
     },
+    /// A grain passed through the membrane: its centre is on the wrong side of
+    /// the triangle it touches (the side the grains must not reach, see
+    /// [`crate::binding::GrainSide`]), `depth` m beyond the triangle's plane.
+    /// Fix: a smaller time step, a finer mesh (element edge at most the grain
+    /// diameter), a stiffer or heavier membrane, or a lower cell pressure.
+    #[error(
+        "grain {sphere} passed through the membrane at triangle {triangle}: its centre is \
+         {depth:e} m on the wrong side"
+    )]
+    GrainPassedThrough {
+        /// Sphere (particle) index.
+        sphere: u32,
+        /// Triangle it touches.
+        triangle: u32,
+        /// Distance of the centre beyond the triangle's plane, m (> 0).
+        depth: f64,
+    },
+    /// The law given for the sphere–membrane contact has rolling resistance;
+    /// the paper's membrane contact has none (Section 3.1).
+    /// Fix: pass the surface version of the law (rolling coefficient 0).
+    #[error("membrane contact law has rolling stiffness {rolling} N m/rad; it must be 0")]
+    RollingResistanceNotAllowed {
+        /// Rolling stiffness the law reports for a grain against a shell, N·m/rad.
+        rolling: f64,
+    },
+    /// dem-core refused a force (index out of range, non-finite force).
+    /// Fix: see the message; usually a diverged state upstream.
+    #[error("dem-core: {0}")]
+    Engine(String),
     /// Two parallel input slices have different lengths.
     /// Fix: pass one entry per sphere (or node) in each slice.
     #[error("{what}: expected {expected} entries, got {got}")]

@@ -10,11 +10,10 @@
 //! ## Place in the workspace
 //!
 //! `dem-core` (spheres, contact law) and `cst-membrane` (the CST membrane) are
-//! leaves; this crate joins them, and `boundary-conditions` uses it for the
-//! `FlexibleMembrane` boundary. **For now it depends on nalgebra only and works
-//! on plain slices** (node positions, triangle connectivity, sphere centres and
-//! radii): the binding to dem-core and cst-membrane comes next. Everything here
-//! is the particle-free geometry, so that the binding is thin.
+//! leaves; this crate joins them ([`binding`]), and `boundary-conditions` uses it
+//! for the `FlexibleMembrane` boundary. The geometry modules work on plain
+//! slices (node positions, triangle connectivity, sphere centres and radii), so
+//! the binding is thin.
 //!
 //! ## Modules
 //!
@@ -29,10 +28,14 @@
 //!   called once per step.
 //! * [`kinematics`] — contact-point velocity from the node velocities.
 //! * [`assembly`] — contact loads → nodal force array, deterministic.
+//! * [`binding`] — one coupled step: dem-core's law on each patch, forces to
+//!   the grains through the force sink, reactions to the nodes, pass-through
+//!   detection, coupled time step; [`binding::CoupledMembrane`] is a dem-core
+//!   `ExternalBody`.
 //! * [`stability`] — time-step limit from the contact springs on nodes and
 //!   spheres (Gershgorin bound).
 //!
-//! ## One coupled step (what the binding will do)
+//! ## One coupled step (what [`binding`] does)
 //!
 //! 1. [`broad_phase::GridBroadPhase::update`] with the current sphere centres and
 //!    node positions (rebuilds only when needed).
@@ -114,6 +117,7 @@
 //! ```
 
 pub mod assembly;
+pub mod binding;
 pub mod broad_phase;
 pub mod detector;
 mod error;

@@ -1,0 +1,723 @@
+//! The binding to dem-core and cst-membrane: sphere–membrane contact forces for
+//! one step, on the particles (through dem-core's [`ForceSink`]) and on the
+//! membrane nodes (a force array for [`cst_membrane::Membrane::step`]).
+//!
+//! [`MembraneContacts`] does one step's work for any node positions and
+//! velocities (a plain slice API, so a flat test patch and the triaxial
+//! cylinder use the same code); [`CoupledMembrane`] owns a
+//! [`cst_membrane::Membrane`] next to it and is a dem-core [`ExternalBody`], so
+//! `World::step_with` advances grains and membrane together.
+//!
+//! # Order within a step (central difference for both)
+//! Positions of grains and nodes are at time t, velocities at t − dt/2.
+//! 1. Detect (broad + narrow + patch tracker; the shear spring, a dem-core
+//!    [`ContactHistory`], lives in the tracker and follows the grain from
+//!    triangle to triangle).
+//! 2. Per patch, dem-core's [`surface_contact`] with the membrane law (R2 = 0,
+//!    sliding friction μ of the law, **no rolling resistance**, paper 3.1), with
+//!    the surface velocity interpolated from the owner triangle's node
+//!    velocities at the contact's barycentric coordinates.
+//! 3. The grain receives the force F and its moment about its centre; the
+//!    membrane receives −F applied at the law's contact point p, i.e. −F at the
+//!    triangle point c plus the couple (p − c) × (−F), spread over the three
+//!    nodes by the closed-form 9-equation scheme ([`crate::nodal_forces`]).
+//!    So forces on grains and nodes sum to zero and their moments about any
+//!    point cancel, to round-off (tested).
+//! 4. Grains integrate (dem-core), then the membrane steps with the nodal
+//!    forces (cst-membrane), both with the same dt.
+//!
+//! # Grains passing through
+//! Each triangle's right-hand normal (node order) tells the two sides apart;
+//! [`GrainSide`] says on which side the grains live (for cst-membrane's cylinder,
+//! whose normals point outwards, [`GrainSide::Negative`]). A contact whose grain
+//! centre lies on the other side of its owner triangle is reported as
+//! [`CouplingError::GrainPassedThrough`], never resolved silently.
+//!
+//! # Critical time step
+//! [`MembraneContacts::stable_time_step`]: Gershgorin row sums of the contact
+//! springs ([`crate::stability`]) against the lumped node masses, combined with
+//! the membrane element limit from cst-membrane (wave speed and element size)
+//! and with the grains' own limit. The node masses are tiny for a latex
+//! membrane (≈ 1e−8 kg per node for 5 mm elements of 0.3 mm latex) against the
+//! grain–shell springs (≈ 3e6 N/m for a 2 mm grain with Table 1's E_mod), so the
+//! contact limit on the nodes sets the step unless the membrane mass is scaled
+//! up: [`cst_membrane::MembraneConfig::mass_scale`] is that knob (dt grows as
+//! its square root; the membrane carries no load by inertia in a quasi-static
+//! test, so a scale of 1e3–1e5 leaves the statics unchanged).
+
+use cst_membrane::Membrane;
+use dem_core::law::{surface_contact, SphereState};
+use dem_core::{BodyEnergy, ContactHistory, ContactLaw, ExternalBody, ForceSink, Particles};
+use nalgebra::Vector3;
+use serde::{Deserialize, Serialize};
+
+use crate::detector::{DetectorConfig, MeshContactDetector};
+use crate::error::CouplingError;
+use crate::kinematics::interpolate_velocity;
+use crate::mesh_contacts::PatchUpdate;
+use crate::nodal_forces::nodal_forces_at_barycentric;
+use crate::stability::contact_time_step;
+
+/// On which side of the triangles' right-hand normals the grains live.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+pub enum GrainSide {
+    /// Behind the normals: inside cst-membrane's cylinder (outward normals).
+    #[default]
+    Negative,
+    /// In front of the normals.
+    Positive,
+    /// Either side (no pass-through check; an open sheet touched from both sides).
+    Either,
+}
+
+/// Settings of a [`MembraneContacts`].
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+pub struct CouplingConfig {
+    /// Broad phase (skin, cell size) and patch grouping.
+    pub detector: DetectorConfig,
+    /// Side of the membrane where the grains must stay.
+    pub grain_side: GrainSide,
+}
+
+/// One sphere–membrane contact of the last step, as plain data.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct MembraneContactRecord {
+    /// Particle index.
+    pub sphere: u32,
+    /// Owner triangle.
+    pub triangle: u32,
+    /// Barycentric coordinates of the contact point on it (dimensionless).
+    pub barycentric: [f64; 3],
+    /// Closest point of the membrane to the grain centre, m.
+    pub point: Vector3<f64>,
+    /// Grain centre, m.
+    pub centre: Vector3<f64>,
+    /// Unit normal from the membrane towards the grain centre.
+    pub normal: Vector3<f64>,
+    /// Overlap, m (> 0).
+    pub overlap: f64,
+    /// Force of the membrane on the grain, N (the membrane receives the opposite).
+    pub force_on_sphere: Vector3<f64>,
+    /// Magnitude of the normal force, N, compression positive.
+    pub normal_force: f64,
+    /// Larger of the normal and shear spring stiffness, N/m (for the time step).
+    pub stiffness: f64,
+}
+
+/// Sphere–membrane contacts with their histories and the nodal forces of the
+/// last step. Generic over dem-core's contact law `L`; pass the membrane's own
+/// law (R2 = 0 is applied here; friction is the law's μ; it must have no
+/// rolling stiffness).
+#[derive(Debug, Clone)]
+pub struct MembraneContacts<L> {
+    law: L,
+    config: CouplingConfig,
+    triangles: Vec<[u32; 3]>,
+    detector: MeshContactDetector<ContactHistory>,
+    node_forces: Vec<Vector3<f64>>,
+    records: Vec<MembraneContactRecord>,
+    last_update: PatchUpdate,
+    energy: BodyEnergy,
+}
+
+impl<L: ContactLaw> MembraneContacts<L> {
+    /// Contacts for a mesh with connectivity `triangles` (node indices) and
+    /// `node_count` nodes, with contact law `law`.
+    ///
+    /// # Errors
+    /// [`CouplingError::InvalidConfig`] for a bad detector setting or an invalid
+    /// law (dem-core's message in the reason is lost: the name is the law's),
+    /// [`CouplingError::RollingResistanceNotAllowed`] if the law has rolling
+    /// stiffness against a shell, [`CouplingError::NodeIndexOutOfRange`] for a
+    /// triangle naming a node ≥ `node_count` or beyond `u32`.
+    pub fn new(
+        law: L,
+        config: CouplingConfig,
+        triangles: &[[usize; 3]],
+        node_count: usize,
+    ) -> Result<Self, CouplingError> {
+        if let Err(e) = law.validate() {
+            return Err(match e {
+                dem_core::Error::InvalidParameter { name, value, .. } => {
+                    CouplingError::InvalidConfig {
+                        name,
+                        value,
+                        reason: "rejected by the contact law's own validation",
+                    }
+                }
+                other => CouplingError::Engine(other.to_string()),
+            });
+        }
+        let rolling = law.stiffness(1.0, 0.0).rolling;
+        if rolling != 0.0 {
+            return Err(CouplingError::RollingResistanceNotAllowed { rolling });
+        }
+        let mut tris = Vec::with_capacity(triangles.len());
+        for (t, ids) in triangles.iter().enumerate() {
+            let mut out = [0u32; 3];
+            for k in 0..3 {
+                let id = ids[k];
+                if id >= node_count || id > u32::MAX as usize {
+                    return Err(CouplingError::NodeIndexOutOfRange {
+                        triangle: t,
+                        node: id.min(u32::MAX as usize) as u32,
+                        node_count,
+                    });
+                }
+                out[k] = id as u32;
+            }
+            tris.push(out);
+        }
+        Ok(Self {
+            law,
+            config,
+            triangles: tris,
+            detector: MeshContactDetector::new(config.detector)?,
+            node_forces: vec![Vector3::zeros(); node_count],
+            records: Vec::new(),
+            last_update: PatchUpdate::default(),
+            energy: BodyEnergy::default(),
+        })
+    }
+
+    /// The contact law.
+    pub fn law(&self) -> &L {
+        &self.law
+    }
+
+    /// The configuration.
+    pub fn config(&self) -> &CouplingConfig {
+        &self.config
+    }
+
+    /// Connectivity as used by the detector.
+    pub fn triangles(&self) -> &[[u32; 3]] {
+        &self.triangles
+    }
+
+    /// Forces on the membrane nodes of the last [`compute`](Self::compute), N
+    /// (one per node; the reactions of the grain contacts).
+    pub fn node_forces(&self) -> &[Vector3<f64>] {
+        &self.node_forces
+    }
+
+    /// Contacts of the last [`compute`](Self::compute), sorted by (sphere, feature).
+    pub fn contacts(&self) -> &[MembraneContactRecord] {
+        &self.records
+    }
+
+    /// What the patch tracker did at the last step (created, migrated, broken).
+    pub fn last_update(&self) -> PatchUpdate {
+        self.last_update
+    }
+
+    /// The detector (broad-phase statistics, patches with their histories).
+    pub fn detector(&self) -> &MeshContactDetector<ContactHistory> {
+        &self.detector
+    }
+
+    /// Energy in the membrane contacts: stored elastic (normal and shear
+    /// springs, J), cumulative friction dissipation (J). No work input (the
+    /// membrane's own energy is cst-membrane's).
+    pub fn energy(&self) -> BodyEnergy {
+        self.energy
+    }
+
+    /// One step of contact forces. `particles` gives grain positions (time t)
+    /// and velocities; `nodes` (m) and `node_velocities` (m/s) the membrane at
+    /// the same instant; `dt` (s) the step. Adds the forces and moments on the
+    /// grains to `sink` and returns the nodal forces (N) for the membrane step.
+    ///
+    /// # Errors
+    /// [`CouplingError::LengthMismatch`] for slices of the wrong length,
+    /// [`CouplingError::GrainPassedThrough`], the detector's errors (degenerate
+    /// triangle, non-finite positions), [`CouplingError::Engine`] if dem-core
+    /// refuses a force. On error the sink may have received part of the forces
+    /// (dem-core discards them with the failed step).
+    pub fn compute(
+        &mut self,
+        particles: &Particles,
+        nodes: &[Vector3<f64>],
+        node_velocities: &[Vector3<f64>],
+        dt: f64,
+        sink: &mut ForceSink<'_>,
+    ) -> Result<&[Vector3<f64>], CouplingError> {
+        let n_nodes = self.node_forces.len();
+        for (what, len) in [
+            ("node positions", nodes.len()),
+            ("node velocities", node_velocities.len()),
+        ] {
+            if len != n_nodes {
+                return Err(CouplingError::LengthMismatch {
+                    what,
+                    expected: n_nodes,
+                    got: len,
+                });
+            }
+        }
+        self.last_update = self.detector.detect(
+            &particles.position,
+            &particles.radius,
+            nodes,
+            &self.triangles,
+        )?;
+        for f in &mut self.node_forces {
+            *f = Vector3::zeros();
+        }
+        self.records.clear();
+        let mut stored = 0.0;
+        let side = self.config.grain_side;
+        let law = &self.law;
+        for patch in self.detector.patches_mut() {
+            let i = patch.sphere as usize;
+            let mc = patch.contact;
+            let ids = self.triangles[mc.triangle as usize];
+            let x = [
+                nodes[ids[0] as usize],
+                nodes[ids[1] as usize],
+                nodes[ids[2] as usize],
+            ];
+            let centre = particles.position[i];
+            if side != GrainSide::Either {
+                let nt = (x[1] - x[0]).cross(&(x[2] - x[0]));
+                let s = (centre - mc.contact.point).dot(&nt) / nt.norm();
+                let beyond = if side == GrainSide::Negative { s } else { -s };
+                if beyond > 0.0 {
+                    return Err(CouplingError::GrainPassedThrough {
+                        sphere: patch.sphere,
+                        triangle: mc.triangle,
+                        depth: beyond,
+                    });
+                }
+            }
+            let nv = [
+                node_velocities[ids[0] as usize],
+                node_velocities[ids[1] as usize],
+                node_velocities[ids[2] as usize],
+            ];
+            let v_surf = interpolate_velocity(&mc.contact.barycentric, &nv);
+            let sphere = SphereState {
+                position: centre,
+                velocity: particles.velocity[i],
+                angular_velocity: particles.angular_velocity[i],
+                radius: particles.radius[i],
+                mass: particles.mass[i],
+            };
+            let (hit, lost) = surface_contact(
+                law,
+                &sphere,
+                mc.contact.point,
+                v_surf,
+                Vector3::zeros(),
+                &mut patch.history,
+                dt,
+            );
+            self.energy.dissipated += lost;
+            let Some(c) = hit else { continue };
+            sink.add(i, c.force, c.torque)
+                .map_err(|e| CouplingError::Engine(e.to_string()))?;
+            let reaction = -c.force;
+            let couple = (c.point - mc.contact.point).cross(&reaction);
+            let p = nodal_forces_at_barycentric(&x, &mc.contact.barycentric, &reaction, &couple)?;
+            for k in 0..3 {
+                self.node_forces[ids[k] as usize] += p.forces[k];
+            }
+            self.energy.dissipated += c.output.friction_dissipation
+                + c.output.rolling_dissipation
+                + c.output.viscous_dissipation;
+            stored += law.stored_energy(sphere.radius, 0.0, c.overlap, &patch.history);
+            let k = law.stiffness(sphere.radius, 0.0);
+            self.records.push(MembraneContactRecord {
+                sphere: patch.sphere,
+                triangle: mc.triangle,
+                barycentric: mc.contact.barycentric,
+                point: mc.contact.point,
+                centre,
+                normal: mc.contact.normal,
+                overlap: c.overlap,
+                force_on_sphere: c.force,
+                normal_force: c.output.normal_force,
+                stiffness: k.normal.max(k.tangential),
+            });
+        }
+        self.energy.stored_elastic = stored;
+        Ok(&self.node_forces)
+    }
+
+    /// Largest stable step, s, of the membrane nodes under the contact springs
+    /// of the last step: min over nodes of √(m_i / Σ 2kλ_i) (Gershgorin, see
+    /// [`crate::stability`]), `node_masses` (kg, the membrane's lumped masses,
+    /// mass scaling included). `f64::INFINITY` without contacts. Combine with
+    /// the membrane element limit and the grains' limit by taking the minimum
+    /// ([`CoupledMembrane::stable_time_step_with`] does), and apply a safety
+    /// factor.
+    ///
+    /// # Errors
+    /// [`CouplingError::LengthMismatch`], [`CouplingError::InvalidConfig`] for a
+    /// mass that is not finite and > 0.
+    pub fn node_time_step(&self, node_masses: &[f64]) -> Result<f64, CouplingError> {
+        let mut row = vec![0.0; self.node_forces.len()];
+        for r in &self.records {
+            let ids = self.triangles[r.triangle as usize];
+            for k in 0..3 {
+                row[ids[k] as usize] += 2.0 * r.stiffness * r.barycentric[k].abs();
+            }
+        }
+        contact_time_step(node_masses, &row)
+    }
+
+    /// Per particle, the row-sum stiffness (N/m) that the membrane contacts of
+    /// the last step add to it (2k per contact, both ends move), for combining
+    /// with the grain–grain stiffness of the same particle.
+    pub fn sphere_row_stiffness(&self, particle_count: usize) -> Vec<f64> {
+        let mut row = vec![0.0; particle_count];
+        for r in &self.records {
+            if let Some(v) = row.get_mut(r.sphere as usize) {
+                *v += 2.0 * r.stiffness;
+            }
+        }
+        row
+    }
+}
+
+/// A [`Membrane`] with its grain contacts, as one dem-core [`ExternalBody`]:
+/// `add_forces` computes the contacts (membrane at time t), `after_integration`
+/// steps the membrane with their reactions at the same dt. The membrane's cell
+/// pressure, prescribed rings and everything else are set on
+/// [`membrane_mut`](Self::membrane_mut) between steps.
+#[derive(Debug, Clone)]
+pub struct CoupledMembrane<L> {
+    membrane: Membrane,
+    contacts: MembraneContacts<L>,
+}
+
+impl<L: ContactLaw> CoupledMembrane<L> {
+    /// Joins `membrane` to the grains through `law` (see [`MembraneContacts::new`]).
+    ///
+    /// # Errors
+    /// Those of [`MembraneContacts::new`].
+    pub fn new(membrane: Membrane, law: L, config: CouplingConfig) -> Result<Self, CouplingError> {
+        let contacts =
+            MembraneContacts::new(law, config, membrane.triangles(), membrane.n_nodes())?;
+        Ok(Self { membrane, contacts })
+    }
+
+    /// The membrane.
+    pub fn membrane(&self) -> &Membrane {
+        &self.membrane
+    }
+
+    /// The membrane, to set its pressure or prescribed rings between steps.
+    pub fn membrane_mut(&mut self) -> &mut Membrane {
+        &mut self.membrane
+    }
+
+    /// The contacts of the last step.
+    pub fn contacts(&self) -> &MembraneContacts<L> {
+        &self.contacts
+    }
+
+    /// Contact forces of this step on the grains (into `sink`) and on the nodes.
+    ///
+    /// # Errors
+    /// Those of [`MembraneContacts::compute`].
+    pub fn compute_contacts(
+        &mut self,
+        particles: &Particles,
+        dt: f64,
+        sink: &mut ForceSink<'_>,
+    ) -> Result<(), CouplingError> {
+        self.contacts.compute(
+            particles,
+            self.membrane.positions(),
+            self.membrane.velocities(),
+            dt,
+            sink,
+        )?;
+        Ok(())
+    }
+
+    /// Advances the membrane by `dt` (s) with the contact reactions of the last
+    /// [`compute_contacts`](Self::compute_contacts) (and its pressure).
+    ///
+    /// # Errors
+    /// cst-membrane's errors (a step above its element limit, divergence), as
+    /// text in [`CouplingError::Engine`].
+    pub fn step_membrane(&mut self, dt: f64) -> Result<(), CouplingError> {
+        self.membrane
+            .step(dt, self.contacts.node_forces())
+            .map_err(|e| CouplingError::Engine(format!("cst-membrane: {e}")))?;
+        Ok(())
+    }
+
+    /// Largest stable step of the coupled system, s, **without** safety factor:
+    /// the minimum of the membrane element limit (cst-membrane), the node limit
+    /// under the current contact springs, and for each grain √(m / (k_grains +
+    /// k_membrane)) with `grain_row_stiffness[i]` (N/m) its grain–grain (and
+    /// other walls') row stiffness. Pass an empty slice to skip the grain part.
+    ///
+    /// # Errors
+    /// [`CouplingError::LengthMismatch`] for a `grain_row_stiffness` of the
+    /// wrong non-zero length.
+    pub fn stable_time_step_with(
+        &self,
+        particles: &Particles,
+        grain_row_stiffness: &[f64],
+    ) -> Result<f64, CouplingError> {
+        let mut dt = self.membrane.critical_time_step().dt.min(
+            self.contacts
+                .node_time_step(self.membrane.lumped_masses())?,
+        );
+        if !grain_row_stiffness.is_empty() {
+            if grain_row_stiffness.len() != particles.len() {
+                return Err(CouplingError::LengthMismatch {
+                    what: "grain row stiffnesses",
+                    expected: particles.len(),
+                    got: grain_row_stiffness.len(),
+                });
+            }
+            let k_mem = self.contacts.sphere_row_stiffness(particles.len());
+            for i in 0..particles.len() {
+                let k = grain_row_stiffness[i] + k_mem[i];
+                if k > 0.0 {
+                    dt = dt.min((particles.mass[i] / k).sqrt());
+                }
+            }
+        }
+        Ok(dt)
+    }
+}
+
+impl<L: ContactLaw> ExternalBody<L> for CoupledMembrane<L> {
+    fn add_forces(
+        &mut self,
+        particles: &Particles,
+        _law: &L,
+        dt: f64,
+        sink: &mut ForceSink<'_>,
+    ) -> Result<(), dem_core::Error> {
+        self.compute_contacts(particles, dt, sink)
+            .map_err(|e| dem_core::Error::Body(e.to_string()))
+    }
+
+    fn stable_time_step(&self, particles: &Particles, _law: &L) -> Option<f64> {
+        self.stable_time_step_with(particles, &[]).ok()
+    }
+
+    fn after_integration(
+        &mut self,
+        _particles: &Particles,
+        dt: f64,
+    ) -> Result<(), dem_core::Error> {
+        self.step_membrane(dt)
+            .map_err(|e| dem_core::Error::Body(e.to_string()))
+    }
+
+    fn energy(&self) -> BodyEnergy {
+        let c = self.contacts.energy();
+        BodyEnergy {
+            stored_elastic: c.stored_elastic + self.membrane.strain_energy(),
+            dissipated: c.dissipated,
+            work_input: 0.0,
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use dem_core::{Domain, RollingResistanceLinear, World, WorldConfig};
+
+    fn surface_law(mu: f64) -> RollingResistanceLinear {
+        RollingResistanceLinear {
+            mu,
+            mu_r: 0.0,
+            ..Default::default()
+        }
+    }
+
+    /// Flat (or wavy) sheet of `n x n` squares of side `h` in z ~ 0, two triangles each.
+    fn sheet(n: usize, h: f64, wave: f64) -> (Vec<Vector3<f64>>, Vec<[usize; 3]>) {
+        let mut nodes = Vec::new();
+        for j in 0..=n {
+            for i in 0..=n {
+                let (x, y) = (i as f64 * h, j as f64 * h);
+                nodes.push(Vector3::new(
+                    x,
+                    y,
+                    wave * (31.0 * x).sin() * (17.0 * y).cos(),
+                ));
+            }
+        }
+        let mut tris = Vec::new();
+        for j in 0..n {
+            for i in 0..n {
+                let a = j * (n + 1) + i;
+                tris.push([a, a + 1, a + n + 2]);
+                tris.push([a, a + n + 2, a + n + 1]);
+            }
+        }
+        (nodes, tris)
+    }
+
+    fn world(centres: Vec<Vector3<f64>>, r: f64) -> World<RollingResistanceLinear> {
+        let radii = vec![r; centres.len()];
+        let p = Particles::new(centres, radii, 2650.0).unwrap();
+        World::new(p, Domain::Open, surface_law(0.5), WorldConfig::default()).unwrap()
+    }
+
+    #[test]
+    fn forces_on_grains_and_nodes_balance_in_force_and_moment() {
+        let (nodes, tris) = sheet(20, 0.01, 0.003);
+        // Grains pressed into the sheet from above, sliding and spinning.
+        let centres: Vec<Vector3<f64>> = (0..150)
+            .map(|k| {
+                let k = k as f64;
+                Vector3::new(
+                    0.01 + (k * 0.618).fract() * 0.18,
+                    0.01 + (k * 0.414).fract() * 0.18,
+                    0.0035,
+                )
+            })
+            .collect();
+        let mut w = world(centres, 0.004);
+        {
+            let p = w.particles_mut();
+            for i in 0..p.len() {
+                p.velocity[i] = Vector3::new(0.1, -0.05 * (i % 3) as f64, -0.02);
+                p.angular_velocity[i] = Vector3::new(3.0, 1.0, -2.0 * (i % 2) as f64);
+            }
+        }
+        let vel: Vec<Vector3<f64>> = nodes
+            .iter()
+            .map(|x| Vector3::new(0.0, 0.02 * x.x, 0.01))
+            .collect();
+        let cfg = CouplingConfig {
+            grain_side: GrainSide::Positive,
+            ..Default::default()
+        };
+        let mut mc = MembraneContacts::new(surface_law(0.5), cfg, &tris, nodes.len()).unwrap();
+        w.compute_forces().unwrap();
+        // A few steps, so that the shear springs are loaded and some slide.
+        let mut grain_f = vec![Vector3::zeros(); w.particles().len()];
+        let mut grain_t = vec![Vector3::zeros(); w.particles().len()];
+        for _ in 0..5 {
+            let (p, _, _, mut sink) = w.force_sink();
+            mc.compute(p, &nodes, &vel, 1e-6, &mut sink).unwrap();
+        }
+        assert!(mc.contacts().len() > 50, "{}", mc.contacts().len());
+        assert!(mc
+            .contacts()
+            .iter()
+            .any(
+                |c| (c.force_on_sphere - c.normal * c.normal_force).norm() > 1e-3 * c.normal_force
+            ));
+        // Rebuild the grain loads of the last step from the records.
+        for c in mc.contacts() {
+            let i = c.sphere as usize;
+            grain_f[i] += c.force_on_sphere;
+            let arm = c.normal * -(w.particles().radius[i] - 0.5 * c.overlap);
+            grain_t[i] += arm.cross(&c.force_on_sphere);
+        }
+        let nf = mc.node_forces();
+        let total: Vector3<f64> =
+            nf.iter().sum::<Vector3<f64>>() + grain_f.iter().sum::<Vector3<f64>>();
+        let scale: f64 = grain_f.iter().map(|f| f.norm()).sum();
+        assert!(total.norm() <= 1e-12 * scale, "{total}");
+        // Moments about an arbitrary point.
+        let o = Vector3::new(0.3, -0.2, 0.7);
+        let p = w.particles();
+        let m_nodes: Vector3<f64> = nf.iter().zip(&nodes).map(|(f, x)| (x - o).cross(f)).sum();
+        let m_grains: Vector3<f64> = (0..p.len())
+            .map(|i| (p.position[i] - o).cross(&grain_f[i]) + grain_t[i])
+            .sum();
+        assert!(
+            (m_nodes + m_grains).norm() <= 1e-12 * scale * 1.0,
+            "{}",
+            m_nodes + m_grains
+        );
+    }
+
+    #[test]
+    fn a_grain_rolling_over_many_edges_keeps_one_contact_and_a_continuous_force() {
+        // 30 x 4 squares of 5 mm; a 3 mm grain 0.1 mm deep moves diagonally across
+        // faces, edges and vertices (the path starts on a mesh node).
+        let (nodes, tris) = sheet(30, 0.005, 0.0);
+        let vel = vec![Vector3::zeros(); nodes.len()];
+        let cfg = CouplingConfig {
+            grain_side: GrainSide::Positive,
+            ..Default::default()
+        };
+        let mut mc = MembraneContacts::new(surface_law(0.3), cfg, &tris, nodes.len()).unwrap();
+        let mut w = world(vec![Vector3::new(0.01, 0.01, 0.0029)], 0.003);
+        let steps = 4000;
+        let (mut fmin, mut fmax, mut jump) = (f64::INFINITY, 0.0f64, 0.0f64);
+        let mut prev: Option<f64> = None;
+        let mut triangles_visited = std::collections::BTreeSet::new();
+        for k in 0..=steps {
+            let s = k as f64 / steps as f64;
+            let x = Vector3::new(0.01 + 0.12 * s, 0.01 + 0.05 * s, 0.0029);
+            w.particles_mut().position[0] = x;
+            w.particles_mut().velocity[0] = Vector3::new(0.12, 0.05, 0.0) / (steps as f64 * 1e-6);
+            w.compute_forces().unwrap();
+            let (p, _, _, mut sink) = w.force_sink();
+            mc.compute(p, &nodes, &vel, 1e-6, &mut sink).unwrap();
+            assert_eq!(
+                mc.contacts().len(),
+                1,
+                "step {k}: counted {} times",
+                mc.contacts().len()
+            );
+            let c = mc.contacts()[0];
+            triangles_visited.insert(c.triangle);
+            // Nodal reactions sum to minus the force on the grain: nothing doubled.
+            let total: Vector3<f64> = mc.node_forces().iter().sum();
+            assert!((total + c.force_on_sphere).norm() <= 1e-12 * c.normal_force);
+            let fz = c.normal_force;
+            fmin = fmin.min(fz);
+            fmax = fmax.max(fz);
+            if let Some(q) = prev {
+                jump = jump.max((fz - q).abs());
+            }
+            prev = Some(fz);
+            assert_eq!(mc.last_update().created, usize::from(k == 0), "step {k}");
+        }
+        assert!(triangles_visited.len() >= 40, "{}", triangles_visited.len());
+        // Flat sheet: the normal force is K_n * 1e-4 everywhere, edges included.
+        let kn = surface_law(0.3).stiffness(0.003, 0.0).normal;
+        assert!((fmax - kn * 1e-4).abs() <= 1e-9 * kn * 1e-4, "{fmax}");
+        assert!((fmax - fmin) <= 1e-9 * fmax, "{fmin} {fmax} jump {jump}");
+    }
+
+    #[test]
+    fn a_grain_on_the_wrong_side_is_an_error_not_a_force() {
+        let (nodes, tris) = sheet(4, 0.01, 0.0);
+        let vel = vec![Vector3::zeros(); nodes.len()];
+        // Grains must stay behind the normals (below z = 0); this one is above.
+        let mut mc = MembraneContacts::new(
+            surface_law(0.3),
+            CouplingConfig::default(),
+            &tris,
+            nodes.len(),
+        )
+        .unwrap();
+        let mut w = world(vec![Vector3::new(0.015, 0.022, 0.001)], 0.002);
+        w.compute_forces().unwrap();
+        let (p, _, _, mut sink) = w.force_sink();
+        let e = mc.compute(p, &nodes, &vel, 1e-6, &mut sink).unwrap_err();
+        assert!(
+            matches!(e, CouplingError::GrainPassedThrough { sphere: 0, depth, .. } if (depth - 0.001).abs() < 1e-12),
+            "{e:?}"
+        );
+    }
+
+    #[test]
+    fn a_law_with_rolling_resistance_is_refused() {
+        let (nodes, tris) = sheet(1, 0.01, 0.0);
+        let law = RollingResistanceLinear::default(); // mu_r = 0.38
+        assert!(matches!(
+            MembraneContacts::new(law, CouplingConfig::default(), &tris, nodes.len()),
+            Err(CouplingError::RollingResistanceNotAllowed { rolling }) if rolling > 0.0
+        ));
+    }
+}

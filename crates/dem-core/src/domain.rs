@@ -5,11 +5,11 @@ use serde::{Deserialize, Serialize};
 
 /// A periodic parallelepiped cell.
 ///
-/// `h` holds the cell vectors as columns [m]; the cell is `origin + h s` for fractional
+/// `h` holds the cell vectors as columns \[m\]; the cell is `origin + h s` for fractional
 /// coordinates `s` in `[0,1)^3`. Wrapping and the minimum image are done in fractional
 /// coordinates, so a sheared or stretched cell works as well as an orthorhombic one.
 ///
-/// The cell deforms with the velocity gradient `l` [1/s]: `dH/dt = L H`
+/// The cell deforms with the velocity gradient `l` \[1/s\]: `dH/dt = L H`
 /// ([`PeriodicCell::advance`]). Extension positive (this is a kinematic rate, not a
 /// stress); Z is the axial direction.
 ///
@@ -36,13 +36,13 @@ pub struct PeriodicCell {
 }
 
 impl PeriodicCell {
-    /// Orthorhombic cell from its lower and upper corners [m] (e.g. a LAMMPS box).
+    /// Orthorhombic cell from its lower and upper corners \[m\] (e.g. a LAMMPS box).
     pub fn orthorhombic(lo: Vec3, hi: Vec3) -> Result<Self, Error> {
         let d = hi - lo;
         Self::new(lo, Mat3::from_diagonal(&d))
     }
 
-    /// General cell: `origin` [m] and cell matrix `h` (columns = cell vectors) [m].
+    /// General cell: `origin` \[m\] and cell matrix `h` (columns = cell vectors) \[m\].
     ///
     /// Errors: [`Error::InvalidCell`] when `h` or `origin` is non-finite or `det h <= 0`.
     pub fn new(origin: Vec3, h: Mat3) -> Result<Self, Error> {
@@ -71,32 +71,32 @@ impl PeriodicCell {
         })
     }
 
-    /// Cell matrix [m] (columns = cell vectors).
+    /// Cell matrix \[m\] (columns = cell vectors).
     pub fn h(&self) -> &Mat3 {
         &self.h
     }
 
-    /// Inverse cell matrix [1/m].
+    /// Inverse cell matrix \[1/m\].
     pub fn h_inv(&self) -> &Mat3 {
         &self.h_inv
     }
 
-    /// Lower corner [m].
+    /// Lower corner \[m\].
     pub fn origin(&self) -> Vec3 {
         self.origin
     }
 
-    /// Velocity gradient L [1/s].
+    /// Velocity gradient L \[1/s\].
     pub fn velocity_gradient(&self) -> &Mat3 {
         &self.l
     }
 
-    /// Cell volume [m^3].
+    /// Cell volume \[m^3\].
     pub fn volume(&self) -> f64 {
         self.h.determinant()
     }
 
-    /// Distances between opposite faces [m] (perpendicular widths): `1 / |row_k(H^-1)|`.
+    /// Distances between opposite faces \[m\] (perpendicular widths): `1 / |row_k(H^-1)|`.
     pub fn widths(&self) -> Vec3 {
         Vec3::new(
             1.0 / self.h_inv.row(0).norm(),
@@ -105,7 +105,7 @@ impl PeriodicCell {
         )
     }
 
-    /// Sets the velocity gradient L [1/s]. Errors on non-finite entries.
+    /// Sets the velocity gradient L \[1/s\]. Errors on non-finite entries.
     pub fn set_velocity_gradient(&mut self, l: Mat3) -> Result<(), Error> {
         if !l.iter().all(|v| v.is_finite()) {
             return Err(Error::InvalidCell {
@@ -117,7 +117,7 @@ impl PeriodicCell {
         Ok(())
     }
 
-    /// Replaces the cell matrix [m], keeping the origin (for servo control of lengths).
+    /// Replaces the cell matrix \[m\], keeping the origin (for servo control of lengths).
     pub fn set_h(&mut self, h: Mat3) -> Result<(), Error> {
         let c = Self::new(self.origin, h)?;
         self.h = c.h;
@@ -125,7 +125,7 @@ impl PeriodicCell {
         Ok(())
     }
 
-    /// Advances the cell by `dt` [s] with `H <- (I + L dt) H` (first order, exact for a
+    /// Advances the cell by `dt` \[s\] with `H <- (I + L dt) H` (first order, exact for a
     /// constant `L` to O(dt^2); a servo changes `L` every step anyway).
     pub fn advance(&mut self, dt: f64) -> Result<(), Error> {
         let h = (Mat3::identity() + self.l * dt) * self.h;
@@ -145,13 +145,13 @@ impl PeriodicCell {
         [s.x.floor() as i32, s.y.floor() as i32, s.z.floor() as i32]
     }
 
-    /// Translation `h k` [m] of image `k`.
+    /// Translation `h k` \[m\] of image `k`.
     #[inline]
     pub fn shift(&self, k: [i32; 3]) -> Vec3 {
         self.h * Vec3::new(k[0] as f64, k[1] as f64, k[2] as f64)
     }
 
-    /// Minimum-image separation `x_j - x_i` [m] (fractional rounding; exact for an
+    /// Minimum-image separation `x_j - x_i` \[m\] (fractional rounding; exact for an
     /// orthorhombic cell, and for a sheared one whenever the pair is closer than half the
     /// smallest width).
     pub fn minimum_image(&self, xi: &Vec3, xj: &Vec3) -> Vec3 {

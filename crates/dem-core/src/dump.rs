@@ -3,18 +3,18 @@
 use crate::{Error, Vec3};
 use serde::{Deserialize, Serialize};
 
-/// A packing read from a dump file: ids, radii [m], centres [m] and the box.
+/// A packing read from a dump file: ids, radii \[m\], centres \[m\] and the box.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Packing {
     /// Particle ids from the file.
     pub id: Vec<u64>,
-    /// Radii [m].
+    /// Radii \[m\].
     pub radius: Vec<f64>,
-    /// Centres [m].
+    /// Centres \[m\].
     pub position: Vec<Vec3>,
-    /// Lower box corner [m].
+    /// Lower box corner \[m\].
     pub box_lo: Vec3,
-    /// Upper box corner [m].
+    /// Upper box corner \[m\].
     pub box_hi: Vec3,
     /// Periodicity flags per axis (`pp` in the BOX BOUNDS line).
     pub periodic: [bool; 3],

@@ -4,22 +4,22 @@
 /// how to fix it. No function of this crate panics on user input.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum Error {
-    /// A particle radius is not a finite positive number [m].
+    /// A particle radius is not a finite positive number \[m\].
     /// Fix: give every particle a radius `> 0` and finite.
     #[error("particle {index}: radius {value} m is not finite and > 0")]
     InvalidRadius {
         /// Particle index (position in the input arrays).
         index: usize,
-        /// The rejected radius [m].
+        /// The rejected radius \[m\].
         value: f64,
     },
     /// A particle mass or density is not a finite positive number.
-    /// Fix: pass a density `> 0` [kg/m^3] (or a mass `> 0` [kg]).
+    /// Fix: pass a density `> 0` \[kg/m^3\] (or a mass `> 0` \[kg\]).
     #[error("particle {index}: mass/density {value} is not finite and > 0")]
     InvalidMass {
         /// Particle index.
         index: usize,
-        /// The rejected mass [kg] or density [kg/m^3].
+        /// The rejected mass \[kg\] or density \[kg/m^3\].
         value: f64,
     },
     /// A particle position, velocity or other vector has a NaN or infinite component.
@@ -64,14 +64,14 @@ pub enum Error {
         /// Admissible range.
         reason: &'static str,
     },
-    /// The requested time step [s] is above the stable estimate.
+    /// The requested time step \[s\] is above the stable estimate.
     /// Fix: use a step `<= limit`, or call `World::force_time_step` if you know better
     /// (the estimate is conservative, see `World::stable_time_step`).
     #[error("time step {requested} s is above the stable limit {limit} s")]
     UnstableTimeStep {
-        /// The requested step [s].
+        /// The requested step \[s\].
         requested: f64,
-        /// The current stable estimate (safety factor included) [s].
+        /// The current stable estimate (safety factor included) \[s\].
         limit: f64,
     },
     /// The periodic cell matrix is singular, non-finite or too small for the neighbour
@@ -82,7 +82,7 @@ pub enum Error {
     InvalidCell {
         /// What is wrong.
         reason: &'static str,
-        /// The offending number (width [m], determinant [m^3]...).
+        /// The offending number (width \[m\], determinant \[m^3\]...).
         value: f64,
     },
     /// The simulation state became non-finite (NaN/inf force or position) at particle `index`.

@@ -3,9 +3,9 @@
 //! # Sign conventions (all laws)
 //! - `normal` is the unit vector from the centre of body 1 towards body 2 (for a
 //!   wall/shell, from the sphere centre towards the surface).
-//! - `overlap` > 0 is the interpenetration depth [m]; no force is computed for overlap <= 0.
+//! - `overlap` > 0 is the interpenetration depth \[m\]; no force is computed for overlap <= 0.
 //! - `rel_velocity` is the velocity of body 1's material at the contact point minus that of
-//!   body 2 [m/s]; `rel_rotation` is `(omega_1 - omega_2) dt` [rad].
+//!   body 2 \[m/s\]; `rel_rotation` is `(omega_1 - omega_2) dt` \[rad\].
 //! - The returned force and rolling moment act on body 1; body 2 receives the opposite
 //!   force and moment (action = reaction). The stored shear force and rolling moment in
 //!   [`ContactHistory`] are those acting on body 1.
@@ -21,9 +21,9 @@ use serde::{Deserialize, Serialize};
 /// normal to second order in the step (see [`ContactLaw`] implementations).
 #[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
 pub struct ContactHistory {
-    /// Elastic shear force on body 1 [N], in the tangent plane of the contact.
+    /// Elastic shear force on body 1 \[N\], in the tangent plane of the contact.
     pub shear_force: Vec3,
-    /// Elastic rolling (bending) moment on body 1 [N m], in the tangent plane.
+    /// Elastic rolling (bending) moment on body 1 \[N m\], in the tangent plane.
     pub rolling_moment: Vec3,
 }
 
@@ -40,51 +40,51 @@ impl ContactHistory {
 pub struct ContactGeometry {
     /// Unit normal from body 1 towards body 2.
     pub normal: Vec3,
-    /// Overlap [m], > 0.
+    /// Overlap \[m\], > 0.
     pub overlap: f64,
-    /// Relative velocity of body 1 w.r.t. body 2 at the contact point [m/s].
+    /// Relative velocity of body 1 w.r.t. body 2 at the contact point \[m/s\].
     pub rel_velocity: Vec3,
-    /// Relative rotation increment `(omega_1 - omega_2) dt` [rad].
+    /// Relative rotation increment `(omega_1 - omega_2) dt` \[rad\].
     pub rel_rotation: Vec3,
     /// Spin of the contact about its normal during the step, `0.5 (omega_1 + omega_2) . n dt`
-    /// [rad]: the rigid-body twist removed from the stored vectors.
+    /// \[rad\]: the rigid-body twist removed from the stored vectors.
     pub mean_spin_normal: f64,
-    /// Radius of body 1 [m].
+    /// Radius of body 1 \[m\].
     pub r1: f64,
-    /// Radius of body 2 [m]; 0 means a wall or shell element.
+    /// Radius of body 2 \[m\]; 0 means a wall or shell element.
     pub r2: f64,
-    /// Effective mass `m1 m2 / (m1 + m2)` [kg] (`m1` against a wall); used by viscous damping.
+    /// Effective mass `m1 m2 / (m1 + m2)` \[kg\] (`m1` against a wall); used by viscous damping.
     pub m_eff: f64,
-    /// Time step [s].
+    /// Time step \[s\].
     pub dt: f64,
 }
 
 /// What a law returns for one contact and one step.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
 pub struct ContactOutput {
-    /// Total contact force on body 1 [N] (normal + shear + damping).
+    /// Total contact force on body 1 \[N\] (normal + shear + damping).
     pub force: Vec3,
-    /// Pure couple on body 1 [N m] (rolling resistance), in addition to the moment of
+    /// Pure couple on body 1 \[N m\] (rolling resistance), in addition to the moment of
     /// `force` about the centre which the caller adds.
     pub moment: Vec3,
-    /// Magnitude of the normal force [N], >= 0 (compression positive).
+    /// Magnitude of the normal force \[N\], >= 0 (compression positive).
     pub normal_force: f64,
-    /// Energy dissipated by Coulomb sliding during this step [J], >= 0.
+    /// Energy dissipated by Coulomb sliding during this step \[J\], >= 0.
     pub friction_dissipation: f64,
-    /// Energy dissipated by plastic rolling during this step [J], >= 0.
+    /// Energy dissipated by plastic rolling during this step \[J\], >= 0.
     pub rolling_dissipation: f64,
-    /// Energy dissipated by viscous contact damping during this step [J].
+    /// Energy dissipated by viscous contact damping during this step \[J\].
     pub viscous_dissipation: f64,
 }
 
 /// Stiffnesses of a contact, used for the critical time step and energy.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct Stiffness {
-    /// Normal stiffness [N/m].
+    /// Normal stiffness \[N/m\].
     pub normal: f64,
-    /// Tangential stiffness [N/m].
+    /// Tangential stiffness \[N/m\].
     pub tangential: f64,
-    /// Rolling stiffness [N m / rad] (0 when the law has no rolling resistance).
+    /// Rolling stiffness \[N m / rad\] (0 when the law has no rolling resistance).
     pub rolling: f64,
 }
 
@@ -98,10 +98,10 @@ pub trait ContactLaw: Send + Sync {
     /// this pair's). Called only for `geom.overlap > 0`.
     fn contact(&self, geom: &ContactGeometry, history: &mut ContactHistory) -> ContactOutput;
 
-    /// Stiffnesses for radii `r1`, `r2` [m] (`r2 = 0`: wall/shell).
+    /// Stiffnesses for radii `r1`, `r2` \[m\] (`r2 = 0`: wall/shell).
     fn stiffness(&self, r1: f64, r2: f64) -> Stiffness;
 
-    /// Elastic energy stored in a contact [J]: normal spring at `overlap` plus the shear
+    /// Elastic energy stored in a contact \[J\]: normal spring at `overlap` plus the shear
     /// and rolling springs in `history`. With `overlap = 0` this is the energy lost when
     /// a contact opens and its history is dropped.
     fn stored_energy(&self, r1: f64, r2: f64, overlap: f64, history: &ContactHistory) -> f64 {
@@ -120,7 +120,7 @@ pub trait ContactLaw: Send + Sync {
     fn validate(&self) -> Result<(), Error>;
 }
 
-/// Effective rolling radius R_m [m]: 1/R_m = 1/R1 + 1/R2, and R_m = R1 against a wall (R2 = 0).
+/// Effective rolling radius R_m \[m\]: 1/R_m = 1/R1 + 1/R2, and R_m = R1 against a wall (R2 = 0).
 #[inline(always)]
 pub fn rolling_radius(r1: f64, r2: f64) -> f64 {
     if r2 > 0.0 {
@@ -131,7 +131,7 @@ pub fn rolling_radius(r1: f64, r2: f64) -> f64 {
 }
 
 /// Carries a stored tangential vector of the previous step onto the current contact frame
-/// (objectivity): spin it by `spin` [rad] about `n` (the rigid twist of the pair), project
+/// (objectivity): spin it by `spin` \[rad\] about `n` (the rigid twist of the pair), project
 /// it onto the plane normal to `n`, and restore its magnitude. For a normal that turned by
 /// a small angle `a` the projection plus rescaling equals the rotation by the change of
 /// normal up to O(a^2) per step, without storing the old normal; restoring the magnitude
@@ -212,14 +212,14 @@ pub enum ContactRadius {
 /// No viscous damping (the paper relies on local damping, SPEC §4.2).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct RollingResistanceLinear {
-    /// Normalised modulus E_mod [Pa] (paper Table 1: 450 MPa). > 0.
+    /// Normalised modulus E_mod \[Pa\] (paper Table 1: 450 MPa). > 0.
     pub e_mod: f64,
-    /// Ratio K_n / K_s [-]. ASSUMPTION: the printed Table 1 lost this value; 1.5 is chosen
+    /// Ratio K_n / K_s \[-\]. ASSUMPTION: the printed Table 1 lost this value; 1.5 is chosen
     /// within the 1–2 range of published Toyoura-sand calibrations. > 0.
     pub kn_ks: f64,
-    /// Sliding friction coefficient mu [-] (Table 1: 0.6). >= 0.
+    /// Sliding friction coefficient mu \[-\] (Table 1: 0.6). >= 0.
     pub mu: f64,
-    /// Rolling friction coefficient mu_r [-] (Table 1: 0.38). >= 0; 0 disables rolling.
+    /// Rolling friction coefficient mu_r \[-\] (Table 1: 0.38). >= 0; 0 disables rolling.
     pub mu_r: f64,
     /// Choice of `r` in Eq. A2.
     pub contact_radius: ContactRadius,
@@ -238,7 +238,7 @@ impl Default for RollingResistanceLinear {
 }
 
 impl RollingResistanceLinear {
-    /// Normal stiffness K_n [N/m] of Eq. A2 for radii `r1`, `r2` (`r2 = 0`: wall).
+    /// Normal stiffness K_n \[N/m\] of Eq. A2 for radii `r1`, `r2` (`r2 = 0`: wall).
     #[inline(always)]
     pub fn normal_stiffness(&self, r1: f64, r2: f64) -> f64 {
         let r = if r2 > 0.0 {
@@ -341,21 +341,21 @@ impl ContactLaw for RollingResistanceLinear {
 /// - Rolling: the same bend-only elastic-plastic spring as [`RollingResistanceLinear`], with
 ///   `k_r = k_t R_m^2` and cap `mu_r f_n R_m` (NOT LIGGGHTS' `epsd2`, whose stiffness is
 ///   `2.25 k_n mu_r^2 R_m^2`; the cost per contact is the same, the elastic part differs).
-/// - `gamma_n`, `gamma_t` are damping rates per unit effective mass [1/s] as in LIGGGHTS
+/// - `gamma_n`, `gamma_t` are damping rates per unit effective mass \[1/s\] as in LIGGGHTS
 ///   `hooke/stiffness` with `viscoelasticity off`: `F_damp = -gamma m_eff v`.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct LinearSpring {
-    /// Normal stiffness [N/m], > 0.
+    /// Normal stiffness \[N/m\], > 0.
     pub k_n: f64,
-    /// Tangential stiffness [N/m], > 0.
+    /// Tangential stiffness \[N/m\], > 0.
     pub k_t: f64,
-    /// Sliding friction coefficient [-], >= 0.
+    /// Sliding friction coefficient \[-\], >= 0.
     pub mu: f64,
-    /// Rolling friction coefficient [-], >= 0 (0 disables rolling).
+    /// Rolling friction coefficient \[-\], >= 0 (0 disables rolling).
     pub mu_r: f64,
-    /// Normal viscous damping rate [1/s], >= 0.
+    /// Normal viscous damping rate \[1/s\], >= 0.
     pub gamma_n: f64,
-    /// Tangential viscous damping rate [1/s], >= 0.
+    /// Tangential viscous damping rate \[1/s\], >= 0.
     pub gamma_t: f64,
 }
 
@@ -449,30 +449,30 @@ impl ContactLaw for LinearSpring {
 /// State of one sphere as seen by a surface contact helper.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct SphereState {
-    /// Centre [m].
+    /// Centre \[m\].
     pub position: Vec3,
-    /// Velocity [m/s].
+    /// Velocity \[m/s\].
     pub velocity: Vec3,
-    /// Angular velocity [rad/s].
+    /// Angular velocity \[rad/s\].
     pub angular_velocity: Vec3,
-    /// Radius [m].
+    /// Radius \[m\].
     pub radius: f64,
-    /// Mass [kg].
+    /// Mass \[kg\].
     pub mass: f64,
 }
 
 /// Result of a sphere–surface contact ([`surface_contact`], [`plane_contact`]).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct SurfaceContact {
-    /// Force on the sphere [N].
+    /// Force on the sphere \[N\].
     pub force: Vec3,
-    /// Moment on the sphere about its centre [N m] (lever arm of `force` plus rolling couple).
+    /// Moment on the sphere about its centre \[N m\] (lever arm of `force` plus rolling couple).
     pub torque: Vec3,
-    /// Contact point [m] (middle of the overlap, on the line centre–surface point).
+    /// Contact point \[m\] (middle of the overlap, on the line centre–surface point).
     pub point: Vec3,
     /// Unit normal from the sphere centre towards the surface.
     pub normal: Vec3,
-    /// Overlap [m].
+    /// Overlap \[m\].
     pub overlap: f64,
     /// The law's output (dissipation increments, normal force magnitude).
     pub output: ContactOutput,
@@ -480,11 +480,11 @@ pub struct SurfaceContact {
 
 /// Contact of a sphere with a surface (wall, shell element, platen) through `law` with
 /// `R2 = 0`. `closest` is the surface point nearest to the sphere centre, `surface_velocity`
-/// the surface's velocity there [m/s], `surface_spin` its angular velocity [rad/s].
+/// the surface's velocity there \[m/s\], `surface_spin` its angular velocity \[rad/s\].
 /// The caller keeps `history` per (surface element, particle).
 ///
 /// Returns `(Some(contact), 0)` when touching. When not touching (overlap <= 0) it
-/// returns `(None, lost)` and resets `history`; `lost` [J] is the elastic energy of the
+/// returns `(None, lost)` and resets `history`; `lost` \[J\] is the elastic energy of the
 /// dropped history, which the caller books as dissipated.
 pub fn surface_contact<L: ContactLaw + ?Sized>(
     law: &L,

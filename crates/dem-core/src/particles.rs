@@ -9,32 +9,32 @@ use serde::{Deserialize, Serialize};
 /// particles. Use [`Particles::sorted_spatially`] once, before building the world, for a
 /// cache-friendly order; `id` keeps the caller's identifiers.
 ///
-/// Velocities are the *total* velocities [m/s] (in a periodic cell they include the affine
+/// Velocities are the *total* velocities \[m/s\] (in a periodic cell they include the affine
 /// part of the cell deformation, see [`crate::Domain`]). With the leapfrog integrator,
 /// `velocity` and `angular_velocity` are the mid-step values `v(t - dt/2)`.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Particles {
     /// Caller's identifier of each particle (e.g. the id column of a dump file).
     pub id: Vec<u64>,
-    /// Centre positions [m].
+    /// Centre positions \[m\].
     pub position: Vec<Vec3>,
-    /// Velocities [m/s] (mid-step, total).
+    /// Velocities \[m/s\] (mid-step, total).
     pub velocity: Vec<Vec3>,
-    /// Angular velocities [rad/s] (mid-step).
+    /// Angular velocities \[rad/s\] (mid-step).
     pub angular_velocity: Vec<Vec3>,
-    /// Accumulated force of the current step [N].
+    /// Accumulated force of the current step \[N\].
     pub force: Vec<Vec3>,
-    /// Accumulated moment about the centre of the current step [N m].
+    /// Accumulated moment about the centre of the current step \[N m\].
     pub torque: Vec<Vec3>,
-    /// Radii [m], finite and > 0.
+    /// Radii \[m\], finite and > 0.
     pub radius: Vec<f64>,
-    /// Masses [kg], finite and > 0.
+    /// Masses \[kg\], finite and > 0.
     pub mass: Vec<f64>,
-    /// Moments of inertia [kg m^2] (solid sphere: 2/5 m r^2).
+    /// Moments of inertia \[kg m^2\] (solid sphere: 2/5 m r^2).
     pub inertia: Vec<f64>,
     /// `true` = the particle does not move (velocity and spin held at zero unless prescribed).
     pub fixed: Vec<bool>,
-    /// Prescribed velocity [m/s]: when `Some(v)`, the particle moves with `v` whatever the
+    /// Prescribed velocity \[m/s\]: when `Some(v)`, the particle moves with `v` whatever the
     /// forces and does not rotate (a boundary-controlled particle).
     pub prescribed_velocity: Vec<Option<Vec3>>,
 }
@@ -44,7 +44,7 @@ fn finite(v: &Vec3) -> bool {
 }
 
 impl Particles {
-    /// Solid spheres of uniform `density` [kg/m^3], at rest.
+    /// Solid spheres of uniform `density` \[kg/m^3\], at rest.
     ///
     /// Errors: [`Error::LengthMismatch`], [`Error::InvalidRadius`], [`Error::InvalidMass`]
     /// (density), [`Error::NonFiniteVector`] (position).
@@ -69,7 +69,7 @@ impl Particles {
         Self::with_masses(positions, radii, masses)
     }
 
-    /// Spheres with given masses [kg] (inertia 2/5 m r^2), at rest. Ids are `0..n`.
+    /// Spheres with given masses \[kg\] (inertia 2/5 m r^2), at rest. Ids are `0..n`.
     ///
     /// Errors as [`Particles::new`]; a zero, negative or non-finite mass gives
     /// [`Error::InvalidMass`] naming the index.
@@ -138,12 +138,12 @@ impl Particles {
         self.position.is_empty()
     }
 
-    /// Largest radius [m] (0 when empty).
+    /// Largest radius \[m\] (0 when empty).
     pub fn max_radius(&self) -> f64 {
         self.radius.iter().fold(0.0, |a, &b| a.max(b))
     }
 
-    /// Smallest radius [m] (infinity when empty).
+    /// Smallest radius \[m\] (infinity when empty).
     pub fn min_radius(&self) -> f64 {
         self.radius.iter().fold(f64::INFINITY, |a, &b| a.min(b))
     }
@@ -159,7 +159,7 @@ impl Particles {
         }
     }
 
-    /// Sets the velocity [m/s] of particle `index`. Errors on a bad index or non-finite value.
+    /// Sets the velocity \[m/s\] of particle `index`. Errors on a bad index or non-finite value.
     pub fn set_velocity(&mut self, index: usize, v: Vec3) -> Result<(), Error> {
         self.check(index)?;
         if !finite(&v) {
@@ -173,7 +173,7 @@ impl Particles {
         Ok(())
     }
 
-    /// Sets the angular velocity [rad/s] of particle `index`.
+    /// Sets the angular velocity \[rad/s\] of particle `index`.
     pub fn set_angular_velocity(&mut self, index: usize, w: Vec3) -> Result<(), Error> {
         self.check(index)?;
         if !finite(&w) {
@@ -187,7 +187,7 @@ impl Particles {
         Ok(())
     }
 
-    /// Sets the position [m] of particle `index` (moving a particle by more than half the
+    /// Sets the position \[m\] of particle `index` (moving a particle by more than half the
     /// skin between steps is detected by the neighbour search through the displacement
     /// check, so this is safe at any time).
     pub fn set_position(&mut self, index: usize, x: Vec3) -> Result<(), Error> {
@@ -210,7 +210,7 @@ impl Particles {
         Ok(())
     }
 
-    /// Prescribes the velocity [m/s] of particle `index` (`None` releases it).
+    /// Prescribes the velocity \[m/s\] of particle `index` (`None` releases it).
     pub fn set_prescribed_velocity(&mut self, index: usize, v: Option<Vec3>) -> Result<(), Error> {
         self.check(index)?;
         if let Some(vv) = v {
@@ -226,9 +226,9 @@ impl Particles {
         Ok(())
     }
 
-    /// Reordered copy along a space-filling order of grid cells of size `cell` [m]
+    /// Reordered copy along a space-filling order of grid cells of size `cell` \[m\]
     /// (cells visited in z, y, x lexicographic order), which makes neighbours close in
-    /// memory. Returns the copy and `perm` with `new[k] = old[perm[k]]`. Ties keep the
+    /// memory. Returns the copy and `perm` with `new\[k\] = old[perm\[k\]]`. Ties keep the
     /// input order, so the result is deterministic. Ids travel with the particles.
     pub fn sorted_spatially(&self, cell: f64) -> (Self, Vec<usize>) {
         let n = self.len();
@@ -263,14 +263,14 @@ impl Particles {
         (out, perm)
     }
 
-    /// Translational kinetic energy [J] (from the stored mid-step velocities).
+    /// Translational kinetic energy \[J\] (from the stored mid-step velocities).
     pub fn kinetic_energy_translational(&self) -> f64 {
         (0..self.len())
             .map(|i| 0.5 * self.mass[i] * self.velocity[i].norm_squared())
             .sum()
     }
 
-    /// Rotational kinetic energy [J].
+    /// Rotational kinetic energy \[J\].
     pub fn kinetic_energy_rotational(&self) -> f64 {
         (0..self.len())
             .map(|i| 0.5 * self.inertia[i] * self.angular_velocity[i].norm_squared())

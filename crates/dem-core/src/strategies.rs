@@ -16,7 +16,7 @@ pub fn vector(a: f64) -> impl Strategy<Value = Vec3> {
     (-a..a, -a..a, -a..a).prop_map(|(x, y, z)| Vec3::new(x, y, z))
 }
 
-/// Two overlapping spheres: `(x1, r1, x2, r2)` [m], radii in [1, 10] mm, overlap between
+/// Two overlapping spheres: `(x1, r1, x2, r2)` \[m\], radii in [1, 10] mm, overlap between
 /// 0.01 % and 5 % of the smaller radius.
 pub fn overlapping_pair() -> impl Strategy<Value = (Vec3, f64, Vec3, f64)> {
     (
@@ -34,7 +34,7 @@ pub fn overlapping_pair() -> impl Strategy<Value = (Vec3, f64, Vec3, f64)> {
 
 /// A random dense cluster: `n` spheres with radii in `[r_min, 2 r_min]` placed on a jittered
 /// cubic lattice of spacing `2 r_min` inside a cube (so many pairs overlap). Returns
-/// `(positions, radii)` [m].
+/// `(positions, radii)` \[m\].
 pub fn dense_cluster(n: usize, r_min: f64) -> impl Strategy<Value = (Vec<Vec3>, Vec<f64>)> {
     let side = (n as f64).cbrt().ceil() as usize;
     (

@@ -12,15 +12,15 @@ use std::time::Instant;
 /// Engine settings. All fields have documented defaults ([`WorldConfig::default`]).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct WorldConfig {
-    /// Verlet skin [m]: pairs closer than `r_i + r_j + skin` are listed; the list is rebuilt
+    /// Verlet skin \[m\]: pairs closer than `r_i + r_j + skin` are listed; the list is rebuilt
     /// when twice the largest displacement since the last build (plus the cell deformation)
     /// exceeds it. `None` = 0.5 x the smallest radius (the ratio of the dense7500 benchmark:
     /// 1 mm skin for 2 mm grains). Larger = fewer rebuilds but more listed pairs.
     pub skin: Option<f64>,
-    /// Cundall local damping coefficient alpha [-] in `[0, 1)`: each force and moment
+    /// Cundall local damping coefficient alpha \[-\] in `[0, 1)`: each force and moment
     /// component is reduced by `alpha |F_k| sign(v_k)`. 0.7 (PFC default) for quasi-static runs.
     pub local_damping: f64,
-    /// Gravity acceleration [m/s^2] (default zero; Z is the axial direction, so a settling
+    /// Gravity acceleration \[m/s^2\] (default zero; Z is the axial direction, so a settling
     /// test uses `(0, 0, -9.81)`).
     pub gravity: Vec3,
     /// Safety factor (0, 1] applied to the critical time step estimate.
@@ -42,7 +42,7 @@ impl Default for WorldConfig {
     }
 }
 
-/// Cumulative energy terms [J] (since the world was created).
+/// Cumulative energy terms \[J\] (since the world was created).
 #[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
 pub struct EnergyLedger {
     /// Dissipated by Coulomb sliding of particle–particle contacts (including the elastic
@@ -63,7 +63,7 @@ pub struct EnergyLedger {
     pub prescribed_work: f64,
 }
 
-/// Snapshot of the energy balance [J].
+/// Snapshot of the energy balance \[J\].
 ///
 /// `kinetic + elastic + dissipated() - supplied()` is constant in time (up to the O(dt)
 /// mismatch between the normal spring energy evaluated at the new positions and the
@@ -99,7 +99,7 @@ impl EnergyReport {
     }
 }
 
-/// Energy of an external body [J] (cumulative where it says so).
+/// Energy of an external body \[J\] (cumulative where it says so).
 #[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
 pub struct BodyEnergy {
     /// Elastic energy currently stored in the body's contacts (and the body itself).
@@ -119,19 +119,19 @@ pub struct ContactInfo {
     pub j: usize,
     /// Unit normal from `i` towards (the image of) `j`.
     pub normal: Vec3,
-    /// Branch vector `x_j (+ image shift) - x_i` [m].
+    /// Branch vector `x_j (+ image shift) - x_i` \[m\].
     pub branch: Vec3,
-    /// Overlap [m] (> 0).
+    /// Overlap \[m\] (> 0).
     pub overlap: f64,
-    /// Normal force magnitude [N], compression positive.
+    /// Normal force magnitude \[N\], compression positive.
     pub normal_force: f64,
-    /// Tangential part of the force on `i` [N] (spring + viscous).
+    /// Tangential part of the force on `i` \[N\] (spring + viscous).
     pub shear_force: Vec3,
-    /// Total contact force on `i` [N]; `j` receives `-force`.
+    /// Total contact force on `i` \[N\]; `j` receives `-force`.
     pub force: Vec3,
 }
 
-/// Wall-clock time spent in each phase [s] (not serialised; for benchmarks).
+/// Wall-clock time spent in each phase \[s\] (not serialised; for benchmarks).
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
 pub struct Timing {
     /// Neighbour-list rebuilds (including contact-history merge).
@@ -149,7 +149,7 @@ pub struct ForceSink<'a> {
 }
 
 impl ForceSink<'_> {
-    /// Adds force `f` [N] and moment `t` [N m] (about the centre) to particle `i`.
+    /// Adds force `f` \[N\] and moment `t` \[N m\] (about the centre) to particle `i`.
     ///
     /// Errors: [`Error::IndexOutOfRange`], [`Error::NonFiniteVector`].
     #[inline]
@@ -188,7 +188,7 @@ pub trait ExternalBody<L: ContactLaw> {
         sink: &mut ForceSink<'_>,
     ) -> Result<(), Error>;
 
-    /// The largest time step [s] this body tolerates (e.g. from its own stiffness), if any.
+    /// The largest time step \[s\] this body tolerates (e.g. from its own stiffness), if any.
     fn stable_time_step(&self, _particles: &Particles, _law: &L) -> Option<f64> {
         None
     }
@@ -240,9 +240,9 @@ pub struct World<L> {
     step: u64,
     pairs: Vec<Pair>,
     history: Vec<ContactHistory>,
-    /// `i_start[p]..i_start[p+1]`: pairs whose `i` is `p` (pairs are sorted by `i`).
+    /// `i_start\[p\]..i_start[p+1]`: pairs whose `i` is `p` (pairs are sorted by `i`).
     i_start: Vec<u32>,
-    /// `j_start[p]..j_start[p+1]` indexes `j_list`: pairs whose `j` is `p`, ascending.
+    /// `j_start\[p\]..j_start[p+1]` indexes `j_list`: pairs whose `j` is `p`, ascending.
     j_start: Vec<u32>,
     j_list: Vec<u32>,
     ref_position: Vec<Vec3>,
@@ -376,7 +376,7 @@ impl<L: ContactLaw> World<L> {
         self.forces_ready = false;
         &mut self.particles
     }
-    /// Prescribes (or releases with `None`) the velocity of particle `i` [m/s].
+    /// Prescribes (or releases with `None`) the velocity of particle `i` \[m/s\].
     pub fn set_prescribed_velocity(&mut self, i: usize, v: Option<Vec3>) -> Result<(), Error> {
         self.particles.set_prescribed_velocity(i, v)
     }
@@ -396,11 +396,11 @@ impl<L: ContactLaw> World<L> {
     pub fn config(&self) -> &WorldConfig {
         &self.config
     }
-    /// Effective Verlet skin [m].
+    /// Effective Verlet skin \[m\].
     pub fn skin(&self) -> f64 {
         self.skin
     }
-    /// Simulated time [s].
+    /// Simulated time \[s\].
     pub fn time(&self) -> f64 {
         self.time
     }
@@ -408,7 +408,7 @@ impl<L: ContactLaw> World<L> {
     pub fn step_count(&self) -> u64 {
         self.step
     }
-    /// Current time step [s].
+    /// Current time step \[s\].
     pub fn time_step(&self) -> f64 {
         self.dt
     }
@@ -433,7 +433,7 @@ impl<L: ContactLaw> World<L> {
         &self.history
     }
 
-    /// Critical time step estimate [s], safety factor included.
+    /// Critical time step estimate \[s\], safety factor included.
     ///
     /// Per particle, `sqrt(m / k_t)` and `sqrt(I / k_r)` with `k_t = sum (K_n + K_s)` and
     /// `k_r = sum (K_s r^2 + K_r)` over all pairs of the Verlet list that involve the
@@ -477,7 +477,7 @@ impl<L: ContactLaw> World<L> {
         self.config.safety_factor * dt
     }
 
-    /// Sets the time step [s]. Errors: [`Error::UnstableTimeStep`] above
+    /// Sets the time step \[s\]. Errors: [`Error::UnstableTimeStep`] above
     /// [`World::stable_time_step`], [`Error::InvalidParameter`] if not finite and > 0.
     pub fn set_time_step(&mut self, dt: f64) -> Result<(), Error> {
         check_dt(dt)?;
@@ -496,7 +496,7 @@ impl<L: ContactLaw> World<L> {
         Ok(())
     }
 
-    /// Sets the time step [s] without the stability check (for a step known to be stable
+    /// Sets the time step \[s\] without the stability check (for a step known to be stable
     /// by other means, e.g. to reproduce another code's run). Errors only if not finite and > 0.
     pub fn force_time_step(&mut self, dt: f64) -> Result<(), Error> {
         check_dt(dt)?;

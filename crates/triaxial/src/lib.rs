@@ -1,10 +1,52 @@
 //! # triaxial
 //!
-//! The thin top of the `dem-triaxial` workspace (SPEC §4.9, §6): records and output for
-//! now; sample preparation and the protocols follow.
+//! The thin top of the `dem-triaxial` workspace (SPEC §4.9, §6): it composes the engine
+//! (`dem-core`), the boundaries (`boundary-conditions`), the measurements
+//! (`granular-stats`) and the pore-pressure model (`undrained-biot`) into the tests a
+//! researcher runs, and writes what they measure.
+//!
+//! - [`sample`]: a [`SampleSpec`] (serde, one JSON file) → seeded contact-free cloud with
+//!   the Toyoura (or any) grading scaled to the specimen → isotropic compaction with a
+//!   preparation friction → shearing law → [`PreparedSample`] (save/load as JSON);
+//!   [`prepare_to_void_ratio`] picks the preparation friction for a target void ratio.
+//! - [`protocol`]: [`run_monotonic`] (drained, undrained with undrained-biot, constant
+//!   volume) and [`run_cyclic`] (stress-controlled deviator cycles with CSR, cycle /
+//!   double-amplitude / r_u stops), each checking the inertia number ([`QuasiStatic`]).
+//! - [`record`]: [`Record`] rows with every SPEC §6 field and a CSV form with units that
+//!   reads back bitwise; [`vtk`]: legacy VTK particles and triangle meshes for ParaView;
+//!   [`progress`]: a rate-limited progress line.
+//!
+//! Boundaries: RigidBox and PeriodicCell. The FlexibleMembrane of SPEC §4.8 is not in
+//! `boundary-conditions` yet; asking for it returns [`TriaxialError::Unavailable`].
 //!
 //! # Conventions
-//! SI units; compression positive for every public stress and strain (SPEC §3); Z axial.
+//! SI units (m, s, kg, N, Pa, J). **Compression positive** for every public stress and
+//! strain (SPEC §3): `eps_a = -dH/H0`, `eps_v = -dV/V0` (contraction > 0), `u > 0` when the
+//! sample tends to contract, `p' = (s_a + 2 s_r)/3`, `q = s_a - s_r`, where `s_a`, `s_r` are
+//! the effective stresses the boundary measures and the cell pressure is total. Z is axial.
+//! Runs are bitwise identical with 1 or N rayon threads (tested).
+//!
+//! # Example
+//! A 60-grain sample in a rigid box, consolidated to 100 kPa and sheared drained to 0.2 %
+//! axial strain (a fast, dynamic rate: the inertia-number warning is expected):
+//! ```
+//! use boundary_conditions::BoundaryKind;
+//! use triaxial::{prepare, MonotonicConfig, SampleSpec, SpecimenShape};
+//!
+//! let shape = SpecimenShape::Box { width_x: 0.03, width_y: 0.03, height: 0.045 };
+//! let mut spec = SampleSpec::new(BoundaryKind::RigidBox, shape, 60, 100e3);
+//! spec.preparation_friction = 0.3;
+//! spec.shear_law.mu_r = 0.0;
+//! let sample = prepare(&spec)?;
+//! assert!((sample.report.stresses[0] / 100e3 - 1.0).abs() < 0.01);
+//!
+//! let result = sample.run_monotonic(&MonotonicConfig::drained(100e3, 1.0, 0.002))?;
+//! let last = result.records.last().unwrap();
+//! assert!(last.eps_a >= 0.002 && last.q > 0.0, "compression positive: q = {}", last.q);
+//! assert!(!result.warnings.is_empty(), "I > 1e-4 is reported");
+//! println!("{}", triaxial::to_csv(&result.records, &[]));
+//! # Ok::<(), triaxial::TriaxialError>(())
+//! ```
 
 mod error;
 pub mod progress;

@@ -364,6 +364,52 @@ impl<L: ContactLaw> World<L> {
     pub fn law(&self) -> &L {
         &self.law
     }
+
+    /// Replaces the contact law mid-run (e.g. the preparation friction of a sample, then
+    /// the shearing friction). Contact histories are kept; a stored shear force above the
+    /// new Coulomb limit is capped at the next step (and the excess booked as friction).
+    ///
+    /// Errors: [`Error::InvalidParameter`] from the law's validation;
+    /// [`Error::UnstableTimeStep`] if the current step exceeds the stable estimate with the
+    /// new stiffnesses (unless the step was forced). The law is unchanged on error.
+    pub fn set_law(&mut self, law: L) -> Result<(), Error> {
+        law.validate()?;
+        let old = std::mem::replace(&mut self.law, law);
+        if !self.dt_forced {
+            let limit = self.stable_time_step();
+            if self.dt > limit {
+                self.law = old;
+                return Err(Error::UnstableTimeStep {
+                    requested: self.dt,
+                    limit,
+                });
+            }
+        }
+        Ok(())
+    }
+
+    /// Sets the Cundall local damping coefficient alpha in `[0, 1)`.
+    /// Errors: [`Error::InvalidParameter`] outside that range or non-finite.
+    pub fn set_local_damping(&mut self, alpha: f64) -> Result<(), Error> {
+        let c = WorldConfig {
+            local_damping: alpha,
+            ..self.config.clone()
+        };
+        check_config(&c)?;
+        self.config = c;
+        Ok(())
+    }
+
+    /// Sets gravity \[m/s^2\]. Errors: [`Error::InvalidParameter`] if non-finite.
+    pub fn set_gravity(&mut self, g: Vec3) -> Result<(), Error> {
+        let c = WorldConfig {
+            gravity: g,
+            ..self.config.clone()
+        };
+        check_config(&c)?;
+        self.config = c;
+        Ok(())
+    }
     /// The particles (positions at the current time, mid-step velocities).
     pub fn particles(&self) -> &Particles {
         &self.particles

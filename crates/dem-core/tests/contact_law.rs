@@ -439,3 +439,57 @@ fn rigid_rotation_of_a_fresh_contact_creates_no_shear_force() {
         h.shear_force
     );
 }
+
+/// The friction coefficient can be changed mid-run (preparation then shearing friction):
+/// a sphere held by mu = 0.6 under a tangential load of 0.4 mu_0 f_n starts sliding when
+/// mu drops to 0.2, and the stored shear force is capped at the new limit.
+#[test]
+fn lowering_friction_mid_run_releases_a_sticking_sphere_at_the_new_cap() {
+    let law = RollingResistanceLinear::default();
+    let n_load = 1.0;
+    let d0 = n_load / law.normal_stiffness(R, 0.0);
+    let mut p = Particles::new(vec![Vec3::new(0.0, 0.0, R - d0)], vec![R], RHO).unwrap();
+    p.inertia[0] = 1e9;
+    let mut w = World::new(p, Domain::Open, law, WorldConfig::default()).unwrap();
+    let mut plane = PlaneBody::new(Vec3::zeros(), Vec3::z(), 1);
+    let t_load = 0.4 * law.mu * n_load;
+    let mut load = LoadBody {
+        particles: vec![0],
+        load: move |_t: f64| Vec3::new(t_load, 0.0, -n_load),
+        time: 0.0,
+        current: Vec3::zeros(),
+    };
+    let mut run = |w: &mut World<RollingResistanceLinear>, plane: &mut PlaneBody, steps| {
+        for _ in 0..steps {
+            let bodies: &mut [&mut dyn ExternalBody<RollingResistanceLinear>] =
+                &mut [&mut *plane, &mut load];
+            w.step_with(bodies).unwrap();
+        }
+    };
+    run(&mut w, &mut plane, 3000);
+    let x_stuck = w.particles().position[0].x;
+    assert_eq!(plane.friction, 0.0, "sticks at 0.4 mu f_n");
+    let shear = plane.history[0].shear_force.norm();
+    assert!(
+        (shear - t_load).abs() < 1e-3 * t_load,
+        "|f_s| = {shear} carries the load"
+    );
+    w.set_law(RollingResistanceLinear { mu: 0.2, ..law })
+        .unwrap();
+    run(&mut w, &mut plane, 3000);
+    assert!(
+        w.particles().position[0].x > x_stuck + 1e-4,
+        "slides after the change"
+    );
+    let c = plane.last[0].unwrap();
+    let shear = plane.history[0].shear_force.norm();
+    assert!(
+        (shear - 0.2 * c.output.normal_force).abs() < 1e-9,
+        "capped at the new mu"
+    );
+    assert!(plane.friction > 0.0);
+    assert!(w
+        .set_law(RollingResistanceLinear { mu: -1.0, ..law })
+        .is_err());
+    assert!(w.set_local_damping(1.0).is_err());
+}

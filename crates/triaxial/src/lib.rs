@@ -57,6 +57,8 @@ pub use error::{Result, TriaxialError};
 pub use progress::Progress;
 pub use record::{csv_header, read_csv, read_csv_file, to_csv, write_csv_file, Record, COLUMNS};
 pub mod sample;
+#[cfg(any(test, feature = "proptest"))]
+pub mod strategies;
 pub use sample::{
     generate_cloud, prepare, prepare_to_void_ratio, Cloud, PreparationReport, PreparedSample,
     PsdChoice, SampleBoundary, SampleSpec, Sizing, SpecimenShape, VoidRatioSearch,

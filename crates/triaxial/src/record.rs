@@ -36,7 +36,9 @@ macro_rules! record {
                 vec![$( self.$field, )*]
             }
 
-            fn from_values(step: u64, v: &[f64]) -> Self {
+            /// A record from `step` and the floating-point fields in column order
+            /// (missing trailing values are NaN).
+            pub fn from_values(step: u64, v: &[f64]) -> Self {
                 let mut it = v.iter().copied();
                 Self {
                     step,
@@ -230,16 +232,6 @@ mod tests {
     use super::*;
     use proptest::prelude::*;
 
-    fn any_f64() -> impl Strategy<Value = f64> {
-        prop_oneof![
-            8 => any::<f64>(),
-            1 => Just(f64::NAN),
-            1 => Just(f64::INFINITY),
-            1 => Just(-0.0),
-            2 => -1e6..1e6f64,
-        ]
-    }
-
     fn same_bits(a: &Record, b: &Record) -> bool {
         a.step == b.step
             && a.values()
@@ -251,9 +243,8 @@ mod tests {
     proptest! {
         #[test]
         fn csv_round_trip_gives_the_same_bits(
-            rows in prop::collection::vec((any::<u64>(), prop::collection::vec(any_f64(), COLUMNS.len() - 1)), 0..6)
+            recs in prop::collection::vec(crate::strategies::record(), 0..6)
         ) {
-            let recs: Vec<Record> = rows.iter().map(|(s, v)| Record::from_values(*s, v)).collect();
             let text = to_csv(&recs, &["run settings\nsecond line".to_string()]);
             let back = read_csv(&text).unwrap();
             prop_assert_eq!(back.len(), recs.len());

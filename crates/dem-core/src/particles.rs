@@ -226,9 +226,8 @@ impl Particles {
         Ok(())
     }
 
-    /// Reordered copy along a space-filling order of grid cells of size `cell` \[m\]
-    /// (cells visited in z, y, x lexicographic order), which makes neighbours close in
-    /// memory. Returns the copy and `perm` with `new\[k\] = old[perm\[k\]]`. Ties keep the
+    /// Reordered copy along a space-filling curve (Morton / Z-order of grid cells of size
+    /// `cell` \[m\]), which keeps neighbours close in memory in all three directions. Returns the copy and `perm` with `new[k] = old[perm[k]]`. Ties keep the
     /// input order, so the result is deterministic. Ids travel with the particles.
     pub fn sorted_spatially(&self, cell: f64) -> (Self, Vec<usize>) {
         let n = self.len();
@@ -239,9 +238,19 @@ impl Particles {
         for x in &self.position {
             lo = lo.inf(x);
         }
-        let key = |x: &Vec3| -> (i64, i64, i64) {
+        // Interleave the bits of the three cell indices (21 bits each).
+        let spread = |v: u64| -> u64 {
+            let mut x = v & 0x1f_ffff;
+            x = (x | x << 32) & 0x1f00000000ffff;
+            x = (x | x << 16) & 0x1f0000ff0000ff;
+            x = (x | x << 8) & 0x100f00f00f00f00f;
+            x = (x | x << 4) & 0x10c30c30c30c30c3;
+            (x | x << 2) & 0x1249249249249249
+        };
+        let key = |x: &Vec3| -> u64 {
             let c = (x - lo) / cell;
-            (c.z as i64, c.y as i64, c.x as i64)
+            let idx = |v: f64| (v.max(0.0) as u64).min(0x1f_ffff);
+            spread(idx(c.x)) | spread(idx(c.y)) << 1 | spread(idx(c.z)) << 2
         };
         let mut perm: Vec<usize> = (0..n).collect();
         perm.sort_by_key(|&i| key(&self.position[i]));

@@ -240,9 +240,9 @@ pub struct World<L> {
     step: u64,
     pairs: Vec<Pair>,
     history: Vec<ContactHistory>,
-    /// `i_start\[p\]..i_start[p+1]`: pairs whose `i` is `p` (pairs are sorted by `i`).
+    /// `i_start[p]..i_start[p+1]`: pairs whose `i` is `p` (pairs are sorted by `i`).
     i_start: Vec<u32>,
-    /// `j_start\[p\]..j_start[p+1]` indexes `j_list`: pairs whose `j` is `p`, ascending.
+    /// `j_start[p]..j_start[p+1]` indexes `j_list`: pairs whose `j` is `p`, ascending.
     j_start: Vec<u32>,
     j_list: Vec<u32>,
     ref_position: Vec<Vec3>,

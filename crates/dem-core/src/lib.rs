@@ -31,6 +31,20 @@
 //! - [`world`]: persistent contacts, force kernel, integrator, energy, external bodies.
 //! - [`dump`]: LAMMPS dump reading (`id radius x y z`).
 //!
+//! ## Interfaces for the other crates
+//! - Walls, membrane triangles, platens: implement [`ExternalBody`] (read `&Particles`,
+//!   add forces through [`ForceSink`], keep one [`ContactHistory`] per (element,
+//!   particle), use the world's law with `R2 = 0` via [`law::surface_contact`] or
+//!   [`law::plane_contact`]) and call [`World::step_with`]; or drive the two phases
+//!   yourself: [`World::compute_forces`], [`World::force_sink`], [`World::integrate`].
+//! - Periodic cell servo: [`World::periodic_cell_mut`] then [`PeriodicCell::set_h`] /
+//!   [`PeriodicCell::set_velocity_gradient`] (the cell advances with `L` every step; the
+//!   rebuild criterion accounts for the cell change).
+//! - Statistics: [`World::contacts`] (plain [`ContactInfo`]), [`World::coordination_number`],
+//!   [`World::energy`].
+//! - Preparation then shearing: [`World::set_law`], [`World::set_local_damping`],
+//!   [`World::set_gravity`]; checkpoints: serde on [`World`] (resumes bitwise).
+//!
 //! ## Example
 //! Two spheres of radius 5 mm collide head-on and bounce off without losing energy (no
 //! damping):

@@ -21,6 +21,11 @@ use triaxial::{
 };
 use undrained_biot::PorePressureConfig;
 
+/// Back pressure of the pore fluid [Pa, gauge] (ASSUMPTION: a typical laboratory value; the
+/// paper does not give one). Without it a dilating sample at 400 kPa cell pressure would
+/// bring the absolute pore pressure below zero, which undrained-biot refuses (cavitation).
+const BACK_PRESSURE: f64 = 300e3;
+
 fn arg<T: std::str::FromStr>(name: &str, default: T) -> T {
     let a: Vec<String> = std::env::args().collect();
     match a.iter().position(|x| x == name) {
@@ -65,7 +70,10 @@ fn main() {
     for (name, kf) in [("kf_8e8", 8e8), ("kf_2e9", 2e9)] {
         let drainage = Drainage::Biot {
             fluid: Fluid::Constant { bulk_modulus: kf },
-            config: PorePressureConfig::default(),
+            config: PorePressureConfig {
+                back_pressure: BACK_PRESSURE,
+                ..Default::default()
+            },
             source: VolumeSource::Boundary,
         };
         let mut cfg = CyclicConfig::new(sigma_c, csr, period, cycles, drainage);

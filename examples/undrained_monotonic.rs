@@ -20,6 +20,11 @@ use triaxial::{
 };
 use undrained_biot::PorePressureConfig;
 
+/// Back pressure of the pore fluid [Pa, gauge] (ASSUMPTION: a typical laboratory value; the
+/// paper does not give one). Without it a dilating sample at 400 kPa cell pressure would
+/// bring the absolute pore pressure below zero, which undrained-biot refuses (cavitation).
+const BACK_PRESSURE: f64 = 300e3;
+
 fn arg<T: std::str::FromStr>(name: &str, default: T) -> T {
     let a: Vec<String> = std::env::args().collect();
     match a.iter().position(|x| x == name) {
@@ -114,7 +119,10 @@ fn main() {
 fn biot(kf: f64) -> Drainage {
     Drainage::Biot {
         fluid: Fluid::Constant { bulk_modulus: kf },
-        config: PorePressureConfig::default(),
+        config: PorePressureConfig {
+            back_pressure: BACK_PRESSURE,
+            ..Default::default()
+        },
         source: VolumeSource::Boundary,
     }
 }

@@ -18,7 +18,9 @@
 //! target `T = sigma_c - u + e r/(1+r)` with `e = s_r - sigma_c + u` the total-stress
 //! error: the servo then corrects the total-stress error by the boundary's own fraction per
 //! step, whatever K_f. With `r = 0` (no fluid, K_f = 0) the target is exactly `sigma_c`,
-//! the drained test. Targets below zero (a liquefied sample) are set to zero.
+//! the drained test. In a cyclic test the axial stress servo feels the same fluid, so its
+//! target gets the same treatment and `C` adds the compliances of both servos. Targets
+//! below zero (a liquefied sample) are set to zero.
 
 use crate::error::{check, Result, TriaxialError};
 use crate::progress::Progress;
@@ -300,31 +302,35 @@ struct Runner {
     p0: f64,
     x0: Vec<Vec3>,
     u: f64,
-    compliance: f64,
+    compliance: [f64; 2],
+    axial_servo: bool,
     last: Option<(f64, f64)>,
     since_fit: u64,
     result: TestResult,
     clamped: u64,
 }
 
-fn lateral_compliance<L: SurfaceLaw>(world: &World<L>, b: &dyn Boundary<L>) -> f64 {
+/// Servo compliances `[lateral, axial]` [1/Pa]: volumetric strain per unit effective-stress
+/// correction of the lateral servo (both directions) and of the axial (top platen) servo,
+/// from the contact stiffness the boundary's servo uses.
+fn servo_compliance<L: SurfaceLaw>(world: &World<L>, b: &dyn Boundary<L>) -> [f64; 2] {
     let p = world.particles();
     let law = world.law();
     let s = b.state();
     match b.kind() {
         BoundaryKind::RigidBox => {
             let n = p.len();
-            let mut k = [0.0; 4];
+            let mut k = [0.0; 6];
             for c in b.boundary_contacts() {
                 let w = c.j - n;
-                if w < 4 {
+                if w < 6 {
                     k[w] += law.stiffness(p.radius[c.i], 0.0).normal;
                 }
             }
             let (wx, wy, h) = (s.lateral_size[0], s.lateral_size[1], s.height);
             let area = [wy * h, wx * h];
             let width = [wx, wy];
-            (0..2)
+            let lat = (0..2)
                 .map(|a| {
                     let ka = 0.5 * (k[2 * a] + k[2 * a + 1]);
                     if ka > 0.0 {
@@ -333,11 +339,18 @@ fn lateral_compliance<L: SurfaceLaw>(world: &World<L>, b: &dyn Boundary<L>) -> f
                         0.0
                     }
                 })
-                .sum()
+                .sum();
+            // Only the top platen (wall 5) moves.
+            let ax = if k[5] > 0.0 {
+                wx * wy / (k[5] * h)
+            } else {
+                0.0
+            };
+            [lat, ax]
         }
         _ => {
             let v = s.volume;
-            let mut k = [0.0; 2];
+            let mut k = [0.0; 3];
             for c in world.contacts() {
                 let kn = law.stiffness(p.radius[c.i], p.radius[c.j]).normal;
                 for (a, ka) in k.iter_mut().enumerate() {
@@ -345,9 +358,8 @@ fn lateral_compliance<L: SurfaceLaw>(world: &World<L>, b: &dyn Boundary<L>) -> f
                     *ka += kn * nl * nl;
                 }
             }
-            k.iter()
-                .map(|&ka| if ka > 0.0 { v / ka } else { 0.0 })
-                .sum()
+            let c = k.map(|ka| if ka > 0.0 { v / ka } else { 0.0 });
+            [c[0] + c[1], c[2]]
         }
     }
 }
@@ -448,7 +460,8 @@ impl Runner {
             p0,
             x0: world.particles().position.clone(),
             u: 0.0,
-            compliance: 0.0,
+            compliance: [0.0; 2],
+            axial_servo: false,
             last: None,
             since_fit: 0,
             result: TestResult {
@@ -462,12 +475,39 @@ impl Runner {
             },
             clamped: 0,
         };
-        r.compliance = lateral_compliance(world, b);
+        r.compliance = servo_compliance(world, b);
         match r.coupling {
             Coupling::ConstantVolume => b.set_lateral_control(LateralControl::ConstantVolume)?,
             _ => b.set_lateral_control(LateralControl::Stress { target: sigma_c })?,
         }
         Ok(r)
+    }
+
+    /// `r = alpha M C` of the servos that move (see the module docs).
+    fn coupling_ratio(&self, m: f64) -> f64 {
+        let c = if self.axial_servo {
+            self.compliance[0] + self.compliance[1]
+        } else {
+            self.compliance[0]
+        };
+        m * c
+    }
+
+    /// Effective axial target for a total axial target `total` [Pa] under the same
+    /// stiffness-aware rule as the lateral one.
+    fn axial_target<L: SurfaceLaw>(&self, b: &dyn Boundary<L>, total: f64) -> Result<f64> {
+        let base = total - self.u;
+        if let Coupling::Biot {
+            pore: Some(pore), ..
+        } = &self.coupling
+        {
+            let s = b.state();
+            let n = 1.0 - self.solids / s.volume;
+            let r = self.coupling_ratio(pore.volumetric_stiffness(n)?);
+            let e = s.axial_stress() - base;
+            return Ok(base + e * (r / (1.0 + r)));
+        }
+        Ok(base)
     }
 
     /// Lateral control for the next step.
@@ -479,7 +519,7 @@ impl Runner {
             let s = b.state();
             let n = 1.0 - self.solids / s.volume;
             let m = pore.volumetric_stiffness(n)?;
-            let r = m * self.compliance;
+            let r = self.coupling_ratio(m);
             let e = s.lateral_stress_mean() - self.sigma_c + self.u;
             let mut t = self.sigma_c - self.u + e * (r / (1.0 + r));
             if t < 0.0 {
@@ -501,7 +541,7 @@ impl Runner {
                 .add_particles(&p.position, &p.velocity, dt, &StrainFitConfig::default())?;
             self.since_fit = 0;
             if matches!(self.coupling, Coupling::Biot { pore: Some(_), .. }) {
-                self.compliance = lateral_compliance(world, b);
+                self.compliance = servo_compliance(world, b);
             }
             true
         } else {
@@ -836,6 +876,7 @@ pub fn run_cyclic<L: SurfaceLaw>(
         name,
     )?;
     let q_amp = 2.0 * cfg.csr * run.p0;
+    run.axial_servo = true;
     let mut progress = if cfg.progress {
         Progress::new(name, cfg.max_cycles, "cycles", Duration::from_secs(2))
     } else {
@@ -885,7 +926,7 @@ pub fn run_cyclic<L: SurfaceLaw>(
         let q = q_amp * (2.0 * std::f64::consts::PI * cycle).sin();
         // Effective axial target: total sigma_c + q minus u; the consolidated offset
         // (s_a0 - sigma_c, zero after a perfect consolidation) is kept so q starts at 0.
-        let mut t = s_a0 + q - run.u;
+        let mut t = run.axial_target(boundary, s_a0 + q)?;
         if t < 0.0 {
             t = 0.0;
             clamped_axial += 1;

@@ -327,11 +327,11 @@ fn energy_balance_closes_for_a_colliding_cluster_without_damping() {
     )
     .unwrap();
     let dt = w.time_step();
-    w.set_time_step(0.25 * dt).unwrap();
+    w.set_time_step(0.1 * dt).unwrap();
     let e0 = w.energy();
     let scale = e0.kinetic_translational + e0.kinetic_rotational;
     let mut worst: f64 = 0.0;
-    for _ in 0..4000 {
+    for _ in 0..10_000 {
         w.step().unwrap();
         worst = worst.max((w.energy().balance() - e0.balance()).abs() / scale);
     }
@@ -356,9 +356,9 @@ fn energy_balance_closes_for_a_colliding_cluster_without_damping() {
 /// in dt (damping makes grains chatter step to step; each step the normal and shear
 /// springs do work on the second-order part of the displacement that the incremental
 /// laws do not see). Measured on this scene: 1.9 % of the input energy at 0.3 x the
-/// stable step, 0.64 % at 0.1, 0.19 % at 0.03, below 0.1 % at 0.01 (this test). Without
-/// local damping, or without friction, the error is second order (next test and the
-/// cluster test above: < 1e-3 at 0.25 x the stable step).
+/// stable step, 0.64 % at 0.1, 0.19 % at 0.03, 0.064 % at 0.01 (this test). Without
+/// local damping the error is much smaller at the same step (cluster test above:
+/// 9.5e-4 at 0.25 x the stable step, 3.9e-4 at 0.1, this test's bound 1e-3).
 #[test]
 fn energy_balance_closes_for_settling_with_gravity_damping_and_a_wall() {
     let (mut w, mut plane) = settling_scene(11, 200);

@@ -393,7 +393,8 @@ fn biot_pore_pressure_follows_k_f_over_n_times_the_chosen_volumetric_strain() {
     let kf = 2e8;
     // VolumeSource::StrainFit is not tested here: on this sample its feedback drifts to
     // cavitation (see the VolumeSource docs).
-    for source in [VolumeSource::Boundary] {
+    {
+        let source = VolumeSource::Boundary;
         let mut c = drained(s, 0.002);
         c.drainage = Drainage::Biot {
             fluid: Fluid::Constant { bulk_modulus: kf },

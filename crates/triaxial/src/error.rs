@@ -32,11 +32,11 @@ pub enum TriaxialError {
     CloudTooDense {
         /// Index (in the largest-first order) of the sphere that found no place.
         index: usize,
-        /// Its radius [m].
+        /// Its radius \[m\].
         radius: f64,
         /// Tries made.
         tries: usize,
-        /// Solid fraction of the cloud region [-].
+        /// Solid fraction of the cloud region \[-\].
         solid_fraction: f64,
     },
     /// A quasi-static check failed: the inertia number exceeded the cap while the policy
@@ -47,13 +47,13 @@ pub enum TriaxialError {
         "inertia number {inertia_number:e} > cap {cap:e} at step {step} (eps_a = {axial_strain})"
     )]
     NotQuasiStatic {
-        /// Measured inertia number [-].
+        /// Measured inertia number \[-\].
         inertia_number: f64,
-        /// The cap [-].
+        /// The cap \[-\].
         cap: f64,
         /// World step.
         step: u64,
-        /// Axial strain reached [-].
+        /// Axial strain reached \[-\].
         axial_strain: f64,
     },
     /// The target void ratio lies outside what the preparation friction can reach.
@@ -61,15 +61,15 @@ pub enum TriaxialError {
     /// (the message gives the void ratios at both ends of the bracket).
     #[error("target void ratio {target} outside the reachable range [{e_low}, {e_high}] for preparation friction in [{mu_low}, {mu_high}]")]
     VoidRatioUnreachable {
-        /// Target [-].
+        /// Target \[-\].
         target: f64,
-        /// Void ratio at the lowest friction [-].
+        /// Void ratio at the lowest friction \[-\].
         e_low: f64,
-        /// Void ratio at the highest friction [-].
+        /// Void ratio at the highest friction \[-\].
         e_high: f64,
-        /// Lowest friction tried [-].
+        /// Lowest friction tried \[-\].
         mu_low: f64,
-        /// Highest friction tried [-].
+        /// Highest friction tried \[-\].
         mu_high: f64,
     },
     /// A protocol used its step budget without reaching its end criterion.
@@ -78,7 +78,7 @@ pub enum TriaxialError {
     StepBudget {
         /// The budget.
         max_steps: u64,
-        /// Axial strain reached [-].
+        /// Axial strain reached \[-\].
         axial_strain: f64,
     },
     /// A file could not be read or written.

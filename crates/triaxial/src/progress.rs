@@ -20,7 +20,7 @@ pub struct Progress {
 
 impl Progress {
     /// A reporter for a run that goes from 0 to `target` (e.g. the target axial strain
-    /// [-], or the cycle count), printing at most once per `interval`. `unit` labels the
+    /// \[-\], or the cycle count), printing at most once per `interval`. `unit` labels the
     /// measure (`"eps_a"`, `"cycles"`).
     pub fn new(label: &str, target: f64, unit: &'static str, interval: Duration) -> Self {
         Self {

@@ -50,7 +50,7 @@ pub enum InertiaPolicy {
 /// Quasi-static validity check (SPEC §4.2, paper 3.1).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct QuasiStatic {
-    /// Cap on `I = |d eps_a/dt| d_mean sqrt(rho/p')` [-]. Default 1e-4 (the paper).
+    /// Cap on `I = |d eps_a/dt| d_mean sqrt(rho/p')` \[-\]. Default 1e-4 (the paper).
     pub max_inertia_number: f64,
     /// What to do above the cap. Default [`InertiaPolicy::Warn`].
     pub policy: InertiaPolicy,
@@ -69,10 +69,10 @@ impl Default for QuasiStatic {
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(tag = "fluid", rename_all = "snake_case")]
 pub enum Fluid {
-    /// Constant `K_f` [Pa], >= 0. `0` means no fluid stiffness: `u` stays 0 and the test is
+    /// Constant `K_f` \[Pa\], >= 0. `0` means no fluid stiffness: `u` stays 0 and the test is
     /// the drained one (bitwise, tested).
     Constant {
-        /// Effective fluid bulk modulus [Pa] (paper: 8e8 to 2e9).
+        /// Effective fluid bulk modulus \[Pa\] (paper: 8e8 to 2e9).
         bulk_modulus: f64,
     },
     /// One of undrained-biot's laws (constant or quasi-saturated).
@@ -145,11 +145,11 @@ impl Default for RecordConfig {
 /// Drained or undrained monotonic compression, strain controlled.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct MonotonicConfig {
-    /// Total cell pressure `sigma_c` [Pa], > 0.
+    /// Total cell pressure `sigma_c` \[Pa\], > 0.
     pub cell_pressure: f64,
-    /// Axial strain rate [1/s], compression positive, != 0.
+    /// Axial strain rate \[1/s\], compression positive, != 0.
     pub axial_strain_rate: f64,
-    /// Axial strain at which the test stops [-] (same sign as the rate).
+    /// Axial strain at which the test stops \[-\] (same sign as the rate).
     pub target_axial_strain: f64,
     /// Drainage.
     pub drainage: Drainage,
@@ -159,14 +159,14 @@ pub struct MonotonicConfig {
     pub quasi_static: QuasiStatic,
     /// Step budget (error when used up).
     pub max_steps: u64,
-    /// Axial strains [-] at which a particle VTK snapshot is kept in the result.
+    /// Axial strains \[-\] at which a particle VTK snapshot is kept in the result.
     pub vtk_at: Vec<f64>,
     /// Print a progress line on stderr (every 2 s).
     pub progress: bool,
 }
 
 impl MonotonicConfig {
-    /// A drained test at `cell_pressure` [Pa] to `target_axial_strain` [-] at `rate` [1/s].
+    /// A drained test at `cell_pressure` \[Pa\] to `target_axial_strain` \[-\] at `rate` \[1/s\].
     pub fn drained(cell_pressure: f64, rate: f64, target_axial_strain: f64) -> Self {
         Self {
             cell_pressure,
@@ -186,19 +186,19 @@ impl MonotonicConfig {
 /// `q(t) = q_cyc sin(2 pi t / T)` about the consolidated state, `q_cyc = 2 CSR p'_0`.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct CyclicConfig {
-    /// Total cell pressure `sigma_c` [Pa], > 0.
+    /// Total cell pressure `sigma_c` \[Pa\], > 0.
     pub cell_pressure: f64,
-    /// Cyclic stress ratio `CSR = q_cyc / (2 p'_0)` [-], > 0.
+    /// Cyclic stress ratio `CSR = q_cyc / (2 p'_0)` \[-\], > 0.
     pub csr: f64,
-    /// Period `T` of one cycle [s] (simulated time), > 0.
+    /// Period `T` of one cycle \[s\] (simulated time), > 0.
     pub period: f64,
     /// Drainage.
     pub drainage: Drainage,
-    /// Stop after this many cycles [-] (> 0).
+    /// Stop after this many cycles \[-\] (> 0).
     pub max_cycles: f64,
-    /// Stop at this double-amplitude axial strain within a cycle [-] (default 0.05).
+    /// Stop at this double-amplitude axial strain within a cycle \[-\] (default 0.05).
     pub max_double_amplitude: f64,
-    /// Stop at this pore pressure ratio `u/p'_0` [-] (default 0.95).
+    /// Stop at this pore pressure ratio `u/p'_0` \[-\] (default 0.95).
     pub max_pore_pressure_ratio: f64,
     /// Recording.
     pub records: RecordConfig,
@@ -253,7 +253,7 @@ pub enum StopReason {
 /// A particle snapshot as legacy VTK text.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct VtkSnapshot {
-    /// Axial strain at the snapshot [-].
+    /// Axial strain at the snapshot \[-\].
     pub axial_strain: f64,
     /// World step.
     pub step: u64,
@@ -270,7 +270,7 @@ pub struct TestResult {
     pub records: Vec<Record>,
     /// Why it stopped.
     pub stop: StopReason,
-    /// Largest inertia number recorded [-].
+    /// Largest inertia number recorded \[-\].
     pub max_inertia_number: f64,
     /// Records whose inertia number exceeded the cap.
     pub records_above_inertia_cap: usize,
@@ -318,7 +318,7 @@ struct Runner {
     clamped: u64,
 }
 
-/// Servo compliances `[lateral, axial]` [1/Pa]: volumetric strain per unit effective-stress
+/// Servo compliances `[lateral, axial]` \[1/Pa\]: volumetric strain per unit effective-stress
 /// correction of the lateral servo (both directions) and of the axial (top platen) servo,
 /// from the contact stiffness the boundary's servo uses.
 fn servo_compliance<L: SurfaceLaw>(world: &World<L>, b: &dyn Boundary<L>) -> [f64; 2] {
@@ -501,7 +501,7 @@ impl Runner {
         m * c
     }
 
-    /// Effective axial target for a total axial target `total` [Pa] under the same
+    /// Effective axial target for a total axial target `total` \[Pa\] under the same
     /// stiffness-aware rule as the lateral one.
     fn axial_target<L: SurfaceLaw>(&self, b: &dyn Boundary<L>, total: f64) -> Result<f64> {
         let base = total - self.u;

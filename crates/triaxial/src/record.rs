@@ -22,7 +22,7 @@ macro_rules! record {
         /// plus `u`. In a drained test `u = 0` and the two coincide.
         #[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
         pub struct Record {
-            /// World step count at the record [-].
+            /// World step count at the record \[-\].
             pub step: u64,
             $( $(#[doc = $doc])* pub $field: f64, )*
         }
@@ -50,79 +50,79 @@ macro_rules! record {
 }
 
 record! {
-    /// Simulated time since the start of the test [s].
+    /// Simulated time since the start of the test \[s\].
     time: "s",
-    /// Time step of the world at the record [s].
+    /// Time step of the world at the record \[s\].
     dt: "s",
-    /// Axial strain from boundary motion `-dH/H0` [-] (shortening positive).
+    /// Axial strain from boundary motion `-dH/H0` \[-\] (shortening positive).
     eps_a: "-",
-    /// Volumetric strain from the boundary volume `-dV/V0` [-] (contraction positive).
+    /// Volumetric strain from the boundary volume `-dV/V0` \[-\] (contraction positive).
     eps_v: "-",
-    /// Lateral strain along X from boundary motion `-dW_x/W_x0` [-].
+    /// Lateral strain along X from boundary motion `-dW_x/W_x0` \[-\].
     eps_x: "-",
-    /// Lateral strain along Y from boundary motion `-dW_y/W_y0` [-].
+    /// Lateral strain along Y from boundary motion `-dW_y/W_y0` \[-\].
     eps_y: "-",
-    /// Axial strain from the particle strain fit (Eq. 9–11, integrated) [-].
+    /// Axial strain from the particle strain fit (Eq. 9–11, integrated) \[-\].
     eps_a_fit: "-",
-    /// Volumetric strain from the strain fit (trace) [-].
+    /// Volumetric strain from the strain fit (trace) \[-\].
     eps_v_fit: "-",
-    /// Strain matrix of the fit, component xx [-] (compression positive).
+    /// Strain matrix of the fit, component xx \[-\] (compression positive).
     strain_xx: "-",
-    /// Strain matrix component xy [-].
+    /// Strain matrix component xy \[-\].
     strain_xy: "-",
-    /// Strain matrix component xz [-].
+    /// Strain matrix component xz \[-\].
     strain_xz: "-",
-    /// Strain matrix component yx [-].
+    /// Strain matrix component yx \[-\].
     strain_yx: "-",
-    /// Strain matrix component yy [-].
+    /// Strain matrix component yy \[-\].
     strain_yy: "-",
-    /// Strain matrix component yz [-].
+    /// Strain matrix component yz \[-\].
     strain_yz: "-",
-    /// Strain matrix component zx [-].
+    /// Strain matrix component zx \[-\].
     strain_zx: "-",
-    /// Strain matrix component zy [-].
+    /// Strain matrix component zy \[-\].
     strain_zy: "-",
-    /// Strain matrix component zz [-].
+    /// Strain matrix component zz \[-\].
     strain_zz: "-",
-    /// Axial effective stress, mean of the two platens [Pa].
+    /// Axial effective stress, mean of the two platens \[Pa\].
     s_a: "Pa",
-    /// Radial (lateral) effective stress, mean of X and Y [Pa].
+    /// Radial (lateral) effective stress, mean of X and Y \[Pa\].
     s_r: "Pa",
-    /// Lateral effective stress along X [Pa].
+    /// Lateral effective stress along X \[Pa\].
     s_x: "Pa",
-    /// Lateral effective stress along Y [Pa].
+    /// Lateral effective stress along Y \[Pa\].
     s_y: "Pa",
-    /// Total mean stress `p = p' + u` [Pa].
+    /// Total mean stress `p = p' + u` \[Pa\].
     p: "Pa",
-    /// Mean effective stress `p' = (s_a + 2 s_r)/3` [Pa].
+    /// Mean effective stress `p' = (s_a + 2 s_r)/3` \[Pa\].
     p_eff: "Pa",
-    /// Deviator `q = s_a - s_r` [Pa] (the same for effective and total stresses).
+    /// Deviator `q = s_a - s_r` \[Pa\] (the same for effective and total stresses).
     q: "Pa",
-    /// Deviator from the top platen stress `s_a,top - s_r` [Pa].
+    /// Deviator from the top platen stress `s_a,top - s_r` \[Pa\].
     q_top: "Pa",
-    /// Deviator from the bottom platen stress `s_a,bottom - s_r` [Pa].
+    /// Deviator from the bottom platen stress `s_a,bottom - s_r` \[Pa\].
     q_bottom: "Pa",
-    /// Excess pore pressure `u` [Pa] (> 0 when the sample tends to contract).
+    /// Excess pore pressure `u` \[Pa\] (> 0 when the sample tends to contract).
     u: "Pa",
-    /// Pore pressure ratio `r_u = u / p'_0` [-].
+    /// Pore pressure ratio `r_u = u / p'_0` \[-\].
     r_u: "-",
-    /// Porosity `n` [-] (boundary volume; membrane: measurement sphere).
+    /// Porosity `n` \[-\] (boundary volume; membrane: measurement sphere).
     porosity: "-",
-    /// Void ratio `e = n/(1 - n)` [-].
+    /// Void ratio `e = n/(1 - n)` \[-\].
     void_ratio: "-",
-    /// Coordination number `Z = 2 N_c / N` [-] (particle–particle contacts, rattlers included).
+    /// Coordination number `Z = 2 N_c / N` \[-\] (particle–particle contacts, rattlers included).
     z: "-",
-    /// Mechanical coordination number (rattlers removed, boundary contacts count) [-].
+    /// Mechanical coordination number (rattlers removed, boundary contacts count) \[-\].
     z_mech: "-",
-    /// Fabric anisotropy `A = 3 (F_zz - F_rr)/(F_zz + 2 F_rr)` [-].
+    /// Fabric anisotropy `A = 3 (F_zz - F_rr)/(F_zz + 2 F_rr)` \[-\].
     fabric_a: "-",
-    /// Inertia number `I = |d eps_a/dt| d_mean sqrt(rho/p')` [-] (infinite when `p' <= 0`
+    /// Inertia number `I = |d eps_a/dt| d_mean sqrt(rho/p')` \[-\] (infinite when `p' <= 0`
     /// under motion).
     inertia: "-",
-    /// Kinetic energy of the particles, translational plus rotational [J].
+    /// Kinetic energy of the particles, translational plus rotational \[J\].
     kinetic_energy: "J",
     /// Cycle number of a cyclic test (completed cycles plus the fraction of the current
-    /// one); 0 for monotonic tests [-].
+    /// one); 0 for monotonic tests \[-\].
     cycle: "-",
 }
 

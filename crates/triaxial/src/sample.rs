@@ -28,24 +28,24 @@ pub type Law = RollingResistanceLinear;
 pub enum SpecimenShape {
     /// A rectangular box or periodic cell (paper: 0.2 x 0.2 x 0.3 m).
     Box {
-        /// Width along X [m].
+        /// Width along X \[m\].
         width_x: f64,
-        /// Width along Y [m].
+        /// Width along Y \[m\].
         width_y: f64,
-        /// Height along Z [m].
+        /// Height along Z \[m\].
         height: f64,
     },
     /// A cylinder with its axis along Z (the membrane specimen, paper: 0.2 x 0.3 m).
     Cylinder {
-        /// Diameter [m].
+        /// Diameter \[m\].
         diameter: f64,
-        /// Height [m].
+        /// Height \[m\].
         height: f64,
     },
 }
 
 impl SpecimenShape {
-    /// Volume [m^3].
+    /// Volume \[m^3\].
     pub fn volume(&self) -> f64 {
         match *self {
             SpecimenShape::Box {
@@ -106,7 +106,7 @@ impl SpecimenShape {
 pub enum PsdChoice {
     /// Toyoura sand ([`granular_stats::Psd::toyoura`]), shape kept, sizes scaled.
     Toyoura,
-    /// A user table (diameters [m] and percent passing by mass); shape kept, sizes scaled.
+    /// A user table (diameters \[m\] and percent passing by mass); shape kept, sizes scaled.
     Table(PsdTable),
 }
 
@@ -131,14 +131,14 @@ pub enum Sizing {
         /// Number of grains (>= 10).
         n: usize,
     },
-    /// Diameters mapped onto `[d_min, d_max]` [m] (log-affinely, see
+    /// Diameters mapped onto `[d_min, d_max]` \[m\] (log-affinely, see
     /// [`granular_stats::Psd::scaled_to_range`]); the count follows from the specimen
     /// volume and `expected_solid_fraction`. The paper's 4–20 mm in 0.2 x 0.3 m gives about
     /// 24,000 grains (granular-stats documents the paper's inconsistency with "7500+").
     Range {
-        /// Smallest diameter [m].
+        /// Smallest diameter \[m\].
         d_min: f64,
-        /// Largest diameter [m].
+        /// Largest diameter \[m\].
         d_max: f64,
     },
 }
@@ -148,30 +148,30 @@ pub enum Sizing {
 pub struct SampleSpec {
     /// Boundary that prepares and later shears the sample.
     pub boundary: BoundaryKind,
-    /// Specimen geometry after consolidation (approximate) [m].
+    /// Specimen geometry after consolidation (approximate) \[m\].
     pub shape: SpecimenShape,
     /// Grading.
     pub psd: PsdChoice,
     /// Grain count or size range.
     pub sizing: Sizing,
-    /// Grain density [kg/m^3] (default 2650, Toyoura Gs = 2.65).
+    /// Grain density \[kg/m^3\] (default 2650, Toyoura Gs = 2.65).
     pub grain_density: f64,
     /// Seed of the radii and the cloud positions.
     pub seed: u64,
     /// Solid fraction of the loose cloud (its region is the specimen scaled by
-    /// `(expected / cloud)^(1/3)`) [-], in (0, 0.35]. Default 0.3.
+    /// `(expected / cloud)^(1/3)`) \[-\], in (0, 0.35]. Default 0.3.
     pub cloud_solid_fraction: f64,
-    /// Solid fraction expected after consolidation, used to size grains and cloud [-], in
+    /// Solid fraction expected after consolidation, used to size grains and cloud \[-\], in
     /// (0, 0.74). Default 0.6 (e = 0.667, the paper's dense sample).
     pub expected_solid_fraction: f64,
-    /// Isotropic consolidation stress [Pa] (paper: 400 kPa).
+    /// Isotropic consolidation stress \[Pa\] (paper: 400 kPa).
     pub confining_stress: f64,
-    /// Sliding friction during compaction [-] (lower = denser). Rolling resistance is off
+    /// Sliding friction during compaction \[-\] (lower = denser). Rolling resistance is off
     /// during compaction.
     pub preparation_friction: f64,
     /// Contact law for shearing (paper Table 1; see dem-core for the kn/ks assumption).
     pub shear_law: Law,
-    /// Sliding friction particle–platen for a rigid box [-] (default 0: the paper's
+    /// Sliding friction particle–platen for a rigid box \[-\] (default 0: the paper's
     /// frictionless rigid walls; lateral walls are always frictionless).
     pub platen_friction: f64,
     /// Engine settings (damping, safety factor, skin).
@@ -180,12 +180,12 @@ pub struct SampleSpec {
     /// raised to 2 m/s, so the faces close the loose cloud quickly; shearing servo speeds
     /// stay far below the caps).
     pub servo: ServoConfig,
-    /// Relative tolerance on every boundary stress at the end of consolidation [-]
+    /// Relative tolerance on every boundary stress at the end of consolidation \[-\]
     /// (default 0.01). The first (preparation-friction) stage stops at five times this
     /// tolerance and five times `unbalanced_tolerance`, one check passing; the second stage
     /// (shearing law) must meet both, three checks in a row.
     pub stress_tolerance: f64,
-    /// Bound on the unbalanced force ratio at the end of consolidation [-] (default 0.01).
+    /// Bound on the unbalanced force ratio at the end of consolidation \[-\] (default 0.01).
     pub unbalanced_tolerance: f64,
     /// Step budget of each of the two consolidation stages (default 400 000).
     pub max_steps: u64,
@@ -193,7 +193,7 @@ pub struct SampleSpec {
 
 impl SampleSpec {
     /// A spec with the paper's material (Table 1, Toyoura grading, 2650 kg/m^3) for `n`
-    /// grains in `shape`, consolidated to `confining_stress` [Pa] in `boundary`.
+    /// grains in `shape`, consolidated to `confining_stress` \[Pa\] in `boundary`.
     pub fn new(
         boundary: BoundaryKind,
         shape: SpecimenShape,
@@ -331,16 +331,16 @@ impl SampleSpec {
     }
 }
 
-/// A contact-free cloud: positions [m] and radii [m], plus the region `[lo, hi]` it fills.
+/// A contact-free cloud: positions \[m\] and radii \[m\], plus the region `[lo, hi]` it fills.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Cloud {
-    /// Sphere centres [m].
+    /// Sphere centres \[m\].
     pub positions: Vec<Vec3>,
-    /// Radii [m].
+    /// Radii \[m\].
     pub radii: Vec<f64>,
-    /// Lower corner of the region [m].
+    /// Lower corner of the region \[m\].
     pub lo: Vec3,
-    /// Upper corner of the region [m].
+    /// Upper corner of the region \[m\].
     pub hi: Vec3,
     /// True for a periodic region (no overlap across faces, minimum image).
     pub periodic: bool,
@@ -530,21 +530,21 @@ impl SampleBoundary {
 pub struct PreparationReport {
     /// Number of grains.
     pub n_particles: usize,
-    /// Smallest and largest diameter [m].
+    /// Smallest and largest diameter \[m\].
     pub diameter_range: [f64; 2],
     /// Steps of the compaction with the preparation friction.
     pub compaction_steps: u64,
     /// Steps of the re-consolidation with the shearing law.
     pub consolidation_steps: u64,
-    /// Boundary stresses at the end [Pa]: lateral x, lateral y, top, bottom.
+    /// Boundary stresses at the end \[Pa\]: lateral x, lateral y, top, bottom.
     pub stresses: [f64; 4],
-    /// Largest relative deviation of those from the target [-].
+    /// Largest relative deviation of those from the target \[-\].
     pub stress_error: f64,
-    /// Unbalanced force ratio at the end [-].
+    /// Unbalanced force ratio at the end \[-\].
     pub unbalanced: f64,
-    /// Porosity from the boundary volume and the grain volume [-].
+    /// Porosity from the boundary volume and the grain volume \[-\].
     pub porosity: f64,
-    /// Void ratio [-].
+    /// Void ratio \[-\].
     pub void_ratio: f64,
 }
 
@@ -563,7 +563,7 @@ pub struct PreparedSample {
     pub report: PreparationReport,
 }
 
-/// Total grain volume [m^3].
+/// Total grain volume \[m^3\].
 pub fn solid_volume(p: &Particles) -> f64 {
     p.radius
         .iter()
@@ -571,7 +571,7 @@ pub fn solid_volume(p: &Particles) -> f64 {
         .sum()
 }
 
-/// Porosity [-] of the specimen from its boundary volume [m^3] (rigid box and periodic cell:
+/// Porosity \[-\] of the specimen from its boundary volume \[m^3\] (rigid box and periodic cell:
 /// grains are inside, or counted once across periodic faces).
 pub fn boundary_porosity(p: &Particles, volume: f64) -> f64 {
     1.0 - solid_volume(p) / volume
@@ -693,7 +693,7 @@ fn new_boundary(spec: &SampleSpec, world: &World<Law>) -> Result<SampleBoundary>
     })
 }
 
-/// The cloud region `[lo, hi]` of `spec` [m] (see [`generate_cloud`]).
+/// The cloud region `[lo, hi]` of `spec` \[m\] (see [`generate_cloud`]).
 fn bounding_region(spec: &SampleSpec) -> Result<(Vec3, Vec3)> {
     let f = (spec.expected_solid_fraction / spec.cloud_solid_fraction).cbrt();
     Ok(match spec.shape.scaled(f) {
@@ -739,20 +739,20 @@ impl PreparedSample {
 /// One trial of [`prepare_to_void_ratio`].
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct FrictionTrial {
-    /// Preparation friction [-].
+    /// Preparation friction \[-\].
     pub friction: f64,
-    /// Void ratio reached [-].
+    /// Void ratio reached \[-\].
     pub void_ratio: f64,
 }
 
 /// What [`prepare_to_void_ratio`] reached.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct VoidRatioSearch {
-    /// Target void ratio [-].
+    /// Target void ratio \[-\].
     pub target: f64,
-    /// Void ratio reached by the returned sample [-].
+    /// Void ratio reached by the returned sample \[-\].
     pub reached: f64,
-    /// Its preparation friction [-].
+    /// Its preparation friction \[-\].
     pub friction: f64,
     /// Every trial in order (the bracket ends first).
     pub trials: Vec<FrictionTrial>,

@@ -23,7 +23,7 @@ pub enum PointArray {
 /// A POLYDATA data set as plain data: points, vertex cells or triangles, point arrays.
 #[derive(Debug, Clone, PartialEq, Default)]
 pub struct PolyData {
-    /// Point coordinates [m].
+    /// Point coordinates \[m\].
     pub points: Vec<[f64; 3]>,
     /// Triangles (indices into `points`); empty for a particle file (then every point is a
     /// vertex cell).
@@ -128,8 +128,8 @@ pub fn write_polydata(title: &str, data: &PolyData) -> Result<String> {
     Ok(s)
 }
 
-/// Particles as a point cloud: centres [m] with `radius` [m], `velocity` [m/s] and
-/// `displacement` [m] (from a reference configuration, e.g. the start of shearing).
+/// Particles as a point cloud: centres \[m\] with `radius` \[m\], `velocity` \[m/s\] and
+/// `displacement` \[m\] (from a reference configuration, e.g. the start of shearing).
 ///
 /// Errors: as [`write_polydata`] (slices of different lengths).
 pub fn particles_vtk(
@@ -153,8 +153,8 @@ pub fn particles_vtk(
     )
 }
 
-/// A triangle mesh: `nodes` [m], `triangles` (node indices), optional nodal vectors such as
-/// `("displacement", ..)` [m] or `("velocity", ..)` [m/s].
+/// A triangle mesh: `nodes` \[m\], `triangles` (node indices), optional nodal vectors such as
+/// `("displacement", ..)` \[m\] or `("velocity", ..)` \[m/s\].
 ///
 /// Errors: as [`write_polydata`]; an empty triangle list is an error too (it would be read
 /// back as a point cloud).

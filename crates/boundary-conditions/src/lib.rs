@@ -72,6 +72,7 @@ mod common;
 mod control;
 mod driver;
 mod error;
+mod flexible_membrane;
 mod periodic;
 mod rigid_box;
 #[cfg(any(test, feature = "proptest"))]
@@ -85,5 +86,6 @@ pub use driver::{
     CompactionConfig, CompactionReport,
 };
 pub use error::{BoundaryError, Result};
+pub use flexible_membrane::{FlexibleMembrane, FlexibleMembraneConfig};
 pub use periodic::{PeriodicBoundary, PeriodicConfig};
 pub use rigid_box::{RigidBox, RigidBoxConfig, WallContact, BOTTOM, TOP, WALLS};

@@ -1,0 +1,766 @@
+//! A CST latex membrane between two rigid frictional platens (paper Section 2, SPEC §4.8).
+//!
+//! # Geometry and phases
+//! The specimen axis is the Z axis (x = y = 0); the platens are the planes `z = z_bottom`
+//! (fixed) and `z = z_top` (driven by the axial control), frictional (configurable
+//! [`FlexibleMembraneConfig::platen_friction`], no rolling resistance).
+//!
+//! Isotropic compaction of a contact-free cloud runs in a **rigid-cylinder phase**: a
+//! frictionless rigid cylindrical wall of radius R, servoed radially to the lateral target,
+//! with the platens servoed axially. Then [`FlexibleMembrane::install_membrane`] replaces
+//! the wall by a CST membrane cylinder generated at the consolidated radius and height,
+//! whose stress-free reference is therefore the consolidated geometry (SPEC §4.3: a latex
+//! membrane is put around a prepared sample, not stretched from a loose cloud). Why not the
+//! membrane closing in directly: a membrane has no bending stiffness, so shrinking it by
+//! tens of percent from a loose cloud's radius puts it in hoop compression, where it
+//! wrinkles (or with the elastic model, buckles numerically) long before it touches the
+//! grains, and its reference would then be a configuration that never existed in the
+//! laboratory. [`FlexibleMembrane::with_membrane`] starts directly in the membrane phase
+//! (for a sample already consolidated, or a membrane alone).
+//!
+//! In the **membrane phase** the rings are clamped to the platens (prescribed velocity =
+//! platen velocity), the effective cell pressure is a follower load on the membrane
+//! (`LateralControl::Stress { target }` sets it; undrained tests change it every step), and
+//! the grain–membrane contacts go through `dem-fem-coupling` (sliding friction
+//! [`FlexibleMembraneConfig::membrane_friction`], no rolling resistance, R2 = 0).
+//!
+//! # What is reported (compression positive, SI)
+//! * Volume: Eq. 8 over the membrane triangles plus the two platen faces closing the rings
+//!   (rigid phase: `pi R^2 H`).
+//! * Axial stress on the top and the bottom platen separately: normal force of the grains on
+//!   each platen ([`FlexibleMembrane::platen_forces`]) over the platen area `pi R_ring^2`
+//!   (R_ring: the rings' radius, fixed once the membrane is on; the rigid wall's radius
+//!   before). The axial force of the membrane on each platen through its clamped ring is
+//!   reported separately ([`FlexibleMembrane::ring_forces`]) and not counted (see there).
+//! * Lateral stress: the membrane's cell pressure (the applied effective confinement), or
+//!   the rigid wall's normal force over its area in the rigid phase.
+//! * Lateral size: the diameter of the cylinder of the same volume and height.
+//!
+//! # Time step
+//! [`Boundary::stable_time_step`]: per grain `sqrt(m / (k_grains + k_platens + k_membrane))`
+//! (membrane springs counted twice, both ends move), per membrane node
+//! `sqrt(m_node / sum 2 k lambda)` with at least one full contact of the stiffest grain on
+//! every node (so the step does not drop when a new contact appears), and the membrane
+//! element limit (wave speed and size, cst-membrane); the minimum times the world's safety
+//! factor. The membrane's [`cst_membrane::MembraneConfig::mass_scale`] is the knob that keeps
+//! the node limit from dominating (see `dem_fem_coupling::binding`).
+
+use crate::boundary::{Boundary, BoundaryKind, BoundaryState, SurfaceLaw};
+use crate::common::{apply_time_step, check_axial, sample_scales, servo_speed, PairStiffness};
+use crate::control::{AxialControl, LateralControl, ServoConfig, TimeStepPolicy};
+use crate::error::{check_param, BoundaryError, Result};
+use cst_membrane::{cylinder, ClosingCaps, CylinderSpec, Membrane, MembraneConfig};
+use dem_core::law::{plane_contact, SphereState};
+use dem_core::{BodyEnergy, ContactHistory, Domain, ForceSink, Particles, Vec3, World};
+use dem_fem_coupling::binding::{CoupledMembrane, CouplingConfig, GrainSide};
+use granular_stats::Contact;
+use serde::{Deserialize, Serialize};
+use std::f64::consts::PI;
+
+/// Settings of a [`FlexibleMembrane`].
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct FlexibleMembraneConfig {
+    /// Initial radius R \[m\] (of the rigid cylinder, or of the membrane with
+    /// [`FlexibleMembrane::with_membrane`]), > 0.
+    pub radius: f64,
+    /// Bottom platen elevation \[m\].
+    pub z_bottom: f64,
+    /// Top platen elevation \[m\], > `z_bottom`.
+    pub z_top: f64,
+    /// Membrane elements around the circumference, >= 3. The coarsest mesh tested against
+    /// grains passing through has an element edge `2 pi R / n_circ` of about the mean grain
+    /// diameter (tests).
+    pub n_circ: usize,
+    /// Membrane elements along the axis, >= 1. `None`: about square cells.
+    pub n_axial: Option<usize>,
+    /// Membrane material, damping and mass scaling.
+    pub membrane: MembraneConfig,
+    /// Sliding friction grain–membrane \[-\], >= 0.
+    pub membrane_friction: f64,
+    /// Sliding friction grain–platen \[-\], >= 0.
+    pub platen_friction: f64,
+    /// Broad phase and patch settings of the grain–membrane contact.
+    pub coupling: CouplingConfig,
+    /// Servo settings (platens, rigid cylinder).
+    pub servo: ServoConfig,
+    /// Time-step policy.
+    pub time_step: TimeStepPolicy,
+}
+
+impl FlexibleMembraneConfig {
+    /// A specimen of radius `radius` between `z_bottom` and `z_top` \[m\] with `n_circ`
+    /// elements around, square cells, the default latex membrane, frictionless platens,
+    /// membrane friction 0 and default servo.
+    pub fn new(radius: f64, z_bottom: f64, z_top: f64, n_circ: usize) -> Self {
+        Self {
+            radius,
+            z_bottom,
+            z_top,
+            n_circ,
+            n_axial: None,
+            membrane: MembraneConfig::default(),
+            membrane_friction: 0.0,
+            platen_friction: 0.0,
+            coupling: CouplingConfig {
+                grain_side: GrainSide::Negative,
+                ..Default::default()
+            },
+            servo: ServoConfig::default(),
+            time_step: TimeStepPolicy::Auto,
+        }
+    }
+
+    fn validate(&self) -> Result<()> {
+        check_param("radius", self.radius, self.radius > 0.0, "must be > 0 [m]")?;
+        let h = self.z_top - self.z_bottom;
+        check_param("z_top - z_bottom", h, h > 0.0, "platens must be apart [m]")?;
+        check_param(
+            "n_circ",
+            self.n_circ as f64,
+            self.n_circ >= 3,
+            "at least 3 elements around",
+        )?;
+        if let Some(n) = self.n_axial {
+            check_param("n_axial", n as f64, n >= 1, "at least 1 element along")?;
+        }
+        check_param(
+            "membrane_friction",
+            self.membrane_friction,
+            self.membrane_friction >= 0.0,
+            "must be finite and >= 0",
+        )?;
+        check_param(
+            "platen_friction",
+            self.platen_friction,
+            self.platen_friction >= 0.0,
+            "must be finite and >= 0",
+        )?;
+        if self.coupling.grain_side != GrainSide::Negative {
+            return Err(BoundaryError::Unsupported {
+                boundary: "FlexibleMembrane",
+                what: "grains outside the membrane (coupling.grain_side must be Negative)",
+            });
+        }
+        self.servo.validate()
+    }
+}
+
+/// The membrane and what it needs once installed.
+#[derive(Debug, Clone)]
+struct MembranePart<L> {
+    body: CoupledMembrane<L>,
+    caps: ClosingCaps,
+    bottom_ring: Vec<usize>,
+    top_ring: Vec<usize>,
+    ring_radius: f64,
+}
+
+/// CST membrane between two rigid platens (module docs). Implements [`Boundary`].
+#[derive(Debug, Clone)]
+pub struct FlexibleMembrane<L> {
+    cfg: FlexibleMembraneConfig,
+    n: usize,
+    /// Platen elevations \[m\] (bottom, top) and top velocity \[m/s\].
+    z: [f64; 2],
+    v_top: f64,
+    /// Rigid cylinder radius \[m\] and radial velocity \[m/s\] (rigid phase).
+    radius: f64,
+    v_radius: f64,
+    membrane: Option<MembranePart<L>>,
+    platen_law: L,
+    wall_law: L,
+    /// Histories: bottom platen, top platen, rigid wall (per particle).
+    history: Vec<ContactHistory>,
+    /// Normal force of the grains on bottom, top, rigid wall \[N\].
+    face_force: [f64; 3],
+    face_k: [f64; 3],
+    /// Z force of the platens on the grains (bottom, top) \[N\].
+    face_push: [f64; 2],
+    /// Force of the membrane on each platen through its clamped ring, along the platen's
+    /// outward normal \[N\] (compression positive), from the last membrane step.
+    ring_force: [f64; 2],
+    contacts: Vec<Contact>,
+    lateral: LateralControl,
+    axial: AxialControl,
+    /// Reference height, equivalent diameter, volume for strains.
+    ref_geom: [f64; 3],
+    energy: BodyEnergy,
+    d_mean: f64,
+    rho: f64,
+    r_max: f64,
+    saturated: bool,
+    kcache: PairStiffness,
+}
+
+fn sphere(p: &Particles, i: usize) -> SphereState {
+    SphereState {
+        position: p.position[i],
+        velocity: p.velocity[i],
+        angular_velocity: p.angular_velocity[i],
+        radius: p.radius[i],
+        mass: p.mass[i],
+    }
+}
+
+fn coupling_err(e: dem_fem_coupling::CouplingError) -> BoundaryError {
+    BoundaryError::Engine(dem_core::Error::Body(format!("membrane coupling: {e}")))
+}
+
+impl<L: SurfaceLaw> FlexibleMembrane<L> {
+    /// Rigid-cylinder phase around the particles of `world` (for isotropic compaction;
+    /// then [`install_membrane`](Self::install_membrane)). Controls start as `Fixed`.
+    ///
+    /// Errors: [`BoundaryError::InvalidParameter`] for a bad setting,
+    /// [`BoundaryError::DomainMismatch`] for a periodic world,
+    /// [`BoundaryError::ParticleOutside`] for a centre outside the cylinder.
+    pub fn new(world: &World<L>, cfg: FlexibleMembraneConfig) -> Result<Self> {
+        cfg.validate()?;
+        if !matches!(world.domain(), Domain::Open) {
+            return Err(BoundaryError::DomainMismatch(
+                "FlexibleMembrane needs an open domain (membrane and platens bound the particles)",
+            ));
+        }
+        let p = world.particles();
+        let (d_mean, rho) = sample_scales(p);
+        let base = world.law();
+        let mut b = Self {
+            cfg,
+            n: p.len(),
+            z: [cfg.z_bottom, cfg.z_top],
+            v_top: 0.0,
+            radius: cfg.radius,
+            v_radius: 0.0,
+            membrane: None,
+            platen_law: base.surface_law(cfg.platen_friction),
+            wall_law: base.surface_law(0.0),
+            history: vec![ContactHistory::default(); 3 * p.len()],
+            face_force: [0.0; 3],
+            face_k: [0.0; 3],
+            face_push: [0.0; 2],
+            ring_force: [0.0; 2],
+            contacts: Vec::new(),
+            lateral: LateralControl::Fixed,
+            axial: AxialControl::Fixed,
+            ref_geom: [0.0; 3],
+            energy: BodyEnergy::default(),
+            d_mean,
+            rho,
+            r_max: p.max_radius(),
+            saturated: false,
+            kcache: PairStiffness::default(),
+        };
+        b.check_inside(p, world.step_count())?;
+        b.reset_reference();
+        Ok(b)
+    }
+
+    /// Membrane phase from the start: the membrane is generated at `cfg.radius` between the
+    /// platens (stress-free there), pressure 0 until a lateral control is set.
+    ///
+    /// Errors: those of [`new`](Self::new) and of [`install_membrane`](Self::install_membrane).
+    pub fn with_membrane(world: &World<L>, cfg: FlexibleMembraneConfig) -> Result<Self> {
+        let mut b = Self::new(world, cfg)?;
+        b.install_membrane()?;
+        Ok(b)
+    }
+
+    /// Replaces the rigid cylinder by the membrane at the current radius and platen
+    /// elevations: a new CST cylinder whose stress-free reference is this geometry, rings
+    /// clamped to the platens, cell pressure = the current lateral stress target (0 if none).
+    /// Strain references are kept (call [`Boundary::reset_reference`] to start from here).
+    ///
+    /// Errors: [`BoundaryError::Unsupported`] if the membrane is already on; cst-membrane and
+    /// coupling errors as [`BoundaryError::Engine`].
+    pub fn install_membrane(&mut self) -> Result<()> {
+        if self.membrane.is_some() {
+            return Err(BoundaryError::Unsupported {
+                boundary: "FlexibleMembrane",
+                what: "installing a second membrane",
+            });
+        }
+        let h = self.z[1] - self.z[0];
+        let mut spec = CylinderSpec::square_cells(self.radius, h, self.z[0], self.cfg.n_circ);
+        if let Some(na) = self.cfg.n_axial {
+            spec.n_axial = na;
+        }
+        let mem_err = |e: cst_membrane::MembraneError| {
+            BoundaryError::Engine(dem_core::Error::Body(format!("cst-membrane: {e}")))
+        };
+        let tube = cylinder(&spec).map_err(mem_err)?;
+        let mut m = Membrane::new(tube.mesh, self.cfg.membrane).map_err(mem_err)?;
+        let caps = m
+            .closing_caps(vec![tube.bottom_ring.clone(), tube.top_ring.clone()])
+            .map_err(mem_err)?;
+        m.prescribe_velocity(&tube.bottom_ring, Vec3::zeros())
+            .map_err(mem_err)?;
+        m.prescribe_velocity(&tube.top_ring, Vec3::new(0.0, 0.0, self.v_top))
+            .map_err(mem_err)?;
+        if let LateralControl::Stress { target } = self.lateral {
+            m.set_pressure(target).map_err(mem_err)?;
+        }
+        let law = self.wall_law.surface_law(self.cfg.membrane_friction);
+        let body = CoupledMembrane::new(m, law, self.cfg.coupling).map_err(coupling_err)?;
+        self.membrane = Some(MembranePart {
+            body,
+            caps,
+            bottom_ring: tube.bottom_ring,
+            top_ring: tube.top_ring,
+            ring_radius: self.radius,
+        });
+        // The rigid wall's histories are gone with it.
+        for h in &mut self.history[2 * self.n..] {
+            *h = ContactHistory::default();
+        }
+        self.face_force[2] = 0.0;
+        self.face_k[2] = 0.0;
+        self.v_radius = 0.0;
+        Ok(())
+    }
+
+    /// The membrane, once installed.
+    pub fn membrane(&self) -> Option<&Membrane> {
+        self.membrane.as_ref().map(|m| m.body.membrane())
+    }
+
+    /// The coupled membrane (contacts of the last step, nodal forces), once installed.
+    pub fn coupled_membrane(&self) -> Option<&CoupledMembrane<L>> {
+        self.membrane.as_ref().map(|m| &m.body)
+    }
+
+    /// Platen elevations \[m\]: bottom, top.
+    pub fn platens(&self) -> [f64; 2] {
+        self.z
+    }
+
+    /// Rigid cylinder radius \[m\] (rigid phase), or the rings' radius once the membrane is on.
+    pub fn radius(&self) -> f64 {
+        self.membrane
+            .as_ref()
+            .map(|m| m.ring_radius)
+            .unwrap_or(self.radius)
+    }
+
+    /// Normal force of the grains on the bottom and top platens \[N\], compression positive.
+    pub fn platen_forces(&self) -> [f64; 2] {
+        [self.face_force[0], self.face_force[1]]
+    }
+
+    /// Force of the membrane on the bottom and top platens through the clamped rings, along
+    /// each platen's outward normal \[N\] (compression positive), from the last membrane
+    /// step; 0 in the rigid phase.
+    pub fn ring_forces(&self) -> [f64; 2] {
+        self.ring_force
+    }
+
+    /// Axial force on platen `w` (0 bottom, 1 top) \[N\] that the reported stress and the
+    /// servo use: the grains' only. Adding [`ring_forces`](Self::ring_forces) (what a load
+    /// cell would also see) made the top–bottom mismatch after consolidation larger (85 vs
+    /// 99 kPa instead of 94 vs 100 kPa on the test sample), which is not understood yet, so
+    /// the ring part is reported separately and not counted.
+    fn platen_force(&self, w: usize) -> f64 {
+        self.face_force[w]
+    }
+
+    /// Settings.
+    pub fn config(&self) -> &FlexibleMembraneConfig {
+        &self.cfg
+    }
+
+    fn platen_area(&self) -> f64 {
+        PI * self.radius().powi(2)
+    }
+
+    fn volume(&self) -> f64 {
+        match &self.membrane {
+            Some(m) => m.body.membrane().enclosed_volume(&m.caps),
+            None => PI * self.radius * self.radius * (self.z[1] - self.z[0]),
+        }
+    }
+
+    fn geometry(&self) -> [f64; 3] {
+        let h = self.z[1] - self.z[0];
+        let v = self.volume();
+        [h, 2.0 * (v / (PI * h)).sqrt(), v]
+    }
+
+    fn lateral_stress(&self) -> f64 {
+        match &self.membrane {
+            Some(m) => m.body.membrane().pressure(),
+            None => {
+                let area = 2.0 * PI * self.radius * (self.z[1] - self.z[0]);
+                self.face_force[2] / area
+            }
+        }
+    }
+
+    fn p_ref(&self) -> f64 {
+        match self.lateral {
+            LateralControl::Stress { target } => target,
+            _ => self.lateral_stress(),
+        }
+    }
+
+    fn check_inside(&self, p: &Particles, step: u64) -> Result<()> {
+        let r_out = match &self.membrane {
+            Some(m) => m
+                .body
+                .membrane()
+                .positions()
+                .iter()
+                .map(|x| x.xy().norm())
+                .fold(0.0, f64::max),
+            None => self.radius,
+        };
+        for i in 0..p.len() {
+            let x = p.position[i];
+            let inside = x.z >= self.z[0] && x.z <= self.z[1] && x.xy().norm() <= r_out;
+            if !inside {
+                return Err(BoundaryError::ParticleOutside {
+                    index: i,
+                    position: x.into(),
+                    step,
+                });
+            }
+        }
+        Ok(())
+    }
+
+    /// Platen and rigid-wall forces into the sink; membrane contacts too.
+    fn add_forces(&mut self, p: &Particles, dt: f64, sink: &mut ForceSink<'_>) -> Result<()> {
+        self.contacts.clear();
+        self.face_force = [0.0; 3];
+        self.face_k = [0.0; 3];
+        self.face_push = [0.0; 2];
+        let mut stored = 0.0;
+        let n = self.n;
+        for w in 0..3 {
+            if w == 2 && self.membrane.is_some() {
+                break;
+            }
+            let law = if w < 2 {
+                &self.platen_law
+            } else {
+                &self.wall_law
+            };
+            for i in 0..p.len() {
+                let x = p.position[i];
+                let (point, n_in, vel) = match w {
+                    0 => (Vec3::new(x.x, x.y, self.z[0]), Vec3::z(), Vec3::zeros()),
+                    1 => (
+                        Vec3::new(x.x, x.y, self.z[1]),
+                        -Vec3::z(),
+                        Vec3::new(0.0, 0.0, self.v_top),
+                    ),
+                    _ => {
+                        let rho = x.xy().norm();
+                        // A centre on the axis has no radial direction; it is R away from
+                        // the wall, far out of reach (the wall radius exceeds any grain).
+                        let er = if rho > 0.0 {
+                            Vec3::new(x.x / rho, x.y / rho, 0.0)
+                        } else {
+                            Vec3::x()
+                        };
+                        (
+                            Vec3::new(er.x * self.radius, er.y * self.radius, x.z),
+                            -er,
+                            er * self.v_radius,
+                        )
+                    }
+                };
+                let gap = (x - point).dot(&n_in);
+                let h = &mut self.history[w * n + i];
+                if gap >= p.radius[i] && h.is_fresh() {
+                    continue;
+                }
+                let (c, lost) = plane_contact(law, &sphere(p, i), point, n_in, vel, h, dt);
+                self.energy.dissipated += lost;
+                if let Some(c) = c {
+                    sink.add(i, c.force, c.torque)?;
+                    self.face_force[w] += c.force.dot(&n_in);
+                    if w < 2 {
+                        self.face_push[w] += c.force.z;
+                    }
+                    self.face_k[w] += law.stiffness(p.radius[i], 0.0).normal;
+                    self.energy.dissipated += c.output.friction_dissipation
+                        + c.output.rolling_dissipation
+                        + c.output.viscous_dissipation;
+                    stored +=
+                        law.stored_energy(p.radius[i], 0.0, c.overlap, &self.history[w * n + i]);
+                    if let Ok(k) = Contact::between(i, n + w, x, c.point, -c.force) {
+                        self.contacts.push(k);
+                    }
+                }
+            }
+        }
+        if let Some(m) = &mut self.membrane {
+            m.body.compute_contacts(p, dt, sink).map_err(coupling_err)?;
+            for r in m.body.contacts().contacts() {
+                let i = r.sphere as usize;
+                if let Ok(k) = Contact::between(
+                    i,
+                    n + 2 + r.triangle as usize,
+                    r.centre,
+                    r.point,
+                    -r.force_on_sphere,
+                ) {
+                    self.contacts.push(k);
+                }
+            }
+            stored += m.body.contacts().energy().stored_elastic;
+        }
+        self.energy.stored_elastic = stored;
+        Ok(())
+    }
+
+    /// Servo velocities from this step's forces, then platens, wall and membrane move.
+    fn advance(&mut self, dt: f64) -> Result<()> {
+        let servo = self.cfg.servo;
+        let mut saturated = false;
+        self.v_top = match self.axial {
+            AxialControl::Fixed => 0.0,
+            AxialControl::StrainRate { rate, .. } => -rate * self.ref_geom[0],
+            AxialControl::Stress { target } => {
+                let area = self.platen_area();
+                let (u, sat) = servo_speed(
+                    self.platen_force(1) / area,
+                    target,
+                    area,
+                    self.face_k[1],
+                    dt,
+                    servo.alpha,
+                    servo.max_platen_speed,
+                );
+                saturated |= sat;
+                u
+            }
+        };
+        if self.membrane.is_none() {
+            self.v_radius = match self.lateral {
+                LateralControl::Stress { target } => {
+                    let area = 2.0 * PI * self.radius * (self.z[1] - self.z[0]);
+                    let (u, sat) = servo_speed(
+                        self.lateral_stress(),
+                        target,
+                        area,
+                        self.face_k[2],
+                        dt,
+                        servo.alpha,
+                        servo.max_lateral_speed,
+                    );
+                    saturated |= sat;
+                    u
+                }
+                _ => 0.0,
+            };
+            self.radius += self.v_radius * dt;
+        }
+        let before = self.z;
+        self.z[1] += self.v_top * dt;
+        for w in 0..2 {
+            self.energy.work_input += self.face_push[w] * (self.z[w] - before[w]);
+        }
+        if let Some(m) = &mut self.membrane {
+            let mem_err = |e: cst_membrane::MembraneError| {
+                BoundaryError::Engine(dem_core::Error::Body(format!("cst-membrane: {e}")))
+            };
+            let v = Vec3::new(0.0, 0.0, self.v_top);
+            let mm = m.body.membrane_mut();
+            mm.prescribe_velocity(&m.top_ring, v).map_err(mem_err)?;
+            mm.prescribe_velocity(&m.bottom_ring, Vec3::zeros())
+                .map_err(mem_err)?;
+            m.body.step_membrane(dt).map_err(coupling_err)?;
+            // cst-membrane: minus the net nodal force of a prescribed node is what its
+            // support supplies, so the net force is what the membrane puts on the platen.
+            let f = m.body.membrane().nodal_forces();
+            self.ring_force = [
+                -m.bottom_ring.iter().map(|&i| f[i].z).sum::<f64>(),
+                m.top_ring.iter().map(|&i| f[i].z).sum::<f64>(),
+            ];
+        }
+        self.saturated = saturated;
+        Ok(())
+    }
+
+    /// Combined limit (safety factor included) with a given pair-stiffness cache.
+    fn limit_with(&self, world: &World<L>, cache: &PairStiffness) -> f64 {
+        let p = world.particles();
+        let skin = world.skin();
+        let mut k_extra = vec![0.0; p.len()];
+        for (i, k) in k_extra.iter_mut().enumerate() {
+            let (x, r) = (p.position[i], p.radius[i]);
+            let s = self.platen_law.stiffness(r, 0.0);
+            let mut near = 0.0;
+            if x.z - self.z[0] < r + skin {
+                near += 1.0;
+            }
+            if self.z[1] - x.z < r + skin {
+                near += 1.0;
+            }
+            if self.membrane.is_none() && self.radius - x.xy().norm() < r + skin {
+                near += 1.0;
+            }
+            *k += near * (s.normal + s.tangential);
+        }
+        let mut dt = f64::INFINITY;
+        if let Some(m) = &self.membrane {
+            let row = m.body.contacts().sphere_row_stiffness(p.len());
+            for (k, r) in k_extra.iter_mut().zip(row) {
+                *k += r;
+            }
+            let mem = m.body.membrane();
+            dt = dt.min(mem.critical_time_step().dt);
+            // Every node may carry a full contact of the stiffest grain at any step.
+            let s = self.wall_law.stiffness(self.r_max, 0.0);
+            let k_min = 2.0 * s.normal.max(s.tangential);
+            let masses = mem.lumped_masses();
+            let mut row = vec![k_min; masses.len()];
+            for c in m.body.contacts().contacts() {
+                let ids = mem.triangles()[c.triangle as usize];
+                for a in 0..3 {
+                    row[ids[a]] += 2.0 * c.stiffness * c.barycentric[a].abs();
+                }
+            }
+            for (m_i, k_i) in masses.iter().zip(&row) {
+                dt = dt.min((m_i / k_i).sqrt());
+            }
+        }
+        for (i, k) in k_extra.iter().enumerate() {
+            if *k > 0.0 {
+                dt = dt.min((p.mass[i] / (cache.kt[i] + k)).sqrt());
+                let r = p.radius[i];
+                dt = dt.min((p.inertia[i] / (cache.kr[i] + k * r * r)).sqrt());
+            }
+        }
+        (world.config().safety_factor * dt).min(cache.world_dt)
+    }
+}
+
+impl<L: SurfaceLaw> Boundary<L> for FlexibleMembrane<L> {
+    fn kind(&self) -> BoundaryKind {
+        BoundaryKind::FlexibleMembrane
+    }
+
+    fn name(&self) -> &'static str {
+        "FlexibleMembrane"
+    }
+
+    /// `Stress` (rigid phase: wall servo; membrane phase: the cell pressure, a follower
+    /// load) and, in the rigid phase only, `Fixed`. `ConstantVolume` is unsupported (use
+    /// the undrained law on the membrane pressure instead).
+    fn set_lateral_control(&mut self, control: LateralControl) -> Result<()> {
+        control.validate()?;
+        match (control, &mut self.membrane) {
+            (LateralControl::Stress { target }, Some(m)) => {
+                m.body.membrane_mut().set_pressure(target).map_err(|e| {
+                    BoundaryError::Engine(dem_core::Error::Body(format!("cst-membrane: {e}")))
+                })?;
+            }
+            (LateralControl::Stress { .. }, None) | (LateralControl::Fixed, None) => {}
+            (LateralControl::Fixed, Some(_)) => {
+                return Err(BoundaryError::Unsupported {
+                    boundary: "FlexibleMembrane",
+                    what: "a fixed lateral boundary once the membrane is on",
+                })
+            }
+            (LateralControl::ConstantVolume, _) => {
+                return Err(BoundaryError::Unsupported {
+                    boundary: "FlexibleMembrane",
+                    what: "constant-volume lateral control (drive the cell pressure instead)",
+                })
+            }
+        }
+        self.lateral = control;
+        Ok(())
+    }
+
+    fn set_axial_control(&mut self, control: AxialControl) -> Result<()> {
+        check_axial(
+            &control,
+            &self.cfg.servo,
+            self.ref_geom[0],
+            self.d_mean,
+            self.rho,
+            self.p_ref(),
+        )?;
+        self.axial = control;
+        Ok(())
+    }
+
+    fn lateral_control(&self) -> LateralControl {
+        self.lateral
+    }
+
+    fn axial_control(&self) -> AxialControl {
+        self.axial
+    }
+
+    fn step(&mut self, world: &mut World<L>) -> Result<()> {
+        if world.particles().len() != self.n {
+            return Err(BoundaryError::ParticleCountMismatch {
+                expected: self.n,
+                got: world.particles().len(),
+            });
+        }
+        let event = self.kcache.refresh(world);
+        let limit = self.limit_with(world, &self.kcache);
+        apply_time_step(world, self.cfg.time_step, limit, event)?;
+        world.compute_forces()?;
+        {
+            let (p, _, dt, mut sink) = world.force_sink();
+            self.add_forces(p, dt, &mut sink)?;
+        }
+        world.integrate()?;
+        self.advance(world.time_step())?;
+        self.check_inside(world.particles(), world.step_count())
+    }
+
+    fn state(&self) -> BoundaryState {
+        let g = self.geometry();
+        let r = self.ref_geom;
+        let lat = self.lateral_stress();
+        let area = self.platen_area();
+        let eps_l = -(g[1] - r[1]) / r[1];
+        BoundaryState {
+            kind: BoundaryKind::FlexibleMembrane,
+            volume: g[2],
+            height: g[0],
+            lateral_size: [g[1], g[1]],
+            axial_strain: -(g[0] - r[0]) / r[0],
+            lateral_strain: [eps_l, eps_l],
+            volumetric_strain: -(g[2] - r[2]) / r[2],
+            axial_stress_top: self.platen_force(1) / area,
+            axial_stress_bottom: self.platen_force(0) / area,
+            lateral_stress: [lat, lat],
+            saturated: self.saturated,
+        }
+    }
+
+    fn reset_reference(&mut self) {
+        self.ref_geom = self.geometry();
+    }
+
+    fn stable_time_step(&self, world: &World<L>) -> f64 {
+        if self.kcache.is_current(world) {
+            self.limit_with(world, &self.kcache)
+        } else {
+            let mut cache = PairStiffness::default();
+            cache.refresh(world);
+            self.limit_with(world, &cache)
+        }
+    }
+
+    /// `j = n_particles + 0` bottom platen, `+ 1` top platen, `+ 2` the rigid wall (rigid
+    /// phase) or `+ 2 + t` membrane triangle `t`.
+    fn boundary_contacts(&self) -> Vec<Contact> {
+        self.contacts.clone()
+    }
+
+    fn energy(&self) -> BodyEnergy {
+        let mut e = self.energy;
+        if let Some(m) = &self.membrane {
+            e.stored_elastic += m.body.membrane().strain_energy();
+            e.dissipated += m.body.contacts().energy().dissipated;
+        }
+        e
+    }
+}

@@ -5,7 +5,7 @@
 //! `cargo bench -p triaxial --bench record_cost -- --warm-up-time 1 --measurement-time 3`
 
 use boundary_conditions::BoundaryKind;
-use criterion::{criterion_group, criterion_main, Criterion};
+use criterion::{criterion_main, Criterion};
 use triaxial::{prepare, MonotonicConfig, SampleSpec, SpecimenShape};
 
 fn bench(c: &mut Criterion) {
@@ -43,5 +43,9 @@ fn bench(c: &mut Criterion) {
     group.finish();
 }
 
-criterion_group!(benches, bench);
-criterion_main!(benches);
+// criterion's macro defines an undocumented function.
+#[allow(missing_docs)]
+mod group {
+    criterion::criterion_group!(benches, super::bench);
+}
+criterion_main!(group::benches);

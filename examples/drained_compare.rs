@@ -1,6 +1,6 @@
 //! The paper's Section 3.2 comparison: the same grading, grain count, void ratio target and
 //! contact law, drained at 400 kPa, in a rigid box and a periodic cell (the flexible
-//! membrane is not in the workspace yet and is reported as such, with no numbers).
+//! membrane is not driven by `triaxial` yet and is reported as such, with no numbers).
 //!
 //! ```text
 //! cargo run --release --example drained_compare                 # default scale, a few minutes
@@ -219,7 +219,7 @@ fn main() {
         );
     }
     println!(
-        "{:<17} not available yet: the FlexibleMembrane boundary is not in boundary-conditions (issue 6)",
+        "{:<17} not available yet: triaxial does not drive the FlexibleMembrane boundary yet (no numbers)",
         "FlexibleMembrane"
     );
     println!();

@@ -8,7 +8,7 @@
 //!          --cycles N (default 20)  --period T [s] (default 0.05)
 //! ```
 //!
-//! NOTE: the paper runs this test in the flexible membrane, which is not in the workspace
+//! NOTE: the paper runs this test in the flexible membrane, which `triaxial` does not drive
 //! yet. This example runs it in the periodic cell and says so. The paper does not print its
 //! CSR; 0.2 is an assumption. The period is in simulated seconds, chosen so the loading
 //! stays near quasi-static (the records carry the inertia number).
@@ -47,7 +47,9 @@ fn main() {
     let cycles: f64 = arg("--cycles", 20.0);
     let period: f64 = arg("--period", 0.05);
     let sigma_c = 400e3;
-    println!("NOTE: FlexibleMembrane is not available yet; running in the periodic cell.");
+    println!(
+        "NOTE: triaxial does not drive the FlexibleMembrane yet; running in the periodic cell."
+    );
     let shape = SpecimenShape::Box {
         width_x: 0.1,
         width_y: 0.1,

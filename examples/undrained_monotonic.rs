@@ -6,7 +6,7 @@
 //! options: --out DIR (default out/undrained_monotonic)  --n N  --strain EPS  --inertia I
 //! ```
 //!
-//! NOTE: the paper runs this test in the flexible membrane, which is not in the workspace
+//! NOTE: the paper runs this test in the flexible membrane, which `triaxial` does not drive
 //! yet (boundary-conditions has no FlexibleMembrane). This example runs it in the periodic
 //! cell instead and says so in its output and CSV headers. In a periodic cell the "top" and
 //! "bottom" platen deviators are the same Love–Weber value and eps_x, eps_y are the cell's
@@ -45,7 +45,9 @@ fn main() {
     let strain: f64 = arg("--strain", 0.05);
     let inertia: f64 = arg("--inertia", 1e-4);
     let sigma_c = 400e3;
-    println!("NOTE: FlexibleMembrane is not available yet; running in the periodic cell.");
+    println!(
+        "NOTE: triaxial does not drive the FlexibleMembrane yet; running in the periodic cell."
+    );
     let shape = SpecimenShape::Box {
         width_x: 0.1,
         width_y: 0.1,

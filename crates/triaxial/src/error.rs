@@ -16,9 +16,9 @@ pub enum TriaxialError {
         /// Admissible range.
         reason: &'static str,
     },
-    /// The requested feature exists in the SPEC but not in the workspace yet (e.g. the
+    /// The requested feature exists in the SPEC but not in this crate yet (e.g. tests on the
     /// FlexibleMembrane boundary).
-    /// Fix: use a boundary that exists (RigidBox, PeriodicCell) until the named crate lands.
+    /// Fix: use RigidBox or PeriodicCell until triaxial drives the membrane.
     #[error("{what} is not available yet: {reason}")]
     Unavailable {
         /// What was asked for.

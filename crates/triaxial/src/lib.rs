@@ -16,8 +16,9 @@
 //!   reads back bitwise; [`vtk`]: legacy VTK particles and triangle meshes for ParaView;
 //!   [`progress`]: a rate-limited progress line.
 //!
-//! Boundaries: RigidBox and PeriodicCell. The FlexibleMembrane of SPEC §4.8 is not in
-//! `boundary-conditions` yet; asking for it returns [`TriaxialError::Unavailable`].
+//! Boundaries: RigidBox and PeriodicCell. The FlexibleMembrane of SPEC §4.8 is not driven
+//! by this crate yet (boundary-conditions has just gained it); asking for it returns
+//! [`TriaxialError::Unavailable`].
 //!
 //! # Conventions
 //! SI units (m, s, kg, N, Pa, J). **Compression positive** for every public stress and

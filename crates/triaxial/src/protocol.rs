@@ -412,7 +412,7 @@ impl Runner {
         if b.kind() == BoundaryKind::FlexibleMembrane {
             return Err(TriaxialError::Unavailable {
                 what: "protocols on FlexibleMembrane",
-                reason: "the membrane boundary does not exist yet (issue 6)",
+                reason: "triaxial does not drive the FlexibleMembrane boundary yet; use RigidBox or PeriodicCell",
             });
         }
         let coupling = match *drainage {

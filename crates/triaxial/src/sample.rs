@@ -292,7 +292,8 @@ impl SampleSpec {
         match (self.boundary, self.shape) {
             (BoundaryKind::FlexibleMembrane, _) => Err(TriaxialError::Unavailable {
                 what: "FlexibleMembrane boundary",
-                reason: "boundary-conditions has no membrane yet (issue 6); use RigidBox or PeriodicCell",
+                reason:
+                    "triaxial does not prepare membrane samples yet; use RigidBox or PeriodicCell",
             }),
             (_, SpecimenShape::Cylinder { .. }) => Err(TriaxialError::InvalidParameter {
                 name: "shape (cylinder)",

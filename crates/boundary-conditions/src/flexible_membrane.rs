@@ -75,6 +75,14 @@ pub struct FlexibleMembraneConfig {
     pub n_axial: Option<usize>,
     /// Membrane material, damping and mass scaling.
     pub membrane: MembraneConfig,
+    /// Local non-viscous damping of the membrane nodes in \[0, 1) (see
+    /// `dem_fem_coupling::binding::CoupledMembrane::set_local_damping`). Default 0 (off).
+    /// Why it exists: the mass-proportional damping of a mass-scaled membrane resists slow
+    /// creep (measured on the test sample: 18 % of the pressure load taken by a damping of
+    /// 2e5 1/s once the grains were balanced). 0.7 with 2e4 1/s cut that to 10 % but did not
+    /// bring the Love–Weber lateral stress to the pressure (issue 6 report), and 0.7 alone
+    /// did not consolidate; it is not a validated setting yet.
+    pub membrane_local_damping: f64,
     /// Sliding friction grain–membrane \[-\], >= 0.
     pub membrane_friction: f64,
     /// Sliding friction grain–platen \[-\], >= 0.
@@ -99,6 +107,7 @@ impl FlexibleMembraneConfig {
             n_circ,
             n_axial: None,
             membrane: MembraneConfig::default(),
+            membrane_local_damping: 0.0,
             membrane_friction: 0.0,
             platen_friction: 0.0,
             coupling: CouplingConfig {
@@ -123,6 +132,12 @@ impl FlexibleMembraneConfig {
         if let Some(n) = self.n_axial {
             check_param("n_axial", n as f64, n >= 1, "at least 1 element along")?;
         }
+        check_param(
+            "membrane_local_damping",
+            self.membrane_local_damping,
+            (0.0..1.0).contains(&self.membrane_local_damping),
+            "must be in [0, 1)",
+        )?;
         check_param(
             "membrane_friction",
             self.membrane_friction,
@@ -299,7 +314,9 @@ impl<L: SurfaceLaw> FlexibleMembrane<L> {
             m.set_pressure(target).map_err(mem_err)?;
         }
         let law = self.wall_law.surface_law(self.cfg.membrane_friction);
-        let body = CoupledMembrane::new(m, law, self.cfg.coupling).map_err(coupling_err)?;
+        let mut body = CoupledMembrane::new(m, law, self.cfg.coupling).map_err(coupling_err)?;
+        body.set_local_damping(self.cfg.membrane_local_damping)
+            .map_err(coupling_err)?;
         self.membrane = Some(MembranePart {
             body,
             caps,

@@ -71,6 +71,25 @@ fn n_circ_for(radius: f64) -> usize {
     ((2.0 * PI * radius / 6e-3).round() as usize).max(3)
 }
 
+/// Radial pressure force on the membrane and the net radial force on its free nodes \[N\]
+/// (what mass-proportional damping and inertia still carry: 0 in equilibrium).
+fn membrane_balance(b: &FlexibleMembrane<Law>) -> (f64, f64) {
+    let m = b.membrane().unwrap();
+    let nf = m.nodal_forces();
+    let radial = |f: &Vec3, x: &Vec3| f.xy().dot(&x.xy().normalize());
+    let free: f64 = (0..m.n_nodes())
+        .filter(|&i| !m.is_prescribed(i))
+        .map(|i| radial(&nf[i], &m.positions()[i]))
+        .sum();
+    let pf: f64 = m
+        .pressure_forces()
+        .iter()
+        .zip(m.positions())
+        .map(|(f, x)| radial(f, x))
+        .sum();
+    (pf, free)
+}
+
 struct Prepared {
     world: World<Law>,
     boundary: FlexibleMembrane<Law>,
@@ -143,7 +162,7 @@ fn with_no_grains_the_membrane_volume_is_the_analytic_cylinder() {
 }
 
 #[test]
-#[ignore = "FAILS the 5 % criterion of issue 6: Love-Weber lateral stress measured 79.5 kPa under a 100 kPa cell pressure (20.5 % low; 15.5 % with square 6 mm cells). Suspects: pressure carried into the clamped rings and mass-proportional damping of the mass-scaled membrane (a lower damping of 3e4 1/s did not consolidate within 60 000 steps). Run with: cargo test -p boundary-conditions --test flexible_membrane -- --ignored rigid_cylinder_then_membrane"]
+#[ignore = "FAILS the 5 % criterion of issue 6: Love-Weber lateral stress 79.5 kPa under a 100 kPa cell pressure (20.5 % low). Diagnosed: the membrane is not in equilibrium when the grains are (unbalanced force < 0.01): its free nodes carry a net inward radial force of 102 N of the 550 N pressure load, taken by the mass-proportional damping of the mass-scaled membrane (alpha M = 2e5 1/s x 16 kg: creeping at 1e-4 m/s costs 300 N); 40 000 more steps made it worse (200 N, LW 39 % low), a 10x stiffer membrane did not change it, damping 3e4 1/s did not consolidate. Local non-viscous node damping 0.7 (FlexibleMembraneConfig::membrane_local_damping) with 2e4 1/s: net on free nodes 54 N but LW 34 % low; alone: no consolidation (unbalanced 0.098). Likely cause: a membrane installed stress-free has no transverse stiffness, so nodes between grains (element edge = grain diameter) keep sinking into the pores (membrane penetration) and equilibrium is reached very slowly. Run with: cargo test -p boundary-conditions --test flexible_membrane -- --ignored rigid_cylinder_then_membrane"]
 fn rigid_cylinder_then_membrane_consolidate_to_100_kpa_and_membrane_pressure_matches_love_weber() {
     let prep = prepared();
     let s = prep.boundary.state();
@@ -165,6 +184,8 @@ fn rigid_cylinder_then_membrane_consolidate_to_100_kpa_and_membrane_pressure_mat
         prep.world.particles().len(),
         prep.boundary.coupled_membrane().unwrap().contacts().contacts().len()
     );
+    let (pf, free) = membrane_balance(&prep.boundary);
+    eprintln!("radial: pressure on the membrane {pf:.2} N, net on its free nodes {free:.2} N");
     assert!(rel < 0.05, "LW lateral {lateral_lw} vs {P0}: {rel}");
 }
 

@@ -389,6 +389,8 @@ impl<L: ContactLaw> MembraneContacts<L> {
 pub struct CoupledMembrane<L> {
     membrane: Membrane,
     contacts: MembraneContacts<L>,
+    local_damping: f64,
+    scratch: Vec<Vector3<f64>>,
 }
 
 impl<L: ContactLaw> CoupledMembrane<L> {
@@ -399,7 +401,33 @@ impl<L: ContactLaw> CoupledMembrane<L> {
     pub fn new(membrane: Membrane, law: L, config: CouplingConfig) -> Result<Self, CouplingError> {
         let contacts =
             MembraneContacts::new(law, config, membrane.triangles(), membrane.n_nodes())?;
-        Ok(Self { membrane, contacts })
+        Ok(Self {
+            membrane,
+            contacts,
+            local_damping: 0.0,
+            scratch: Vec::new(),
+        })
+    }
+
+    /// Cundall local non-viscous damping of the membrane nodes, `alpha` in \[0, 1) (0 =
+    /// off, the default): each free node's net force `F` (contacts + pressure − internal)
+    /// is reduced to `F − alpha |F| sign(v)` per component, as dem-core does for the
+    /// grains (SPEC §4.2). Unlike cst-membrane's mass-proportional damping it does not
+    /// resist a slow steady motion (no force at equilibrium, whatever the speed), which a
+    /// mass-scaled membrane needs to reach a quasi-static state.
+    ///
+    /// # Errors
+    /// [`CouplingError::InvalidConfig`] for `alpha` outside \[0, 1).
+    pub fn set_local_damping(&mut self, alpha: f64) -> Result<(), CouplingError> {
+        if !(alpha.is_finite() && (0.0..1.0).contains(&alpha)) {
+            return Err(CouplingError::InvalidConfig {
+                name: "membrane local damping",
+                value: alpha,
+                reason: "must be in [0, 1)",
+            });
+        }
+        self.local_damping = alpha;
+        Ok(())
     }
 
     /// The membrane.
@@ -444,8 +472,27 @@ impl<L: ContactLaw> CoupledMembrane<L> {
     /// cst-membrane's errors (a step above its element limit, divergence), as
     /// text in [`CouplingError::Engine`].
     pub fn step_membrane(&mut self, dt: f64) -> Result<(), CouplingError> {
+        let ext: &[Vector3<f64>] = if self.local_damping > 0.0 {
+            let alpha = self.local_damping;
+            let internal = self.membrane.internal_forces();
+            let pressure = self.membrane.pressure_forces();
+            let contact = self.contacts.node_forces();
+            let v = self.membrane.velocities();
+            self.scratch.clear();
+            for i in 0..contact.len() {
+                let f = contact[i] + pressure[i] - internal[i];
+                let mut e = contact[i];
+                for a in 0..3 {
+                    e[a] -= alpha * f[a].abs() * sign(v[i][a]);
+                }
+                self.scratch.push(e);
+            }
+            &self.scratch
+        } else {
+            self.contacts.node_forces()
+        };
         self.membrane
-            .step(dt, self.contacts.node_forces())
+            .step(dt, ext)
             .map_err(|e| CouplingError::Engine(format!("cst-membrane: {e}")))?;
         Ok(())
     }
@@ -485,6 +532,16 @@ impl<L: ContactLaw> CoupledMembrane<L> {
             }
         }
         Ok(dt)
+    }
+}
+
+fn sign(x: f64) -> f64 {
+    if x > 0.0 {
+        1.0
+    } else if x < 0.0 {
+        -1.0
+    } else {
+        0.0
     }
 }
 

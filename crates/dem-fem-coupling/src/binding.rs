@@ -49,6 +49,7 @@ use cst_membrane::Membrane;
 use dem_core::law::{surface_contact, SphereState};
 use dem_core::{BodyEnergy, ContactHistory, ContactLaw, ExternalBody, ForceSink, Particles};
 use nalgebra::Vector3;
+use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
 use crate::detector::{DetectorConfig, MeshContactDetector};
@@ -102,6 +103,22 @@ pub struct MembraneContactRecord {
     pub normal_force: f64,
     /// Larger of the normal and shear spring stiffness, N/m (for the time step).
     pub stiffness: f64,
+}
+
+/// One patch's contribution to a step, computed in parallel.
+struct PatchOut {
+    /// Elastic energy of a history dropped because the contact opened, J.
+    lost: f64,
+    hit: Option<PatchHit>,
+}
+
+struct PatchHit {
+    torque: Vector3<f64>,
+    ids: [u32; 3],
+    nodal: [Vector3<f64>; 3],
+    dissipated: f64,
+    stored: f64,
+    record: MembraneContactRecord,
 }
 
 /// Sphere–membrane contacts with their histories and the nodal forces of the
@@ -233,7 +250,8 @@ impl<L: ContactLaw> MembraneContacts<L> {
     /// [`CouplingError::GrainPassedThrough`], the detector's errors (degenerate
     /// triangle, non-finite positions), [`CouplingError::Engine`] if dem-core
     /// refuses a force. On error the sink may have received part of the forces
-    /// (dem-core discards them with the failed step).
+    /// and the shear histories may have advanced: discard the step (dem-core
+    /// discards the forces with it).
     pub fn compute(
         &mut self,
         particles: &Particles,
@@ -268,77 +286,105 @@ impl<L: ContactLaw> MembraneContacts<L> {
         let mut stored = 0.0;
         let side = self.config.grain_side;
         let law = &self.law;
-        for patch in self.detector.patches_mut() {
-            let i = patch.sphere as usize;
-            let mc = patch.contact;
-            let ids = self.triangles[mc.triangle as usize];
-            let x = [
-                nodes[ids[0] as usize],
-                nodes[ids[1] as usize],
-                nodes[ids[2] as usize],
-            ];
-            let centre = particles.position[i];
-            if side != GrainSide::Either {
-                let nt = (x[1] - x[0]).cross(&(x[2] - x[0]));
-                let s = (centre - mc.contact.point).dot(&nt) / nt.norm();
-                let beyond = if side == GrainSide::Negative { s } else { -s };
-                if beyond > 0.0 {
-                    return Err(CouplingError::GrainPassedThrough {
-                        sphere: patch.sphere,
-                        triangle: mc.triangle,
-                        depth: beyond,
-                    });
+        let triangles = &self.triangles;
+        // Per patch in parallel (each patch owns its history), then added up
+        // sequentially in patch order: the same bits for any thread count.
+        let per_patch: Vec<Result<PatchOut, CouplingError>> = self
+            .detector
+            .patches_mut()
+            .par_iter_mut()
+            .with_min_len(64)
+            .map(|patch| {
+                let i = patch.sphere as usize;
+                let mc = patch.contact;
+                let ids = triangles[mc.triangle as usize];
+                let x = [
+                    nodes[ids[0] as usize],
+                    nodes[ids[1] as usize],
+                    nodes[ids[2] as usize],
+                ];
+                let centre = particles.position[i];
+                if side != GrainSide::Either {
+                    let nt = (x[1] - x[0]).cross(&(x[2] - x[0]));
+                    let s = (centre - mc.contact.point).dot(&nt) / nt.norm();
+                    let beyond = if side == GrainSide::Negative { s } else { -s };
+                    if beyond > 0.0 {
+                        return Err(CouplingError::GrainPassedThrough {
+                            sphere: patch.sphere,
+                            triangle: mc.triangle,
+                            depth: beyond,
+                        });
+                    }
                 }
-            }
-            let nv = [
-                node_velocities[ids[0] as usize],
-                node_velocities[ids[1] as usize],
-                node_velocities[ids[2] as usize],
-            ];
-            let v_surf = interpolate_velocity(&mc.contact.barycentric, &nv);
-            let sphere = SphereState {
-                position: centre,
-                velocity: particles.velocity[i],
-                angular_velocity: particles.angular_velocity[i],
-                radius: particles.radius[i],
-                mass: particles.mass[i],
-            };
-            let (hit, lost) = surface_contact(
-                law,
-                &sphere,
-                mc.contact.point,
-                v_surf,
-                Vector3::zeros(),
-                &mut patch.history,
-                dt,
-            );
-            self.energy.dissipated += lost;
-            let Some(c) = hit else { continue };
-            sink.add(i, c.force, c.torque)
+                let nv = [
+                    node_velocities[ids[0] as usize],
+                    node_velocities[ids[1] as usize],
+                    node_velocities[ids[2] as usize],
+                ];
+                let v_surf = interpolate_velocity(&mc.contact.barycentric, &nv);
+                let sphere = SphereState {
+                    position: centre,
+                    velocity: particles.velocity[i],
+                    angular_velocity: particles.angular_velocity[i],
+                    radius: particles.radius[i],
+                    mass: particles.mass[i],
+                };
+                let (hit, lost) = surface_contact(
+                    law,
+                    &sphere,
+                    mc.contact.point,
+                    v_surf,
+                    Vector3::zeros(),
+                    &mut patch.history,
+                    dt,
+                );
+                let Some(c) = hit else {
+                    return Ok(PatchOut { lost, hit: None });
+                };
+                let reaction = -c.force;
+                let couple = (c.point - mc.contact.point).cross(&reaction);
+                let p =
+                    nodal_forces_at_barycentric(&x, &mc.contact.barycentric, &reaction, &couple)?;
+                let k = law.stiffness(sphere.radius, 0.0);
+                Ok(PatchOut {
+                    lost,
+                    hit: Some(PatchHit {
+                        torque: c.torque,
+                        ids,
+                        nodal: p.forces,
+                        dissipated: c.output.friction_dissipation
+                            + c.output.rolling_dissipation
+                            + c.output.viscous_dissipation,
+                        stored: law.stored_energy(sphere.radius, 0.0, c.overlap, &patch.history),
+                        record: MembraneContactRecord {
+                            sphere: patch.sphere,
+                            triangle: mc.triangle,
+                            barycentric: mc.contact.barycentric,
+                            point: mc.contact.point,
+                            centre,
+                            normal: mc.contact.normal,
+                            overlap: c.overlap,
+                            force_on_sphere: c.force,
+                            normal_force: c.output.normal_force,
+                            stiffness: k.normal.max(k.tangential),
+                        },
+                    }),
+                })
+            })
+            .collect();
+        for out in per_patch {
+            let out = out?;
+            self.energy.dissipated += out.lost;
+            let Some(h) = out.hit else { continue };
+            let r = h.record;
+            sink.add(r.sphere as usize, r.force_on_sphere, h.torque)
                 .map_err(|e| CouplingError::Engine(e.to_string()))?;
-            let reaction = -c.force;
-            let couple = (c.point - mc.contact.point).cross(&reaction);
-            let p = nodal_forces_at_barycentric(&x, &mc.contact.barycentric, &reaction, &couple)?;
             for k in 0..3 {
-                self.node_forces[ids[k] as usize] += p.forces[k];
+                self.node_forces[h.ids[k] as usize] += h.nodal[k];
             }
-            self.energy.dissipated += c.output.friction_dissipation
-                + c.output.rolling_dissipation
-                + c.output.viscous_dissipation;
-            stored += law.stored_energy(sphere.radius, 0.0, c.overlap, &patch.history);
-            let k = law.stiffness(sphere.radius, 0.0);
-            self.records.push(MembraneContactRecord {
-                sphere: patch.sphere,
-                triangle: mc.triangle,
-                barycentric: mc.contact.barycentric,
-                point: mc.contact.point,
-                centre,
-                normal: mc.contact.normal,
-                overlap: c.overlap,
-                force_on_sphere: c.force,
-                normal_force: c.output.normal_force,
-                stiffness: k.normal.max(k.tangential),
-            });
+            self.energy.dissipated += h.dissipated;
+            stored += h.stored;
+            self.records.push(r);
         }
         self.energy.stored_elastic = stored;
         Ok(&self.node_forces)

@@ -680,31 +680,6 @@ impl<L: ContactLaw> World<L> {
     /// particle–particle contact forces into `particles().force` / `.torque`. External
     /// forces may then be added with [`World::force_sink`].
     pub fn compute_forces(&mut self) -> Result<(), Error> {
-        self.pair_forces()?;
-        let t0 = Instant::now();
-        let out = &self.out;
-        let (i_start, j_start, j_list) = (&self.i_start, &self.j_start, &self.j_list);
-        self.particles
-            .force
-            .par_chunks_mut(PART_CHUNK)
-            .zip(self.particles.torque.par_chunks_mut(PART_CHUNK))
-            .enumerate()
-            .for_each(|(c, (fc, tc))| {
-                let base = c * PART_CHUNK;
-                for k in 0..fc.len() {
-                    (fc[k], tc[k]) = gather(out, i_start, j_start, j_list, base + k);
-                }
-            });
-        self.forces_ready = true;
-        self.timing.forces += t0.elapsed().as_secs_f64();
-        Ok(())
-    }
-
-    /// Neighbour-list check, pair force kernel (into `self.out`, histories and the
-    /// dissipation ledger) and the clearing of last step's external forces; the
-    /// per-particle accumulation is left to [`World::compute_forces`] or, in
-    /// [`World::step`], fused into the integration pass (one parallel region less per step).
-    fn pair_forces(&mut self) -> Result<(), Error> {
         if self.needs_rebuild || 2.0 * self.max_disp2.sqrt() + self.cell_change() > self.skin {
             self.rebuild()?;
             if !self.dt_forced {
@@ -810,12 +785,39 @@ impl<L: ContactLaw> World<L> {
             self.ledger.rolling += s[1];
             self.ledger.viscous += s[2];
         }
+        let out = &self.out;
+        let (i_start, j_start, j_list) = (&self.i_start, &self.j_start, &self.j_list);
+        self.particles
+            .force
+            .par_chunks_mut(PART_CHUNK)
+            .zip(self.particles.torque.par_chunks_mut(PART_CHUNK))
+            .enumerate()
+            .for_each(|(c, (fc, tc))| {
+                let base = c * PART_CHUNK;
+                for k in 0..fc.len() {
+                    let p = base + k;
+                    let mut f = Vec3::zeros();
+                    let mut t = Vec3::zeros();
+                    for o in &out[i_start[p] as usize..i_start[p + 1] as usize] {
+                        f += o.f;
+                        t += o.ti;
+                    }
+                    for &e in &j_list[j_start[p] as usize..j_start[p + 1] as usize] {
+                        let o = &out[e as usize];
+                        f -= o.f;
+                        t += o.tj;
+                    }
+                    fc[k] = f;
+                    tc[k] = t;
+                }
+            });
         if self.ext_dirty {
             for v in self.ext_force.iter_mut().chain(self.ext_torque.iter_mut()) {
                 *v = Vec3::zeros();
             }
             self.ext_dirty = false;
         }
+        self.forces_ready = true;
         self.timing.forces += t0.elapsed().as_secs_f64();
         Ok(())
     }
@@ -848,14 +850,6 @@ impl<L: ContactLaw> World<L> {
         if !self.forces_ready {
             self.compute_forces()?;
         }
-        self.integrate_impl::<false>()
-    }
-
-    /// The integration pass. `GATHER = true`: the contact force and moment of each
-    /// particle are first accumulated from the per-pair outputs (exactly as
-    /// [`World::compute_forces`] does, so the bits are the same), in the same parallel
-    /// region and while the particle's data is in cache.
-    fn integrate_impl<const GATHER: bool>(&mut self) -> Result<(), Error> {
         let t0 = Instant::now();
         let dt = self.dt;
         let alpha = self.config.local_damping;
@@ -863,8 +857,6 @@ impl<L: ContactLaw> World<L> {
         let p = &mut self.particles;
         let (mass, inertia, fixed, presc) = (&p.mass, &p.inertia, &p.fixed, &p.prescribed_velocity);
         let (ef, et, rp) = (&self.ext_force, &self.ext_torque, &self.ref_position);
-        let out = &self.out;
-        let (i_start, j_start, j_list) = (&self.i_start, &self.j_start, &self.j_list);
         // Per chunk: [damping, gravity, external, prescribed, max_disp2], first bad index.
         let res: Vec<([f64; 5], usize)> = p
             .position
@@ -884,13 +876,8 @@ impl<L: ContactLaw> World<L> {
                     let f_ext = ef[i];
                     let t_ext = et[i];
                     let fg = m * g;
-                    let (fcon, tcon) = if GATHER {
-                        gather(out, i_start, j_start, j_list, i)
-                    } else {
-                        (fc[k], tc[k])
-                    };
-                    let f = fcon + f_ext + fg;
-                    let t = tcon + t_ext;
+                    let f = fc[k] + f_ext + fg;
+                    let t = tc[k] + t_ext;
                     fc[k] = f;
                     tc[k] = t;
                     let (v0, w0) = (vc[k], wc[k]);
@@ -965,13 +952,9 @@ impl<L: ContactLaw> World<L> {
     }
 
     /// One full step without external bodies.
-    ///
-    /// Same bits as [`World::compute_forces`] then [`World::integrate`], with the
-    /// per-particle force accumulation done inside the integration pass (its time is
-    /// then counted in [`Timing::integrate`]).
     pub fn step(&mut self) -> Result<(), Error> {
-        self.pair_forces()?;
-        self.integrate_impl::<true>()
+        self.compute_forces()?;
+        self.integrate()
     }
 
     /// `n` steps without external bodies.
@@ -1092,30 +1075,6 @@ impl<L: ContactLaw> World<L> {
             ledger: self.ledger,
         }
     }
-}
-
-/// Contact force and moment on particle `p` from the per-pair outputs, in a fixed order
-/// (pairs where `p` is `i`, then pairs where it is `j`, each ascending).
-#[inline(always)]
-fn gather(
-    out: &[PairOut],
-    i_start: &[u32],
-    j_start: &[u32],
-    j_list: &[u32],
-    p: usize,
-) -> (Vec3, Vec3) {
-    let mut f = Vec3::zeros();
-    let mut t = Vec3::zeros();
-    for o in &out[i_start[p] as usize..i_start[p + 1] as usize] {
-        f += o.f;
-        t += o.ti;
-    }
-    for &e in &j_list[j_start[p] as usize..j_start[p + 1] as usize] {
-        let o = &out[e as usize];
-        f -= o.f;
-        t += o.tj;
-    }
-    (f, t)
 }
 
 #[inline(always)]

@@ -339,8 +339,9 @@ impl ContactLaw for RollingResistanceLinear {
 ///   capped at `mu f_n`; viscous part `-gamma_t m_eff v_t` added while sticking (dropped
 ///   while sliding, so the total never exceeds the Coulomb limit).
 /// - Rolling: the same bend-only elastic-plastic spring as [`RollingResistanceLinear`], with
-///   `k_r = k_t R_m^2` and cap `mu_r f_n R_m` (NOT LIGGGHTS' `epsd2`, whose stiffness is
-///   `2.25 k_n mu_r^2 R_m^2`; the cost per contact is the same, the elastic part differs).
+///   `k_r = k_t R_m^2` and cap `mu_r f_n R_m`. This is the stiffness and cap of LIGGGHTS 3.8's
+///   `rolling_friction epsd2` (which has no rolling damping either); the accumulation of the
+///   rolling rotation (bend increment only, objectively rotated) may differ in detail.
 /// - `gamma_n`, `gamma_t` are damping rates per unit effective mass \[1/s\] as in LIGGGHTS
 ///   `hooke/stiffness` with `viscoelasticity off`: `F_damp = -gamma m_eff v`.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]

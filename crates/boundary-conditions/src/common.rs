@@ -71,6 +71,17 @@ impl PairStiffness {
 }
 
 /// Mean diameter \[m\] and mean grain density \[kg/m^3\] (total mass / total volume).
+/// A boundary is built for one particle set: stepping a world whose particle count changed
+/// (particles added or removed after construction) is refused instead of indexing
+/// per-particle wall histories out of range.
+pub(crate) fn check_particle_count<L: ContactLaw>(expected: usize, world: &World<L>) -> Result<()> {
+    let got = world.particles().len();
+    if got != expected {
+        return Err(BoundaryError::ParticleCountMismatch { expected, got });
+    }
+    Ok(())
+}
+
 pub(crate) fn sample_scales(p: &Particles) -> (f64, f64) {
     let n = p.len().max(1) as f64;
     let d = p.radius.iter().map(|r| 2.0 * r).sum::<f64>() / n;

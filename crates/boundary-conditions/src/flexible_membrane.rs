@@ -46,7 +46,9 @@
 //! the node limit from dominating (see `dem_fem_coupling::binding`).
 
 use crate::boundary::{Boundary, BoundaryKind, BoundaryState, SurfaceLaw};
-use crate::common::{apply_time_step, check_axial, sample_scales, servo_speed, PairStiffness};
+use crate::common::{
+    apply_time_step, check_axial, check_particle_count, sample_scales, servo_speed, PairStiffness,
+};
 use crate::control::{AxialControl, LateralControl, ServoConfig, TimeStepPolicy};
 use crate::error::{check_param, BoundaryError, Result};
 use cst_membrane::{cylinder, ClosingCaps, CylinderSpec, Membrane, MembraneConfig};
@@ -712,12 +714,7 @@ impl<L: SurfaceLaw> Boundary<L> for FlexibleMembrane<L> {
     }
 
     fn step(&mut self, world: &mut World<L>) -> Result<()> {
-        if world.particles().len() != self.n {
-            return Err(BoundaryError::ParticleCountMismatch {
-                expected: self.n,
-                got: world.particles().len(),
-            });
-        }
+        check_particle_count(self.n, world)?;
         let event = self.kcache.refresh(world);
         let limit = self.limit_with(world, &self.kcache);
         apply_time_step(world, self.cfg.time_step, limit, event)?;

@@ -1,7 +1,9 @@
 //! The periodic cell of dem-core, deformed homogeneously by a servo on its lengths.
 
 use crate::boundary::{Boundary, BoundaryKind, BoundaryState, SurfaceLaw};
-use crate::common::{apply_time_step, check_axial, sample_scales, servo_speed};
+use crate::common::{
+    apply_time_step, check_axial, check_particle_count, sample_scales, servo_speed,
+};
 use crate::control::{AxialControl, LateralControl, ServoConfig, TimeStepPolicy};
 use crate::error::{BoundaryError, Result};
 use dem_core::{BodyEnergy, Domain, Mat3, Vec3, World};
@@ -431,12 +433,7 @@ impl<L: SurfaceLaw> Boundary<L> for PeriodicBoundary<L> {
     }
 
     fn step(&mut self, world: &mut World<L>) -> Result<()> {
-        if world.particles().len() != self.n {
-            return Err(BoundaryError::ParticleCountMismatch {
-                expected: self.n,
-                got: world.particles().len(),
-            });
-        }
+        check_particle_count(self.n, world)?;
         self.apply_pending(world)?;
         let event = world.rebuild_count() != self.last_rebuild
             || world.step_count() < self.last_step

@@ -1,7 +1,9 @@
 //! Six planar rigid walls: four frictionless lateral walls servo-controlled, two platens.
 
 use crate::boundary::{Boundary, BoundaryKind, BoundaryState, SurfaceLaw};
-use crate::common::{apply_time_step, check_axial, sample_scales, servo_speed, PairStiffness};
+use crate::common::{
+    apply_time_step, check_axial, check_particle_count, sample_scales, servo_speed, PairStiffness,
+};
 use crate::control::{AxialControl, LateralControl, ServoConfig, TimeStepPolicy};
 use crate::error::{check_param, BoundaryError, Result};
 use dem_core::law::{plane_contact, SphereState};
@@ -551,12 +553,7 @@ impl<L: SurfaceLaw> Boundary<L> for RigidBox<L> {
     }
 
     fn step(&mut self, world: &mut World<L>) -> Result<()> {
-        if world.particles().len() != self.n {
-            return Err(BoundaryError::ParticleCountMismatch {
-                expected: self.n,
-                got: world.particles().len(),
-            });
-        }
+        check_particle_count(self.n, world)?;
         let (limit, event) = self.wall_limit(world);
         apply_time_step(world, self.cfg.time_step, limit, event)?;
         world.compute_forces()?;

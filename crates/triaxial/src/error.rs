@@ -16,15 +16,25 @@ pub enum TriaxialError {
         /// Admissible range.
         reason: &'static str,
     },
-    /// The requested feature exists in the SPEC but not in this crate yet (e.g. tests on the
-    /// FlexibleMembrane boundary).
-    /// Fix: use RigidBox or PeriodicCell until triaxial drives the membrane.
+    /// The requested feature exists in the SPEC but not in this crate yet (e.g. saving a
+    /// prepared FlexibleMembrane sample).
+    /// Fix: the message says what is missing; keep the sample in memory (clone it per test).
     #[error("{what} is not available yet: {reason}")]
     Unavailable {
         /// What was asked for.
         what: &'static str,
         /// Why it is missing.
         reason: &'static str,
+    },
+    /// The combination asked for does not exist for this boundary (e.g. a constant-volume
+    /// test on the flexible membrane).
+    /// Fix: use the alternative the message names.
+    #[error("{what} is not supported: {alternative}")]
+    Unsupported {
+        /// What was asked for.
+        what: &'static str,
+        /// What to use instead.
+        alternative: &'static str,
     },
     /// The random cloud could not place a sphere without overlap.
     /// Fix: lower `cloud_solid_fraction` in the sample spec, or use fewer/smaller grains.

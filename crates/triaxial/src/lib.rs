@@ -16,9 +16,16 @@
 //!   reads back bitwise; [`vtk`]: legacy VTK particles and triangle meshes for ParaView;
 //!   [`progress`]: a rate-limited progress line.
 //!
-//! Boundaries: RigidBox and PeriodicCell. The FlexibleMembrane of SPEC §4.8 is not driven
-//! by this crate yet (boundary-conditions has just gained it); asking for it returns
-//! [`TriaxialError::Unavailable`].
+//! - [`membrane`]: [`MembraneSettings`], every setting of the FlexibleMembrane boundary in
+//!   one serialisable struct (mesh density relative to the grain size, damping, mass
+//!   scaling, frictions, consolidation tolerance).
+//!
+//! Boundaries: RigidBox, PeriodicCell (box shapes) and FlexibleMembrane (cylinder shape):
+//! the membrane sample is compacted in a rigid cylinder, the membrane is installed at the
+//! compacted geometry and the sample consolidated under the cell pressure; its porosity is
+//! measured in the 95 % measurement sphere. Not on the membrane: the constant-volume test
+//! ([`TriaxialError::Unsupported`]: use a stiff Biot fluid) and saving a prepared sample
+//! ([`TriaxialError::Unavailable`]: the boundary has no serde form yet).
 //!
 //! # Conventions
 //! SI units (m, s, kg, N, Pa, J). **Compression positive** for every public stress and
@@ -50,6 +57,8 @@
 //! ```
 
 mod error;
+pub mod membrane;
+pub use membrane::MembraneSettings;
 pub mod progress;
 pub mod record;
 pub mod vtk;

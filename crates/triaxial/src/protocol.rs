@@ -259,6 +259,57 @@ pub struct VtkSnapshot {
     pub step: u64,
     /// The file's text ([`crate::vtk::particles_vtk`]).
     pub text: String,
+    /// FlexibleMembrane samples run through [`crate::PreparedSample`]: the membrane mesh at
+    /// the same instant as legacy VTK text ([`crate::vtk::mesh_vtk`]: node positions \[m\],
+    /// triangles, nodal `displacement` from the membrane's stress-free reference \[m\]).
+    /// `None` for the other boundaries (and for a membrane driven through the
+    /// `dyn Boundary` functions, which cannot see the mesh).
+    #[serde(default)]
+    pub membrane: Option<String>,
+}
+
+/// What a protocol needs of a boundary beyond [`Boundary`]: the membrane mesh for VTK
+/// snapshots, when there is one.
+pub(crate) trait Driven<L: SurfaceLaw> {
+    fn dyn_mut(&mut self) -> &mut dyn Boundary<L>;
+    fn dyn_ref(&self) -> &dyn Boundary<L>;
+    /// Legacy VTK text of the membrane mesh, `None` without a membrane.
+    fn membrane_vtk(&self, title: &str) -> Result<Option<String>>;
+}
+
+impl<L: SurfaceLaw> Driven<L> for dyn Boundary<L> + '_ {
+    fn dyn_mut(&mut self) -> &mut dyn Boundary<L> {
+        self
+    }
+    fn dyn_ref(&self) -> &dyn Boundary<L> {
+        self
+    }
+    fn membrane_vtk(&self, _title: &str) -> Result<Option<String>> {
+        Ok(None)
+    }
+}
+
+impl Driven<crate::sample::Law> for crate::SampleBoundary {
+    fn dyn_mut(&mut self) -> &mut dyn Boundary<crate::sample::Law> {
+        self.as_dyn_mut()
+    }
+    fn dyn_ref(&self) -> &dyn Boundary<crate::sample::Law> {
+        self.as_dyn()
+    }
+    fn membrane_vtk(&self, title: &str) -> Result<Option<String>> {
+        let Some(m) = self.membrane().and_then(|b| b.membrane()) else {
+            return Ok(None);
+        };
+        let arr = |v: &[Vec3]| v.iter().map(|x| [x.x, x.y, x.z]).collect::<Vec<_>>();
+        let nodes = arr(m.positions());
+        let disp: Vec<[f64; 3]> = m
+            .positions()
+            .iter()
+            .zip(m.reference_positions())
+            .map(|(x, x0)| [x.x - x0.x, x.y - x0.y, x.z - x0.z])
+            .collect();
+        crate::vtk::mesh_vtk(title, &nodes, m.triangles(), &[("displacement", &disp)]).map(Some)
+    }
 }
 
 /// What a protocol returns.
@@ -356,6 +407,21 @@ fn servo_compliance<L: SurfaceLaw>(world: &World<L>, b: &dyn Boundary<L>) -> [f6
             };
             [lat, ax]
         }
+        BoundaryKind::FlexibleMembrane => {
+            // The cell pressure is a load on the membrane, not a servo: the lateral target
+            // is applied as given, whatever the fluid. The top platen (j = n + 1) is a
+            // stress servo in cyclic tests: dz = dsigma A / k, d eps_v = dz / H.
+            let n = p.len();
+            let k: f64 = b
+                .boundary_contacts()
+                .iter()
+                .filter(|c| c.j == n + 1)
+                .map(|c| law.stiffness(p.radius[c.i], 0.0).normal)
+                .sum();
+            let area = s.volume / s.height;
+            let ax = if k > 0.0 { area / (k * s.height) } else { 0.0 };
+            [0.0, ax]
+        }
         _ => {
             let v = s.volume;
             let mut k = [0.0; 3];
@@ -409,10 +475,10 @@ impl Runner {
             qs.max_inertia_number > 0.0,
             "must be > 0",
         )?;
-        if b.kind() == BoundaryKind::FlexibleMembrane {
-            return Err(TriaxialError::Unavailable {
-                what: "protocols on FlexibleMembrane",
-                reason: "triaxial does not drive the FlexibleMembrane boundary yet; use RigidBox or PeriodicCell",
+        if b.kind() == BoundaryKind::FlexibleMembrane && *drainage == Drainage::ConstantVolume {
+            return Err(TriaxialError::Unsupported {
+                what: "Drainage::ConstantVolume on the FlexibleMembrane",
+                alternative: "a membrane cannot hold its volume; use Drainage::Biot with a stiff fluid (e.g. Fluid::Constant { bulk_modulus: 2e9 }), or a RigidBox / PeriodicCell for the constant-volume test",
             });
         }
         let coupling = match *drainage {
@@ -683,7 +749,12 @@ impl Runner {
         Ok(r)
     }
 
-    fn vtk<L: SurfaceLaw>(&mut self, world: &World<L>, eps_a: f64) -> Result<()> {
+    fn vtk<L: SurfaceLaw, B: Driven<L> + ?Sized>(
+        &mut self,
+        world: &World<L>,
+        eps_a: f64,
+        drv: &B,
+    ) -> Result<()> {
         let p = world.particles();
         let disp: Vec<[f64; 3]> = p
             .position
@@ -705,10 +776,12 @@ impl Runner {
             world.step_count()
         );
         let text = crate::vtk::particles_vtk(&title, &pos, &p.radius, &vel, &disp)?;
+        let membrane = drv.membrane_vtk(&format!("{title} membrane"))?;
         self.result.vtk.push(VtkSnapshot {
             axial_strain: eps_a,
             step: world.step_count(),
             text,
+            membrane,
         });
         Ok(())
     }
@@ -747,11 +820,19 @@ impl Runner {
 ///
 /// Errors: invalid config ([`TriaxialError::InvalidParameter`]),
 /// [`TriaxialError::NotQuasiStatic`] under [`InertiaPolicy::Error`],
-/// [`TriaxialError::StepBudget`], [`TriaxialError::Unavailable`] for a membrane, and errors
+/// [`TriaxialError::StepBudget`], [`TriaxialError::Unsupported`] for a constant-volume test on the membrane, and errors
 /// of the boundary, engine, measurements or pore-pressure model.
 pub fn run_monotonic<L: SurfaceLaw>(
     world: &mut World<L>,
     boundary: &mut dyn Boundary<L>,
+    cfg: &MonotonicConfig,
+) -> Result<TestResult> {
+    monotonic(world, boundary, cfg)
+}
+
+pub(crate) fn monotonic<L: SurfaceLaw, B: Driven<L> + ?Sized>(
+    world: &mut World<L>,
+    drv: &mut B,
     cfg: &MonotonicConfig,
 ) -> Result<TestResult> {
     let rate = check(
@@ -766,10 +847,10 @@ pub fn run_monotonic<L: SurfaceLaw>(
         cfg.target_axial_strain * rate > 0.0 && cfg.target_axial_strain.abs() < 1.0,
         "must have the sign of the rate and |eps| < 1",
     )?;
-    let name = boundary.name();
+    let name = drv.dyn_ref().name();
     let mut run = Runner::new(
         world,
-        boundary,
+        drv.dyn_mut(),
         cfg.cell_pressure,
         &cfg.drainage,
         cfg.records,
@@ -793,7 +874,7 @@ pub fn run_monotonic<L: SurfaceLaw>(
             )),
         }
     }
-    boundary.set_axial_control(AxialControl::StrainRate {
+    drv.dyn_mut().set_axial_control(AxialControl::StrainRate {
         rate,
         allow_dynamic: true,
     })?;
@@ -805,18 +886,18 @@ pub fn run_monotonic<L: SurfaceLaw>(
     let mut vtk_at: Vec<f64> = cfg.vtk_at.clone();
     vtk_at.sort_by(f64::total_cmp);
     let mut next_vtk = 0;
-    run.record(world, boundary, 0.0)?;
+    run.record(world, drv.dyn_ref(), 0.0)?;
     let mut steps = 0u64;
     let mut since = 0u64;
     loop {
-        let eps = boundary.state().axial_strain;
+        let eps = drv.dyn_ref().state().axial_strain;
         while next_vtk < vtk_at.len() && eps.abs() >= vtk_at[next_vtk].abs() {
-            run.vtk(world, eps)?;
+            run.vtk(world, eps, drv)?;
             next_vtk += 1;
         }
         if eps.abs() >= target.abs() {
             if since > 0 {
-                run.record(world, boundary, 0.0)?;
+                run.record(world, drv.dyn_ref(), 0.0)?;
             }
             return Ok(run.finish(StopReason::TargetStrain));
         }
@@ -826,14 +907,14 @@ pub fn run_monotonic<L: SurfaceLaw>(
                 axial_strain: eps,
             });
         }
-        run.lateral(boundary)?;
-        boundary.step(world)?;
-        run.after_step(world, boundary)?;
+        run.lateral(drv.dyn_mut())?;
+        drv.dyn_mut().step(world)?;
+        run.after_step(world, drv.dyn_ref())?;
         steps += 1;
         since += 1;
         if since >= cfg.records.interval {
             since = 0;
-            let r = run.record(world, boundary, 0.0)?;
+            let r = run.record(world, drv.dyn_ref(), 0.0)?;
             progress.update(r.eps_a);
         }
     }
@@ -851,6 +932,14 @@ pub fn run_monotonic<L: SurfaceLaw>(
 pub fn run_cyclic<L: SurfaceLaw>(
     world: &mut World<L>,
     boundary: &mut dyn Boundary<L>,
+    cfg: &CyclicConfig,
+) -> Result<TestResult> {
+    cyclic(world, boundary, cfg)
+}
+
+pub(crate) fn cyclic<L: SurfaceLaw, B: Driven<L> + ?Sized>(
+    world: &mut World<L>,
+    drv: &mut B,
     cfg: &CyclicConfig,
 ) -> Result<TestResult> {
     check("csr", cfg.csr, cfg.csr > 0.0, "must be > 0")?;
@@ -873,10 +962,10 @@ pub fn run_cyclic<L: SurfaceLaw>(
         cfg.max_pore_pressure_ratio > 0.0,
         "must be > 0",
     )?;
-    let name = boundary.name();
+    let name = drv.dyn_ref().name();
     let mut run = Runner::new(
         world,
-        boundary,
+        drv.dyn_mut(),
         cfg.cell_pressure,
         &cfg.drainage,
         cfg.records,
@@ -891,17 +980,17 @@ pub fn run_cyclic<L: SurfaceLaw>(
         Progress::silent()
     };
     // Start from the consolidated axial stress so the first step does not jump.
-    let s_a0 = boundary.state().axial_stress();
+    let s_a0 = drv.dyn_ref().state().axial_stress();
     let mut clamped_axial = 0u64;
     let mut window = [(f64::INFINITY, f64::NEG_INFINITY); 2];
     let mut cycle_index = 0u64;
-    run.record(world, boundary, 0.0)?;
+    run.record(world, drv.dyn_ref(), 0.0)?;
     let mut steps = 0u64;
     let mut since = 0u64;
     let stop = loop {
         let time = world.time() - run.t0;
         let cycle = time / cfg.period;
-        let s = boundary.state();
+        let s = drv.dyn_ref().state();
         let k = cycle.floor() as u64;
         if k > cycle_index {
             cycle_index = k;
@@ -927,28 +1016,29 @@ pub fn run_cyclic<L: SurfaceLaw>(
         };
         if let Some(stop) = stop {
             if since > 0 {
-                run.record(world, boundary, cycle)?;
+                run.record(world, drv.dyn_ref(), cycle)?;
             }
             break stop;
         }
         let q = q_amp * (2.0 * std::f64::consts::PI * cycle).sin();
         // Effective axial target: total sigma_c + q minus u; the consolidated offset
         // (s_a0 - sigma_c, zero after a perfect consolidation) is kept so q starts at 0.
-        let mut t = run.axial_target(boundary, s_a0 + q)?;
+        let mut t = run.axial_target(drv.dyn_ref(), s_a0 + q)?;
         if t < 0.0 {
             t = 0.0;
             clamped_axial += 1;
         }
-        boundary.set_axial_control(AxialControl::Stress { target: t })?;
-        run.lateral(boundary)?;
-        boundary.step(world)?;
-        run.after_step(world, boundary)?;
+        drv.dyn_mut()
+            .set_axial_control(AxialControl::Stress { target: t })?;
+        run.lateral(drv.dyn_mut())?;
+        drv.dyn_mut().step(world)?;
+        run.after_step(world, drv.dyn_ref())?;
         steps += 1;
         since += 1;
         if since >= cfg.records.interval {
             since = 0;
             let c = (world.time() - run.t0) / cfg.period;
-            run.record(world, boundary, c)?;
+            run.record(world, drv.dyn_ref(), c)?;
             progress.update(c);
         }
     };

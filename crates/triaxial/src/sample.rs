@@ -4,14 +4,15 @@
 //! reload (serde JSON).
 
 use crate::error::{check, io_err, Result, TriaxialError};
+use crate::membrane::MembraneSettings;
 use boundary_conditions::{
-    compact_isotropic, Boundary, BoundaryKind, CompactionConfig, PeriodicBoundary, PeriodicConfig,
-    RigidBox, RigidBoxConfig, ServoConfig,
+    compact_isotropic, Boundary, BoundaryKind, CompactionConfig, FlexibleMembrane,
+    PeriodicBoundary, PeriodicConfig, RigidBox, RigidBoxConfig, ServoConfig,
 };
 use dem_core::{
     Domain, Particles, PeriodicCell, RollingResistanceLinear, Vec3, World, WorldConfig,
 };
-use granular_stats::{Psd, PsdTable};
+use granular_stats::{porosity_in_sphere, MeasurementSphere, PorosityMeasurement, Psd, PsdTable};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
@@ -189,6 +190,10 @@ pub struct SampleSpec {
     pub unbalanced_tolerance: f64,
     /// Step budget of each of the two consolidation stages (default 400 000).
     pub max_steps: u64,
+    /// Membrane settings (FlexibleMembrane only; ignored by the other boundaries). Absent
+    /// in a file: the defaults.
+    #[serde(default)]
+    pub membrane: MembraneSettings,
 }
 
 impl SampleSpec {
@@ -225,11 +230,12 @@ impl SampleSpec {
             stress_tolerance: 0.01,
             unbalanced_tolerance: 0.01,
             max_steps: 400_000,
+            membrane: MembraneSettings::default(),
         }
     }
 
-    /// Checks every number. Errors: [`TriaxialError::InvalidParameter`] naming the field,
-    /// [`TriaxialError::Unavailable`] for the membrane (a cylinder is only meaningful there).
+    /// Checks every number. Errors: [`TriaxialError::InvalidParameter`] naming the field;
+    /// the shape must match the boundary (a cylinder for the membrane, a box otherwise).
     pub fn validate(&self) -> Result<()> {
         self.shape.validate()?;
         check(
@@ -290,11 +296,16 @@ impl SampleSpec {
             }
         }
         match (self.boundary, self.shape) {
-            (BoundaryKind::FlexibleMembrane, _) => Err(TriaxialError::Unavailable {
-                what: "FlexibleMembrane boundary",
-                reason:
-                    "triaxial does not prepare membrane samples yet; use RigidBox or PeriodicCell",
-            }),
+            (BoundaryKind::FlexibleMembrane, SpecimenShape::Cylinder { .. }) => {
+                self.membrane.validate()
+            }
+            (BoundaryKind::FlexibleMembrane, SpecimenShape::Box { .. }) => {
+                Err(TriaxialError::InvalidParameter {
+                    name: "shape (box)",
+                    value: f64::NAN,
+                    reason: "the FlexibleMembrane boundary needs a cylinder shape",
+                })
+            }
             (_, SpecimenShape::Cylinder { .. }) => Err(TriaxialError::InvalidParameter {
                 name: "shape (cylinder)",
                 value: f64::NAN,
@@ -507,6 +518,12 @@ pub enum SampleBoundary {
     RigidBox(RigidBox<Law>),
     /// Periodic cell.
     PeriodicCell(PeriodicBoundary<Law>),
+    /// CST membrane between two platens. Not serialisable: boundary-conditions'
+    /// `FlexibleMembrane` has no serde form yet (its membrane nodes, the coupling's contact
+    /// histories and the servo state are private), so [`PreparedSample::save`] refuses a
+    /// membrane sample with [`TriaxialError::Unavailable`].
+    #[serde(skip)]
+    FlexibleMembrane(FlexibleMembrane<Law>),
 }
 
 impl SampleBoundary {
@@ -515,6 +532,7 @@ impl SampleBoundary {
         match self {
             SampleBoundary::RigidBox(b) => b,
             SampleBoundary::PeriodicCell(b) => b,
+            SampleBoundary::FlexibleMembrane(b) => b,
         }
     }
     /// The boundary behind the trait (shared).
@@ -522,6 +540,14 @@ impl SampleBoundary {
         match self {
             SampleBoundary::RigidBox(b) => b,
             SampleBoundary::PeriodicCell(b) => b,
+            SampleBoundary::FlexibleMembrane(b) => b,
+        }
+    }
+    /// The membrane boundary, if this is one.
+    pub fn membrane(&self) -> Option<&FlexibleMembrane<Law>> {
+        match self {
+            SampleBoundary::FlexibleMembrane(b) => Some(b),
+            _ => None,
         }
     }
 }
@@ -543,10 +569,20 @@ pub struct PreparationReport {
     pub stress_error: f64,
     /// Unbalanced force ratio at the end \[-\].
     pub unbalanced: f64,
-    /// Porosity from the boundary volume and the grain volume \[-\].
+    /// Porosity of the sample \[-\]: rigid box and periodic cell from the boundary volume
+    /// and the grain volume; membrane from the 95 % measurement sphere (SPEC §4.7, see
+    /// `measurement_sphere`). This is what [`prepare_to_void_ratio`] aims at.
     pub porosity: f64,
-    /// Void ratio \[-\].
+    /// Void ratio `porosity / (1 - porosity)` \[-\].
     pub void_ratio: f64,
+    /// Porosity from the boundary volume (membrane: Eq. 8) and the grain volume \[-\].
+    #[serde(default)]
+    pub boundary_porosity: f64,
+    /// Membrane samples: porosity in the sphere of 95 % of the sample diameter at the
+    /// specimen's centre (exact sphere–sphere intersection volumes, granular-stats);
+    /// `None` for the other boundaries (their walls are inside such a sphere's reach).
+    #[serde(default)]
+    pub measurement_sphere: Option<PorosityMeasurement>,
 }
 
 /// A consolidated sample ready for shearing: the world (shearing law), its boundary (strain
@@ -587,6 +623,9 @@ pub fn boundary_porosity(p: &Particles, volume: f64) -> f64 {
 pub fn prepare(spec: &SampleSpec) -> Result<PreparedSample> {
     spec.validate()?;
     let cloud = generate_cloud(spec)?;
+    if spec.boundary == BoundaryKind::FlexibleMembrane {
+        return prepare_membrane(spec, &cloud);
+    }
     let particles = Particles::new(
         cloud.positions.clone(),
         cloud.radii.clone(),
@@ -641,6 +680,7 @@ pub fn prepare(spec: &SampleSpec) -> Result<PreparedSample> {
         SampleBoundary::PeriodicCell(b) => {
             SampleBoundary::PeriodicCell(PeriodicBoundary::new(&world, *b.config())?)
         }
+        SampleBoundary::FlexibleMembrane(_) => unreachable!("prepare_membrane handles it"),
     };
     let second = compact_isotropic(boundary.as_dyn_mut(), &mut world, &cfg)?;
     boundary.as_dyn_mut().reset_reference();
@@ -664,11 +704,111 @@ pub fn prepare(spec: &SampleSpec) -> Result<PreparedSample> {
         unbalanced: second.unbalanced,
         porosity,
         void_ratio: porosity / (1.0 - porosity),
+        boundary_porosity: porosity,
+        measurement_sphere: None,
     };
     Ok(PreparedSample {
         spec: spec.clone(),
         world,
         boundary,
+        report,
+    })
+}
+
+/// Mean grain diameter \[m\].
+fn mean_diameter(radii: &[f64]) -> f64 {
+    2.0 * radii.iter().sum::<f64>() / radii.len().max(1) as f64
+}
+
+/// The membrane path of [`prepare`] (SPEC §4.3): compaction of the cloud inside the rigid
+/// cylinder with the preparation friction (grains and platens), then the shearing law, the
+/// membrane installed at the compacted radius and height (stress-free there) and the sample
+/// consolidated again under the cell pressure; strain reference reset. The porosity is
+/// measured in the 95 % measurement sphere.
+fn prepare_membrane(spec: &SampleSpec, cloud: &Cloud) -> Result<PreparedSample> {
+    let set = &spec.membrane;
+    let particles = Particles::new(
+        cloud.positions.clone(),
+        cloud.radii.clone(),
+        spec.grain_density,
+    )?;
+    let prep_law = Law {
+        mu: spec.preparation_friction,
+        mu_r: 0.0,
+        ..spec.shear_law
+    };
+    let mut world = World::new(particles, Domain::Open, prep_law, spec.world.clone())?;
+    let d_mean = mean_diameter(&cloud.radii);
+    let cfg0 = set.boundary_config(
+        0.5 * (cloud.hi.x - cloud.lo.x),
+        cloud.lo.z,
+        cloud.hi.z,
+        d_mean,
+        spec.preparation_friction,
+        spec.servo,
+    );
+    let mut rigid = FlexibleMembrane::new(&world, cfg0)?;
+    let cfg = CompactionConfig {
+        stress_tolerance: spec.stress_tolerance,
+        unbalanced_tolerance: spec.unbalanced_tolerance,
+        max_steps: spec.max_steps,
+        ..CompactionConfig::new(spec.confining_stress)
+    };
+    // Full tolerances here (not the loose first stage of the walls): the membrane is made
+    // stress-free at this geometry, so it should be the consolidated one.
+    let first = compact_isotropic(&mut rigid, &mut world, &cfg)?;
+    let p = world.particles();
+    let true_p = Particles::new(p.position.clone(), p.radius.clone(), spec.grain_density)?;
+    let mut world = World::new(true_p, Domain::Open, spec.shear_law, spec.world.clone())?;
+    let [z_bottom, z_top] = rigid.platens();
+    let mcfg = set.boundary_config(
+        rigid.radius(),
+        z_bottom,
+        z_top,
+        d_mean,
+        set.platen_friction.unwrap_or(spec.shear_law.mu),
+        spec.servo,
+    );
+    let mut b = FlexibleMembrane::new(&world, mcfg)?;
+    b.set_isotropic_target(spec.confining_stress)?;
+    b.install_membrane()?;
+    let c2 = CompactionConfig {
+        stress_tolerance: set.stress_tolerance,
+        max_steps: set.max_steps,
+        ..cfg
+    };
+    let second = compact_isotropic(&mut b, &mut world, &c2)?;
+    b.reset_reference();
+    let s = b.state();
+    let [zb, zt] = b.platens();
+    let sphere = MeasurementSphere::paper(Vec3::new(0.0, 0.0, 0.5 * (zb + zt)), s.lateral_size[0])?;
+    let p = world.particles();
+    let measured = porosity_in_sphere(&p.position, &p.radius, &sphere)?;
+    let report = PreparationReport {
+        n_particles: p.len(),
+        diameter_range: [
+            2.0 * cloud.radii.iter().copied().fold(f64::INFINITY, f64::min),
+            2.0 * cloud.radii[0],
+        ],
+        compaction_steps: first.steps,
+        consolidation_steps: second.steps,
+        stresses: [
+            s.lateral_stress[0],
+            s.lateral_stress[1],
+            s.axial_stress_top,
+            s.axial_stress_bottom,
+        ],
+        stress_error: second.stress_error,
+        unbalanced: second.unbalanced,
+        porosity: measured.porosity,
+        void_ratio: measured.void_ratio,
+        boundary_porosity: boundary_porosity(p, s.volume),
+        measurement_sphere: Some(measured),
+    };
+    Ok(PreparedSample {
+        spec: spec.clone(),
+        world,
+        boundary: SampleBoundary::FlexibleMembrane(b),
         report,
     })
 }
@@ -713,7 +853,17 @@ fn bounding_region(spec: &SampleSpec) -> Result<(Vec3, Vec3)> {
 impl PreparedSample {
     /// Saves as JSON (exact floats: serde_json's `float_roundtrip` is enabled in the
     /// workspace). Errors: [`TriaxialError::Io`], [`TriaxialError::Parse`].
+    ///
+    /// A membrane sample cannot be saved yet: [`TriaxialError::Unavailable`] (the
+    /// FlexibleMembrane of boundary-conditions has no serde form; keep the sample in memory
+    /// and clone it for each test, as [`PreparedSample::run_monotonic`] does).
     pub fn save(&self, path: &Path) -> Result<()> {
+        if let SampleBoundary::FlexibleMembrane(_) = self.boundary {
+            return Err(TriaxialError::Unavailable {
+                what: "saving a FlexibleMembrane sample",
+                reason: "boundary-conditions' FlexibleMembrane has no serde form (membrane nodes and reference, coupling contact histories, servo state are private) and cannot be rebuilt from public data",
+            });
+        }
         let text = serde_json::to_string(self).map_err(|e| TriaxialError::Parse {
             line: 0,
             reason: e.to_string(),
@@ -863,13 +1013,13 @@ impl PreparedSample {
     pub fn run_monotonic(&self, cfg: &crate::MonotonicConfig) -> Result<crate::TestResult> {
         let mut world = self.world.clone();
         let mut b = self.boundary.clone();
-        crate::run_monotonic(&mut world, b.as_dyn_mut(), cfg)
+        crate::protocol::monotonic(&mut world, &mut b, cfg)
     }
 
     /// Runs [`crate::run_cyclic`] on a copy of this sample.
     pub fn run_cyclic(&self, cfg: &crate::CyclicConfig) -> Result<crate::TestResult> {
         let mut world = self.world.clone();
         let mut b = self.boundary.clone();
-        crate::run_cyclic(&mut world, b.as_dyn_mut(), cfg)
+        crate::protocol::cyclic(&mut world, &mut b, cfg)
     }
 }

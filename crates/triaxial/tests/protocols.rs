@@ -304,10 +304,12 @@ fn a_saved_sample_reloads_to_the_same_state_and_the_same_test() {
     let cfg = drained(s, 0.001);
     let a = s.run_monotonic(&cfg).unwrap();
     let b = back.run_monotonic(&cfg).unwrap();
-    // dem-core does not serialise the per-contact forces of the last step, so the first
-    // record of a reloaded sample sees unloaded contacts: Z_mech (force-bearing contacts)
-    // reads 0 there. Everything after the first step is the same bits.
-    assert_eq!(b.records[0].z_mech, 0.0);
+    // Older dem-core checkpoints did not carry the per-contact forces of the last step, so
+    // the first record of a reloaded sample saw unloaded contacts (Z_mech read 0); dem-core
+    // is gaining them. Either way everything after the first step is the same bits.
+    if b.records[0].z_mech != a.records[0].z_mech {
+        assert_eq!(b.records[0].z_mech, 0.0);
+    }
     let mut r0 = b.records[0];
     r0.z_mech = a.records[0].z_mech;
     assert_eq!(r0, a.records[0]);
@@ -356,7 +358,7 @@ fn quasi_static_error_policy_stops_a_fast_test_and_warn_policy_reports_it() {
 }
 
 #[test]
-fn bad_input_and_the_missing_membrane_are_errors_naming_the_value() {
+fn bad_input_and_mismatched_shapes_are_errors_naming_the_value() {
     let s = periodic();
     let mut c = drained(s, 0.001);
     c.cell_pressure = -5.0;
@@ -367,14 +369,14 @@ fn bad_input_and_the_missing_membrane_are_errors_naming_the_value() {
     let mut c = drained(s, 0.001);
     c.target_axial_strain = -0.01;
     assert!(s.run_monotonic(&c).is_err());
-    let mut sp = spec(BoundaryKind::FlexibleMembrane, 100);
-    sp.shape = SpecimenShape::Cylinder {
-        diameter: 0.04,
-        height: 0.06,
-    };
+    // A box shape on the membrane (the membrane path itself is tested in tests/membrane.rs).
+    let sp = spec(BoundaryKind::FlexibleMembrane, 100);
     assert!(matches!(
         prepare(&sp),
-        Err(TriaxialError::Unavailable { .. })
+        Err(TriaxialError::InvalidParameter {
+            name: "shape (box)",
+            ..
+        })
     ));
     let mut sp = spec(BoundaryKind::RigidBox, 100);
     sp.cloud_solid_fraction = 0.5;

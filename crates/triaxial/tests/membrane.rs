@@ -1,0 +1,239 @@
+//! The FlexibleMembrane path on a small cylinder (about 300 grains at 100 kPa): preparation,
+//! drained and undrained-Biot shearing, the refused combinations, membrane VTK.
+//! One prepared sample per test binary (OnceLock).
+
+use boundary_conditions::BoundaryKind;
+use std::sync::OnceLock;
+use triaxial::*;
+use undrained_biot::PorePressureConfig;
+
+const P0: f64 = 100e3;
+
+fn spec(seed: u64) -> SampleSpec {
+    let shape = SpecimenShape::Cylinder {
+        diameter: 0.04,
+        height: 0.06,
+    };
+    let mut s = SampleSpec::new(BoundaryKind::FlexibleMembrane, shape, 250, P0);
+    s.preparation_friction = 0.3;
+    s.shear_law.mu = 0.5;
+    s.shear_law.mu_r = 0.0;
+    s.seed = seed;
+    s
+}
+
+fn sample() -> &'static PreparedSample {
+    static S: OnceLock<PreparedSample> = OnceLock::new();
+    S.get_or_init(|| {
+        let t = std::time::Instant::now();
+        let s = prepare(&spec(3)).expect("membrane sample");
+        eprintln!(
+            "prepared in {:.1} s: {:?}",
+            t.elapsed().as_secs_f64(),
+            s.report
+        );
+        s
+    })
+}
+
+fn rate_for(s: &PreparedSample, i: f64) -> f64 {
+    let p = s.world.particles();
+    let d = p.radius.iter().map(|r| 2.0 * r).sum::<f64>() / p.len() as f64;
+    i / (d * (2650.0f64 / P0).sqrt())
+}
+
+fn drained(s: &PreparedSample, eps: f64) -> MonotonicConfig {
+    let mut c = MonotonicConfig::drained(P0, rate_for(s, 5e-4), eps);
+    c.records.interval = 200;
+    c.quasi_static.max_inertia_number = 1e-3;
+    c
+}
+
+fn biot(kf: f64, source: VolumeSource) -> Drainage {
+    Drainage::Biot {
+        fluid: Fluid::Constant { bulk_modulus: kf },
+        config: PorePressureConfig::default(),
+        source,
+    }
+}
+
+fn at(r: &TestResult, eps: f64) -> &Record {
+    r.records
+        .iter()
+        .find(|x| x.eps_a >= eps)
+        .expect("strain reached")
+}
+
+#[test]
+fn membrane_preparation_is_bitwise_reproducible_with_the_same_seed() {
+    let a = sample();
+    let b = prepare(&spec(3)).unwrap();
+    assert_eq!(a.world.particles(), b.world.particles());
+    assert_eq!(a.report, b.report);
+    let (ma, mb) = (
+        a.boundary.membrane().unwrap().membrane().unwrap(),
+        b.boundary.membrane().unwrap().membrane().unwrap(),
+    );
+    assert_eq!(ma.positions(), mb.positions());
+}
+
+#[test]
+fn after_consolidation_the_lateral_stress_is_the_cell_pressure_and_the_platens_within_10_percent() {
+    let s = sample();
+    let r = &s.report;
+    // The membrane's lateral stress is its cell pressure: exact.
+    assert_eq!(r.stresses[0], P0);
+    assert_eq!(r.stresses[1], P0);
+    let tol = s.spec.membrane.stress_tolerance;
+    for v in &r.stresses[2..] {
+        assert!(((v - P0) / P0).abs() <= tol, "platen {v} Pa vs {P0} Pa");
+    }
+    assert!(r.unbalanced < s.spec.unbalanced_tolerance);
+    // Porosity in the 95 % measurement sphere (SPEC §4.7) is the sample's porosity.
+    let m = r
+        .measurement_sphere
+        .expect("membrane sample measures in the sphere");
+    let d = s.boundary.as_dyn().state().lateral_size[0];
+    assert!((m.sphere_volume - std::f64::consts::PI / 6.0 * (0.95 * d).powi(3)).abs() < 1e-12);
+    assert_eq!(r.porosity, m.porosity);
+    assert!(r.void_ratio > 0.4 && r.void_ratio < 1.2, "{r:?}");
+    // The Eq. 8 volume includes the wall layer of looser packing, so it is more porous.
+    assert!(
+        r.boundary_porosity > r.porosity - 0.02,
+        "boundary {} sphere {}",
+        r.boundary_porosity,
+        r.porosity
+    );
+    eprintln!("{r:?}");
+}
+
+fn run_threads(s: &PreparedSample, cfg: &MonotonicConfig, n: usize) -> TestResult {
+    rayon::ThreadPoolBuilder::new()
+        .num_threads(n)
+        .build()
+        .unwrap()
+        .install(|| s.run_monotonic(cfg).unwrap())
+}
+
+#[test]
+fn drained_on_the_membrane_q_rises_lateral_holds_contracts_first_and_1_and_2_threads_agree() {
+    let s = sample();
+    let mut cfg = drained(s, 0.006);
+    cfg.vtk_at = vec![0.003];
+    let r = run_threads(s, &cfg, 1);
+    let r2 = run_threads(s, &cfg, 2);
+    assert_eq!(to_csv(&r.records, &[]), to_csv(&r2.records, &[]));
+    assert_eq!(r.stop, StopReason::TargetStrain);
+    assert_eq!(r.boundary, "FlexibleMembrane");
+    let first = &r.records[0];
+    assert!(first.q.abs() < 0.1 * P0, "q starts at {} Pa", first.q);
+    let q1 = at(&r, 0.001).q;
+    let q5 = at(&r, 0.005).q;
+    assert!(q1 > 0.05 * P0 && q5 > q1, "q {q1} then {q5}");
+    for x in &r.records {
+        // Drained: the membrane carries the cell pressure exactly, no pore pressure.
+        assert_eq!(x.s_r, P0);
+        assert_eq!(x.u, 0.0);
+        assert!(x.q_top.is_finite() && x.q_bottom.is_finite());
+    }
+    let ev = at(&r, 0.002).eps_v;
+    assert!(ev > 0.0, "eps_v = {ev} at 0.2 %");
+    // The VTK snapshot carries the membrane mesh.
+    assert_eq!(r.vtk.len(), 1);
+    let text = r.vtk[0].membrane.as_ref().expect("membrane mesh");
+    let mesh = vtk::parse_polydata(text).unwrap();
+    let m = s.boundary.membrane().unwrap().membrane().unwrap();
+    assert_eq!(mesh.points.len(), m.n_nodes());
+    assert_eq!(mesh.triangles.len(), m.n_triangles());
+    eprintln!(
+        "q(0.1%) {q1:.0} q(0.5%) {q5:.0} eps_v(0.2%) {ev:.2e}, last q_top {} q_bottom {}",
+        r.records.last().unwrap().q_top,
+        r.records.last().unwrap().q_bottom
+    );
+}
+
+#[test]
+fn undrained_biot_with_zero_fluid_modulus_equals_drained_on_the_membrane() {
+    let s = sample();
+    let d = s.run_monotonic(&drained(s, 0.002)).unwrap();
+    let mut c = drained(s, 0.002);
+    c.drainage = biot(0.0, VolumeSource::Boundary);
+    let u = s.run_monotonic(&c).unwrap();
+    assert_eq!(to_csv(&d.records, &[]), to_csv(&u.records, &[]));
+}
+
+#[test]
+fn undrained_biot_on_the_membrane_sets_the_cell_pressure_to_sigma_c_minus_u() {
+    let s = sample();
+    // Soft enough that u stays below sigma_c in 0.2 % (no clamped target).
+    let kf = 2e7;
+    for source in [VolumeSource::Boundary, VolumeSource::StrainFit] {
+        let mut c = drained(s, 0.002);
+        c.drainage = biot(kf, source);
+        let r = s.run_monotonic(&c).unwrap();
+        for x in &r.records[1..] {
+            // The membrane pressure is the effective cell pressure of the step before the
+            // record; u changes little within one step.
+            let rel = (x.s_r - (P0 - x.u)).abs() / P0;
+            assert!(
+                rel < 0.01,
+                "{source:?}: s_r {} vs sigma_c - u {}",
+                x.s_r,
+                P0 - x.u
+            );
+            let eps = match source {
+                VolumeSource::Boundary => x.eps_v,
+                VolumeSource::StrainFit => x.eps_v_fit,
+            };
+            let n = x.porosity;
+            let expect = kf / n * eps;
+            assert!(
+                (x.u - expect).abs() <= 0.05 * expect.abs() + 50.0,
+                "{source:?}: u {} vs K_f/n eps_v {expect}",
+                x.u
+            );
+        }
+        let last = r.records.last().unwrap();
+        assert!(last.u.abs() > 0.0);
+        eprintln!("{source:?}: u {} eps_v {} q {}", last.u, last.eps_v, last.q);
+    }
+}
+
+#[test]
+fn constant_volume_and_saving_are_refused_on_the_membrane_naming_why() {
+    let s = sample();
+    let mut c = drained(s, 0.002);
+    c.drainage = Drainage::ConstantVolume;
+    let e = s.run_monotonic(&c).unwrap_err();
+    assert!(
+        matches!(e, TriaxialError::Unsupported { .. }) && e.to_string().contains("Drainage::Biot"),
+        "{e}"
+    );
+    let path = std::env::temp_dir().join("triaxial-membrane-never-written.json");
+    let e = s.save(&path).unwrap_err();
+    assert!(matches!(e, TriaxialError::Unavailable { .. }), "{e}");
+    assert!(!path.exists());
+    // A membrane needs a cylinder, a cylinder needs the membrane.
+    let mut b = spec(3);
+    b.shape = SpecimenShape::Box {
+        width_x: 0.04,
+        width_y: 0.04,
+        height: 0.06,
+    };
+    assert!(matches!(
+        prepare(&b),
+        Err(TriaxialError::InvalidParameter {
+            name: "shape (box)",
+            ..
+        })
+    ));
+    let mut m = spec(3);
+    m.membrane.row_diameters = -1.0;
+    assert!(matches!(
+        prepare(&m),
+        Err(TriaxialError::InvalidParameter {
+            name: "membrane.row_diameters",
+            ..
+        })
+    ));
+}

@@ -59,7 +59,8 @@ pub struct EnergyLedger {
     /// Work done on the particles by forces added through [`ForceSink`] (external bodies).
     pub external_work: f64,
     /// Energy supplied through fixed or velocity-prescribed particles (minus the work of the
-    /// forces they receive, plus their kinetic energy change).
+    /// forces they receive, plus their kinetic energy change), plus the kinetic energy added
+    /// by [`World::add_velocity`] / [`World::add_velocities`].
     pub prescribed_work: f64,
 }
 
@@ -211,6 +212,28 @@ struct PairOut {
     tj: Vec3,
 }
 
+/// Serialises the per-pair outputs as their forces `[N]` (one `Vec3` per listed pair), so the
+/// checkpoint format does not depend on the kernel's buffer layout.
+mod pair_forces_serde {
+    use super::PairOut;
+    use crate::Vec3;
+    use serde::{Deserialize, Deserializer, Serializer};
+
+    pub fn serialize<S: Serializer>(out: &[PairOut], s: S) -> Result<S::Ok, S::Error> {
+        s.collect_seq(out.iter().map(|o| o.f))
+    }
+
+    pub fn deserialize<'de, D: Deserializer<'de>>(d: D) -> Result<Vec<PairOut>, D::Error> {
+        let f: Vec<Vec3> = Vec::deserialize(d)?;
+        Ok(f.into_iter()
+            .map(|f| PairOut {
+                f,
+                ..PairOut::default()
+            })
+            .collect())
+    }
+}
+
 /// Fixed chunk sizes make every parallel reduction independent of the thread count.
 const PAIR_CHUNK: usize = 1024;
 const PART_CHUNK: usize = 512;
@@ -256,7 +279,10 @@ pub struct World<L> {
     /// `ext_force`/`ext_torque` may be non-zero (a sink was handed out since the last clear).
     ext_dirty: bool,
     ledger: EnergyLedger,
-    #[serde(skip)]
+    /// Checkpointed as the per-pair contact forces only (what [`World::contacts`] reports);
+    /// the moments are rebuilt by the next force computation, which overwrites every entry.
+    /// Missing in checkpoints written before the field was saved: then empty.
+    #[serde(default, with = "pair_forces_serde")]
     out: Vec<PairOut>,
     #[serde(skip)]
     timing: Timing,
@@ -422,6 +448,76 @@ impl<L: ContactLaw> World<L> {
         self.forces_ready = false;
         &mut self.particles
     }
+    /// Adds `dv` \[m/s\] to the velocity of particle `i` without invalidating the Verlet
+    /// list: velocities do not move particles, so unlike [`World::particles_mut`] no
+    /// neighbour rebuild is forced (positions and radii, which do invalidate the list, stay
+    /// untouched). Call it between steps; the next [`World::compute_forces`] sees the new
+    /// velocity. For a whole field at once (e.g. an affine velocity change of a periodic
+    /// cell) use [`World::add_velocities`].
+    ///
+    /// The change of kinetic energy, `m (|v + dv|^2 - |v|^2) / 2`, is booked in
+    /// [`EnergyLedger::prescribed_work`] (energy supplied from outside), so the energy
+    /// balance stays closed. A fixed or velocity-prescribed particle accepts the change but
+    /// its constraint overrides it at the next integration.
+    ///
+    /// Errors: [`Error::IndexOutOfRange`]; [`Error::NonFiniteVector`] if `dv` or the new
+    /// velocity is not finite (nothing is changed on error).
+    pub fn add_velocity(&mut self, i: usize, dv: Vec3) -> Result<(), Error> {
+        let n = self.particles.len();
+        if i >= n {
+            return Err(Error::IndexOutOfRange { index: i, len: n });
+        }
+        let v1 = self.checked_new_velocity(i, dv)?;
+        self.apply_velocity(i, v1);
+        Ok(())
+    }
+
+    /// Adds `dv[i]` \[m/s\] to the velocity of every particle `i`, without forcing a
+    /// neighbour rebuild (see [`World::add_velocity`], whose energy booking it shares).
+    /// All entries are checked before any velocity changes, so on error the world is
+    /// untouched.
+    ///
+    /// Errors: [`Error::LengthMismatch`] if `dv.len()` is not the particle count;
+    /// [`Error::NonFiniteVector`] naming the first particle whose `dv` or new velocity is
+    /// not finite.
+    pub fn add_velocities(&mut self, dv: &[Vec3]) -> Result<(), Error> {
+        let n = self.particles.len();
+        if dv.len() != n {
+            return Err(Error::LengthMismatch {
+                what: "velocity increments",
+                got: dv.len(),
+                expected: n,
+            });
+        }
+        for (i, d) in dv.iter().enumerate() {
+            self.checked_new_velocity(i, *d)?;
+        }
+        for (i, d) in dv.iter().enumerate() {
+            let v1 = self.particles.velocity[i] + d;
+            self.apply_velocity(i, v1);
+        }
+        Ok(())
+    }
+
+    fn checked_new_velocity(&self, i: usize, dv: Vec3) -> Result<Vec3, Error> {
+        let v1 = self.particles.velocity[i] + dv;
+        if !(dv.iter().chain(v1.iter()).all(|x| x.is_finite())) {
+            return Err(Error::NonFiniteVector {
+                index: i,
+                what: "velocity increment (or the velocity it gives)",
+                value: dv.into(),
+            });
+        }
+        Ok(v1)
+    }
+
+    fn apply_velocity(&mut self, i: usize, v1: Vec3) {
+        let v0 = self.particles.velocity[i];
+        self.ledger.prescribed_work +=
+            0.5 * self.particles.mass[i] * (v1.norm_squared() - v0.norm_squared());
+        self.particles.velocity[i] = v1;
+    }
+
     /// Prescribes (or releases with `None`) the velocity of particle `i` \[m/s\].
     pub fn set_prescribed_velocity(&mut self, i: usize, v: Option<Vec3>) -> Result<(), Error> {
         self.particles.set_prescribed_velocity(i, v)
@@ -457,6 +553,12 @@ impl<L: ContactLaw> World<L> {
     /// Current time step \[s\].
     pub fn time_step(&self) -> f64 {
         self.dt
+    }
+    /// `true` when the current time step was set with [`World::force_time_step`] (no
+    /// stability check, neither at the call nor at later rebuilds or in
+    /// [`World::step_with`]); `false` after [`World::new`] or [`World::set_time_step`].
+    pub fn time_step_is_forced(&self) -> bool {
+        self.dt_forced
     }
     /// Number of neighbour-list builds so far.
     pub fn rebuild_count(&self) -> u64 {
@@ -692,7 +794,7 @@ impl<L: ContactLaw> World<L> {
                 }
             }
         }
-        // Per-pair outputs are not serialised (a resumed world has none yet); they are
+        // A checkpoint from before the pair forces were saved has no outputs; they are
         // fully overwritten below, so resizing keeps a resumed run bitwise identical.
         if self.out.len() != self.pairs.len() {
             self.out = vec![PairOut::default(); self.pairs.len()];

@@ -9,6 +9,7 @@ use dem_core::{
 
 /// A fixed plane wall through `point` with unit `normal` pointing to the particle side,
 /// using the world's law with R2 = 0 and one history per particle.
+#[derive(Clone)]
 pub struct PlaneBody {
     pub point: Vec3,
     pub normal: Vec3,

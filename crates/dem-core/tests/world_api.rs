@@ -1,0 +1,270 @@
+//! World API used by the boundary crates: velocity edits that keep the Verlet list, the
+//! forced-step flag, and contact forces carried through a checkpoint.
+
+use dem_core::{
+    ContactInfo, Domain, Error, LinearSpring, Particles, RollingResistanceLinear, Vec3, World,
+    WorldConfig,
+};
+use rand::{Rng, SeedableRng};
+
+mod common;
+use common::PlaneBody;
+use dem_core::ExternalBody;
+
+const RHO: f64 = 2650.0;
+
+/// 200 spheres falling in a jittered column onto a plane wall (the test-only
+/// [`PlaneBody`]), soft modulus: they reach the floor and pile up (about 60 contacts after 800 steps).
+fn pile(seed: u64) -> (World<RollingResistanceLinear>, PlaneBody) {
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
+    let r = 0.002;
+    let n = 200;
+    let mut pos = Vec::new();
+    let mut rad = Vec::new();
+    for k in 0..n {
+        let (x, y, z) = (k % 10, (k / 10) % 10, k / 100);
+        let j = Vec3::new(rng.gen_range(-0.2..0.2), rng.gen_range(-0.2..0.2), 0.0) * r;
+        pos.push(Vec3::new(x as f64, y as f64, z as f64 + 0.6) * 2.0 * r * 0.97 + j);
+        rad.push(r * rng.gen_range(0.8..1.0));
+    }
+    let mut p = Particles::new(pos, rad, RHO).unwrap();
+    for i in 0..n {
+        let v = Vec3::new(rng.gen_range(-0.1..0.1), rng.gen_range(-0.1..0.1), -0.3);
+        p.set_velocity(i, v).unwrap();
+        p.set_angular_velocity(i, v * 100.0).unwrap();
+    }
+    let cfg = WorldConfig {
+        gravity: Vec3::new(0.0, 0.0, -9.81),
+        ..Default::default()
+    };
+    let law = RollingResistanceLinear {
+        e_mod: 2e5,
+        ..Default::default()
+    };
+    let w = World::new(p, Domain::Open, law, cfg).unwrap();
+    (w, PlaneBody::new(Vec3::zeros(), Vec3::z(), n))
+}
+
+fn advance(w: &mut World<RollingResistanceLinear>, plane: &mut PlaneBody, steps: usize) {
+    for _ in 0..steps {
+        let bodies: &mut [&mut dyn ExternalBody<RollingResistanceLinear>] = &mut [plane];
+        w.step_with(bodies).unwrap();
+    }
+}
+
+fn state_bits<L>(w: &World<L>) -> Vec<u64>
+where
+    L: dem_core::ContactLaw,
+{
+    let p = w.particles();
+    let mut b: Vec<u64> = p
+        .position
+        .iter()
+        .chain(&p.velocity)
+        .chain(&p.angular_velocity)
+        .chain(&p.force)
+        .chain(&p.torque)
+        .flat_map(|v| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>())
+        .collect();
+    // Histories of the pairs in contact (a rebuild may list other non-touching pairs).
+    for (pair, h) in w.pairs().iter().zip(w.histories()) {
+        if !h.is_fresh() {
+            b.push(((pair.i as u64) << 32) | pair.j as u64);
+            b.extend(
+                h.shear_force
+                    .iter()
+                    .chain(h.rolling_moment.iter())
+                    .map(|x| x.to_bits()),
+            );
+        }
+    }
+    b
+}
+
+#[test]
+fn add_velocities_matches_particles_mut_bitwise_without_forcing_a_rebuild() {
+    let (mut a, mut pa) = pile(21);
+    advance(&mut a, &mut pa, 700);
+    let (mut b, mut pb) = (a.clone(), pa.clone());
+    let dv = Vec3::new(0.03, -0.02, 0.01);
+    let e_before = a.energy();
+    a.add_velocities(&vec![dv; a.particles().len()]).unwrap();
+    {
+        let p = b.particles_mut();
+        for v in p.velocity.iter_mut() {
+            *v += dv;
+        }
+    }
+    // The booked supply equals the kinetic energy added, so the balance is unchanged.
+    let e_after = a.energy();
+    let dke = e_after.kinetic_translational - e_before.kinetic_translational;
+    let booked = e_after.ledger.prescribed_work - e_before.ledger.prescribed_work;
+    assert!(dke.abs() > 0.0);
+    assert!(
+        (booked - dke).abs() <= 1e-12 * e_before.kinetic_translational,
+        "booked {booked} J, kinetic change {dke} J"
+    );
+    assert!(
+        (e_after.balance() - e_before.balance()).abs() <= 1e-12 * e_before.kinetic_translational
+    );
+    let (ra, rb) = (a.rebuild_count(), b.rebuild_count());
+    advance(&mut a, &mut pa, 1);
+    advance(&mut b, &mut pb, 1);
+    assert_eq!(
+        a.rebuild_count(),
+        ra,
+        "add_velocities must not force a rebuild"
+    );
+    assert_eq!(b.rebuild_count(), rb + 1, "particles_mut forces one");
+    advance(&mut a, &mut pa, 300);
+    advance(&mut b, &mut pb, 300);
+    assert!(a.contact_count() > 50, "{} contacts", a.contact_count());
+    let (sa, sb) = (state_bits(&a), state_bits(&b));
+    assert_eq!(sa.len(), sb.len());
+    let diff = sa.iter().zip(&sb).filter(|(x, y)| x != y).count();
+    assert_eq!(diff, 0, "{diff} of {} words differ", sa.len());
+}
+
+#[test]
+fn add_velocity_moves_one_particle_and_books_its_kinetic_energy() {
+    // Two spheres far apart: no contact, so the added velocity is pure free flight.
+    let make = || {
+        let mut p = Particles::new(
+            vec![Vec3::zeros(), Vec3::new(0.05, 0.0, 0.0)],
+            vec![0.002, 0.003],
+            RHO,
+        )
+        .unwrap();
+        p.set_velocity(1, Vec3::new(0.1, -0.2, 0.3)).unwrap();
+        World::new(
+            p,
+            Domain::Open,
+            LinearSpring::liggghts_benchmark(),
+            WorldConfig::default(),
+        )
+        .unwrap()
+    };
+    let mut w = make();
+    let mut reference = make();
+    let m = w.particles().mass[1];
+    let v0 = w.particles().velocity[1];
+    let dv = Vec3::new(0.5, 0.0, -0.25);
+    w.add_velocity(1, dv).unwrap();
+    assert_eq!(w.particles().velocity[1], v0 + dv);
+    assert_eq!(w.particles().velocity[0], Vec3::zeros());
+    let booked = w.energy().ledger.prescribed_work;
+    let expect = 0.5 * m * ((v0 + dv).norm_squared() - v0.norm_squared());
+    assert!(
+        (booked - expect).abs() <= 1e-15 * expect.abs(),
+        "{booked} vs {expect}"
+    );
+    let dt = w.time_step();
+    w.run(10).unwrap();
+    reference.run(10).unwrap();
+    let dx = w.particles().position[1] - reference.particles().position[1];
+    // Rounding of positions of 0.05 m over 10 steps: a few 1e-17 m.
+    assert!((dx - dv * (10.0 * dt)).norm() <= 1e-15, "dx = {dx}");
+    assert_eq!(w.rebuild_count(), reference.rebuild_count());
+    let e = w.energy();
+    assert!((e.balance() - reference.energy().balance()).abs() <= 1e-15 * expect.abs());
+}
+
+#[test]
+fn bad_velocity_edits_return_errors_and_change_nothing() {
+    let (mut w, _) = pile(5);
+    let n = w.particles().len();
+    let before = w.particles().velocity.clone();
+    let ledger = w.energy().ledger;
+    assert!(matches!(
+        w.add_velocity(n, Vec3::x()),
+        Err(Error::IndexOutOfRange { index, len }) if index == n && len == n
+    ));
+    assert!(matches!(
+        w.add_velocity(3, Vec3::new(f64::NAN, 0.0, 0.0)),
+        Err(Error::NonFiniteVector { index: 3, .. })
+    ));
+    assert!(matches!(
+        w.add_velocity(2, Vec3::new(0.0, f64::MAX, 0.0) * 2.0),
+        Err(Error::NonFiniteVector { index: 2, .. })
+    ));
+    assert!(matches!(
+        w.add_velocities(&vec![Vec3::zeros(); n - 1]),
+        Err(Error::LengthMismatch { got, expected, .. }) if got == n - 1 && expected == n
+    ));
+    let mut dv = vec![Vec3::x(); n];
+    dv[40] = Vec3::new(0.0, 0.0, f64::INFINITY);
+    assert!(matches!(
+        w.add_velocities(&dv),
+        Err(Error::NonFiniteVector { index: 40, .. })
+    ));
+    assert_eq!(
+        w.particles().velocity,
+        before,
+        "nothing may change on error"
+    );
+    assert_eq!(w.energy().ledger, ledger);
+}
+
+#[test]
+fn time_step_is_forced_reports_how_the_step_was_set() {
+    let (mut w, _) = pile(6);
+    assert!(!w.time_step_is_forced(), "new() uses the stable estimate");
+    let limit = w.stable_time_step();
+    w.force_time_step(3.0 * limit).unwrap();
+    assert!(w.time_step_is_forced());
+    assert_eq!(w.time_step(), 3.0 * limit);
+    w.set_time_step(0.5 * limit).unwrap();
+    assert!(!w.time_step_is_forced());
+    // A rejected forced step leaves the flag as it was.
+    assert!(w.force_time_step(-1.0).is_err());
+    assert!(!w.time_step_is_forced());
+}
+
+fn contact_bits(c: &ContactInfo) -> Vec<u64> {
+    let mut b = vec![
+        c.i as u64,
+        c.j as u64,
+        c.overlap.to_bits(),
+        c.normal_force.to_bits(),
+    ];
+    for v in [c.normal, c.branch, c.shear_force, c.force] {
+        b.extend(v.iter().map(|x| x.to_bits()));
+    }
+    b
+}
+
+#[test]
+fn contacts_after_a_checkpoint_reload_equal_those_before_saving() {
+    let (mut w, mut plane) = pile(8);
+    advance(&mut w, &mut plane, 800);
+    let json = serde_json::to_string(&w).unwrap();
+    let r: World<RollingResistanceLinear> = serde_json::from_str(&json).unwrap();
+    let before: Vec<Vec<u64>> = w.contacts().map(|c| contact_bits(&c)).collect();
+    let after: Vec<Vec<u64>> = r.contacts().map(|c| contact_bits(&c)).collect();
+    assert!(before.len() > 50, "{} contacts", before.len());
+    let loaded = r.contacts().filter(|c| c.normal_force > 0.0).count();
+    assert!(loaded > 50, "reloaded contacts carry forces: {loaded}");
+    assert_eq!(before, after);
+    // And the reloaded world still continues bitwise.
+    let (mut r, mut plane_r) = (r, plane.clone());
+    advance(&mut w, &mut plane, 50);
+    advance(&mut r, &mut plane_r, 50);
+    assert_eq!(state_bits(&w), state_bits(&r));
+}
+
+#[test]
+fn a_checkpoint_without_pair_forces_still_loads_and_resumes() {
+    // Checkpoints written before the pair forces were saved lack the field: they load
+    // with no contact forces (zero until the next step) and continue bitwise.
+    let (mut w, mut plane) = pile(9);
+    advance(&mut w, &mut plane, 800);
+    let mut v: serde_json::Value = serde_json::to_value(&w).unwrap();
+    assert!(v.as_object_mut().unwrap().remove("out").is_some());
+    let mut r: World<RollingResistanceLinear> = serde_json::from_value(v).unwrap();
+    assert!(r.contacts().all(|c| c.force == Vec3::zeros()));
+    let mut plane_r = plane.clone();
+    advance(&mut w, &mut plane, 5);
+    advance(&mut r, &mut plane_r, 5);
+    assert_eq!(state_bits(&w), state_bits(&r));
+    assert!(r.contacts().filter(|c| c.normal_force > 0.0).count() > 50);
+}

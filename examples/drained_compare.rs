@@ -1,73 +1,38 @@
 //! The paper's Section 3.2 comparison: the same grading, grain count, void ratio target and
-//! contact law, drained at 400 kPa, in a rigid box and a periodic cell (the flexible
-//! membrane is not driven by `triaxial` yet and is reported as such, with no numbers).
+//! contact law, drained at 400 kPa, in a rigid box, a periodic cell and the flexible
+//! membrane.
 //!
 //! ```text
-//! cargo run --release --example drained_compare                 # default scale, a few minutes
+//! cargo run --release --example drained_compare                  # default scale, a few minutes
 //! cargo run --release --example drained_compare -- --paper-scale # 7,500 grains, 200 x 200 x 300 mm
-//! options: --out DIR (default out/drained_compare)  --n N  --strain EPS  --inertia I  --e0 E
+//! cargo run --release --features plots --example drained_compare # also SVG plots
+//! options: --config examples/configs/drained_compare.toml, or any key: --out DIR --n N
+//!          --strain EPS --inertia I --e0 E --boundaries RigidBox,FlexibleMembrane ... (--help)
 //! ```
+//!
+//! The membrane specimen is the cylinder of the same volume and height as the box (diameter
+//! `W sqrt(4/pi)`), so the grains are the same in the three. Its void ratio is measured in
+//! the 95 % measurement sphere (SPEC §4.7), the others' from the boundary volume.
 //!
 //! Prints a table of the initial coordination number and fabric anisotropy, the peak
 //! deviator and its strain, and the volumetric strain at the end; writes one CSV per
-//! boundary (SPEC §6 columns with units) and a VTK snapshot of the particles at the end.
+//! boundary (SPEC §6 columns with units), VTK snapshots of the particles (and of the
+//! membrane mesh) at eps_a = 0, half and the end, the configuration used, and with the
+//! `plots` feature SVG charts of the three runs.
 
 use boundary_conditions::BoundaryKind;
 use std::path::PathBuf;
 use std::time::Instant;
+use triaxial::config::{self, Cli, DrainedCompareConfig};
 use triaxial::{
     prepare, prepare_to_void_ratio, write_csv_file, MonotonicConfig, PreparedSample, SampleSpec,
-    SpecimenShape, TriaxialError,
+    TestResult, TriaxialError,
 };
 
-struct Args {
-    paper: bool,
-    out: PathBuf,
-    n: Option<usize>,
-    strain: f64,
-    inertia: f64,
-    e0: f64,
-}
-
-fn parse() -> Result<Args, String> {
-    let mut a = Args {
-        paper: false,
-        out: PathBuf::from("out/drained_compare"),
-        n: None,
-        strain: 0.10,
-        inertia: 1e-4,
-        e0: 0.668,
-    };
-    let mut it = std::env::args().skip(1);
-    while let Some(k) = it.next() {
-        let mut val = |name: &str| it.next().ok_or(format!("{name} needs a value"));
-        match k.as_str() {
-            "--paper-scale" => a.paper = true,
-            "--out" => a.out = PathBuf::from(val("--out")?),
-            "--n" => a.n = Some(val("--n")?.parse().map_err(|e| format!("--n: {e}"))?),
-            "--strain" => {
-                a.strain = val("--strain")?
-                    .parse()
-                    .map_err(|e| format!("--strain: {e}"))?
-            }
-            "--inertia" => {
-                a.inertia = val("--inertia")?
-                    .parse()
-                    .map_err(|e| format!("--inertia: {e}"))?
-            }
-            "--e0" => a.e0 = val("--e0")?.parse().map_err(|e| format!("--e0: {e}"))?,
-            "-h" | "--help" => {
-                println!("see the header of examples/drained_compare.rs");
-                std::process::exit(0);
-            }
-            other => return Err(format!("unknown option {other}")),
-        }
-    }
-    Ok(a)
-}
+const USAGE: &str = "drained_compare: drained triaxial compression in RigidBox, PeriodicCell and FlexibleMembrane (paper Section 3.2)";
 
 /// Prepares at the target void ratio if the friction bracket reaches it, else at the
-/// densest end, saying so.
+/// closest end, saying so.
 fn sample(spec: &SampleSpec, e0: f64) -> Result<(PreparedSample, String), TriaxialError> {
     match prepare_to_void_ratio(spec, e0, 0.01, 0.02, 0.5, 6) {
         Ok((s, search)) => {
@@ -102,72 +67,73 @@ fn sample(spec: &SampleSpec, e0: f64) -> Result<(PreparedSample, String), Triaxi
     }
 }
 
+fn fail(what: &str, e: impl std::fmt::Display) -> ! {
+    eprintln!("{what}: {e}");
+    std::process::exit(1)
+}
+
+fn file_name(kind: BoundaryKind) -> &'static str {
+    match kind {
+        BoundaryKind::RigidBox => "rigid_box",
+        BoundaryKind::PeriodicCell => "periodic_cell",
+        BoundaryKind::FlexibleMembrane => "flexible_membrane",
+    }
+}
+
 fn main() {
-    let args = match parse() {
-        Ok(a) => a,
+    let args: Vec<String> = std::env::args().skip(1).collect();
+    let cfg: DrainedCompareConfig = match config::from_args(&args, USAGE) {
+        Ok(Cli::Run(c)) => c,
+        Ok(Cli::Help(h)) => {
+            println!("{h}");
+            return;
+        }
         Err(e) => {
             eprintln!("error: {e}");
             std::process::exit(2);
         }
     };
-    let sigma_c = 400e3;
-    // Default: 400 grains in a 100 x 100 x 150 mm specimen (the paper's shape at half
-    // size); paper scale: 7,500 grains in 200 x 200 x 300 mm.
-    let (n, shape) = if args.paper {
-        (
-            args.n.unwrap_or(7500),
-            SpecimenShape::Box {
-                width_x: 0.2,
-                width_y: 0.2,
-                height: 0.3,
-            },
-        )
-    } else {
-        (
-            args.n.unwrap_or(400),
-            SpecimenShape::Box {
-                width_x: 0.1,
-                width_y: 0.1,
-                height: 0.15,
-            },
-        )
-    };
+    let out = PathBuf::from(&cfg.out);
+    let sigma_c = cfg.cell_pressure;
+    let n = cfg.spec(BoundaryKind::RigidBox).sizing;
     println!(
-        "drained compression at {} kPa: {n} grains, Toyoura grading scaled to fill, e0 target {}, to eps_a = {} at I = {:e}",
-        sigma_c / 1e3, args.e0, args.strain, args.inertia
+        "drained compression at {} kPa: {n:?}, Toyoura grading scaled to fill, e0 target {}, to eps_a = {} at I = {:e}",
+        sigma_c / 1e3, cfg.e0, cfg.strain, cfg.inertia
     );
-    let mut rows = Vec::new();
-    for kind in [BoundaryKind::RigidBox, BoundaryKind::PeriodicCell] {
+    let start = Instant::now();
+    let mut rows: Vec<(BoundaryKind, f64, TestResult, PathBuf)> = Vec::new();
+    for &kind in &cfg.boundaries {
         let t = Instant::now();
-        let mut spec = SampleSpec::new(kind, shape, n, sigma_c);
-        spec.seed = 2024;
-        let (s, note) = match sample(&spec, args.e0) {
-            Ok(x) => x,
-            Err(e) => {
-                eprintln!("{kind:?}: preparation failed: {e}");
-                std::process::exit(1);
-            }
-        };
+        let spec = cfg.spec(kind);
+        let (s, note) = sample(&spec, cfg.e0)
+            .unwrap_or_else(|e| fail(&format!("{kind:?}: preparation failed"), e));
         println!(
             "{kind:?}: prepared in {:.0} s: {note}",
             t.elapsed().as_secs_f64()
         );
+        if let Some(m) = s.report.measurement_sphere {
+            println!(
+                "{kind:?}: void ratio {:.3} in the 95 % measurement sphere ({} grains reach it), {:.3} from the Eq. 8 volume; platens {:.1} / {:.1} kPa under {:.1} kPa",
+                m.void_ratio,
+                m.n_intersecting,
+                s.report.boundary_porosity / (1.0 - s.report.boundary_porosity),
+                s.report.stresses[2] / 1e3,
+                s.report.stresses[3] / 1e3,
+                s.report.stresses[0] / 1e3
+            );
+        }
         let p = s.world.particles();
         let d = p.radius.iter().map(|r| 2.0 * r).sum::<f64>() / p.len() as f64;
-        let rate = args.inertia / (d * (spec.grain_density / sigma_c).sqrt());
-        let mut cfg = MonotonicConfig::drained(sigma_c, rate, args.strain);
-        cfg.progress = true;
-        cfg.records.interval = 1000;
-        cfg.quasi_static.max_inertia_number = args.inertia * 1.5;
-        cfg.vtk_at = vec![0.0, 0.5 * args.strain, args.strain];
+        let rate = cfg.inertia / (d * (spec.grain_density / sigma_c).sqrt());
+        let mut mc = MonotonicConfig::drained(sigma_c, rate, cfg.strain);
+        mc.progress = true;
+        mc.records.interval = 1000;
+        mc.quasi_static.max_inertia_number = cfg.inertia * 1.5;
+        mc.vtk_at = vec![0.0, 0.5 * cfg.strain, cfg.strain];
         let t = Instant::now();
-        let r = match s.run_monotonic(&cfg) {
-            Ok(r) => r,
-            Err(e) => {
-                eprintln!("{kind:?}: test failed: {e}");
-                std::process::exit(1);
-            }
-        };
+        let r = s
+            .run_monotonic(&mc)
+            .unwrap_or_else(|e| fail(&format!("{kind:?}: test failed"), e));
         println!(
             "{kind:?}: sheared in {:.0} s ({} records)",
             t.elapsed().as_secs_f64(),
@@ -176,23 +142,18 @@ fn main() {
         for w in &r.warnings {
             println!("{kind:?}: warning: {w}");
         }
-        let name = match kind {
-            BoundaryKind::RigidBox => "rigid_box",
-            _ => "periodic_cell",
-        };
-        let csv = args.out.join(format!("{name}.csv"));
+        let name = file_name(kind);
+        let csv = out.join(format!("{name}.csv"));
         let comments = vec![format!(
-            "drained_compare {kind:?}: n {n}, sigma_c {sigma_c} Pa, rate {rate} 1/s, {note}"
+            "drained_compare {kind:?}: {n:?}, sigma_c {sigma_c} Pa, rate {rate} 1/s, {note}"
         )];
-        if let Err(e) = write_csv_file(&csv, &r.records, &comments) {
-            eprintln!("{e}");
-            std::process::exit(1);
-        }
+        write_csv_file(&csv, &r.records, &comments).unwrap_or_else(|e| fail("csv", e));
         for (k, snap) in r.vtk.iter().enumerate() {
-            let path = args.out.join(format!("{name}_{k}.vtk"));
-            if let Err(e) = triaxial::vtk::write_file(&path, &snap.text) {
-                eprintln!("{e}");
-                std::process::exit(1);
+            let path = out.join(format!("{name}_{k}.vtk"));
+            triaxial::vtk::write_file(&path, &snap.text).unwrap_or_else(|e| fail("vtk", e));
+            if let Some(m) = &snap.membrane {
+                let path = out.join(format!("{name}_membrane_{k}.vtk"));
+                triaxial::vtk::write_file(&path, m).unwrap_or_else(|e| fail("vtk", e));
             }
         }
         rows.push((kind, s.report.void_ratio, r, csv));
@@ -218,10 +179,7 @@ fn main() {
             r.max_inertia_number
         );
     }
-    println!(
-        "{:<17} not available yet: triaxial does not drive the FlexibleMembrane boundary yet (no numbers)",
-        "FlexibleMembrane"
-    );
+    println!("(membrane: e0 in the 95 % measurement sphere, eps_v from the Eq. 8 membrane volume; q from the mean of the two platens)");
     println!();
     for (kind, _, _, csv) in &rows {
         println!(
@@ -229,4 +187,28 @@ fn main() {
             csv.display()
         );
     }
+    let used = out.join("config.toml");
+    match config::to_toml(&cfg) {
+        Ok(t) => triaxial::vtk::write_file(&used, &t).unwrap_or_else(|e| fail("config", e)),
+        Err(e) => fail("config", e),
+    }
+    println!("configuration used: {}", used.display());
+    #[cfg(feature = "plots")]
+    {
+        let runs: Vec<(String, &[triaxial::Record])> = rows
+            .iter()
+            .map(|(k, _, r, _)| (format!("{k:?}"), r.records.as_slice()))
+            .collect();
+        let runs: Vec<(&str, &[triaxial::Record])> =
+            runs.iter().map(|(l, r)| (l.as_str(), *r)).collect();
+        match triaxial::plot::record_plots(&out, "drained_compare", &runs) {
+            Ok(paths) => {
+                for p in paths {
+                    println!("plot written to {}", p.display());
+                }
+            }
+            Err(e) => fail("plots", e),
+        }
+    }
+    println!("total wall time {:.0} s", start.elapsed().as_secs_f64());
 }

@@ -1,111 +1,121 @@
 //! Undrained cyclic triaxial test (paper Section 4.2, Fig. 10–11): e0 about 0.79, 400 kPa,
-//! stress-controlled deviator cycles, stops at a cycle count, 5 % double-amplitude axial
-//! strain or r_u = 0.95; K_f = 8e8 and 2e9 Pa.
+//! stress-controlled deviator cycles in the flexible membrane, stops at a cycle count, 5 %
+//! double-amplitude axial strain or r_u = 0.95; K_f = 8e8 and 2e9 Pa.
 //!
 //! ```text
-//! cargo run --release --example undrained_cyclic
-//! options: --out DIR (default out/undrained_cyclic)  --n N  --csr CSR (default 0.2)
-//!          --cycles N (default 20)  --period T [s] (default 0.05)
+//! cargo run --release --example undrained_cyclic                  # default scale (minutes)
+//! cargo run --release --example undrained_cyclic -- --paper-scale # 7,500 grains, 200 x 300 mm
+//! cargo run --release --example undrained_cyclic -- --boundary PeriodicCell
+//! options: --config examples/configs/undrained_cyclic.toml, or any key (--help)
 //! ```
 //!
-//! NOTE: the paper runs this test in the flexible membrane, which `triaxial` does not drive
-//! yet. This example runs it in the periodic cell and says so. The paper does not print its
-//! CSR; 0.2 is an assumption. The period is in simulated seconds, chosen so the loading
-//! stays near quasi-static (the records carry the inertia number).
+//! The paper does not print its CSR; 0.2 is an ASSUMPTION. The period is in simulated
+//! seconds, chosen so the loading stays near quasi-static (the records carry the inertia
+//! number). Back pressure 300 kPa is an ASSUMPTION (see undrained_monotonic).
 
-use boundary_conditions::BoundaryKind;
 use std::path::PathBuf;
-use triaxial::{
-    prepare_to_void_ratio, write_csv_file, CyclicConfig, Drainage, Fluid, SampleSpec,
-    SpecimenShape, VolumeSource,
-};
+use triaxial::config::{self, Cli, UndrainedCyclicConfig};
+use triaxial::{prepare_to_void_ratio, write_csv_file, CyclicConfig, Drainage, Fluid, Record};
 use undrained_biot::PorePressureConfig;
 
-/// Back pressure of the pore fluid [Pa, gauge] (ASSUMPTION: a typical laboratory value; the
-/// paper does not give one). Without it a dilating sample at 400 kPa cell pressure would
-/// bring the absolute pore pressure below zero, which undrained-biot refuses (cavitation).
-const BACK_PRESSURE: f64 = 300e3;
+const USAGE: &str = "undrained_cyclic: undrained cyclic triaxial test (paper Fig. 10-11)";
 
-fn arg<T: std::str::FromStr>(name: &str, default: T) -> T {
-    let a: Vec<String> = std::env::args().collect();
-    match a.iter().position(|x| x == name) {
-        Some(k) => match a.get(k + 1).and_then(|v| v.parse().ok()) {
-            Some(v) => v,
-            None => {
-                eprintln!("error: {name} needs a valid value");
-                std::process::exit(2)
-            }
-        },
-        None => default,
-    }
+fn fail(what: &str, e: impl std::fmt::Display) -> ! {
+    eprintln!("{what}: {e}");
+    std::process::exit(1)
 }
 
 fn main() {
-    let out = PathBuf::from(arg("--out", "out/undrained_cyclic".to_string()));
-    let n: usize = arg("--n", 500);
-    let csr: f64 = arg("--csr", 0.2);
-    let cycles: f64 = arg("--cycles", 20.0);
-    let period: f64 = arg("--period", 0.05);
-    let sigma_c = 400e3;
-    println!(
-        "NOTE: triaxial does not drive the FlexibleMembrane yet; running in the periodic cell."
-    );
-    let shape = SpecimenShape::Box {
-        width_x: 0.1,
-        width_y: 0.1,
-        height: 0.15,
-    };
-    let mut spec = SampleSpec::new(BoundaryKind::PeriodicCell, shape, n, sigma_c);
-    spec.seed = 79;
-    spec.expected_solid_fraction = 1.0 / 1.79;
-    let (s, search) = match prepare_to_void_ratio(&spec, 0.79, 0.01, 0.1, 1.0, 6) {
-        Ok(x) => x,
+    let args: Vec<String> = std::env::args().skip(1).collect();
+    let cfg: UndrainedCyclicConfig = match config::from_args(&args, USAGE) {
+        Ok(Cli::Run(c)) => c,
+        Ok(Cli::Help(h)) => {
+            println!("{h}");
+            return;
+        }
         Err(e) => {
-            eprintln!("preparation failed: {e}");
-            std::process::exit(1)
+            eprintln!("error: {e}");
+            std::process::exit(2)
         }
     };
-    println!(
-        "prepared {} grains: e0 = {:.3} (target 0.79, prep friction {:.3})",
-        s.report.n_particles, search.reached, search.friction
+    let out = PathBuf::from(&cfg.out);
+    let sigma_c = cfg.cell_pressure;
+    let spec = config::undrained_spec(
+        cfg.boundary,
+        cfg.paper_scale,
+        cfg.n,
+        cfg.e0,
+        sigma_c,
+        cfg.seed,
+        cfg.membrane,
     );
-    for (name, kf) in [("kf_8e8", 8e8), ("kf_2e9", 2e9)] {
+    let (s, search) = prepare_to_void_ratio(&spec, cfg.e0, 0.01, 0.1, 1.0, 6)
+        .unwrap_or_else(|e| fail("preparation failed", e));
+    println!(
+        "{:?}: prepared {} grains: e0 = {:.3} (target {}, prep friction {:.3}, converged {})",
+        cfg.boundary,
+        s.report.n_particles,
+        search.reached,
+        cfg.e0,
+        search.friction,
+        search.converged
+    );
+    let mut runs: Vec<(String, Vec<Record>)> = Vec::new();
+    for &kf in &cfg.fluid_moduli {
+        let name = format!("kf_{kf:e}").replace('.', "_");
         let drainage = Drainage::Biot {
             fluid: Fluid::Constant { bulk_modulus: kf },
             config: PorePressureConfig {
-                back_pressure: BACK_PRESSURE,
+                back_pressure: cfg.back_pressure,
                 ..Default::default()
             },
-            source: VolumeSource::Boundary,
+            source: cfg.volume_source,
         };
-        let mut cfg = CyclicConfig::new(sigma_c, csr, period, cycles, drainage);
-        cfg.progress = true;
-        cfg.records.interval = 500;
-        cfg.quasi_static.max_inertia_number = 1e-3;
-        let r = match s.run_cyclic(&cfg) {
-            Ok(r) => r,
-            Err(e) => {
-                eprintln!("{name}: {e}");
-                std::process::exit(1)
-            }
-        };
+        let mut cc = CyclicConfig::new(sigma_c, cfg.csr, cfg.period, cfg.cycles, drainage);
+        cc.progress = true;
+        cc.records.interval = 500;
+        cc.quasi_static.max_inertia_number = 1e-3;
+        let r = s.run_cyclic(&cc).unwrap_or_else(|e| fail(&name, e));
         let last = r.records.last().expect("records");
         println!(
-            "{name}: stopped by {:?} after {:.2} cycles: r_u = {:.3}, p' = {:.1} kPa, eps_a = {:.3} %, max I {:.1e}",
-            r.stop, last.cycle, last.r_u, last.p_eff / 1e3, 100.0 * last.eps_a, r.max_inertia_number
+            "{name}: stopped by {:?} after {:.2} cycles: r_u = {:.3}, p' = {:.1} kPa, eps_a = {:.3} %, q_top {:.1} / q_bottom {:.1} kPa, max I {:.1e}",
+            r.stop,
+            last.cycle,
+            last.r_u,
+            last.p_eff / 1e3,
+            100.0 * last.eps_a,
+            last.q_top / 1e3,
+            last.q_bottom / 1e3,
+            r.max_inertia_number
         );
         for w in &r.warnings {
             println!("{name}: warning: {w}");
         }
         let csv = out.join(format!("{name}.csv"));
         let note = vec![format!(
-            "undrained_cyclic {name} in PeriodicCell (membrane not available), CSR {csr}, period {period} s, e0 {}",
-            search.reached
+            "undrained_cyclic {name} in {:?}, CSR {}, period {} s, back pressure {} Pa, e0 {}",
+            cfg.boundary, cfg.csr, cfg.period, cfg.back_pressure, search.reached
         )];
-        if let Err(e) = write_csv_file(&csv, &r.records, &note) {
-            eprintln!("{e}");
-            std::process::exit(1)
-        }
+        write_csv_file(&csv, &r.records, &note).unwrap_or_else(|e| fail("csv", e));
         println!("{name}: CSV written to {}", csv.display());
+        runs.push((name, r.records));
     }
+    let used = out.join("config.toml");
+    let text = config::to_toml(&cfg).unwrap_or_else(|e| fail("config", e));
+    triaxial::vtk::write_file(&used, &text).unwrap_or_else(|e| fail("config", e));
+    println!("configuration used: {}", used.display());
+    #[cfg(feature = "plots")]
+    {
+        let r: Vec<(&str, &[Record])> = runs
+            .iter()
+            .map(|(n, r)| (n.as_str(), r.as_slice()))
+            .collect();
+        for p in triaxial::plot::record_plots(&out, "undrained_cyclic", &r)
+            .unwrap_or_else(|e| fail("plots", e))
+        {
+            println!("plot written to {}", p.display());
+        }
+    }
+    #[cfg(not(feature = "plots"))]
+    let _ = runs;
 }

@@ -1,130 +1,171 @@
 //! Undrained monotonic compression (paper Section 4.1, Fig. 7–9): e0 about 0.79, 400 kPa,
-//! K_f = 8e8 and 2e9 Pa, plus the constant-volume test for reference.
+//! K_f = 8e8 and 2e9 Pa, in the flexible membrane, with the deviators on the top and the
+//! bottom platen and the lateral strains eps_xx, eps_yy of the particle strain fit.
 //!
 //! ```text
-//! cargo run --release --example undrained_monotonic            # default scale
-//! options: --out DIR (default out/undrained_monotonic)  --n N  --strain EPS  --inertia I
+//! cargo run --release --example undrained_monotonic                  # default scale (minutes)
+//! cargo run --release --example undrained_monotonic -- --paper-scale # 7,500 grains, 200 x 300 mm
+//! cargo run --release --example undrained_monotonic -- --boundary PeriodicCell  # + constant volume
+//! options: --config examples/configs/undrained_monotonic.toml, or any key (--help)
 //! ```
 //!
-//! NOTE: the paper runs this test in the flexible membrane, which `triaxial` does not drive
-//! yet (boundary-conditions has no FlexibleMembrane). This example runs it in the periodic
-//! cell instead and says so in its output and CSV headers. In a periodic cell the "top" and
-//! "bottom" platen deviators are the same Love–Weber value and eps_x, eps_y are the cell's
-//! lateral strains, so the heterogeneity of Fig. 9 cannot appear here.
+//! On the membrane the pore pressure follows undrained-biot from the Eq. 8 volume (or the
+//! strain-fit trace: `--volume-source StrainFit`) and the membrane carries the effective cell
+//! pressure `sigma_c - u`, set every step. The constant-volume variant runs only on the
+//! rigid box and the periodic cell (a membrane cannot hold a volume). Back pressure 300 kPa
+//! is an ASSUMPTION (the paper gives none; a dilating sample would cavitate without it).
 
-use boundary_conditions::BoundaryKind;
 use std::path::PathBuf;
-use triaxial::{
-    prepare_to_void_ratio, write_csv_file, Drainage, Fluid, MonotonicConfig, SampleSpec,
-    SpecimenShape, VolumeSource,
-};
+use triaxial::config::{self, Cli, UndrainedMonotonicConfig};
+use triaxial::{prepare_to_void_ratio, write_csv_file, Drainage, Fluid, MonotonicConfig, Record};
 use undrained_biot::PorePressureConfig;
 
-/// Back pressure of the pore fluid [Pa, gauge] (ASSUMPTION: a typical laboratory value; the
-/// paper does not give one). Without it a dilating sample at 400 kPa cell pressure would
-/// bring the absolute pore pressure below zero, which undrained-biot refuses (cavitation).
-const BACK_PRESSURE: f64 = 300e3;
+const USAGE: &str =
+    "undrained_monotonic: undrained triaxial compression, K_f = 8e8 and 2e9 Pa (paper Fig. 7-9)";
 
-fn arg<T: std::str::FromStr>(name: &str, default: T) -> T {
-    let a: Vec<String> = std::env::args().collect();
-    match a.iter().position(|x| x == name) {
-        Some(k) => match a.get(k + 1).and_then(|v| v.parse().ok()) {
-            Some(v) => v,
-            None => {
-                eprintln!("error: {name} needs a valid value");
-                std::process::exit(2)
-            }
-        },
-        None => default,
-    }
+fn fail(what: &str, e: impl std::fmt::Display) -> ! {
+    eprintln!("{what}: {e}");
+    std::process::exit(1)
 }
 
 fn main() {
-    let out = PathBuf::from(arg("--out", "out/undrained_monotonic".to_string()));
-    let n: usize = arg("--n", 500);
-    let strain: f64 = arg("--strain", 0.05);
-    let inertia: f64 = arg("--inertia", 1e-4);
-    let sigma_c = 400e3;
-    println!(
-        "NOTE: triaxial does not drive the FlexibleMembrane yet; running in the periodic cell."
-    );
-    let shape = SpecimenShape::Box {
-        width_x: 0.1,
-        width_y: 0.1,
-        height: 0.15,
-    };
-    let mut spec = SampleSpec::new(BoundaryKind::PeriodicCell, shape, n, sigma_c);
-    spec.seed = 79;
-    spec.expected_solid_fraction = 1.0 / 1.79;
-    let (s, search) = match prepare_to_void_ratio(&spec, 0.79, 0.01, 0.1, 1.0, 6) {
-        Ok(x) => x,
+    let args: Vec<String> = std::env::args().skip(1).collect();
+    let cfg: UndrainedMonotonicConfig = match config::from_args(&args, USAGE) {
+        Ok(Cli::Run(c)) => c,
+        Ok(Cli::Help(h)) => {
+            println!("{h}");
+            return;
+        }
         Err(e) => {
-            eprintln!("preparation failed: {e}");
-            std::process::exit(1)
+            eprintln!("error: {e}");
+            std::process::exit(2)
         }
     };
+    let out = PathBuf::from(&cfg.out);
+    let sigma_c = cfg.cell_pressure;
+    let spec = config::undrained_spec(
+        cfg.boundary,
+        cfg.paper_scale,
+        cfg.n,
+        cfg.e0,
+        sigma_c,
+        cfg.seed,
+        cfg.membrane,
+    );
+    let (s, search) = prepare_to_void_ratio(&spec, cfg.e0, 0.01, 0.1, 1.0, 6)
+        .unwrap_or_else(|e| fail("preparation failed", e));
     println!(
-        "prepared {} grains: e0 = {:.3} (target 0.79, prep friction {:.3}, converged {})",
-        s.report.n_particles, search.reached, search.friction, search.converged
+        "{:?}: prepared {} grains: e0 = {:.3} (target {}, prep friction {:.3}, converged {})",
+        cfg.boundary,
+        s.report.n_particles,
+        search.reached,
+        cfg.e0,
+        search.friction,
+        search.converged
     );
     let p = s.world.particles();
     let d = p.radius.iter().map(|r| 2.0 * r).sum::<f64>() / p.len() as f64;
-    let rate = inertia / (d * (spec.grain_density / sigma_c).sqrt());
-    let cases: [(&str, Drainage); 3] = [
-        ("kf_8e8", biot(8e8)),
-        ("kf_2e9", biot(2e9)),
-        ("constant_volume", Drainage::ConstantVolume),
-    ];
-    println!(
-        "{:<16} {:>10} {:>10} {:>10} {:>10} {:>10}",
-        "case", "q_end kPa", "p'_end kPa", "u_end kPa", "eps_v %", "max I"
-    );
+    let rate = cfg.inertia / (d * (spec.grain_density / sigma_c).sqrt());
+    let mut cases: Vec<(String, Drainage)> = cfg
+        .fluid_moduli
+        .iter()
+        .map(|&kf| {
+            (
+                format!("kf_{kf:e}").replace('.', "_"),
+                Drainage::Biot {
+                    fluid: Fluid::Constant { bulk_modulus: kf },
+                    config: PorePressureConfig {
+                        back_pressure: cfg.back_pressure,
+                        ..Default::default()
+                    },
+                    source: cfg.volume_source,
+                },
+            )
+        })
+        .collect();
+    let membrane = s.boundary.membrane().is_some();
+    if cfg.constant_volume && !membrane {
+        cases.push(("constant_volume".into(), Drainage::ConstantVolume));
+    }
+    let mut runs: Vec<(String, Vec<Record>)> = Vec::new();
+    let mut table = Vec::new();
     for (name, drainage) in cases {
-        let mut cfg = MonotonicConfig::drained(sigma_c, rate, strain);
-        cfg.drainage = drainage;
-        cfg.progress = true;
-        cfg.records.interval = 1000;
-        cfg.quasi_static.max_inertia_number = 1.5 * inertia;
-        let r = match s.run_monotonic(&cfg) {
-            Ok(r) => r,
-            Err(e) => {
-                eprintln!("{name}: {e}");
-                std::process::exit(1)
-            }
-        };
-        let last = r.records.last().expect("records");
-        println!(
-            "{:<16} {:>10.1} {:>10.1} {:>10.1} {:>10.3} {:>10.1e}",
-            name,
-            last.q / 1e3,
-            last.p_eff / 1e3,
-            last.u / 1e3,
-            100.0 * last.eps_v,
-            r.max_inertia_number
-        );
+        let mut mc = MonotonicConfig::drained(sigma_c, rate, cfg.strain);
+        mc.drainage = drainage;
+        mc.progress = true;
+        mc.records.interval = 1000;
+        mc.quasi_static.max_inertia_number = 1.5 * cfg.inertia;
+        mc.vtk_at = vec![0.5 * cfg.strain, cfg.strain];
+        let r = s.run_monotonic(&mc).unwrap_or_else(|e| fail(&name, e));
         for w in &r.warnings {
             println!("{name}: warning: {w}");
         }
         let csv = out.join(format!("{name}.csv"));
         let note = vec![format!(
-            "undrained_monotonic {name} in PeriodicCell (membrane not available), sigma_c {sigma_c} Pa, e0 {}",
-            search.reached
+            "undrained_monotonic {name} in {:?}, sigma_c {sigma_c} Pa, back pressure {} Pa, volume source {:?}, e0 {}",
+            cfg.boundary, cfg.back_pressure, cfg.volume_source, search.reached
         )];
-        if let Err(e) = write_csv_file(&csv, &r.records, &note) {
-            eprintln!("{e}");
-            std::process::exit(1)
+        write_csv_file(&csv, &r.records, &note).unwrap_or_else(|e| fail("csv", e));
+        for (k, snap) in r.vtk.iter().enumerate() {
+            let path = out.join(format!("{name}_{k}.vtk"));
+            triaxial::vtk::write_file(&path, &snap.text).unwrap_or_else(|e| fail("vtk", e));
+            if let Some(m) = &snap.membrane {
+                let path = out.join(format!("{name}_membrane_{k}.vtk"));
+                triaxial::vtk::write_file(&path, m).unwrap_or_else(|e| fail("vtk", e));
+            }
         }
         println!("{name}: CSV written to {}", csv.display());
+        table.push((
+            name.clone(),
+            *r.records.last().expect("records"),
+            r.max_inertia_number,
+        ));
+        runs.push((name, r.records));
     }
-}
-
-fn biot(kf: f64) -> Drainage {
-    Drainage::Biot {
-        fluid: Fluid::Constant { bulk_modulus: kf },
-        config: PorePressureConfig {
-            back_pressure: BACK_PRESSURE,
-            ..Default::default()
-        },
-        source: VolumeSource::Boundary,
+    println!();
+    println!(
+        "{:<16} {:>9} {:>10} {:>10} {:>10} {:>9} {:>9} {:>9} {:>9}",
+        "case",
+        "q kPa",
+        "q_top kPa",
+        "q_bot kPa",
+        "p' kPa",
+        "u kPa",
+        "eps_xx %",
+        "eps_yy %",
+        "max I"
+    );
+    for (name, last, imax) in &table {
+        println!(
+            "{:<16} {:>9.1} {:>10.1} {:>10.1} {:>10.1} {:>9.1} {:>9.3} {:>9.3} {:>9.1e}",
+            name,
+            last.q / 1e3,
+            last.q_top / 1e3,
+            last.q_bottom / 1e3,
+            last.p_eff / 1e3,
+            last.u / 1e3,
+            100.0 * last.strain_xx,
+            100.0 * last.strain_yy,
+            imax
+        );
     }
+    println!("(at the end of each test; eps_xx, eps_yy from the particle strain fit, compression positive)");
+    let used = out.join("config.toml");
+    let text = config::to_toml(&cfg).unwrap_or_else(|e| fail("config", e));
+    triaxial::vtk::write_file(&used, &text).unwrap_or_else(|e| fail("config", e));
+    println!("configuration used: {}", used.display());
+    #[cfg(feature = "plots")]
+    {
+        let r: Vec<(&str, &[Record])> = runs
+            .iter()
+            .map(|(n, r)| (n.as_str(), r.as_slice()))
+            .collect();
+        for p in triaxial::plot::record_plots(&out, "undrained_monotonic", &r)
+            .unwrap_or_else(|e| fail("plots", e))
+        {
+            println!("plot written to {}", p.display());
+        }
+    }
+    #[cfg(not(feature = "plots"))]
+    let _ = runs;
 }

@@ -109,6 +109,15 @@ pub enum TriaxialError {
         /// What was wrong.
         reason: String,
     },
+    /// A command-line option of an example is unknown, lacks its value or cannot be parsed.
+    /// Fix: see `--help` of the example (it lists every key with its default).
+    #[error("option {option}: {reason}")]
+    Cli {
+        /// The option as given.
+        option: String,
+        /// What was wrong.
+        reason: String,
+    },
     /// An error of the boundary.
     /// Fix: see its message.
     #[error("boundary-conditions: {0}")]

@@ -16,6 +16,10 @@
 //!   reads back bitwise; [`vtk`]: legacy VTK particles and triangle meshes for ParaView;
 //!   [`progress`]: a rate-limited progress line.
 //!
+//! - [`config`]: the examples' configurations (serde, TOML files in `examples/configs/`)
+//!   and their one command-line parser ([`config::from_args`]).
+//! - `plot` (feature `plots`): SVG line charts of records (q, eps_v, u against eps_a, the
+//!   stress path, the two platens' deviators).
 //! - [`membrane`]: [`MembraneSettings`], every setting of the FlexibleMembrane boundary in
 //!   one serialisable struct (mesh density relative to the grain size, damping, mass
 //!   scaling, frictions, consolidation tolerance).
@@ -56,8 +60,11 @@
 //! # Ok::<(), triaxial::TriaxialError>(())
 //! ```
 
+pub mod config;
 mod error;
 pub mod membrane;
+#[cfg(feature = "plots")]
+pub mod plot;
 pub use membrane::MembraneSettings;
 pub mod progress;
 pub mod record;

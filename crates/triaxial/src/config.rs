@@ -1,0 +1,408 @@
+//! Configurations of the root examples (serde, TOML files) and their one command-line
+//! parser.
+//!
+//! Every example accepts `--config FILE.toml` (a file with any subset of the keys; the
+//! rest keep their defaults) and `--KEY VALUE` for any key of its configuration, dashes or
+//! underscores alike (`--cell-pressure 2e5`), dotted for nested tables
+//! (`--membrane.edge-diameters 1.5`), comma separated for lists (`--fluid-moduli 8e8,2e9`);
+//! a boolean key is a flag (`--paper-scale`). Options are applied after the file, in order.
+//! The files shipped in `examples/configs/` equal the defaults (tested).
+//!
+//! Units: SI (Pa, m, s); strains and ratios dimensionless, compression positive.
+
+use crate::error::{Result, TriaxialError};
+use crate::membrane::MembraneSettings;
+use crate::protocol::VolumeSource;
+use crate::sample::{SampleSpec, SpecimenShape};
+use boundary_conditions::BoundaryKind;
+use serde::de::DeserializeOwned;
+use serde::{Deserialize, Serialize};
+use std::path::Path;
+
+/// `examples/drained_compare.rs`: the paper's Section 3.2 comparison.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct DrainedCompareConfig {
+    /// Output folder (CSV, VTK, SVG, the configuration used).
+    pub out: String,
+    /// The paper's scale: 7,500 grains, 200 x 200 x 300 mm (default: 400 grains at half
+    /// size, 100 x 100 x 150 mm).
+    pub paper_scale: bool,
+    /// Grain count (absent: 400, or 7,500 at paper scale).
+    pub n: Option<usize>,
+    /// Axial strain at the end \[-\] (default 0.10).
+    pub strain: f64,
+    /// Inertia number that sets the strain rate \[-\] (default 1e-4, the paper's cap).
+    pub inertia: f64,
+    /// Target void ratio of the preparation \[-\] (default 0.668, the paper's dense sample).
+    pub e0: f64,
+    /// Cell pressure \[Pa\] (default 400 kPa).
+    pub cell_pressure: f64,
+    /// Seed of the grading and the cloud (the same for every boundary).
+    pub seed: u64,
+    /// Boundaries to run, in order (default all three).
+    pub boundaries: Vec<BoundaryKind>,
+    /// Membrane settings (FlexibleMembrane only).
+    pub membrane: MembraneSettings,
+}
+
+impl Default for DrainedCompareConfig {
+    fn default() -> Self {
+        Self {
+            out: "out/drained_compare".into(),
+            paper_scale: false,
+            n: None,
+            strain: 0.10,
+            inertia: 1e-4,
+            e0: 0.668,
+            cell_pressure: 400e3,
+            seed: 2024,
+            boundaries: vec![
+                BoundaryKind::RigidBox,
+                BoundaryKind::PeriodicCell,
+                BoundaryKind::FlexibleMembrane,
+            ],
+            membrane: MembraneSettings::default(),
+        }
+    }
+}
+
+impl DrainedCompareConfig {
+    /// The spec of one boundary's sample: Toyoura grading scaled to `n` grains, the box
+    /// `W x W x 1.5 W` (W = 0.1 m, paper scale 0.2 m) for the rigid box and the periodic
+    /// cell, and for the membrane the cylinder of the **same volume and height** (diameter
+    /// `W sqrt(4/pi)`), so the scaled grading, and with the same seed the grains, are
+    /// identical in the three.
+    pub fn spec(&self, kind: BoundaryKind) -> SampleSpec {
+        let (n, w) = if self.paper_scale {
+            (self.n.unwrap_or(7500), 0.2)
+        } else {
+            (self.n.unwrap_or(400), 0.1)
+        };
+        let shape = match kind {
+            BoundaryKind::FlexibleMembrane => SpecimenShape::Cylinder {
+                diameter: w * (4.0 / std::f64::consts::PI).sqrt(),
+                height: 1.5 * w,
+            },
+            _ => SpecimenShape::Box {
+                width_x: w,
+                width_y: w,
+                height: 1.5 * w,
+            },
+        };
+        let mut s = SampleSpec::new(kind, shape, n, self.cell_pressure);
+        s.seed = self.seed;
+        s.membrane = self.membrane;
+        s
+    }
+}
+
+/// `examples/undrained_monotonic.rs`: paper Section 4.1, Fig. 7–9.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct UndrainedMonotonicConfig {
+    /// Output folder.
+    pub out: String,
+    /// Boundary (default FlexibleMembrane, the paper's; PeriodicCell and RigidBox also run).
+    pub boundary: BoundaryKind,
+    /// The paper's scale: 7,500 grains, 200 x 300 mm.
+    pub paper_scale: bool,
+    /// Grain count (absent: 400, or 7,500 at paper scale).
+    pub n: Option<usize>,
+    /// Target void ratio \[-\] (default 0.79, the paper's loose sample).
+    pub e0: f64,
+    /// Cell pressure \[Pa\] (default 400 kPa).
+    pub cell_pressure: f64,
+    /// Seed.
+    pub seed: u64,
+    /// Back pressure of the pore fluid \[Pa, gauge\] (default 300 kPa; ASSUMPTION: the paper
+    /// gives none; without one a dilating sample would cavitate, which undrained-biot
+    /// refuses).
+    pub back_pressure: f64,
+    /// Fluid bulk moduli K_f \[Pa\], one test each (default 8e8 and 2e9, the paper's).
+    pub fluid_moduli: Vec<f64>,
+    /// Volumetric strain that drives u (default the boundary's: membrane Eq. 8).
+    pub volume_source: VolumeSource,
+    /// Also run the constant-volume test (rigid box and periodic cell only; ignored on the
+    /// membrane, which cannot hold a volume).
+    pub constant_volume: bool,
+    /// Axial strain at the end \[-\] (default 0.05).
+    pub strain: f64,
+    /// Inertia number that sets the strain rate \[-\] (default 1e-4).
+    pub inertia: f64,
+    /// Membrane settings.
+    pub membrane: MembraneSettings,
+}
+
+impl Default for UndrainedMonotonicConfig {
+    fn default() -> Self {
+        Self {
+            out: "out/undrained_monotonic".into(),
+            boundary: BoundaryKind::FlexibleMembrane,
+            paper_scale: false,
+            n: None,
+            e0: 0.79,
+            cell_pressure: 400e3,
+            seed: 79,
+            back_pressure: 300e3,
+            fluid_moduli: vec![8e8, 2e9],
+            volume_source: VolumeSource::Boundary,
+            constant_volume: true,
+            strain: 0.05,
+            inertia: 1e-4,
+            membrane: MembraneSettings::default(),
+        }
+    }
+}
+
+/// `examples/undrained_cyclic.rs`: paper Section 4.2, Fig. 10–11.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct UndrainedCyclicConfig {
+    /// Output folder.
+    pub out: String,
+    /// Boundary (default FlexibleMembrane).
+    pub boundary: BoundaryKind,
+    /// The paper's scale: 7,500 grains, 200 x 300 mm.
+    pub paper_scale: bool,
+    /// Grain count (absent: 400, or 7,500 at paper scale).
+    pub n: Option<usize>,
+    /// Target void ratio \[-\] (default 0.79).
+    pub e0: f64,
+    /// Cell pressure \[Pa\] (default 400 kPa).
+    pub cell_pressure: f64,
+    /// Seed.
+    pub seed: u64,
+    /// Back pressure \[Pa, gauge\] (default 300 kPa, ASSUMPTION as in the monotonic test).
+    pub back_pressure: f64,
+    /// Fluid bulk moduli K_f \[Pa\] (default 8e8 and 2e9).
+    pub fluid_moduli: Vec<f64>,
+    /// Volumetric strain that drives u.
+    pub volume_source: VolumeSource,
+    /// Cyclic stress ratio q_cyc / (2 p'_0) \[-\] (default 0.2; ASSUMPTION: the paper does
+    /// not print its CSR).
+    pub csr: f64,
+    /// Cycle count at which the test stops \[-\] (default 20).
+    pub cycles: f64,
+    /// Period of one cycle \[s\], simulated time (default 0.05 s).
+    pub period: f64,
+    /// Membrane settings.
+    pub membrane: MembraneSettings,
+}
+
+impl Default for UndrainedCyclicConfig {
+    fn default() -> Self {
+        Self {
+            out: "out/undrained_cyclic".into(),
+            boundary: BoundaryKind::FlexibleMembrane,
+            paper_scale: false,
+            n: None,
+            e0: 0.79,
+            cell_pressure: 400e3,
+            seed: 79,
+            back_pressure: 300e3,
+            fluid_moduli: vec![8e8, 2e9],
+            volume_source: VolumeSource::Boundary,
+            csr: 0.2,
+            cycles: 20.0,
+            period: 0.05,
+            membrane: MembraneSettings::default(),
+        }
+    }
+}
+
+/// The sample spec of the undrained examples: the membrane cylinder `D x 1.5 D`
+/// (D = 0.1 m, paper scale 0.2 m) or the box `D x D x 1.5 D`, Toyoura grading scaled to `n`
+/// grains, the expected solid fraction of the target void ratio.
+pub fn undrained_spec(
+    boundary: BoundaryKind,
+    paper_scale: bool,
+    n: Option<usize>,
+    e0: f64,
+    cell_pressure: f64,
+    seed: u64,
+    membrane: MembraneSettings,
+) -> SampleSpec {
+    let (n, d) = if paper_scale {
+        (n.unwrap_or(7500), 0.2)
+    } else {
+        (n.unwrap_or(400), 0.1)
+    };
+    let shape = match boundary {
+        BoundaryKind::FlexibleMembrane => SpecimenShape::Cylinder {
+            diameter: d,
+            height: 1.5 * d,
+        },
+        _ => SpecimenShape::Box {
+            width_x: d,
+            width_y: d,
+            height: 1.5 * d,
+        },
+    };
+    let mut s = SampleSpec::new(boundary, shape, n, cell_pressure);
+    s.seed = seed;
+    s.expected_solid_fraction = 1.0 / (1.0 + e0);
+    s.membrane = membrane;
+    s
+}
+
+/// What [`from_args`] found.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Cli<C> {
+    /// Run with this configuration.
+    Run(C),
+    /// `--help` was given: print this text (usage and the defaults as TOML) and exit.
+    Help(String),
+}
+
+/// Reads a configuration from a TOML file: keys absent from the file keep their defaults,
+/// unknown keys are errors. Errors: [`TriaxialError::Io`], [`TriaxialError::Parse`] (with
+/// the TOML error, which names the key and line).
+pub fn load<C: DeserializeOwned>(path: &Path) -> Result<C> {
+    let text = std::fs::read_to_string(path).map_err(|e| crate::error::io_err(path, e))?;
+    parse(&text)
+}
+
+/// Parses TOML text (see [`load`]).
+pub fn parse<C: DeserializeOwned>(text: &str) -> Result<C> {
+    toml::from_str(text).map_err(|e| TriaxialError::Parse {
+        line: 0,
+        reason: e.to_string(),
+    })
+}
+
+/// The configuration as TOML text (what the examples write beside their output).
+pub fn to_toml<C: Serialize>(cfg: &C) -> Result<String> {
+    toml::to_string(cfg).map_err(|e| TriaxialError::Parse {
+        line: 0,
+        reason: e.to_string(),
+    })
+}
+
+/// The command-line parser of every example (module docs). `args` without the program
+/// name; `usage` is the first part of the help text.
+///
+/// Errors: [`TriaxialError::Cli`] naming the option for an unknown key, a missing or
+/// unparsable value; errors of [`load`] for the `--config` file.
+pub fn from_args<C: Serialize + DeserializeOwned + Default>(
+    args: &[String],
+    usage: &str,
+) -> Result<Cli<C>> {
+    let cli = |option: &str, reason: String| TriaxialError::Cli {
+        option: option.to_string(),
+        reason,
+    };
+    if args.iter().any(|a| a == "-h" || a == "--help") {
+        let defaults = to_toml(&C::default())?;
+        return Ok(Cli::Help(format!(
+            "{usage}\n\noptions: --config FILE.toml, then --KEY VALUE for any key below \
+             (dashes or underscores; dotted for tables; lists comma separated; booleans are flags)\n\n\
+             defaults:\n{defaults}"
+        )));
+    }
+    let mut base: C = C::default();
+    if let Some(k) = args.iter().position(|a| a == "--config") {
+        let file = args
+            .get(k + 1)
+            .ok_or_else(|| cli("--config", "needs a file name".into()))?;
+        base = load(Path::new(file))?;
+    }
+    let mut table = toml::Value::try_from(&base).map_err(|e| cli("(defaults)", e.to_string()))?;
+    let mut k = 0;
+    while k < args.len() {
+        let opt = &args[k];
+        k += 1;
+        if opt == "--config" {
+            k += 1;
+            continue;
+        }
+        let Some(key) = opt.strip_prefix("--") else {
+            return Err(cli(opt, "expected --KEY (see --help)".into()));
+        };
+        let path: Vec<String> = key.split('.').map(|p| p.replace('-', "_")).collect();
+        let current = lookup(&table, &path);
+        let value = match current {
+            Some(toml::Value::Boolean(_)) => toml::Value::Boolean(true),
+            _ => {
+                let text = args
+                    .get(k)
+                    .ok_or_else(|| cli(opt, "needs a value".into()))?;
+                k += 1;
+                typed(current, text).map_err(|r| cli(opt, r))?
+            }
+        };
+        set(&mut table, &path, value).map_err(|r| cli(opt, r))?;
+    }
+    let cfg = table
+        .try_into()
+        .map_err(|e: toml::de::Error| cli("(options)", e.to_string()))?;
+    Ok(Cli::Run(cfg))
+}
+
+fn lookup<'a>(v: &'a toml::Value, path: &[String]) -> Option<&'a toml::Value> {
+    path.iter().try_fold(v, |v, p| v.get(p.as_str()))
+}
+
+fn set(
+    v: &mut toml::Value,
+    path: &[String],
+    value: toml::Value,
+) -> std::result::Result<(), String> {
+    let (last, dirs) = path.split_last().ok_or("empty key")?;
+    let mut t = v;
+    for d in dirs {
+        t = t
+            .get_mut(d.as_str())
+            .ok_or_else(|| format!("no table {d}"))?;
+    }
+    t.as_table_mut()
+        .ok_or_else(|| format!("{} is not a table", dirs.join(".")))?
+        .insert(last.clone(), value);
+    Ok(())
+}
+
+/// The text as the type of the key's current value (absent: integer, float, bool or
+/// string, the first that parses).
+fn typed(current: Option<&toml::Value>, text: &str) -> std::result::Result<toml::Value, String> {
+    use toml::Value as V;
+    let float = |s: &str| {
+        s.trim()
+            .parse::<f64>()
+            .map(V::Float)
+            .map_err(|e| format!("{s:?}: {e}"))
+    };
+    Ok(match current {
+        Some(V::Integer(_)) => V::Integer(
+            text.trim()
+                .parse::<i64>()
+                .map_err(|e| format!("{text:?}: {e}"))?,
+        ),
+        Some(V::Float(_)) => float(text)?,
+        Some(V::String(_)) => V::String(text.to_string()),
+        Some(V::Array(a)) => {
+            let elem = a.first();
+            V::Array(
+                text.split(',')
+                    .map(|s| typed(elem, s.trim()))
+                    .collect::<std::result::Result<_, _>>()?,
+            )
+        }
+        Some(other) => {
+            return Err(format!(
+                "cannot set a {} from the command line",
+                other.type_str()
+            ))
+        }
+        None => {
+            if let Ok(i) = text.parse::<i64>() {
+                V::Integer(i)
+            } else if let Ok(x) = text.parse::<f64>() {
+                V::Float(x)
+            } else if let Ok(b) = text.parse::<bool>() {
+                V::Boolean(b)
+            } else {
+                V::String(text.to_string())
+            }
+        }
+    })
+}

@@ -1,0 +1,106 @@
+//! The examples' configurations: shipped TOML files, command-line parsing, sample specs.
+
+use boundary_conditions::BoundaryKind;
+use std::path::PathBuf;
+use triaxial::config::*;
+use triaxial::{generate_cloud, TriaxialError, VolumeSource};
+
+fn shipped(name: &str) -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+        .join("../../examples/configs")
+        .join(name)
+}
+
+fn args(a: &[&str]) -> Vec<String> {
+    a.iter().map(|s| s.to_string()).collect()
+}
+
+#[test]
+fn each_shipped_config_file_parses_and_equals_the_built_in_default() {
+    let d: DrainedCompareConfig = load(&shipped("drained_compare.toml")).unwrap();
+    assert_eq!(d, DrainedCompareConfig::default());
+    let m: UndrainedMonotonicConfig = load(&shipped("undrained_monotonic.toml")).unwrap();
+    assert_eq!(m, UndrainedMonotonicConfig::default());
+    let c: UndrainedCyclicConfig = load(&shipped("undrained_cyclic.toml")).unwrap();
+    assert_eq!(c, UndrainedCyclicConfig::default());
+    // And the TOML the examples write beside their output reads back to the same value.
+    let back: UndrainedCyclicConfig = parse(&to_toml(&c).unwrap()).unwrap();
+    assert_eq!(back, c);
+}
+
+#[test]
+fn options_override_the_file_in_order_and_unknown_or_bad_options_are_errors_naming_them() {
+    let file = shipped("undrained_monotonic.toml");
+    let a = args(&[
+        "--config",
+        file.to_str().unwrap(),
+        "--n",
+        "300",
+        "--paper-scale",
+        "--fluid-moduli",
+        "1e9, 3e9",
+        "--membrane.edge-diameters",
+        "1.5",
+        "--boundary",
+        "PeriodicCell",
+        "--volume_source",
+        "StrainFit",
+        "--strain",
+        "0.02",
+        "--strain",
+        "0.03",
+    ]);
+    let Cli::Run(c) = from_args::<UndrainedMonotonicConfig>(&a, "u").unwrap() else {
+        panic!("not a run")
+    };
+    let mut expect = UndrainedMonotonicConfig {
+        n: Some(300),
+        paper_scale: true,
+        fluid_moduli: vec![1e9, 3e9],
+        boundary: BoundaryKind::PeriodicCell,
+        volume_source: VolumeSource::StrainFit,
+        strain: 0.03,
+        ..Default::default()
+    };
+    expect.membrane.edge_diameters = 1.5;
+    assert_eq!(c, expect);
+
+    let err = |a: &[&str]| from_args::<UndrainedMonotonicConfig>(&args(a), "u").unwrap_err();
+    let e = err(&["--strian", "0.1"]);
+    assert!(
+        matches!(e, TriaxialError::Cli { .. }) && e.to_string().contains("strian"),
+        "{e}"
+    );
+    let e = err(&["--strain"]);
+    assert!(
+        matches!(&e, TriaxialError::Cli { option, .. } if option == "--strain"),
+        "{e}"
+    );
+    let e = err(&["--seed", "1.5"]);
+    assert!(
+        matches!(&e, TriaxialError::Cli { option, .. } if option == "--seed"),
+        "{e}"
+    );
+    let e = err(&["--boundary", "Sphere"]);
+    assert!(matches!(e, TriaxialError::Cli { .. }), "{e}");
+    let e = err(&["--config", "/nonexistent/x.toml"]);
+    assert!(matches!(e, TriaxialError::Io { .. }), "{e}");
+    let Cli::Help(h) = from_args::<UndrainedCyclicConfig>(&args(&["--help"]), "usage").unwrap()
+    else {
+        panic!("no help")
+    };
+    assert!(h.starts_with("usage") && h.contains("csr = 0.2"), "{h}");
+}
+
+#[test]
+fn drained_compare_gives_the_three_boundaries_the_same_volume_and_the_same_grains() {
+    let c = DrainedCompareConfig::default();
+    let specs: Vec<_> = c.boundaries.iter().map(|&k| c.spec(k)).collect();
+    let v0 = specs[0].shape.volume();
+    let r0 = generate_cloud(&specs[0]).unwrap().radii;
+    for s in &specs[1..] {
+        assert!((s.shape.volume() - v0).abs() <= 1e-15 * v0);
+        assert_eq!(generate_cloud(s).unwrap().radii, r0, "{:?}", s.boundary);
+    }
+    assert_eq!(r0.len(), 400);
+}

@@ -205,10 +205,12 @@ pub trait ExternalBody<L: ContactLaw> {
     }
 }
 
+/// What a pair leaves for the `j`-side gather (the `i` side is summed in the kernel).
 #[derive(Debug, Clone, Copy, Default)]
 struct PairOut {
+    /// Force on `i` \[N\] (`j` receives `-f`).
     f: Vec3,
-    ti: Vec3,
+    /// Moment on `j` about its centre \[N m\].
     tj: Vec3,
 }
 
@@ -237,6 +239,24 @@ mod pair_forces_serde {
 /// Fixed chunk sizes make every parallel reduction independent of the thread count.
 const PAIR_CHUNK: usize = 1024;
 const PART_CHUNK: usize = 512;
+
+/// Particle boundaries of the pair-kernel tasks: task `c` owns particles
+/// `b[c]..b[c+1]` and their pairs `i_start[b[c]]..i_start[b[c+1]]`, closed as soon as
+/// it holds at least [`PAIR_CHUNK`] pairs. A function of the pair list only, so the
+/// per-task energy sums are grouped identically for any thread count.
+fn pair_chunks(i_start: &[u32]) -> Vec<u32> {
+    let n = i_start.len().saturating_sub(1);
+    let mut b = vec![0u32];
+    let mut k0 = 0u32;
+    for p in 0..n {
+        if (i_start[p + 1] - k0) as usize >= PAIR_CHUNK && p + 1 < n {
+            b.push(p as u32 + 1);
+            k0 = i_start[p + 1];
+        }
+    }
+    b.push(n as u32);
+    b
+}
 
 /// A DEM simulation of spheres with contact law `L`.
 ///
@@ -268,6 +288,9 @@ pub struct World<L> {
     /// `j_start[p]..j_start[p+1]` indexes `j_list`: pairs whose `j` is `p`, ascending.
     j_start: Vec<u32>,
     j_list: Vec<u32>,
+    /// Task boundaries of the pair kernel ([`pair_chunks`]); derived, rebuilt on demand.
+    #[serde(skip)]
+    chunks: Vec<u32>,
     ref_position: Vec<Vec3>,
     ref_h: Mat3,
     max_disp2: f64,
@@ -368,6 +391,7 @@ impl<L: ContactLaw> World<L> {
             i_start: vec![0; n + 1],
             j_start: vec![0; n + 1],
             j_list: Vec::new(),
+            chunks: Vec::new(),
             ref_position: Vec::new(),
             ref_h,
             max_disp2: 0.0,
@@ -751,6 +775,7 @@ impl<L: ContactLaw> World<L> {
             fill[j] += 1;
         }
         self.out = vec![PairOut::default(); m];
+        self.chunks = pair_chunks(&self.i_start);
         self.ref_position = self.particles.position.clone();
         if let Domain::Periodic(c) = &self.domain {
             self.ref_h = *c.h();
@@ -802,7 +827,20 @@ impl<L: ContactLaw> World<L> {
         let t0 = Instant::now();
         let dt = self.dt;
         let law = &self.law;
-        let p = &self.particles;
+        let (h, lgrad) = match &self.domain {
+            Domain::Periodic(c) => (*c.h(), *c.velocity_gradient()),
+            Domain::Open => (Mat3::zeros(), Mat3::zeros()),
+        };
+        if self.chunks.is_empty() {
+            // Not serialised: derived from `i_start` (same chunks, same sums, after a resume).
+            self.chunks = pair_chunks(&self.i_start);
+        }
+        // Each task owns whole particles (all pairs whose `i` is one of them), so it sums
+        // their `i`-side forces in list order, as a per-particle gather would, and writes
+        // them straight into `force`/`torque`; only the `j` side goes through `out`.
+        let i_start = &self.i_start;
+        let mut tasks = Vec::with_capacity(self.chunks.len());
+        let p = &mut self.particles;
         let (pos, vel, omg, rad, mass) = (
             &p.position[..],
             &p.velocity[..],
@@ -810,74 +848,98 @@ impl<L: ContactLaw> World<L> {
             &p.radius[..],
             &p.mass[..],
         );
-        let (h, lgrad) = match &self.domain {
-            Domain::Periodic(c) => (*c.h(), *c.velocity_gradient()),
-            Domain::Open => (Mat3::zeros(), Mat3::zeros()),
-        };
-        let sums: Vec<[f64; 3]> = self
-            .pairs
-            .par_chunks(PAIR_CHUNK)
-            .zip(self.history.par_chunks_mut(PAIR_CHUNK))
-            .zip(self.out.par_chunks_mut(PAIR_CHUNK))
-            .map(|((pairs, hist), out)| {
+        {
+            let (mut hist, mut outs) = (&mut self.history[..], &mut self.out[..]);
+            let (mut fs, mut ts) = (&mut p.force[..], &mut p.torque[..]);
+            for w in self.chunks.windows(2) {
+                let (p0, p1) = (w[0] as usize, w[1] as usize);
+                let np = p1 - p0;
+                let nk = (i_start[p1] - i_start[p0]) as usize;
+                let (h0, h1) = std::mem::take(&mut hist).split_at_mut(nk);
+                let (o0, o1) = std::mem::take(&mut outs).split_at_mut(nk);
+                let (f0, f1) = std::mem::take(&mut fs).split_at_mut(np);
+                let (t0, t1) = std::mem::take(&mut ts).split_at_mut(np);
+                tasks.push((p0, h0, o0, f0, t0));
+                (hist, outs, fs, ts) = (h1, o1, f1, t1);
+            }
+        }
+        let pairs_all = &self.pairs[..];
+        let sums: Vec<[f64; 3]> = tasks
+            .into_par_iter()
+            .with_max_len(1)
+            .map(|(p0, hist, out, fc, tc)| {
                 let mut s = [0.0f64; 3];
-                for k in 0..pairs.len() {
-                    let pr = pairs[k];
-                    let (i, j) = (pr.i as usize, pr.j as usize);
-                    let mut xj = pos[j];
-                    let mut vj = vel[j];
-                    if !pr.is_primary() {
-                        let sh = h * Vec3::new(
-                            pr.image[0] as f64,
-                            pr.image[1] as f64,
-                            pr.image[2] as f64,
-                        );
-                        xj += sh;
-                        vj += lgrad * sh;
-                    }
-                    let d = xj - pos[i];
-                    let (ri, rj) = (rad[i], rad[j]);
-                    let rsum = ri + rj;
-                    let dist2 = d.norm_squared();
-                    let hk = &mut hist[k];
-                    if dist2 >= rsum * rsum {
-                        if !hk.is_fresh() {
-                            s[0] += law.stored_energy(ri, rj, 0.0, hk);
-                            *hk = ContactHistory::default();
+                let k0 = i_start[p0] as usize;
+                for (q, (fq, tq)) in fc.iter_mut().zip(tc.iter_mut()).enumerate() {
+                    let i = p0 + q;
+                    let mut fi = Vec3::zeros();
+                    let mut ti = Vec3::zeros();
+                    for kk in i_start[i] as usize..i_start[i + 1] as usize {
+                        let pr = pairs_all[kk];
+                        let k = kk - k0;
+                        let j = pr.j as usize;
+                        let mut xj = pos[j];
+                        let mut vj = vel[j];
+                        if !pr.is_primary() {
+                            let sh = h * Vec3::new(
+                                pr.image[0] as f64,
+                                pr.image[1] as f64,
+                                pr.image[2] as f64,
+                            );
+                            xj += sh;
+                            vj += lgrad * sh;
                         }
-                        out[k] = PairOut::default();
-                        continue;
+                        let d = xj - pos[i];
+                        let (ri, rj) = (rad[i], rad[j]);
+                        let rsum = ri + rj;
+                        let dist2 = d.norm_squared();
+                        let hk = &mut hist[k];
+                        if dist2 >= rsum * rsum {
+                            if !hk.is_fresh() {
+                                s[0] += law.stored_energy(ri, rj, 0.0, hk);
+                                *hk = ContactHistory::default();
+                            }
+                            out[k] = PairOut::default();
+                            // Adding the zero output keeps the sums' bits (signs of zero)
+                            // those of a plain sum over the particle's pairs.
+                            fi += Vec3::zeros();
+                            ti += Vec3::zeros();
+                            continue;
+                        }
+                        let dist = dist2.sqrt();
+                        // One division instead of three (vector / scalar divides per component).
+                        let nrm = d * (1.0 / dist);
+                        let overlap = rsum - dist;
+                        let li = ri - 0.5 * overlap;
+                        let lj = rj - 0.5 * overlap;
+                        let (wi, wj) = (omg[i], omg[j]);
+                        let vrel = vel[i] - vj + (li * wi + lj * wj).cross(&nrm);
+                        let (mi, mj) = (mass[i], mass[j]);
+                        let g = ContactGeometry {
+                            normal: nrm,
+                            overlap,
+                            rel_velocity: vrel,
+                            rel_rotation: (wi - wj) * dt,
+                            mean_spin_normal: 0.5 * (wi + wj).dot(&nrm) * dt,
+                            r1: ri,
+                            r2: rj,
+                            m_eff: mi * mj / (mi + mj),
+                            dt,
+                        };
+                        let o = law.contact(&g, hk);
+                        let lever = nrm.cross(&o.force);
+                        out[k] = PairOut {
+                            f: o.force,
+                            tj: lj * lever - o.moment,
+                        };
+                        fi += o.force;
+                        ti += li * lever + o.moment;
+                        s[0] += o.friction_dissipation;
+                        s[1] += o.rolling_dissipation;
+                        s[2] += o.viscous_dissipation;
                     }
-                    let dist = dist2.sqrt();
-                    // One division instead of three (vector / scalar divides per component).
-                    let nrm = d * (1.0 / dist);
-                    let overlap = rsum - dist;
-                    let li = ri - 0.5 * overlap;
-                    let lj = rj - 0.5 * overlap;
-                    let (wi, wj) = (omg[i], omg[j]);
-                    let vrel = vel[i] - vj + (li * wi + lj * wj).cross(&nrm);
-                    let (mi, mj) = (mass[i], mass[j]);
-                    let g = ContactGeometry {
-                        normal: nrm,
-                        overlap,
-                        rel_velocity: vrel,
-                        rel_rotation: (wi - wj) * dt,
-                        mean_spin_normal: 0.5 * (wi + wj).dot(&nrm) * dt,
-                        r1: ri,
-                        r2: rj,
-                        m_eff: mi * mj / (mi + mj),
-                        dt,
-                    };
-                    let o = law.contact(&g, hk);
-                    let lever = nrm.cross(&o.force);
-                    out[k] = PairOut {
-                        f: o.force,
-                        ti: li * lever + o.moment,
-                        tj: lj * lever - o.moment,
-                    };
-                    s[0] += o.friction_dissipation;
-                    s[1] += o.rolling_dissipation;
-                    s[2] += o.viscous_dissipation;
+                    *fq = fi;
+                    *tq = ti;
                 }
                 s
             })
@@ -888,22 +950,19 @@ impl<L: ContactLaw> World<L> {
             self.ledger.viscous += s[2];
         }
         let out = &self.out;
-        let (i_start, j_start, j_list) = (&self.i_start, &self.j_start, &self.j_list);
+        let (j_start, j_list) = (&self.j_start, &self.j_list);
         self.particles
             .force
             .par_chunks_mut(PART_CHUNK)
             .zip(self.particles.torque.par_chunks_mut(PART_CHUNK))
             .enumerate()
+            .with_max_len(1)
             .for_each(|(c, (fc, tc))| {
                 let base = c * PART_CHUNK;
                 for k in 0..fc.len() {
                     let p = base + k;
-                    let mut f = Vec3::zeros();
-                    let mut t = Vec3::zeros();
-                    for o in &out[i_start[p] as usize..i_start[p + 1] as usize] {
-                        f += o.f;
-                        t += o.ti;
-                    }
+                    let mut f = fc[k];
+                    let mut t = tc[k];
                     for &e in &j_list[j_start[p] as usize..j_start[p + 1] as usize] {
                         let o = &out[e as usize];
                         f -= o.f;
@@ -959,6 +1018,11 @@ impl<L: ContactLaw> World<L> {
         let p = &mut self.particles;
         let (mass, inertia, fixed, presc) = (&p.mass, &p.inertia, &p.fixed, &p.prescribed_velocity);
         let (ef, et, rp) = (&self.ext_force, &self.ext_torque, &self.ref_position);
+        // Without a sink handed out this step the external arrays are all zeros, and with
+        // zero gravity its work terms are exact zeros: skipping those loads and dot products
+        // leaves every bit as it was (x + 0 and the zero increments are kept as constants).
+        let has_ext = self.ext_dirty;
+        let has_g = g != Vec3::zeros();
         // Per chunk: [damping, gravity, external, prescribed, max_disp2], first bad index.
         let res: Vec<([f64; 5], usize)> = p
             .position
@@ -975,8 +1039,11 @@ impl<L: ContactLaw> World<L> {
                 for k in 0..xc.len() {
                     let i = base + k;
                     let m = mass[i];
-                    let f_ext = ef[i];
-                    let t_ext = et[i];
+                    let (f_ext, t_ext) = if has_ext {
+                        (ef[i], et[i])
+                    } else {
+                        (Vec3::zeros(), Vec3::zeros())
+                    };
                     let fg = m * g;
                     let f = fc[k] + f_ext + fg;
                     let t = tc[k] + t_ext;
@@ -1005,8 +1072,12 @@ impl<L: ContactLaw> World<L> {
                     };
                     let va = 0.5 * (v0 + v1);
                     let wa = 0.5 * (w0 + w1);
-                    e[1] += fg.dot(&va) * dt;
-                    e[2] += (f_ext.dot(&va) + t_ext.dot(&wa)) * dt;
+                    if has_g {
+                        e[1] += fg.dot(&va) * dt;
+                    }
+                    if has_ext {
+                        e[2] += (f_ext.dot(&va) + t_ext.dot(&wa)) * dt;
+                    }
                     if presc[i].is_some() || fixed[i] {
                         // Energy supplied by the constraint: kinetic change minus the work of
                         // the applied forces, minus what gravity/external already booked.

@@ -237,8 +237,25 @@ mod pair_forces_serde {
 }
 
 /// Fixed chunk sizes make every parallel reduction independent of the thread count.
-const PAIR_CHUNK: usize = 1024;
+/// Every parallel loop hands out single chunks (`with_max_len(1)`): a thread that runs out
+/// of work waits at most one chunk (tens of microseconds) for the other, instead of a
+/// block of several chunks as rayon's adaptive splitting would leave it.
+const PAIR_CHUNK: usize = 512;
 const PART_CHUNK: usize = 512;
+/// The `j`-side gather sums nothing across particles, so its chunk size is free.
+const GATHER_CHUNK: usize = 256;
+
+/// Shift `H k` \[m\] of image `k` and its affine velocity `L H k` \[m/s\]: from the table of
+/// the 27 images in `{-1, 0, 1}^3` (the neighbour grid lists no other), else computed.
+#[inline(always)]
+fn image_shift(table: &[(Vec3, Vec3); 27], k: [i8; 3], h: &Mat3, lgrad: &Mat3) -> (Vec3, Vec3) {
+    if k.iter().all(|&c| (-1..=1).contains(&c)) {
+        table[(k[0] + 1) as usize + 3 * (k[1] + 1) as usize + 9 * (k[2] + 1) as usize]
+    } else {
+        let sh = h * Vec3::new(k[0] as f64, k[1] as f64, k[2] as f64);
+        (sh, lgrad * sh)
+    }
+}
 
 /// Particle boundaries of the pair-kernel tasks: task `c` owns particles
 /// `b[c]..b[c+1]` and their pairs `i_start[b[c]]..i_start[b[c+1]]`, closed as soon as
@@ -831,6 +848,17 @@ impl<L: ContactLaw> World<L> {
             Domain::Periodic(c) => (*c.h(), *c.velocity_gradient()),
             Domain::Open => (Mat3::zeros(), Mat3::zeros()),
         };
+        // The 27 image shifts of this step and their affine velocities, computed once
+        // with the same expression as for a single pair (same bits).
+        let shifts: [(Vec3, Vec3); 27] = std::array::from_fn(|c| {
+            let k = [
+                (c % 3) as f64 - 1.0,
+                ((c / 3) % 3) as f64 - 1.0,
+                (c / 9) as f64 - 1.0,
+            ];
+            let sh = h * Vec3::new(k[0], k[1], k[2]);
+            (sh, lgrad * sh)
+        });
         if self.chunks.is_empty() {
             // Not serialised: derived from `i_start` (same chunks, same sums, after a resume).
             self.chunks = pair_chunks(&self.i_start);
@@ -881,13 +909,9 @@ impl<L: ContactLaw> World<L> {
                         let mut xj = pos[j];
                         let mut vj = vel[j];
                         if !pr.is_primary() {
-                            let sh = h * Vec3::new(
-                                pr.image[0] as f64,
-                                pr.image[1] as f64,
-                                pr.image[2] as f64,
-                            );
+                            let (sh, dv) = image_shift(&shifts, pr.image, &h, &lgrad);
                             xj += sh;
-                            vj += lgrad * sh;
+                            vj += dv;
                         }
                         let d = xj - pos[i];
                         let (ri, rj) = (rad[i], rad[j]);
@@ -953,12 +977,12 @@ impl<L: ContactLaw> World<L> {
         let (j_start, j_list) = (&self.j_start, &self.j_list);
         self.particles
             .force
-            .par_chunks_mut(PART_CHUNK)
-            .zip(self.particles.torque.par_chunks_mut(PART_CHUNK))
+            .par_chunks_mut(GATHER_CHUNK)
+            .zip(self.particles.torque.par_chunks_mut(GATHER_CHUNK))
             .enumerate()
             .with_max_len(1)
             .for_each(|(c, (fc, tc))| {
-                let base = c * PART_CHUNK;
+                let base = c * GATHER_CHUNK;
                 for k in 0..fc.len() {
                     let p = base + k;
                     let mut f = fc[k];
@@ -1032,6 +1056,7 @@ impl<L: ContactLaw> World<L> {
             .zip(p.force.par_chunks_mut(PART_CHUNK))
             .zip(p.torque.par_chunks_mut(PART_CHUNK))
             .enumerate()
+            .with_max_len(1)
             .map(|(c, ((((xc, vc), wc), fc), tc))| {
                 let base = c * PART_CHUNK;
                 let mut e = [0.0f64; 5];
@@ -1065,9 +1090,12 @@ impl<L: ContactLaw> World<L> {
                         }
                         let v1 = v0 + (dt / m) * fd;
                         let w1 = w0 + (dt / inertia[i]) * td;
-                        let va = 0.5 * (v0 + v1);
-                        let wa = 0.5 * (w0 + w1);
-                        e[0] -= ((fd - f).dot(&va) + (td - t).dot(&wa)) * dt;
+                        if alpha > 0.0 {
+                            // (Without damping fd - f is exactly zero: nothing to book.)
+                            let va = 0.5 * (v0 + v1);
+                            let wa = 0.5 * (w0 + w1);
+                            e[0] -= ((fd - f).dot(&va) + (td - t).dot(&wa)) * dt;
+                        }
                         (v1, w1)
                     };
                     let va = 0.5 * (v0 + v1);

@@ -308,6 +308,10 @@ pub struct World<L> {
     /// Task boundaries of the pair kernel ([`pair_chunks`]); derived, rebuilt on demand.
     #[serde(skip)]
     chunks: Vec<u32>,
+    /// Whether any particle is fixed or velocity-prescribed; `None` = to be recomputed
+    /// (after a resume, [`World::particles_mut`] or [`World::set_prescribed_velocity`]).
+    #[serde(skip)]
+    constrained: Option<bool>,
     ref_position: Vec<Vec3>,
     ref_h: Mat3,
     max_disp2: f64,
@@ -409,6 +413,7 @@ impl<L: ContactLaw> World<L> {
             j_start: vec![0; n + 1],
             j_list: Vec::new(),
             chunks: Vec::new(),
+            constrained: None,
             ref_position: Vec::new(),
             ref_h,
             max_disp2: 0.0,
@@ -487,6 +492,7 @@ impl<L: ContactLaw> World<L> {
     pub fn particles_mut(&mut self) -> &mut Particles {
         self.needs_rebuild = true;
         self.forces_ready = false;
+        self.constrained = None;
         &mut self.particles
     }
     /// Adds `dv` \[m/s\] to the velocity of particle `i` without invalidating the Verlet
@@ -561,7 +567,9 @@ impl<L: ContactLaw> World<L> {
 
     /// Prescribes (or releases with `None`) the velocity of particle `i` \[m/s\].
     pub fn set_prescribed_velocity(&mut self, i: usize, v: Option<Vec3>) -> Result<(), Error> {
-        self.particles.set_prescribed_velocity(i, v)
+        self.particles.set_prescribed_velocity(i, v)?;
+        self.constrained = None;
+        Ok(())
     }
     /// The domain.
     pub fn domain(&self) -> &Domain {
@@ -869,12 +877,14 @@ impl<L: ContactLaw> World<L> {
         let i_start = &self.i_start;
         let mut tasks = Vec::with_capacity(self.chunks.len());
         let p = &mut self.particles;
+        // All re-sliced to one length: one bounds check on `j` then covers the five loads.
+        let n = p.position.len();
         let (pos, vel, omg, rad, mass) = (
             &p.position[..],
-            &p.velocity[..],
-            &p.angular_velocity[..],
-            &p.radius[..],
-            &p.mass[..],
+            &p.velocity[..n],
+            &p.angular_velocity[..n],
+            &p.radius[..n],
+            &p.mass[..n],
         );
         {
             let (mut hist, mut outs) = (&mut self.history[..], &mut self.out[..]);
@@ -902,9 +912,13 @@ impl<L: ContactLaw> World<L> {
                     let i = p0 + q;
                     let mut fi = Vec3::zeros();
                     let mut ti = Vec3::zeros();
-                    for kk in i_start[i] as usize..i_start[i + 1] as usize {
-                        let pr = pairs_all[kk];
-                        let k = kk - k0;
+                    let (a, b) = (i_start[i] as usize, i_start[i + 1] as usize);
+                    let (xi, vi, wi, ri, mi) = (pos[i], vel[i], omg[i], rad[i], mass[i]);
+                    for ((pr, hk), ok) in pairs_all[a..b]
+                        .iter()
+                        .zip(hist[a - k0..b - k0].iter_mut())
+                        .zip(out[a - k0..b - k0].iter_mut())
+                    {
                         let j = pr.j as usize;
                         let mut xj = pos[j];
                         let mut vj = vel[j];
@@ -913,17 +927,16 @@ impl<L: ContactLaw> World<L> {
                             xj += sh;
                             vj += dv;
                         }
-                        let d = xj - pos[i];
-                        let (ri, rj) = (rad[i], rad[j]);
+                        let d = xj - xi;
+                        let rj = rad[j];
                         let rsum = ri + rj;
                         let dist2 = d.norm_squared();
-                        let hk = &mut hist[k];
                         if dist2 >= rsum * rsum {
                             if !hk.is_fresh() {
                                 s[0] += law.stored_energy(ri, rj, 0.0, hk);
                                 *hk = ContactHistory::default();
                             }
-                            out[k] = PairOut::default();
+                            *ok = PairOut::default();
                             // Adding the zero output keeps the sums' bits (signs of zero)
                             // those of a plain sum over the particle's pairs.
                             fi += Vec3::zeros();
@@ -936,9 +949,9 @@ impl<L: ContactLaw> World<L> {
                         let overlap = rsum - dist;
                         let li = ri - 0.5 * overlap;
                         let lj = rj - 0.5 * overlap;
-                        let (wi, wj) = (omg[i], omg[j]);
-                        let vrel = vel[i] - vj + (li * wi + lj * wj).cross(&nrm);
-                        let (mi, mj) = (mass[i], mass[j]);
+                        let wj = omg[j];
+                        let vrel = vi - vj + (li * wi + lj * wj).cross(&nrm);
+                        let mj = mass[j];
                         let g = ContactGeometry {
                             normal: nrm,
                             overlap,
@@ -952,7 +965,7 @@ impl<L: ContactLaw> World<L> {
                         };
                         let o = law.contact(&g, hk);
                         let lever = nrm.cross(&o.force);
-                        out[k] = PairOut {
+                        *ok = PairOut {
                             f: o.force,
                             tj: lj * lever - o.moment,
                         };
@@ -1047,6 +1060,10 @@ impl<L: ContactLaw> World<L> {
         // leaves every bit as it was (x + 0 and the zero increments are kept as constants).
         let has_ext = self.ext_dirty;
         let has_g = g != Vec3::zeros();
+        // Without constrained particles the two constraint arrays need not be read at all.
+        let constrained = *self.constrained.get_or_insert_with(|| {
+            p.fixed.iter().any(|&f| f) || p.prescribed_velocity.iter().any(Option::is_some)
+        });
         // Per chunk: [damping, gravity, external, prescribed, max_disp2], first bad index.
         let res: Vec<([f64; 5], usize)> = p
             .position
@@ -1075,9 +1092,14 @@ impl<L: ContactLaw> World<L> {
                     fc[k] = f;
                     tc[k] = t;
                     let (v0, w0) = (vc[k], wc[k]);
-                    let (v1, w1) = if let Some(vp) = presc[i] {
+                    let (pv, fx) = if constrained {
+                        (presc[i], fixed[i])
+                    } else {
+                        (None, false)
+                    };
+                    let (v1, w1) = if let Some(vp) = pv {
                         (vp, Vec3::zeros())
-                    } else if fixed[i] {
+                    } else if fx {
                         (Vec3::zeros(), Vec3::zeros())
                     } else {
                         let mut fd = f;
@@ -1106,7 +1128,7 @@ impl<L: ContactLaw> World<L> {
                     if has_ext {
                         e[2] += (f_ext.dot(&va) + t_ext.dot(&wa)) * dt;
                     }
-                    if presc[i].is_some() || fixed[i] {
+                    if pv.is_some() || fx {
                         // Energy supplied by the constraint: kinetic change minus the work of
                         // the applied forces, minus what gravity/external already booked.
                         let dke = 0.5 * m * (v1.norm_squared() - v0.norm_squared())

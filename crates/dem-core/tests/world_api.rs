@@ -268,3 +268,25 @@ fn a_checkpoint_without_pair_forces_still_loads_and_resumes() {
     assert_eq!(state_bits(&w), state_bits(&r));
     assert!(r.contacts().filter(|c| c.normal_force > 0.0).count() > 50);
 }
+
+#[test]
+fn prescribing_a_velocity_mid_run_takes_effect_at_the_next_step() {
+    // The engine caches whether any particle is constrained; the setters must refresh it.
+    let (mut w, mut plane) = pile(12);
+    advance(&mut w, &mut plane, 50);
+    let vp = Vec3::new(0.0, 0.02, 0.0);
+    w.set_prescribed_velocity(17, Some(vp)).unwrap();
+    let x0 = w.particles().position[17];
+    let dt = w.time_step();
+    advance(&mut w, &mut plane, 20);
+    assert_eq!(w.particles().velocity[17], vp);
+    assert_eq!(w.particles().angular_velocity[17], Vec3::zeros());
+    let dx = w.particles().position[17] - x0;
+    assert!((dx - vp * (20.0 * dt)).norm() <= 1e-15, "dx = {dx}");
+    // Released through particles_mut: it falls again under gravity.
+    w.particles_mut().prescribed_velocity[17] = None;
+    w.particles_mut().fixed[18] = true;
+    advance(&mut w, &mut plane, 20);
+    assert!(w.particles().velocity[17].z < 0.0);
+    assert_eq!(w.particles().velocity[18], Vec3::zeros());
+}

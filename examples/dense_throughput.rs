@@ -11,6 +11,11 @@
 //! damping, density 2650 kg/m^3) and prints exactly one line:
 //! `particle_steps_per_s=<number> threads=<T> coordination=<Z>`
 //! with Z = 2 N_c / N over all particles (positive overlap) at the end of the run.
+//!
+//! `--details` adds one line on stderr for A/B comparisons: microseconds per step spent in
+//! the neighbour search, contact forces and integration (the engine's timers), the number
+//! of list builds, and a 64-bit digest of the final particle state (positions, velocities,
+//! spins, forces, moments), which must not depend on the thread count.
 
 use dem_core::dump::read_lammps_dump;
 use dem_core::{Domain, LinearSpring, Particles, PeriodicCell, World, WorldConfig};
@@ -21,6 +26,7 @@ struct Args {
     steps: u64,
     threads: Option<usize>,
     file: PathBuf,
+    details: bool,
 }
 
 fn parse_args() -> Result<Args, String> {
@@ -28,6 +34,7 @@ fn parse_args() -> Result<Args, String> {
         steps: 20_000,
         threads: None,
         file: PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("benches/data/dense7500.dump"),
+        details: false,
     };
     let mut it = std::env::args().skip(1);
     while let Some(flag) = it.next() {
@@ -50,9 +57,11 @@ fn parse_args() -> Result<Args, String> {
                 a.threads = Some(t);
             }
             "--file" => a.file = PathBuf::from(value()?),
+            "--details" => a.details = true,
             "-h" | "--help" => {
                 return Err(
-                    "usage: dense_throughput [--steps N] [--threads T] [--file PATH]".into(),
+                    "usage: dense_throughput [--steps N] [--threads T] [--file PATH] [--details]"
+                        .into(),
                 )
             }
             other => return Err(format!("unknown argument '{other}' (try --help)")),
@@ -91,10 +100,24 @@ fn run(args: &Args) -> Result<(f64, usize, f64), Box<dyn std::error::Error>> {
         // The reference step; checked against the stable estimate (3.2e-6 s for the
         // shipped packing), so a packing that needs a smaller step is reported, not run.
         w.set_time_step(2e-6)?;
+        w.reset_timing();
         let t = std::time::Instant::now();
         w.run(args.steps)?;
         let secs = t.elapsed().as_secs_f64();
         let n = w.particles().len() as f64;
+        if args.details {
+            let tm = w.timing();
+            let per = 1e6 / args.steps.max(1) as f64;
+            eprintln!(
+                "us_per_step={:.1} neighbour={:.1} forces={:.1} integrate={:.1} builds={} state_digest={:016x}",
+                secs * per,
+                tm.neighbour * per,
+                tm.forces * per,
+                tm.integrate * per,
+                w.rebuild_count(),
+                state_digest(w.particles())
+            );
+        }
         Ok((
             n * args.steps as f64 / secs,
             threads,
@@ -102,6 +125,26 @@ fn run(args: &Args) -> Result<(f64, usize, f64), Box<dyn std::error::Error>> {
         ))
     })?;
     Ok(out)
+}
+
+/// FNV-1a over the bits of the particle state.
+fn state_digest(p: &Particles) -> u64 {
+    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
+    for i in 0..p.len() {
+        for v in [
+            p.position[i],
+            p.velocity[i],
+            p.angular_velocity[i],
+            p.force[i],
+            p.torque[i],
+        ] {
+            for c in v.iter() {
+                h ^= c.to_bits();
+                h = h.wrapping_mul(0x0100_0000_01b3);
+            }
+        }
+    }
+    h
 }
 
 fn main() -> ExitCode {

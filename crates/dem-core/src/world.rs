@@ -261,6 +261,24 @@ fn image_shift(table: &[(Vec3, Vec3); 27], k: [i8; 3], h: &Mat3, lgrad: &Mat3) -
 /// `b[c]..b[c+1]` and their pairs `i_start[b[c]]..i_start[b[c+1]]`, closed as soon as
 /// it holds at least [`PAIR_CHUNK`] pairs. A function of the pair list only, so the
 /// per-task energy sums are grouped identically for any thread count.
+/// Particles whose `j`-side contributions are not all computed by their own kernel task
+/// before it reaches them (some partner `i` lies in an earlier task): the gather finishes
+/// those. Every other particle gets its complete force in the kernel. Ascending.
+fn open_particles(chunks: &[u32], i_start: &[u32], j_start: &[u32], j_list: &[u32]) -> Vec<u32> {
+    let mut open = Vec::new();
+    for w in chunks.windows(2) {
+        let k0 = i_start[w[0] as usize];
+        for p in w[0] as usize..w[1] as usize {
+            let (js, je) = (j_start[p] as usize, j_start[p + 1] as usize);
+            // `j_list` is ascending per particle: its first pair has the smallest `i`.
+            if js < je && j_list[js] < k0 {
+                open.push(p as u32);
+            }
+        }
+    }
+    open
+}
+
 fn pair_chunks(i_start: &[u32]) -> Vec<u32> {
     let n = i_start.len().saturating_sub(1);
     let mut b = vec![0u32];
@@ -308,6 +326,9 @@ pub struct World<L> {
     /// Task boundaries of the pair kernel ([`pair_chunks`]); derived, rebuilt on demand.
     #[serde(skip)]
     chunks: Vec<u32>,
+    /// Particles whose force the gather completes ([`open_particles`]); derived.
+    #[serde(skip)]
+    open: Vec<u32>,
     /// Whether any particle is fixed or velocity-prescribed; `None` = to be recomputed
     /// (after a resume, [`World::particles_mut`] or [`World::set_prescribed_velocity`]).
     #[serde(skip)]
@@ -413,6 +434,7 @@ impl<L: ContactLaw> World<L> {
             j_start: vec![0; n + 1],
             j_list: Vec::new(),
             chunks: Vec::new(),
+            open: Vec::new(),
             constrained: None,
             ref_position: Vec::new(),
             ref_h,
@@ -800,7 +822,7 @@ impl<L: ContactLaw> World<L> {
             fill[j] += 1;
         }
         self.out = vec![PairOut::default(); m];
-        self.chunks = pair_chunks(&self.i_start);
+        self.plan_tasks();
         self.ref_position = self.particles.position.clone();
         if let Domain::Periodic(c) = &self.domain {
             self.ref_h = *c.h();
@@ -810,6 +832,12 @@ impl<L: ContactLaw> World<L> {
         self.rebuilds += 1;
         self.timing.neighbour += t0.elapsed().as_secs_f64();
         Ok(())
+    }
+
+    /// Kernel tasks and the particles left to the gather, from the current lists.
+    fn plan_tasks(&mut self) {
+        self.chunks = pair_chunks(&self.i_start);
+        self.open = open_particles(&self.chunks, &self.i_start, &self.j_start, &self.j_list);
     }
 
     /// A listed pair vanishes from the list: if it still held history (it cannot touch,
@@ -849,6 +877,10 @@ impl<L: ContactLaw> World<L> {
         if self.out.len() != self.pairs.len() {
             self.out = vec![PairOut::default(); self.pairs.len()];
         }
+        if self.chunks.is_empty() {
+            // Not serialised: derived from the lists (same chunks, same sums, after a resume).
+            self.plan_tasks();
+        }
         let t0 = Instant::now();
         let dt = self.dt;
         let law = &self.law;
@@ -867,14 +899,11 @@ impl<L: ContactLaw> World<L> {
             let sh = h * Vec3::new(k[0], k[1], k[2]);
             (sh, lgrad * sh)
         });
-        if self.chunks.is_empty() {
-            // Not serialised: derived from `i_start` (same chunks, same sums, after a resume).
-            self.chunks = pair_chunks(&self.i_start);
-        }
         // Each task owns whole particles (all pairs whose `i` is one of them), so it sums
         // their `i`-side forces in list order, as a per-particle gather would, and writes
         // them straight into `force`/`torque`; only the `j` side goes through `out`.
         let i_start = &self.i_start;
+        let (j_start, j_list) = (&self.j_start, &self.j_list);
         let mut tasks = Vec::with_capacity(self.chunks.len());
         let p = &mut self.particles;
         // All re-sliced to one length: one bounds check on `j` then covers the five loads.
@@ -975,6 +1004,16 @@ impl<L: ContactLaw> World<L> {
                         s[1] += o.rolling_dissipation;
                         s[2] += o.viscous_dissipation;
                     }
+                    // All of this particle's j-side pairs already done by this task (in
+                    // list order, as the gather would): finish its force here.
+                    let (js, je) = (j_start[i] as usize, j_start[i + 1] as usize);
+                    if js == je || j_list[js] as usize >= k0 {
+                        for &e in &j_list[js..je] {
+                            let o = &out[e as usize - k0];
+                            fi -= o.f;
+                            ti += o.tj;
+                        }
+                    }
                     *fq = fi;
                     *tq = ti;
                 }
@@ -987,7 +1026,7 @@ impl<L: ContactLaw> World<L> {
             self.ledger.viscous += s[2];
         }
         let out = &self.out;
-        let (j_start, j_list) = (&self.j_start, &self.j_list);
+        let open = &self.open;
         self.particles
             .force
             .par_chunks_mut(GATHER_CHUNK)
@@ -996,8 +1035,11 @@ impl<L: ContactLaw> World<L> {
             .with_max_len(1)
             .for_each(|(c, (fc, tc))| {
                 let base = c * GATHER_CHUNK;
-                for k in 0..fc.len() {
-                    let p = base + k;
+                let lo = open.partition_point(|&p| (p as usize) < base);
+                let hi = open.partition_point(|&p| (p as usize) < base + fc.len());
+                for &p in &open[lo..hi] {
+                    let p = p as usize;
+                    let k = p - base;
                     let mut f = fc[k];
                     let mut t = tc[k];
                     for &e in &j_list[j_start[p] as usize..j_start[p + 1] as usize] {

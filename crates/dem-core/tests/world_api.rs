@@ -290,3 +290,64 @@ fn prescribing_a_velocity_mid_run_takes_effect_at_the_next_step() {
     assert!(w.particles().velocity[17].z < 0.0);
     assert_eq!(w.particles().velocity[18], Vec3::zeros());
 }
+
+#[test]
+fn particle_forces_equal_the_sum_of_their_contact_forces_across_many_kernel_tasks() {
+    // 12^3 spheres on a jittered lattice in a periodic cell, overlapping their neighbours:
+    // about 5,300 listed pairs, i.e. ten kernel tasks, and pairs across the cell faces.
+    // Each particle's force, however the engine splits the sum between the kernel and
+    // the gather, must be the sum of its contacts' forces.
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(31);
+    let (m, a) = (12usize, 0.004);
+    let mut pos = Vec::new();
+    let mut rad = Vec::new();
+    for k in 0..m * m * m {
+        let c = Vec3::new((k % m) as f64, ((k / m) % m) as f64, (k / (m * m)) as f64);
+        let j = Vec3::new(
+            rng.gen_range(-0.05..0.05),
+            rng.gen_range(-0.05..0.05),
+            rng.gen_range(-0.05..0.05),
+        );
+        pos.push((c + Vec3::repeat(0.5) + j) * a);
+        rad.push(a * rng.gen_range(0.5..0.56));
+    }
+    let mut p = Particles::new(pos, rad, RHO).unwrap();
+    for i in 0..p.len() {
+        let v = Vec3::new(
+            rng.gen_range(-0.1..0.1),
+            rng.gen_range(-0.1..0.1),
+            rng.gen_range(-0.1..0.1),
+        );
+        p.set_velocity(i, v).unwrap();
+    }
+    let l = m as f64 * a;
+    let cell = dem_core::PeriodicCell::orthorhombic(Vec3::zeros(), Vec3::repeat(l)).unwrap();
+    let mut w = World::new(
+        p,
+        Domain::Periodic(cell),
+        LinearSpring::liggghts_benchmark(),
+        WorldConfig::default(),
+    )
+    .unwrap();
+    w.set_time_step(1e-6).unwrap();
+    w.run(20).unwrap();
+    w.compute_forces().unwrap();
+    assert!(w.pairs().len() > 5000, "{} pairs", w.pairs().len());
+    let n = w.particles().len();
+    let mut sum = vec![Vec3::zeros(); n];
+    let mut count = 0;
+    for c in w.contacts() {
+        sum[c.i] += c.force;
+        sum[c.j] -= c.force;
+        count += 1;
+    }
+    assert!(count > 3000, "{count} contacts");
+    let scale = w.contacts().map(|c| c.force.norm()).fold(0.0, f64::max);
+    let worst = (0..n)
+        .map(|i| (w.particles().force[i] - sum[i]).norm())
+        .fold(0.0, f64::max);
+    assert!(
+        worst <= 1e-12 * scale,
+        "worst mismatch {worst} N (largest contact {scale} N)"
+    );
+}

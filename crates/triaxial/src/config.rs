@@ -30,7 +30,8 @@ pub struct DrainedCompareConfig {
     pub paper_scale: bool,
     /// Grain count (absent: 400, or 7,500 at paper scale).
     pub n: Option<usize>,
-    /// Axial strain at the end \[-\] (default 0.10).
+    /// Axial strain at the end \[-\] (default 0.05: the three boundaries then run in about
+    /// six minutes on two cores; the paper's curves go to larger strains, `--strain 0.2`).
     pub strain: f64,
     /// Inertia number that sets the strain rate \[-\] (default 1e-4, the paper's cap).
     pub inertia: f64,
@@ -52,7 +53,7 @@ impl Default for DrainedCompareConfig {
             out: "out/drained_compare".into(),
             paper_scale: false,
             n: None,
-            strain: 0.10,
+            strain: 0.05,
             inertia: 1e-4,
             e0: 0.668,
             cell_pressure: 400e3,

@@ -5,11 +5,23 @@
 //! The defaults are the recipe that consolidates a few hundred grains under the membrane
 //! in boundary-conditions' own tests (`tests/flexible_membrane.rs`): latex of the default
 //! material, mass scaled by 1e4, mass-proportional damping 2e5 1/s, frictionless
-//! grain–membrane contact, axially fine rows, element edge about one mean grain diameter
-//! around. The membrane model is still being improved in boundary-conditions (known
-//! defect: the Love–Weber lateral stress of the grains is about 20 % below the cell
-//! pressure on the test sample), so these numbers are expected to change; everything that
-//! depends on them goes through [`MembraneSettings::boundary_config`].
+//! grain–membrane contact; the mesh is finer around than there (see `edge_diameters`).
+//! The membrane model is still being improved in boundary-conditions, so these numbers
+//! are expected to change; everything that depends on them goes through
+//! [`MembraneSettings::boundary_config`].
+//!
+//! # Known defects of the membrane with these settings (measured, not fixed here)
+//! * The Love–Weber lateral stress of the grains is about 20 % below the cell pressure
+//!   after consolidation (boundary-conditions' test).
+//! * While shearing, the mass-proportional damping acts as an extra viscous confinement:
+//!   its force per membrane area is `alpha rho t mass_scale v_r` = 2e5 x 950 x 3e-4 x 1e4
+//!   = 5.7e8 Pa s/m times the radial node speed `v_r`; at the paper's rate (I = 1e-4) on a
+//!   10 cm sample `v_r` is about 1.6e-3 m/s, i.e. about 900 kPa on top of a 400 kPa cell
+//!   pressure. Measured on a 250-grain sample at 100 kPa, 3 % axial strain, I = 2e-4:
+//!   `q/p0` = 5.4 with these settings, 2.3 with damping 2e4 1/s plus local damping 0.7,
+//!   0.59 in the periodic cell (damping 2e3 1/s plus local 0.7 did not consolidate).
+//!   Deviators on the membrane are therefore far too high until boundary-conditions damps
+//!   the membrane relative to the grains (or without mass scaling).
 
 use crate::error::{check, Result};
 use boundary_conditions::{FlexibleMembraneConfig, ServoConfig};
@@ -33,13 +45,18 @@ pub struct MembraneSettings {
     /// [`FlexibleMembraneConfig::membrane_local_damping`], not validated there yet).
     pub local_damping: f64,
     /// Element edge around the circumference in mean grain diameters \[-\], > 0 (default
-    /// 1.0: the coarsest mesh boundary-conditions tested against grains passing through).
+    /// 0.5, about the smallest grain of the scaled Toyoura grading). Why not 1.0 (the
+    /// coarsest mesh boundary-conditions tested at rest): on the 400-grain
+    /// `drained_compare` sample a grain passed through that mesh at 8.5 % axial strain
+    /// (measured); with 0.5 the run reached 10 %.
     pub edge_diameters: f64,
     /// Height of one row of elements along the axis in mean grain diameters \[-\], > 0
-    /// (default 0.25). Why fine: the first row of triangles hands about half of its pressure
-    /// to the clamped ring (the platen), so a lateral stress fraction of about row height /
-    /// H never reaches the grains (15 % with square cells on a 4.5 cm sample, measured in
-    /// boundary-conditions).
+    /// (default 0.5). The first row of triangles hands about half of its pressure to the
+    /// clamped ring (the platen), so a lateral stress fraction of about row height / H
+    /// never reaches the grains (15 % with square cells of one grain diameter on a 4.5 cm
+    /// sample, measured in boundary-conditions); 0.5 d on the 10–15 cm samples of the
+    /// examples is about 3–6 % of H. Finer rows cost time: the grain–membrane contact
+    /// search dominates the step (dem-fem-coupling bench).
     pub row_diameters: f64,
     /// Sliding friction grain–membrane \[-\], >= 0 (default 0: with 0.3 the consolidation
     /// under the membrane ended with the bottom platen 40–45 % below the top one,
@@ -68,8 +85,8 @@ impl Default for MembraneSettings {
                 ..Default::default()
             },
             local_damping: 0.0,
-            edge_diameters: 1.0,
-            row_diameters: 0.25,
+            edge_diameters: 0.5,
+            row_diameters: 0.5,
             membrane_friction: 0.0,
             platen_friction: None,
             stress_tolerance: 0.1,

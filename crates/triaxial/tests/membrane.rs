@@ -237,3 +237,52 @@ fn constant_volume_and_saving_are_refused_on_the_membrane_naming_why() {
         })
     ));
 }
+
+#[test]
+fn cyclic_on_the_membrane_follows_the_amplitude_and_the_pore_pressure_stop_fires() {
+    let s = sample();
+    let (csr, period) = (0.1, 0.02);
+    let mut c = CyclicConfig::new(P0, csr, period, 1.0, Drainage::Drained);
+    c.records.interval = 100;
+    c.quasi_static.max_inertia_number = 1e-2;
+    let r = s.run_cyclic(&c).unwrap();
+    assert_eq!(r.stop, StopReason::Cycles);
+    let p0 = s.report.stresses.iter().sum::<f64>() / 4.0;
+    let q_amp = 2.0 * csr * p0;
+    let (qmax, qmin) = r
+        .records
+        .iter()
+        .fold((f64::MIN, f64::MAX), |(a, b), x| (a.max(x.q), b.min(x.q)));
+    let (tmax, tmin) = r.records.iter().fold((f64::MIN, f64::MAX), |(a, b), x| {
+        (a.max(x.q_top), b.min(x.q_top))
+    });
+    eprintln!("membrane cyclic: q in [{qmin:.0}, {qmax:.0}], q_top in [{tmin:.0}, {tmax:.0}] for amplitude {q_amp:.0}");
+    // The cycles run about the consolidated state: on the membrane the platens end the
+    // consolidation a few percent off the cell pressure (tolerance 10 %), so q oscillates
+    // about that initial offset q0 (measured: q0 = -4.6 kPa, half range 19.7 kPa for a
+    // 19.7 kPa amplitude).
+    let q0 = r.records[0].q;
+    let half = 0.5 * (qmax - qmin);
+    assert!(
+        (half - q_amp).abs() < 0.1 * q_amp,
+        "half range {half} vs {q_amp}"
+    );
+    let centre = 0.5 * (qmax + qmin);
+    assert!(
+        (centre - q0).abs() < 0.1 * q_amp,
+        "centre {centre} vs q0 {q0}"
+    );
+    for x in &r.records {
+        assert_eq!(x.s_r, P0);
+    }
+    // Undrained (Biot) at a large CSR: the pore pressure ratio stop fires.
+    let mut c = CyclicConfig::new(P0, 0.3, period, 20.0, biot(2e8, VolumeSource::Boundary));
+    c.records.interval = 100;
+    c.quasi_static.max_inertia_number = 1e-2;
+    c.max_pore_pressure_ratio = 0.3;
+    let r = s.run_cyclic(&c).unwrap();
+    let last = r.records.last().unwrap();
+    assert_eq!(r.stop, StopReason::PorePressureRatio, "{last:?}");
+    assert!(last.r_u >= 0.3);
+    assert!((last.s_r - (P0 - last.u)).abs() < 0.01 * P0);
+}

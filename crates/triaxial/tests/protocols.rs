@@ -304,16 +304,9 @@ fn a_saved_sample_reloads_to_the_same_state_and_the_same_test() {
     let cfg = drained(s, 0.001);
     let a = s.run_monotonic(&cfg).unwrap();
     let b = back.run_monotonic(&cfg).unwrap();
-    // Older dem-core checkpoints did not carry the per-contact forces of the last step, so
-    // the first record of a reloaded sample saw unloaded contacts (Z_mech read 0); dem-core
-    // is gaining them. Either way everything after the first step is the same bits.
-    if b.records[0].z_mech != a.records[0].z_mech {
-        assert_eq!(b.records[0].z_mech, 0.0);
-    }
-    let mut r0 = b.records[0];
-    r0.z_mech = a.records[0].z_mech;
-    assert_eq!(r0, a.records[0]);
-    for (k, (x, y)) in a.records.iter().zip(&b.records).enumerate().skip(1) {
+    // dem-core checkpoints carry the last step's contact forces, so even the first record
+    // (Z_mech counts force-bearing contacts) is the same bits.
+    for (k, (x, y)) in a.records.iter().zip(&b.records).enumerate() {
         if x != y {
             let d: Vec<_> = COLUMNS[1..]
                 .iter()

@@ -300,7 +300,8 @@ fn pair_chunks(i_start: &[u32]) -> Vec<u32> {
 /// [`World::step_with`] does the three for a list of [`ExternalBody`].
 ///
 /// The whole state is serde-serialisable: a deserialised world continues bitwise
-/// identically (tested).
+/// identically and reports the same [`World::contacts`] (with the last step's forces) as
+/// the world that was saved (both tested).
 #[derive(Debug, Clone, Serialize, Deserialize)]
 #[serde(bound(
     serialize = "L: Serialize",
@@ -510,7 +511,8 @@ impl<L: ContactLaw> World<L> {
     }
     /// Mutable particles. Forces a neighbour rebuild at the next step (radii or positions
     /// may have changed arbitrarily); for per-step boundary control prefer
-    /// [`World::set_prescribed_velocity`], which does not.
+    /// [`World::set_prescribed_velocity`], and for velocity changes
+    /// [`World::add_velocity`] / [`World::add_velocities`], which do not.
     pub fn particles_mut(&mut self) -> &mut Particles {
         self.needs_rebuild = true;
         self.forces_ready = false;

@@ -43,7 +43,19 @@
 //! every node (so the step does not drop when a new contact appears), and the membrane
 //! element limit (wave speed and size, cst-membrane); the minimum times the world's safety
 //! factor. The membrane's [`cst_membrane::MembraneConfig::mass_scale`] is the knob that keeps
-//! the node limit from dominating (see `dem_fem_coupling::binding`).
+//! the node limit from dominating; [`FlexibleMembrane::quasi_static_membrane`] sets it (and
+//! the membrane damping) from the grains so that the membrane neither cuts the step nor adds
+//! inertia and damping that carry part of the cell pressure.
+//!
+//! # Membrane penetration
+//! A latex membrane installed stress-free has no transverse stiffness, so under the cell
+//! pressure it sinks into the voids between the surface grains until its tension holds the
+//! pressure: with span s, the deflection is of order `s (p s / (E t))^(1/3)`. For the
+//! default latex (E t = 420 N/m) on 6 mm grains at 100 kPa, `p s / (E t)` = 1.4: the membrane
+//! wraps round the surface grains, the specimen volume (Eq. 8) drops by a few percent after
+//! the membrane goes on, and it takes ~25 000 steps to settle (tests). A laboratory test on
+//! Toyoura sand (d50 0.2 mm) has `p d50 / (E t)` ~ 0.05; to keep that ratio with scaled-up
+//! grains, scale the membrane thickness (or E) with the grain size.
 
 use crate::boundary::{Boundary, BoundaryKind, BoundaryState, SurfaceLaw};
 use crate::common::{
@@ -55,9 +67,25 @@ use cst_membrane::{cylinder, ClosingCaps, CylinderSpec, Membrane, MembraneConfig
 use dem_core::law::{plane_contact, SphereState};
 use dem_core::{BodyEnergy, ContactHistory, Domain, ForceSink, Particles, Vec3, World};
 use dem_fem_coupling::binding::{CoupledMembrane, CouplingConfig, GrainSide};
+use dem_fem_coupling::detector::DetectorConfig;
+use dem_fem_coupling::mesh_contacts::PatchConfig;
 use granular_stats::Contact;
 use serde::{Deserialize, Serialize};
 use std::f64::consts::PI;
+
+/// Patch angle \[rad\] of the grain–membrane contacts that [`FlexibleMembraneConfig::new`]
+/// sets (`coupling.detector.patch.max_normal_angle`; dem-fem-coupling's own default is
+/// pi/4). A grain pressed into a concave crease of the membrane overlaps both facets; with
+/// pi/4 they are merged into one contact on the deeper facet, whose normal jumps by the
+/// dihedral angle when the deeper facet changes, and every jump kicks the light
+/// (mass-scaled) nodes. On the 215-grain test sample (16 facets around: 22.5 deg) that
+/// kept the grains' unbalanced force ratio at 0.11-0.15 for 150 000 steps; with 0.35 rad
+/// 0.05, with 0.02-0.2 rad 0.001-0.03 (measured), and the platen mismatch in a drained
+/// run at 0.2 1/s fell from 40 % to 8-10 %. Below the facet angle each facet of a crease is
+/// its own contact, whose force and normal are continuous; identical edge and vertex
+/// reports of neighbouring triangles still merge (angle 0), so a grain over a shared edge
+/// of a flat or convex patch still has one contact.
+pub const MEMBRANE_PATCH_ANGLE: f64 = 0.1;
 
 /// Settings of a [`FlexibleMembrane`].
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -79,11 +107,9 @@ pub struct FlexibleMembraneConfig {
     pub membrane: MembraneConfig,
     /// Local non-viscous damping of the membrane nodes in \[0, 1) (see
     /// `dem_fem_coupling::binding::CoupledMembrane::set_local_damping`). Default 0 (off).
-    /// Why it exists: the mass-proportional damping of a mass-scaled membrane resists slow
-    /// creep (measured on the test sample: 18 % of the pressure load taken by a damping of
-    /// 2e5 1/s once the grains were balanced). 0.7 with 2e4 1/s cut that to 10 % but did not
-    /// bring the Love–Weber lateral stress to the pressure (issue 6 report), and 0.7 alone
-    /// did not consolidate; it is not a validated setting yet.
+    /// An alternative to mass-proportional damping that does not resist slow creep; not
+    /// needed with [`FlexibleMembrane::quasi_static_membrane`] (0.8 without mass-proportional
+    /// damping consolidated more slowly on the test sample; measured).
     pub membrane_local_damping: f64,
     /// Sliding friction grain–membrane \[-\], >= 0.
     pub membrane_friction: f64,
@@ -114,7 +140,12 @@ impl FlexibleMembraneConfig {
             platen_friction: 0.0,
             coupling: CouplingConfig {
                 grain_side: GrainSide::Negative,
-                ..Default::default()
+                detector: DetectorConfig {
+                    patch: PatchConfig {
+                        max_normal_angle: MEMBRANE_PATCH_ANGLE,
+                    },
+                    ..Default::default()
+                },
             },
             servo: ServoConfig::default(),
             time_step: TimeStepPolicy::Auto,
@@ -271,13 +302,102 @@ impl<L: SurfaceLaw> FlexibleMembrane<L> {
         Ok(b)
     }
 
+    /// Membrane mass scaling and damping for a quasi-static test on the grains of `world`
+    /// with the mesh of `cfg` (its `membrane.material` and wrinkling are kept): the explicit
+    /// speed-versus-accuracy knob of SPEC §4.2, made from two rules.
+    ///
+    /// * `mass_scale` such that the node–contact limit `safety sqrt(s m_node / k)` of the
+    ///   lightest free node under one contact of the stiffest grain (`k = 2 max(K_n, K_s)`,
+    ///   the floor [`Boundary::stable_time_step`] uses) equals the grains' own limit
+    ///   `world.stable_time_step()`: lighter nodes would cut the step, heavier ones only add
+    ///   inertia (a 16 kg membrane on 0.07 kg of grains, mass scale 1e4, crept so slowly
+    ///   that its mass-proportional damping carried 18-20 % of the cell pressure; measured).
+    ///   At least 1.
+    /// * `damping` (mass-proportional, 1/s) `= 2 zeta omega` with `omega` the node–contact
+    ///   frequency at that mass and `zeta = damping_ratio`. Small on purpose: it only has to
+    ///   calm the node ringing on the contacts; it also resists the membrane's creep into
+    ///   the surface voids (membrane penetration), which takes tens of thousands of steps.
+    ///   0.025 is what the tests use (on the test sample: mass scale ~11, damping ~5e4 1/s;
+    ///   0.1 crept slower with the same final state).
+    ///
+    /// Errors: [`BoundaryError::InvalidParameter`] for a bad setting or `damping_ratio`
+    /// outside \[0, 1\]; cst-membrane errors as [`BoundaryError::Engine`].
+    pub fn quasi_static_membrane(
+        world: &World<L>,
+        cfg: &FlexibleMembraneConfig,
+        damping_ratio: f64,
+    ) -> Result<MembraneConfig> {
+        cfg.validate()?;
+        check_param(
+            "damping_ratio",
+            damping_ratio,
+            (0.0..=1.0).contains(&damping_ratio),
+            "must be in [0, 1]",
+        )?;
+        let mem_err = |e: cst_membrane::MembraneError| {
+            BoundaryError::Engine(dem_core::Error::Body(format!("cst-membrane: {e}")))
+        };
+        let mut spec = CylinderSpec::square_cells(
+            cfg.radius,
+            cfg.z_top - cfg.z_bottom,
+            cfg.z_bottom,
+            cfg.n_circ,
+        );
+        if let Some(na) = cfg.n_axial {
+            spec.n_axial = na;
+        }
+        let tube = cylinder(&spec).map_err(mem_err)?;
+        let unit = MembraneConfig {
+            mass_scale: 1.0,
+            ..cfg.membrane
+        };
+        let m = Membrane::new(tube.mesh, unit).map_err(mem_err)?;
+        let ring: std::collections::BTreeSet<usize> = tube
+            .bottom_ring
+            .iter()
+            .chain(&tube.top_ring)
+            .copied()
+            .collect();
+        let m_min = m
+            .lumped_masses()
+            .iter()
+            .enumerate()
+            .filter(|(i, _)| !ring.contains(i))
+            .map(|(_, &m)| m)
+            .fold(f64::INFINITY, f64::min);
+        let s = world
+            .law()
+            .surface_law(0.0)
+            .stiffness(world.particles().max_radius(), 0.0);
+        let k = 2.0 * s.normal.max(s.tangential);
+        let dt = world.stable_time_step() / world.config().safety_factor;
+        if !(m_min.is_finite() && dt.is_finite()) {
+            return Err(BoundaryError::InvalidParameter {
+                name: "membrane mesh / grains",
+                value: m_min,
+                reason: "no free membrane node or no finite grain time step to scale against",
+            });
+        }
+        let mass_scale = (k * dt * dt / m_min).max(1.0);
+        let omega = (k / (mass_scale * m_min)).sqrt();
+        Ok(MembraneConfig {
+            mass_scale,
+            damping: 2.0 * damping_ratio * omega,
+            ..cfg.membrane
+        })
+    }
+
     /// Membrane phase from the start: the membrane is generated at `cfg.radius` between the
-    /// platens (stress-free there), pressure 0 until a lateral control is set.
+    /// platens (stress-free there), pressure 0 until a lateral control is set; the strain
+    /// references are this geometry.
     ///
     /// Errors: those of [`new`](Self::new) and of [`install_membrane`](Self::install_membrane).
     pub fn with_membrane(world: &World<L>, cfg: FlexibleMembraneConfig) -> Result<Self> {
         let mut b = Self::new(world, cfg)?;
         b.install_membrane()?;
+        // Strains from the membrane's own volume (Eq. 8 on the inscribed polygon), not
+        // from the rigid cylinder's pi R^2 H.
+        b.reset_reference();
         Ok(b)
     }
 
@@ -372,10 +492,12 @@ impl<L: SurfaceLaw> FlexibleMembrane<L> {
     }
 
     /// Axial force on platen `w` (0 bottom, 1 top) \[N\] that the reported stress and the
-    /// servo use: the grains' only. Adding [`ring_forces`](Self::ring_forces) (what a load
-    /// cell would also see) made the top–bottom mismatch after consolidation larger (85 vs
-    /// 99 kPa instead of 94 vs 100 kPa on the test sample), which is not understood yet, so
-    /// the ring part is reported separately and not counted.
+    /// servo use: the grains' only, the stress the sample carries (paper Fig. 9). The
+    /// membrane wraps round the surface grains and carries part of the axial load to the
+    /// platens through its clamped rings ([`ring_forces`](Self::ring_forces)), differently at
+    /// the top and the bottom: on the consolidated test sample the grains load the bottom
+    /// platen 7.8 % less than the top one, the membrane lifting them by the difference,
+    /// while grains plus rings (a load cell) agree within 1 % (tested).
     fn platen_force(&self, w: usize) -> f64 {
         self.face_force[w]
     }
@@ -666,8 +788,16 @@ impl<L: SurfaceLaw> Boundary<L> for FlexibleMembrane<L> {
     /// `Stress` (rigid phase: wall servo; membrane phase: the cell pressure, a follower
     /// load) and, in the rigid phase only, `Fixed`. `ConstantVolume` is unsupported (use
     /// the undrained law on the membrane pressure instead).
+    ///
+    /// In the membrane phase a negative target is accepted: a net internal pressure that
+    /// inflates the membrane (the membrane alone under inflation, or an effective cell
+    /// pressure `sigma_c - u` that an undrained law drove below zero). In the rigid phase
+    /// the target must be >= 0 (a wall cannot pull).
     fn set_lateral_control(&mut self, control: LateralControl) -> Result<()> {
-        control.validate()?;
+        match (control, &self.membrane) {
+            (LateralControl::Stress { target }, Some(_)) if target.is_finite() => {}
+            _ => control.validate()?,
+        }
         match (control, &mut self.membrane) {
             (LateralControl::Stress { target }, Some(m)) => {
                 m.body.membrane_mut().set_pressure(target).map_err(|e| {

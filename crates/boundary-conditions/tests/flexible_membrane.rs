@@ -9,7 +9,6 @@ use boundary_conditions::{
     specimen_stress, AxialControl, Boundary, BoundaryKind, CompactionConfig, FlexibleMembrane,
     FlexibleMembraneConfig, LateralControl,
 };
-use cst_membrane::MembraneConfig;
 use dem_core::{Domain, Particles, RollingResistanceLinear, Vec3, World, WorldConfig};
 use std::f64::consts::PI;
 use std::sync::OnceLock;
@@ -28,21 +27,6 @@ fn law() -> Law {
 fn world_config() -> WorldConfig {
     WorldConfig {
         assumed_contacts: 6,
-        ..Default::default()
-    }
-}
-
-/// Membrane settings of the tests: the default latex (E 1.4 MPa, t 0.3 mm), mass scaled
-/// by 1e4 so that the node–contact limit is about the grains' (module docs of
-/// `dem_fem_coupling::binding`), and mass-proportional damping of 2e5 1/s: about a
-/// fifth of critical for a node on one grain contact (omega = sqrt(2 k / m) ~ 8e5 rad/s);
-/// with 1e3 1/s the nodes ring against the grains and the unbalanced force never drops
-/// below 0.09 (measured). The damping force at the nodes' quasi-static speeds
-/// (< 1e-3 m/s) is < 1 % of the pressure load on them.
-fn membrane_config() -> MembraneConfig {
-    MembraneConfig {
-        damping: 2e5,
-        mass_scale: 1e4,
         ..Default::default()
     }
 }
@@ -108,24 +92,36 @@ fn prepared() -> &'static Prepared {
         // fraction of ~row height / H never reaches the grains (15 % with square 6 mm
         // cells on this 4.5 cm sample, measured).
         cfg.n_axial = Some(30);
-        cfg.membrane = membrane_config();
-        // Frictionless membrane: with 0.3 the consolidation under the membrane ends with
-        // the bottom platen 40-45 % below the top one (measured, ring forces counted or
-        // not); see the report of issue 6.
+        // Mass scale and damping from the grains (mass scale ~11, damping ~5e4 1/s here;
+        // see FlexibleMembrane::quasi_static_membrane).
+        cfg.membrane = FlexibleMembrane::quasi_static_membrane(&world, &cfg, 0.025).unwrap();
+        eprintln!(
+            "membrane: mass scale {:.2}, damping {:.3e} 1/s",
+            cfg.membrane.mass_scale, cfg.membrane.damping
+        );
+        // Frictionless membrane (latex on grains is lubricated in practice; with 0.3 and
+        // the earlier heavy-membrane recipe consolidation did not converge: issue 6).
         cfg.membrane_friction = 0.0;
         cfg.platen_friction = 0.3;
         let mut b = FlexibleMembrane::new(&world, cfg).unwrap();
         let c = CompactionConfig::new(P0);
         boundary_conditions::compact_isotropic(&mut b, &mut world, &c).unwrap();
         b.install_membrane().unwrap();
-        // Under the membrane: the lateral stress is the pressure exactly; the platens
-        // within 10 % (the membrane pulls on the rings).
+        // Under the membrane: the lateral stress is the cell pressure exactly; the membrane
+        // creeps into the surface voids (membrane penetration) for ~25 000 steps before the
+        // grains are balanced. The top platen is servoed to the target; the bottom one
+        // carries less by the membrane's share of the axial load (measured 6-9 %, see
+        // `platens_balance_with_the_membrane_share`), hence the 12 % tolerance.
         let c = CompactionConfig {
-            stress_tolerance: 0.1,
-            max_steps: 60_000,
+            stress_tolerance: 0.12,
+            max_steps: 80_000,
             ..c
         };
-        boundary_conditions::compact_isotropic(&mut b, &mut world, &c).unwrap();
+        let r = boundary_conditions::compact_isotropic(&mut b, &mut world, &c).unwrap();
+        eprintln!(
+            "under the membrane: {} steps, unbalanced {:.4}",
+            r.steps, r.unbalanced
+        );
         b.reset_reference();
         Prepared { world, boundary: b }
     })
@@ -162,7 +158,6 @@ fn with_no_grains_the_membrane_volume_is_the_analytic_cylinder() {
 }
 
 #[test]
-#[ignore = "FAILS the 5 % criterion of issue 6: Love-Weber lateral stress 79.5 kPa under a 100 kPa cell pressure (20.5 % low). Diagnosed: the membrane is not in equilibrium when the grains are (unbalanced force < 0.01): its free nodes carry a net inward radial force of 102 N of the 550 N pressure load, taken by the mass-proportional damping of the mass-scaled membrane (alpha M = 2e5 1/s x 16 kg: creeping at 1e-4 m/s costs 300 N); 40 000 more steps made it worse (200 N, LW 39 % low), a 10x stiffer membrane did not change it, damping 3e4 1/s did not consolidate. Local non-viscous node damping 0.7 (FlexibleMembraneConfig::membrane_local_damping) with 2e4 1/s: net on free nodes 54 N but LW 34 % low; alone: no consolidation (unbalanced 0.098). Likely cause: a membrane installed stress-free has no transverse stiffness, so nodes between grains (element edge = grain diameter) keep sinking into the pores (membrane penetration) and equilibrium is reached very slowly. Run with: cargo test -p boundary-conditions --test flexible_membrane -- --ignored rigid_cylinder_then_membrane"]
 fn rigid_cylinder_then_membrane_consolidate_to_100_kpa_and_membrane_pressure_matches_love_weber() {
     let prep = prepared();
     let s = prep.boundary.state();
@@ -171,8 +166,12 @@ fn rigid_cylinder_then_membrane_consolidate_to_100_kpa_and_membrane_pressure_mat
     let err_top = (s.axial_stress_top - P0).abs() / P0;
     let err_bottom = (s.axial_stress_bottom - P0).abs() / P0;
     eprintln!("platens after consolidation: top {err_top:.4}, bottom {err_bottom:.4} off 100 kPa");
-    // The consolidation tolerance under the membrane (prepared()).
-    assert!(err_top < 0.1 && err_bottom < 0.1, "{err_top} {err_bottom}");
+    // The consolidation tolerance under the membrane (prepared()); measured: top 0.1 %,
+    // bottom 7.8 % (the membrane's share of the axial load).
+    assert!(
+        err_top < 0.02 && err_bottom < 0.12,
+        "{err_top} {err_bottom}"
+    );
     // Love–Weber of grain–grain plus grain–boundary contacts over the Eq. 8 volume.
     let sig = specimen_stress(&prep.world, &prep.boundary).unwrap();
     let lateral_lw = 0.5 * (sig[(0, 0)] + sig[(1, 1)]);
@@ -186,10 +185,58 @@ fn rigid_cylinder_then_membrane_consolidate_to_100_kpa_and_membrane_pressure_mat
     );
     let (pf, free) = membrane_balance(&prep.boundary);
     eprintln!("radial: pressure on the membrane {pf:.2} N, net on its free nodes {free:.2} N");
+    // Measured 0.93 % low (the membrane's own hoop compression after it was installed
+    // stress-free and the sample shrank a little takes the rest).
     assert!(rel < 0.05, "LW lateral {lateral_lw} vs {P0}: {rel}");
+    // The membrane is in equilibrium: what its free nodes still carry net (inertia and
+    // damping) is a small part of the pressure load (measured 0.2 %).
+    assert!(free.abs() < 0.02 * pf.abs(), "net {free} N of {pf} N");
 }
 
-fn shear(threads: usize, steps: usize) -> (Vec<u64>, Vec<(f64, f64, f64)>) {
+/// Sum of the Z forces of the membrane on the grains \[N\].
+fn membrane_z_force_on_grains(b: &FlexibleMembrane<Law>) -> f64 {
+    b.coupled_membrane()
+        .unwrap()
+        .contacts()
+        .contacts()
+        .iter()
+        .map(|c| c.force_on_sphere.z)
+        .sum()
+}
+
+#[test]
+fn platens_balance_with_the_membrane_share_of_the_axial_load() {
+    // The membrane wraps round the surface grains (frictionless, but its facets are
+    // tilted), so it pushes the grains axially and passes that load to the platens through
+    // the clamped rings: the grains alone load the two platens differently, grains plus
+    // rings (what a load cell sees) equally.
+    let prep = prepared();
+    let b = &prep.boundary;
+    let [bottom, top] = b.platen_forces();
+    let rings = b.ring_forces();
+    let fz = membrane_z_force_on_grains(b);
+    eprintln!(
+        "platens: grains top {top:.3} N bottom {bottom:.3} N, membrane on grains (z) {fz:.3} N, rings top {:.3} bottom {:.3}",
+        rings[1], rings[0]
+    );
+    // Axial balance of the grains: top push down = bottom push up + membrane push up.
+    assert!(
+        (top - bottom - fz).abs() < 0.02 * top,
+        "grains not balanced axially: {top} - {bottom} - {fz}"
+    );
+    assert!(fz > 0.0, "the membrane should lift the sample: {fz}");
+    let (t, bo) = (top + rings[1], bottom + rings[0]);
+    assert!(
+        (t - bo).abs() < 0.02 * t,
+        "load cells top {t} N vs bottom {bo} N"
+    );
+}
+
+/// Drained compression at `rate` \[1/s\] for `steps` steps on `threads` threads from the
+/// prepared sample: final bits of grain and node positions, and every 1 000 steps
+/// (axial strain, grains' top and bottom platen stress \[Pa\], load-cell forces top and
+/// bottom \[N\]).
+fn shear(threads: usize, rate: f64, steps: usize) -> (Vec<u64>, Vec<[f64; 5]>) {
     let prep = prepared();
     rayon::ThreadPoolBuilder::new()
         .num_threads(threads)
@@ -199,16 +246,23 @@ fn shear(threads: usize, steps: usize) -> (Vec<u64>, Vec<(f64, f64, f64)>) {
             let mut world = prep.world.clone();
             let mut b = prep.boundary.clone();
             b.set_axial_control(AxialControl::StrainRate {
-                rate: 1.0,
+                rate,
                 allow_dynamic: true,
             })
             .unwrap();
             let mut rec = Vec::new();
             for k in 0..steps {
                 b.step(&mut world).unwrap();
-                if k % 500 == 499 {
+                if k % 1000 == 999 {
                     let s = b.state();
-                    rec.push((s.axial_strain, s.axial_stress_top, s.axial_stress_bottom));
+                    let (p, r) = (b.platen_forces(), b.ring_forces());
+                    rec.push([
+                        s.axial_strain,
+                        s.axial_stress_top,
+                        s.axial_stress_bottom,
+                        p[1] + r[1],
+                        p[0] + r[0],
+                    ]);
                 }
             }
             let bits = world
@@ -229,22 +283,57 @@ fn shear(threads: usize, steps: usize) -> (Vec<u64>, Vec<(f64, f64, f64)>) {
 }
 
 #[test]
-fn short_drained_compression_is_stable_deterministic_and_platens_agree() {
+fn drained_compression_to_two_percent_is_stable_and_deterministic() {
+    // 4 1/s (inertia number ~4e-3, dynamic on purpose to reach a few percent quickly).
     let steps = 12_000;
-    let (a, rec) = shear(1, steps);
-    let (b, _) = shear(2, steps);
+    let (a, rec) = shear(1, 4.0, steps);
+    let (b, _) = shear(2, 4.0, steps);
     assert!(a == b, "1 and 2 threads differ");
     let last = rec.last().unwrap();
-    eprintln!("drained: {:?}", rec);
-    // Rate 1 1/s (inertia number ~1e-3, ten times the paper's quasi-static cap, to keep
-    // the test short): about 0.9 % axial strain in 12 000 steps.
-    assert!(last.0 > 0.008, "axial strain {}", last.0);
-    // Deviator builds up and the two platens carry the same load within 15 % at this rate
-    // (measured: 4-12 %, the top ahead of the bottom, as inertia makes it).
-    for &(eps, top, bottom) in rec.iter().skip(rec.len() / 2) {
-        assert!(top > 2.0 * P0, "eps {eps}: top {top}");
-        let diff = (top - bottom).abs() / (0.5 * (top + bottom));
-        assert!(diff < 0.15, "eps {eps}: top {top} bottom {bottom}: {diff}");
+    eprintln!("drained at 4 1/s: {rec:?}");
+    assert!(last[0] > 0.02, "axial strain {}", last[0]);
+    // The deviator has built up (loose 215-grain sample, grain friction 0.3).
+    assert!(last[1] > 1.2 * P0, "top {}", last[1]);
+}
+
+#[test]
+fn at_low_strain_rate_the_platens_carry_the_same_load() {
+    // 0.2 1/s: inertia number ~2e-4, twice the paper's quasi-static cap.
+    let (_, rec) = shear(1, 0.2, 30_000);
+    let spread = |f: &dyn Fn(&[f64; 5]) -> f64| {
+        rec.iter()
+            .map(f)
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), v| {
+                (lo.min(v), hi.max(v))
+            })
+    };
+    eprintln!(
+        "drained at 0.2 1/s to eps_a {:.4}: load cells differ {:?}, grains differ {:?}",
+        rec.last().unwrap()[0],
+        spread(&|r| (r[3] - r[4]) / (0.5 * (r[3] + r[4]))),
+        spread(&|r| (r[1] - r[2]) / (0.5 * (r[1] + r[2])))
+    );
+    assert!(rec.last().unwrap()[0] > 0.0025);
+    for r in &rec {
+        let [eps, top, bottom, cell_top, cell_bottom] = *r;
+        // Load cells (grains + membrane rings): equal but for the grains' damping and
+        // inertia (measured 1.5-8.4 %).
+        let cells = (cell_top - cell_bottom).abs() / (0.5 * (cell_top + cell_bottom));
+        assert!(
+            cells < 0.10,
+            "eps {eps}: load cells {cell_top} {cell_bottom}: {cells}"
+        );
+        // Grains only: the membrane's share on top (measured 7.3-13 %).
+        assert!(top > bottom, "eps {eps}: {top} {bottom}");
+        let grains = (top - bottom) / (0.5 * (top + bottom));
+        assert!(
+            grains < 0.16,
+            "eps {eps}: top {top} bottom {bottom}: {grains}"
+        );
+        assert!(
+            top > P0,
+            "eps {eps}: the deviator must not be negative: {top}"
+        );
     }
 }
 
@@ -296,4 +385,64 @@ fn cell_pressure_follows_the_lateral_target_every_step() {
         .set_lateral_control(LateralControl::ConstantVolume)
         .is_err());
     assert!(b.install_membrane().is_err());
+}
+
+#[test]
+fn membrane_alone_under_internal_pressure_expands_as_the_thin_wall_solution() {
+    // One grain on the axis touching nothing (a world needs a particle); 4 mm so that its
+    // own time-step limit is not the smallest.
+    let p = Particles::new(vec![Vec3::new(0.0, 0.0, 0.05)], vec![4e-3], 2650.0).unwrap();
+    let mut world = World::new(p, Domain::Open, law(), world_config()).unwrap();
+    let (r, h) = (0.035, 0.1);
+    let mut cfg = FlexibleMembraneConfig::new(r, 0.0, h, 24);
+    let mat = cfg.membrane.material;
+    // Near-critical damping of the breathing mode (omega = c / R), as cst-membrane's test.
+    cfg.membrane.damping = 2.0 * mat.wave_speed() / r;
+    let mut b = FlexibleMembrane::with_membrane(&world, cfg).unwrap();
+    // Hoop strain ~1e-4 (small-strain regime of the analytic solution).
+    let pressure = 1e-4 * mat.young_modulus * mat.thickness / r;
+    b.set_lateral_control(LateralControl::Stress { target: -pressure })
+        .unwrap();
+    assert_eq!(b.state().lateral_stress, [-pressure, -pressure]);
+    b.set_axial_control(AxialControl::Fixed).unwrap();
+    let period = 2.0 * PI * r / mat.wave_speed();
+    let mut t = 0.0;
+    while t < 20.0 * period {
+        b.step(&mut world).unwrap();
+        t += world.time_step();
+    }
+    // Rings clamped to fixed platens: no axial strain on average, so away from the rings
+    // N_theta = p R, N_z = nu p R (linear membrane theory; the clamped-end transition is
+    // a layer of length ~ R sqrt(nu (1 - nu^2) p R / (E t)) = 0.006 R here, inside the
+    // first element row) and u_r = p R^2 (1 - nu^2) / (E t). cst-membrane's closed-end
+    // test has N_z = p R / 2 instead; both are the same thin-wall theory.
+    let nu = mat.poisson_ratio;
+    let exact = pressure * r * r * (1.0 - nu * nu) / (mat.young_modulus * mat.thickness);
+    let m = b.membrane().unwrap();
+    let mid: Vec<f64> = m
+        .positions()
+        .iter()
+        .filter(|x| (x.z - 0.5 * h).abs() < h / 6.0)
+        .map(|x| x.xy().norm())
+        .collect();
+    // The mesh is the inscribed 24-gon: measure from its nodes' initial radius r.
+    let u_r = mid.iter().sum::<f64>() / mid.len() as f64 - r;
+    let err = (u_r - exact).abs() / exact;
+    eprintln!(
+        "internal pressure {pressure:.2} Pa: mid-height u_r {u_r:.4e} m vs {exact:.4e} m ({:.2} %), {} steps",
+        100.0 * err,
+        world.step_count()
+    );
+    // Measured: +1.99 % at 24 elements around, +1.20 % at 48. The excess is the clamped
+    // rings: in the first element row (height h ~ 2 pi R / n) the hoop strain is held near
+    // 0, so that row stretches axially and the rest must shorten for a zero mean axial
+    // strain; N_z drops below nu p R by ~h/H and u_r rises by ~nu^2 (h/H) / (1 - nu^2),
+    // first order in h/H (2.9 % and 1.5 % for rows of a full element).
+    assert!(
+        u_r > exact,
+        "the clamped-ring excess has the wrong sign: {u_r} vs {exact}"
+    );
+    assert!(err < 0.025, "u_r {u_r} vs {exact}: {err}");
+    // Volume (Eq. 8) grows and the volumetric strain is negative (dilation).
+    assert!(b.state().volumetric_strain < 0.0);
 }

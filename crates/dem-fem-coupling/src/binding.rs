@@ -304,7 +304,12 @@ impl<L: ContactLaw> MembraneContacts<L> {
                     nodes[ids[2] as usize],
                 ];
                 let centre = particles.position[i];
-                if side != GrainSide::Either {
+                // Only a face contact can tell: at an edge or vertex of a fold (the membrane
+                // wrapped round a grain turns by more than 90 degrees) the centre can be in
+                // front of the owner triangle's plane while inside the membrane; a grain
+                // that really crosses the sheet does so through some face, which reports it.
+                let on_face = matches!(mc.key, crate::mesh_contacts::FeatureKey::Face(_));
+                if side != GrainSide::Either && on_face {
                     let nt = (x[1] - x[0]).cross(&(x[2] - x[0]));
                     let s = (centre - mc.contact.point).dot(&nt) / nt.norm();
                     let beyond = if side == GrainSide::Negative { s } else { -s };

@@ -836,6 +836,56 @@ impl<L: ContactLaw> World<L> {
         Ok(())
     }
 
+    /// Checks that the pair list, histories and per-particle indices of a resumed world fit
+    /// together (they are rebuilt consistently otherwise).
+    fn check_lists(&self) -> Result<(), Error> {
+        let (n, m) = (self.particles.len(), self.pairs.len());
+        for (what, got, expected) in [
+            ("contact histories (checkpoint)", self.history.len(), m),
+            ("pair index i_start (checkpoint)", self.i_start.len(), n + 1),
+            ("pair index j_start (checkpoint)", self.j_start.len(), n + 1),
+            ("pair index j_list (checkpoint)", self.j_list.len(), m),
+        ] {
+            if got != expected {
+                return Err(Error::LengthMismatch {
+                    what,
+                    got,
+                    expected,
+                });
+            }
+        }
+        let ordered =
+            |s: &[u32]| s[0] == 0 && s[n] as usize == m && s.windows(2).all(|w| w[0] <= w[1]);
+        let bad_pair = if ordered(&self.i_start) && ordered(&self.j_start) {
+            let by_i = (0..n).find(|&p| {
+                self.pairs[self.i_start[p] as usize..self.i_start[p + 1] as usize]
+                    .iter()
+                    .any(|q| q.i as usize != p || q.j <= q.i || q.j as usize >= n)
+            });
+            by_i.or_else(|| {
+                (0..n).find(|&p| {
+                    let js = &self.j_list[self.j_start[p] as usize..self.j_start[p + 1] as usize];
+                    // Ascending per particle: the kernel relies on it (see `open_particles`).
+                    js.windows(2).any(|w| w[0] >= w[1])
+                        || js
+                            .iter()
+                            .any(|&e| (e as usize) >= m || self.pairs[e as usize].j as usize != p)
+                })
+            })
+        } else {
+            Some(0)
+        };
+        match bad_pair {
+            None => Ok(()),
+            Some(p) => Err(Error::InvalidParameter {
+                name: "pair index of a checkpoint (particle index)",
+                value: p as f64,
+                reason: "the pair list and its per-particle indices do not match; \
+                         use an unedited checkpoint",
+            }),
+        }
+    }
+
     /// Kernel tasks and the particles left to the gather, from the current lists.
     fn plan_tasks(&mut self) {
         self.chunks = pair_chunks(&self.i_start);
@@ -861,6 +911,12 @@ impl<L: ContactLaw> World<L> {
     /// Phase 1 of a step: updates the neighbour list if needed and computes all
     /// particle–particle contact forces into `particles().force` / `.torque`. External
     /// forces may then be added with [`World::force_sink`].
+    ///
+    /// Errors: from a rebuild (invalid particles after [`World::particles_mut`], a cell too
+    /// small, [`Error::UnstableTimeStep`] for the new list unless the step was forced);
+    /// for the first step of a resumed world, [`Error::LengthMismatch`] or
+    /// [`Error::InvalidParameter`] if the checkpoint's pair list and indices do not fit
+    /// together (an edited or truncated file).
     pub fn compute_forces(&mut self) -> Result<(), Error> {
         if self.needs_rebuild || 2.0 * self.max_disp2.sqrt() + self.cell_change() > self.skin {
             self.rebuild()?;
@@ -880,7 +936,9 @@ impl<L: ContactLaw> World<L> {
             self.out = vec![PairOut::default(); self.pairs.len()];
         }
         if self.chunks.is_empty() {
-            // Not serialised: derived from the lists (same chunks, same sums, after a resume).
+            // Not serialised: derived from the lists (same chunks, same sums, after a resume),
+            // which a checkpoint may carry inconsistent (edited or truncated file).
+            self.check_lists()?;
             self.plan_tasks();
         }
         let t0 = Instant::now();

@@ -351,3 +351,38 @@ fn particle_forces_equal_the_sum_of_their_contact_forces_across_many_kernel_task
         "worst mismatch {worst} N (largest contact {scale} N)"
     );
 }
+
+#[test]
+fn an_inconsistent_checkpoint_is_an_error_not_a_panic() {
+    let (mut w, mut plane) = pile(14);
+    advance(&mut w, &mut plane, 300);
+    let v: serde_json::Value = serde_json::to_value(&w).unwrap();
+    let load = |edit: &dyn Fn(&mut serde_json::Value)| -> World<RollingResistanceLinear> {
+        let mut v = v.clone();
+        edit(&mut v);
+        serde_json::from_value(v).unwrap()
+    };
+    // One history too few.
+    let mut r = load(&|v| {
+        v["history"].as_array_mut().unwrap().pop();
+    });
+    assert!(matches!(
+        r.step(),
+        Err(Error::LengthMismatch { what, .. }) if what.contains("histories")
+    ));
+    // A j-side index pointing at a pair of another particle.
+    let mut r = load(&|v| {
+        let jl = v["j_list"].as_array_mut().unwrap();
+        let last = jl.len() - 1;
+        jl.swap(0, last);
+    });
+    assert!(matches!(r.step(), Err(Error::InvalidParameter { .. })));
+    // An index beyond the list.
+    let mut r = load(&|v| {
+        v["j_list"][3] = serde_json::json!(u32::MAX);
+    });
+    assert!(matches!(r.step(), Err(Error::InvalidParameter { .. })));
+    // The unedited checkpoint steps.
+    let mut r = load(&|_| {});
+    assert!(r.step().is_ok());
+}

@@ -334,6 +334,12 @@ pub struct World<L> {
     /// (after a resume, [`World::particles_mut`] or [`World::set_prescribed_velocity`]).
     #[serde(skip)]
     constrained: Option<bool>,
+    /// `[dt / m, dt / I]` per particle for the step `step_over_mass_dt` (two divisions per
+    /// particle and step saved; same bits); emptied by [`World::particles_mut`].
+    #[serde(skip)]
+    step_over_mass: Vec<[f64; 2]>,
+    #[serde(skip)]
+    step_over_mass_dt: f64,
     ref_position: Vec<Vec3>,
     ref_h: Mat3,
     max_disp2: f64,
@@ -437,6 +443,8 @@ impl<L: ContactLaw> World<L> {
             chunks: Vec::new(),
             open: Vec::new(),
             constrained: None,
+            step_over_mass: Vec::new(),
+            step_over_mass_dt: f64::NAN,
             ref_position: Vec::new(),
             ref_h,
             max_disp2: 0.0,
@@ -517,6 +525,7 @@ impl<L: ContactLaw> World<L> {
         self.needs_rebuild = true;
         self.forces_ready = false;
         self.constrained = None;
+        self.step_over_mass.clear();
         &mut self.particles
     }
     /// Adds `dv` \[m/s\] to the velocity of particle `i` without invalidating the Verlet
@@ -1155,6 +1164,17 @@ impl<L: ContactLaw> World<L> {
         let alpha = self.config.local_damping;
         let g = self.config.gravity;
         let p = &mut self.particles;
+        if self.step_over_mass.len() != p.len() || self.step_over_mass_dt.to_bits() != dt.to_bits()
+        {
+            self.step_over_mass = p
+                .mass
+                .iter()
+                .zip(&p.inertia)
+                .map(|(m, j)| [dt / m, dt / j])
+                .collect();
+            self.step_over_mass_dt = dt;
+        }
+        let som = &self.step_over_mass[..];
         let (mass, inertia, fixed, presc) = (&p.mass, &p.inertia, &p.fixed, &p.prescribed_velocity);
         let (ef, et, rp) = (&self.ext_force, &self.ext_torque, &self.ref_position);
         // Without a sink handed out this step the external arrays are all zeros, and with
@@ -1212,8 +1232,9 @@ impl<L: ContactLaw> World<L> {
                                 td[a] -= alpha * t[a].abs() * sgn(w0[a]);
                             }
                         }
-                        let v1 = v0 + (dt / m) * fd;
-                        let w1 = w0 + (dt / inertia[i]) * td;
+                        let [dtm, dti] = som[i];
+                        let v1 = v0 + dtm * fd;
+                        let w1 = w0 + dti * td;
                         if alpha > 0.0 {
                             // (Without damping fd - f is exactly zero: nothing to book.)
                             let va = 0.5 * (v0 + v1);

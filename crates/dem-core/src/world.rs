@@ -330,6 +330,9 @@ pub struct World<L> {
     /// Particles whose force the gather completes ([`open_particles`]); derived.
     #[serde(skip)]
     open: Vec<u32>,
+    /// Effective mass `m_i m_j / (m_i + m_j)` \[kg\] per listed pair; derived with `open`.
+    #[serde(skip)]
+    pair_m_eff: Vec<f64>,
     /// Whether any particle is fixed or velocity-prescribed; `None` = to be recomputed
     /// (after a resume, [`World::particles_mut`] or [`World::set_prescribed_velocity`]).
     #[serde(skip)]
@@ -442,6 +445,7 @@ impl<L: ContactLaw> World<L> {
             j_list: Vec::new(),
             chunks: Vec::new(),
             open: Vec::new(),
+            pair_m_eff: Vec::new(),
             constrained: None,
             step_over_mass: Vec::new(),
             step_over_mass_dt: f64::NAN,
@@ -899,6 +903,16 @@ impl<L: ContactLaw> World<L> {
     fn plan_tasks(&mut self) {
         self.chunks = pair_chunks(&self.i_start);
         self.open = open_particles(&self.chunks, &self.i_start, &self.j_start, &self.j_list);
+        let mass = &self.particles.mass;
+        // The kernel's own expression, evaluated once per list instead of every step.
+        self.pair_m_eff = self
+            .pairs
+            .iter()
+            .map(|p| {
+                let (mi, mj) = (mass[p.i as usize], mass[p.j as usize]);
+                mi * mj / (mi + mj)
+            })
+            .collect();
     }
 
     /// A listed pair vanishes from the list: if it still held history (it cannot touch,
@@ -975,14 +989,13 @@ impl<L: ContactLaw> World<L> {
         let (j_start, j_list) = (&self.j_start, &self.j_list);
         let mut tasks = Vec::with_capacity(self.chunks.len());
         let p = &mut self.particles;
-        // All re-sliced to one length: one bounds check on `j` then covers the five loads.
+        // All re-sliced to one length: one bounds check on `j` then covers the four loads.
         let n = p.position.len();
-        let (pos, vel, omg, rad, mass) = (
+        let (pos, vel, omg, rad) = (
             &p.position[..],
             &p.velocity[..n],
             &p.angular_velocity[..n],
             &p.radius[..n],
-            &p.mass[..n],
         );
         {
             let (mut hist, mut outs) = (&mut self.history[..], &mut self.out[..]);
@@ -1000,6 +1013,7 @@ impl<L: ContactLaw> World<L> {
             }
         }
         let pairs_all = &self.pairs[..];
+        let pair_m_eff = &self.pair_m_eff[..];
         let sums: Vec<[f64; 3]> = tasks
             .into_par_iter()
             .with_max_len(1)
@@ -1011,11 +1025,12 @@ impl<L: ContactLaw> World<L> {
                     let mut fi = Vec3::zeros();
                     let mut ti = Vec3::zeros();
                     let (a, b) = (i_start[i] as usize, i_start[i + 1] as usize);
-                    let (xi, vi, wi, ri, mi) = (pos[i], vel[i], omg[i], rad[i], mass[i]);
-                    for ((pr, hk), ok) in pairs_all[a..b]
+                    let (xi, vi, wi, ri) = (pos[i], vel[i], omg[i], rad[i]);
+                    for (((pr, hk), ok), &m_eff) in pairs_all[a..b]
                         .iter()
                         .zip(hist[a - k0..b - k0].iter_mut())
                         .zip(out[a - k0..b - k0].iter_mut())
+                        .zip(pair_m_eff[a..b].iter())
                     {
                         let j = pr.j as usize;
                         let mut xj = pos[j];
@@ -1049,7 +1064,6 @@ impl<L: ContactLaw> World<L> {
                         let lj = rj - 0.5 * overlap;
                         let wj = omg[j];
                         let vrel = vi - vj + (li * wi + lj * wj).cross(&nrm);
-                        let mj = mass[j];
                         let g = ContactGeometry {
                             normal: nrm,
                             overlap,
@@ -1058,7 +1072,7 @@ impl<L: ContactLaw> World<L> {
                             mean_spin_normal: 0.5 * (wi + wj).dot(&nrm) * dt,
                             r1: ri,
                             r2: rj,
-                            m_eff: mi * mj / (mi + mj),
+                            m_eff,
                             dt,
                         };
                         let o = law.contact(&g, hk);

@@ -315,11 +315,16 @@ impl TriangleShape {
     }
 }
 
+/// Largest |a_i − b_i| (NaN if any is NaN). The maximum is taken over squared
+/// distances and rooted once: the square root is correctly rounded and
+/// monotonic, so this is bitwise the maximum of the distances, without a root
+/// per sphere and node at every step.
 fn max_distance(a: &[Vector3<f64>], b: &[Vector3<f64>]) -> f64 {
     a.par_iter()
         .zip(b.par_iter())
-        .map(|(x, y)| (x - y).norm())
+        .map(|(x, y)| (x - y).norm_squared())
         .reduce(|| 0.0, |p, q| if q > p || q.is_nan() { q } else { p })
+        .sqrt()
 }
 
 struct Grid {

@@ -70,7 +70,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::broad_phase::GridBroadPhase;
 use crate::error::{check_finite_vec, CouplingError};
-use crate::geometry::TriangleFrame;
+use crate::geometry::{ReachTest, TriangleFrame};
 use crate::sphere_triangle::{
     check_radius, closest_point_canonical, contact_from_closest, Feature, SphereTriangleContact,
 };
@@ -203,11 +203,70 @@ pub fn sphere_mesh_contacts(
     let cos_max = config.validate()?;
     check_radius(0, radius)?;
     check_finite_vec("sphere centre", centre)?;
-    let mut cand = candidates.to_vec();
-    cand.sort_unstable();
-    cand.dedup();
-    let mut reports = Vec::new();
-    for &t in &cand {
+    let mut out = Vec::new();
+    sphere_contacts_into(
+        0,
+        centre,
+        radius,
+        nodes,
+        triangles,
+        candidates,
+        cos_max,
+        &mut Scratch::default(),
+        &mut out,
+    )?;
+    Ok(out.into_iter().map(|(_, c)| c).collect())
+}
+
+/// Work buffers of [`sphere_contacts_into`], reused from sphere to sphere: with
+/// fresh vectors per sphere, allocation and freeing (often on another thread
+/// than the one that allocated) took about 15 % of a grain–membrane step on the
+/// `coupled_step` bench scene (callgrind).
+#[derive(Debug, Default)]
+struct Scratch {
+    /// Sorted, de-duplicated copy of candidates that were not strictly ascending.
+    cand: Vec<u32>,
+    reports: Vec<Report>,
+    /// Per report: dominated, then assigned to a patch.
+    flags: Vec<bool>,
+    stack: Vec<usize>,
+}
+
+/// [`sphere_mesh_contacts`] for a centre, radius and patch cosine already
+/// validated, appending `(sphere, contact)` to `out` in increasing key order.
+#[allow(clippy::too_many_arguments)]
+fn sphere_contacts_into(
+    sphere: u32,
+    centre: &Vector3<f64>,
+    radius: f64,
+    nodes: &[Vector3<f64>],
+    triangles: &[[u32; 3]],
+    candidates: &[u32],
+    cos_max: f64,
+    scratch: &mut Scratch,
+    out: &mut Vec<(u32, MeshContact)>,
+) -> Result<(), CouplingError> {
+    let Scratch {
+        cand,
+        reports,
+        flags,
+        stack,
+    } = scratch;
+    // The broad phase's lists are strictly ascending already (no copy needed);
+    // any other list is sorted and de-duplicated, so that the first error met
+    // is that of the lowest triangle id whatever the order given.
+    let cand: &[u32] = if candidates.windows(2).all(|w| w[0] < w[1]) {
+        candidates
+    } else {
+        cand.clear();
+        cand.extend_from_slice(candidates);
+        cand.sort_unstable();
+        cand.dedup();
+        cand
+    };
+    let far = ReachTest::new(centre, radius);
+    reports.clear();
+    for &t in cand {
         let ids = *triangles
             .get(t as usize)
             .ok_or(CouplingError::TriangleIndexOutOfRange {
@@ -224,6 +283,12 @@ pub fn sphere_mesh_contacts(
                     node_count: nodes.len(),
                 })?;
         }
+        // Most candidates are out of reach (on the bench scene 16.6 listed per
+        // grain, about 4 overlapping): skip those the cheap bound proves would
+        // report no overlap, before the frame and the exact closest point.
+        if far.surely_farther(&x) {
+            continue;
+        }
         let frame = TriangleFrame::new(&x)?;
         let cp = closest_point_canonical(centre, &x, &frame, ids);
         if let Some(contact) = contact_from_closest(centre, radius, &frame, &cp) {
@@ -235,7 +300,8 @@ pub fn sphere_mesh_contacts(
             });
         }
     }
-    Ok(group_reports(reports, cos_max, radius))
+    group_reports(sphere, reports, flags, stack, cos_max, radius, out);
+    Ok(())
 }
 
 /// Whether report `r`'s feature is also a part of a reporting triangle whose
@@ -263,13 +329,27 @@ fn dominated(r: &Report, reports: &[Report], margin: f64) -> bool {
 /// Margin of [`dominated`], relative to the sphere radius.
 const DOMINANCE_MARGIN: f64 = 1e-10;
 
-fn group_reports(reports: Vec<Report>, cos_max: f64, radius: f64) -> Vec<MeshContact> {
+/// Steps 2–4 of the rule on one sphere's `reports` (consumed as scratch, like
+/// `flags` and `stack`), appending its contacts to `out` in (key, triangle) order.
+fn group_reports(
+    sphere: u32,
+    reports: &mut Vec<Report>,
+    flags: &mut Vec<bool>,
+    stack: &mut Vec<usize>,
+    cos_max: f64,
+    radius: f64,
+    out: &mut Vec<(u32, MeshContact)>,
+) {
     let margin = DOMINANCE_MARGIN * radius;
-    let mut reports: Vec<Report> = reports
-        .iter()
-        .filter(|r| !dominated(r, &reports, margin))
-        .copied()
-        .collect();
+    // Decide for all reports first (dominance is judged against the full set),
+    // then drop the dominated ones, keeping the order.
+    flags.clear();
+    flags.extend(reports.iter().map(|r| dominated(r, reports, margin)));
+    let mut k = 0;
+    reports.retain(|_| {
+        k += 1;
+        !flags[k - 1]
+    });
     // Deepest first; ties broken by key then triangle, so the outcome is a
     // function of the set of reports only.
     reports.sort_by(|a, b| {
@@ -279,9 +359,10 @@ fn group_reports(reports: Vec<Report>, cos_max: f64, radius: f64) -> Vec<MeshCon
             .then(a.key.cmp(&b.key))
             .then(a.triangle.cmp(&b.triangle))
     });
-    let mut assigned = vec![false; reports.len()];
-    let mut out = Vec::new();
-    let mut stack = Vec::new();
+    let assigned = flags;
+    assigned.clear();
+    assigned.resize(reports.len(), false);
+    let start = out.len();
     for seed in 0..reports.len() {
         if assigned[seed] {
             continue;
@@ -306,14 +387,16 @@ fn group_reports(reports: Vec<Report>, cos_max: f64, radius: f64) -> Vec<MeshCon
                 }
             }
         }
-        out.push(MeshContact {
-            key: seed_key,
-            triangle: reports[owner].triangle,
-            contact: reports[owner].contact,
-        });
+        out.push((
+            sphere,
+            MeshContact {
+                key: seed_key,
+                triangle: reports[owner].triangle,
+                contact: reports[owner].contact,
+            },
+        ));
     }
-    out.sort_by(|a, b| a.key.cmp(&b.key).then(a.triangle.cmp(&b.triangle)));
-    out
+    out[start..].sort_by(|a, b| a.1.key.cmp(&b.1.key).then(a.1.triangle.cmp(&b.1.triangle)));
 }
 
 /// Contacts of all spheres with the mesh, using the broad phase's candidate
@@ -383,28 +466,45 @@ pub(crate) fn contacts_all(
             }
         }
     }
-    let per_sphere: Vec<Vec<MeshContact>> = (0..centres.len())
+    // No candidates: nothing is examined, not even the patch angle.
+    if broad_phase.pair_count() == 0 {
+        return Ok(Vec::new());
+    }
+    let cos_max = config.validate()?;
+    // One output vector and one set of work buffers per rayon split (not per
+    // sphere), concatenated in split order: the sphere order, whatever the
+    // number of threads.
+    let parts: Vec<Vec<(u32, MeshContact)>> = (0..centres.len())
         .into_par_iter()
-        .map(|i| {
-            let cand = broad_phase.candidates(i);
-            if cand.is_empty() {
-                return Ok(Vec::new());
-            }
-            sphere_mesh_contacts(&centres[i], radii[i], nodes, triangles, cand, config).map_err(
-                |e| match e {
-                    CouplingError::InvalidRadius { radius, .. } => {
-                        CouplingError::InvalidRadius { sphere: i, radius }
-                    }
-                    other => other,
-                },
-            )
-        })
+        .try_fold(
+            || (Scratch::default(), Vec::new()),
+            |(mut scratch, mut out), i| {
+                let cand = broad_phase.candidates(i);
+                if !cand.is_empty() {
+                    check_radius(i, radii[i])?;
+                    check_finite_vec("sphere centre", &centres[i])?;
+                    sphere_contacts_into(
+                        i as u32,
+                        &centres[i],
+                        radii[i],
+                        nodes,
+                        triangles,
+                        cand,
+                        cos_max,
+                        &mut scratch,
+                        &mut out,
+                    )?;
+                }
+                Ok::<_, CouplingError>((scratch, out))
+            },
+        )
+        .map(|r| r.map(|(_, out)| out))
         .collect::<Result<_, _>>()?;
-    Ok(per_sphere
-        .into_iter()
-        .enumerate()
-        .flat_map(|(i, v)| v.into_iter().map(move |c| (i as u32, c)))
-        .collect())
+    let mut all = Vec::with_capacity(parts.iter().map(Vec::len).sum());
+    for p in parts {
+        all.extend(p);
+    }
+    Ok(all)
 }
 
 /// A sphere's contact with one surface patch, with its history.
@@ -495,7 +595,11 @@ impl<H: Clone + Default> PatchTracker<H> {
         let mut summary = PatchUpdate::default();
         let mut new_patches = Vec::with_capacity(detected.len());
         let (mut i, mut j) = (0, 0);
+        // Work buffers reused from sphere to sphere (one allocation per step,
+        // not two per sphere in contact).
         let mut pairs: Vec<(f64, usize, usize)> = Vec::new();
+        let mut old_used: Vec<bool> = Vec::new();
+        let mut new_from: Vec<Option<usize>> = Vec::new();
         while i < old.len() || j < detected.len() {
             let sphere = match (old.get(i), detected.get(j)) {
                 (Some(o), Some(d)) => o.sphere.min(d.0),
@@ -527,8 +631,10 @@ impl<H: Clone + Default> PatchTracker<H> {
                 }
             }
             pairs.sort_by(|x, y| x.0.total_cmp(&y.0).then(x.1.cmp(&y.1)).then(x.2.cmp(&y.2)));
-            let mut old_used = vec![false; olds.len()];
-            let mut new_from: Vec<Option<usize>> = vec![None; news.len()];
+            old_used.clear();
+            old_used.resize(olds.len(), false);
+            new_from.clear();
+            new_from.resize(news.len(), None);
             for &(_, a, b) in &pairs {
                 if !old_used[a] && new_from[b].is_none() {
                     old_used[a] = true;

@@ -24,48 +24,9 @@ use boundary_conditions::BoundaryKind;
 use std::path::PathBuf;
 use std::time::Instant;
 use triaxial::config::{self, Cli, DrainedCompareConfig};
-use triaxial::{
-    prepare, prepare_to_void_ratio, write_csv_file, MonotonicConfig, PreparedSample, SampleSpec,
-    TestResult, TriaxialError,
-};
+use triaxial::{write_csv_file, MonotonicConfig, TestResult};
 
 const USAGE: &str = "drained_compare: drained triaxial compression in RigidBox, PeriodicCell and FlexibleMembrane (paper Section 3.2)";
-
-/// Prepares at the target void ratio if the friction bracket reaches it, else at the
-/// closest end, saying so.
-fn sample(spec: &SampleSpec, e0: f64) -> Result<(PreparedSample, String), TriaxialError> {
-    match prepare_to_void_ratio(spec, e0, 0.01, 0.02, 0.5, 6) {
-        Ok((s, search)) => {
-            let note = format!(
-                "e0 {:.3} (target {e0}, prep friction {:.3}, {} trials{})",
-                search.reached,
-                search.friction,
-                search.trials.len(),
-                if search.converged {
-                    ""
-                } else {
-                    ", not within 0.01"
-                }
-            );
-            Ok((s, note))
-        }
-        Err(TriaxialError::VoidRatioUnreachable { e_low, e_high, .. }) => {
-            let mut sp = spec.clone();
-            sp.preparation_friction = if (e_low - e0).abs() < (e_high - e0).abs() {
-                0.02
-            } else {
-                0.5
-            };
-            let s = prepare(&sp)?;
-            let note = format!(
-                "e0 {:.3}: target {e0} outside [{e_low:.3}, {e_high:.3}] reachable with prep friction 0.02-0.5",
-                s.report.void_ratio
-            );
-            Ok((s, note))
-        }
-        Err(e) => Err(e),
-    }
-}
 
 fn fail(what: &str, e: impl std::fmt::Display) -> ! {
     eprintln!("{what}: {e}");
@@ -105,7 +66,7 @@ fn main() {
     for &kind in &cfg.boundaries {
         let t = Instant::now();
         let spec = cfg.spec(kind);
-        let (s, note) = sample(&spec, cfg.e0)
+        let (s, note) = config::prepare_closest(&spec, cfg.e0, 0.01, 0.02, 0.5, 6)
             .unwrap_or_else(|e| fail(&format!("{kind:?}: preparation failed"), e));
         println!(
             "{kind:?}: prepared in {:.0} s: {note}",

@@ -15,7 +15,7 @@
 
 use std::path::PathBuf;
 use triaxial::config::{self, Cli, UndrainedCyclicConfig};
-use triaxial::{prepare_to_void_ratio, write_csv_file, CyclicConfig, Drainage, Fluid, Record};
+use triaxial::{write_csv_file, CyclicConfig, Drainage, Fluid, Record};
 use undrained_biot::PorePressureConfig;
 
 const USAGE: &str = "undrained_cyclic: undrained cyclic triaxial test (paper Fig. 10-11)";
@@ -49,16 +49,11 @@ fn main() {
         cfg.seed,
         cfg.membrane,
     );
-    let (s, search) = prepare_to_void_ratio(&spec, cfg.e0, 0.01, 0.1, 1.0, 6)
+    let (s, note) = config::prepare_closest(&spec, cfg.e0, 0.01, 0.1, 1.0, 6)
         .unwrap_or_else(|e| fail("preparation failed", e));
     println!(
-        "{:?}: prepared {} grains: e0 = {:.3} (target {}, prep friction {:.3}, converged {})",
-        cfg.boundary,
-        s.report.n_particles,
-        search.reached,
-        cfg.e0,
-        search.friction,
-        search.converged
+        "{:?}: prepared {} grains: {note}",
+        cfg.boundary, s.report.n_particles
     );
     let mut runs: Vec<(String, Vec<Record>)> = Vec::new();
     for &kf in &cfg.fluid_moduli {
@@ -93,8 +88,8 @@ fn main() {
         }
         let csv = out.join(format!("{name}.csv"));
         let note = vec![format!(
-            "undrained_cyclic {name} in {:?}, CSR {}, period {} s, back pressure {} Pa, e0 {}",
-            cfg.boundary, cfg.csr, cfg.period, cfg.back_pressure, search.reached
+            "undrained_cyclic {name} in {:?}, CSR {}, period {} s, back pressure {} Pa, {note}",
+            cfg.boundary, cfg.csr, cfg.period, cfg.back_pressure
         )];
         write_csv_file(&csv, &r.records, &note).unwrap_or_else(|e| fail("csv", e));
         println!("{name}: CSV written to {}", csv.display());

@@ -17,7 +17,7 @@
 
 use std::path::PathBuf;
 use triaxial::config::{self, Cli, UndrainedMonotonicConfig};
-use triaxial::{prepare_to_void_ratio, write_csv_file, Drainage, Fluid, MonotonicConfig, Record};
+use triaxial::{write_csv_file, Drainage, Fluid, MonotonicConfig, Record};
 use undrained_biot::PorePressureConfig;
 
 const USAGE: &str =
@@ -52,16 +52,11 @@ fn main() {
         cfg.seed,
         cfg.membrane,
     );
-    let (s, search) = prepare_to_void_ratio(&spec, cfg.e0, 0.01, 0.1, 1.0, 6)
+    let (s, note) = config::prepare_closest(&spec, cfg.e0, 0.01, 0.1, 1.0, 6)
         .unwrap_or_else(|e| fail("preparation failed", e));
     println!(
-        "{:?}: prepared {} grains: e0 = {:.3} (target {}, prep friction {:.3}, converged {})",
-        cfg.boundary,
-        s.report.n_particles,
-        search.reached,
-        cfg.e0,
-        search.friction,
-        search.converged
+        "{:?}: prepared {} grains: {note}",
+        cfg.boundary, s.report.n_particles
     );
     let p = s.world.particles();
     let d = p.radius.iter().map(|r| 2.0 * r).sum::<f64>() / p.len() as f64;
@@ -102,8 +97,8 @@ fn main() {
         }
         let csv = out.join(format!("{name}.csv"));
         let note = vec![format!(
-            "undrained_monotonic {name} in {:?}, sigma_c {sigma_c} Pa, back pressure {} Pa, volume source {:?}, e0 {}",
-            cfg.boundary, cfg.back_pressure, cfg.volume_source, search.reached
+            "undrained_monotonic {name} in {:?}, sigma_c {sigma_c} Pa, back pressure {} Pa, volume source {:?}, {note}",
+            cfg.boundary, cfg.back_pressure, cfg.volume_source
         )];
         write_csv_file(&csv, &r.records, &note).unwrap_or_else(|e| fail("csv", e));
         for (k, snap) in r.vtk.iter().enumerate() {

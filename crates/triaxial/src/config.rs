@@ -13,7 +13,7 @@
 use crate::error::{Result, TriaxialError};
 use crate::membrane::MembraneSettings;
 use crate::protocol::VolumeSource;
-use crate::sample::{SampleSpec, SpecimenShape};
+use crate::sample::{prepare, prepare_to_void_ratio, PreparedSample, SampleSpec, SpecimenShape};
 use boundary_conditions::BoundaryKind;
 use serde::de::DeserializeOwned;
 use serde::{Deserialize, Serialize};
@@ -245,6 +245,54 @@ pub fn undrained_spec(
     s.expected_solid_fraction = 1.0 / (1.0 + e0);
     s.membrane = membrane;
     s
+}
+
+/// The examples' preparation: [`prepare_to_void_ratio`] in `[mu_low, mu_high]`; when the
+/// target is out of that bracket's reach, the sample of the bracket end whose void ratio is
+/// closer. Returns the sample and a one-line note of what was reached (printed and written
+/// into the CSV headers).
+///
+/// Errors: those of [`prepare_to_void_ratio`] other than
+/// [`TriaxialError::VoidRatioUnreachable`], and of [`prepare`].
+pub fn prepare_closest(
+    spec: &SampleSpec,
+    target: f64,
+    tolerance: f64,
+    mu_low: f64,
+    mu_high: f64,
+    max_trials: usize,
+) -> Result<(PreparedSample, String)> {
+    match prepare_to_void_ratio(spec, target, tolerance, mu_low, mu_high, max_trials) {
+        Ok((s, search)) => {
+            let note = format!(
+                "e0 {:.3} (target {target}, prep friction {:.3}, {} trials{})",
+                search.reached,
+                search.friction,
+                search.trials.len(),
+                if search.converged {
+                    String::new()
+                } else {
+                    format!(", not within {tolerance}")
+                }
+            );
+            Ok((s, note))
+        }
+        Err(TriaxialError::VoidRatioUnreachable { e_low, e_high, .. }) => {
+            let mut sp = spec.clone();
+            sp.preparation_friction = if (e_low - target).abs() < (e_high - target).abs() {
+                mu_low
+            } else {
+                mu_high
+            };
+            let s = prepare(&sp)?;
+            let note = format!(
+                "e0 {:.3}: target {target} outside [{e_low:.3}, {e_high:.3}] reachable with prep friction {mu_low}-{mu_high}",
+                s.report.void_ratio
+            );
+            Ok((s, note))
+        }
+        Err(e) => Err(e),
+    }
 }
 
 /// What [`from_args`] found.

@@ -65,7 +65,7 @@ mod error;
 pub mod membrane;
 #[cfg(feature = "plots")]
 pub mod plot;
-pub use membrane::MembraneSettings;
+pub use membrane::{MembraneInertia, MembraneSettings};
 pub mod progress;
 pub mod record;
 pub mod vtk;

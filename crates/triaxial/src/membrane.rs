@@ -2,30 +2,29 @@
 //! serialisable struct, and the one place where they become a
 //! [`boundary_conditions::FlexibleMembraneConfig`].
 //!
-//! The defaults are the recipe that consolidates a few hundred grains under the membrane
-//! in boundary-conditions' own tests (`tests/flexible_membrane.rs`): latex of the default
-//! material, mass scaled by 1e4, mass-proportional damping 2e5 1/s, frictionless
-//! grain–membrane contact; the mesh is finer around than there (see `edge_diameters`).
-//! The membrane model is still being improved in boundary-conditions, so these numbers
-//! are expected to change; everything that depends on them goes through
+//! The defaults are boundary-conditions' quasi-static membrane recipe, the one its own
+//! tests validate (`tests/flexible_membrane.rs`: Love–Weber lateral stress of the grains
+//! within 0.93 % of the cell pressure, platens within 8 % after consolidation): latex of
+//! the default material, mass scale and mass-proportional damping derived from the grains
+//! by [`FlexibleMembrane::quasi_static_membrane`] with damping ratio 0.025, the contact
+//! patch angle of [`FlexibleMembraneConfig::new`] (0.1 rad), frictionless grain–membrane
+//! contact; the mesh is set in grain diameters (see `edge_diameters`, `row_diameters`).
+//! Everything that depends on these numbers goes through
 //! [`MembraneSettings::boundary_config`].
 //!
-//! # Known defects of the membrane with these settings (measured, not fixed here)
-//! * The Love–Weber lateral stress of the grains is about 20 % below the cell pressure
-//!   after consolidation (boundary-conditions' test).
-//! * While shearing, the mass-proportional damping acts as an extra viscous confinement:
-//!   its force per membrane area is `alpha rho t mass_scale v_r` = 2e5 x 950 x 3e-4 x 1e4
-//!   = 5.7e8 Pa s/m times the radial node speed `v_r`; at the paper's rate (I = 1e-4) on a
-//!   10 cm sample `v_r` is about 1.6e-3 m/s, i.e. about 900 kPa on top of a 400 kPa cell
-//!   pressure. Measured on a 250-grain sample at 100 kPa, 3 % axial strain, I = 2e-4:
-//!   `q/p0` = 5.4 with these settings, 2.3 with damping 2e4 1/s plus local damping 0.7,
-//!   0.59 in the periodic cell (damping 2e3 1/s plus local 0.7 did not consolidate).
-//!   Deviators on the membrane are therefore far too high until boundary-conditions damps
-//!   the membrane relative to the grains (or without mass scaling).
+//! # Membrane penetration
+//! The default latex (E = 1.4 MPa, t = 0.3 mm) on grains of a few millimetres is far more
+//! compliant relative to the grain size than a laboratory membrane on Toyoura sand
+//! (boundary-conditions' module docs: `p s / (E t)` about 1.4 for 6 mm grains at 100 kPa,
+//! about 0.05 in the laboratory), so the membrane creeps into the surface voids and the
+//! volume from Eq. 8 includes that creep. Scale `membrane.material.thickness` with the
+//! grain size to compare with a laboratory test.
 
 use crate::error::{check, Result};
-use boundary_conditions::{FlexibleMembraneConfig, ServoConfig};
+use crate::sample::Law;
+use boundary_conditions::{FlexibleMembrane, FlexibleMembraneConfig, ServoConfig};
 use cst_membrane::MembraneConfig;
+use dem_core::World;
 use serde::{Deserialize, Serialize};
 
 /// Membrane settings of a sample on the FlexibleMembrane boundary (serde; part of
@@ -34,13 +33,14 @@ use serde::{Deserialize, Serialize};
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(default)]
 pub struct MembraneSettings {
-    /// Membrane material, damping and mass scaling (cst-membrane). Default: latex
-    /// (cst-membrane's default material), `damping` 2e5 1/s, `mass_scale` 1e4.
-    /// Why: with mass scaling 1e4 the node–contact time-step limit is about the grains'
-    /// (dem-fem-coupling's binding docs); 2e5 1/s is about a fifth of critical for a node on
-    /// one grain contact, and with 1e3 1/s the nodes ring against the grains and the
-    /// consolidation does not converge (measured in boundary-conditions' tests).
+    /// Membrane material, wrinkling, damping and mass scaling (cst-membrane). Default:
+    /// cst-membrane's default (latex). With [`Self::inertia`] quasi-static (the default),
+    /// its `mass_scale` and `damping` are replaced by the values derived from the grains;
+    /// with [`MembraneInertia::AsGiven`] they are used as given.
     pub membrane: MembraneConfig,
+    /// How the membrane's mass scale and damping are set (default
+    /// [`MembraneInertia::QuasiStatic`] with damping ratio 0.025).
+    pub inertia: MembraneInertia,
     /// Local non-viscous damping of the membrane nodes in \[0, 1) (default 0, off; see
     /// [`FlexibleMembraneConfig::membrane_local_damping`], not validated there yet).
     pub local_damping: f64,
@@ -76,13 +76,34 @@ pub struct MembraneSettings {
     pub max_steps: u64,
 }
 
+/// How the membrane's nodal mass scale and mass-proportional damping are chosen: the
+/// speed/accuracy knob of SPEC §4.2 for the membrane (serde, externally tagged: in TOML
+/// `inertia = { QuasiStatic = { damping_ratio = 0.025 } }` or `inertia = "AsGiven"`).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub enum MembraneInertia {
+    /// [`FlexibleMembrane::quasi_static_membrane`]: the mass scale that makes the
+    /// membrane's node–contact time-step limit equal to the grains' (no step is lost, no
+    /// extra inertia), and mass-proportional damping `2 zeta omega` of the node–contact
+    /// frequency with `zeta = damping_ratio` \[-\] in \[0, 1\]. 0.025 is the value
+    /// boundary-conditions' tests validate (Love–Weber lateral stress within 0.93 % of the
+    /// cell pressure).
+    QuasiStatic {
+        /// Damping ratio `zeta` \[-\], in \[0, 1\].
+        damping_ratio: f64,
+    },
+    /// `membrane.mass_scale` and `membrane.damping` as given. A heavier membrane lets the
+    /// damping carry part of the cell pressure: with mass scale 1e4 and damping 2e5 1/s
+    /// the grains' lateral stress was 18–20 % below the cell pressure (measured in
+    /// boundary-conditions).
+    AsGiven,
+}
+
 impl Default for MembraneSettings {
     fn default() -> Self {
         Self {
-            membrane: MembraneConfig {
-                damping: 2e5,
-                mass_scale: 1e4,
-                ..Default::default()
+            membrane: MembraneConfig::default(),
+            inertia: MembraneInertia::QuasiStatic {
+                damping_ratio: 0.025,
             },
             local_damping: 0.0,
             edge_diameters: 0.5,
@@ -100,6 +121,14 @@ impl MembraneSettings {
     /// field (the membrane material is checked by boundary-conditions when the membrane is
     /// built, its error names the field).
     pub fn validate(&self) -> Result<()> {
+        if let MembraneInertia::QuasiStatic { damping_ratio: z } = self.inertia {
+            check(
+                "membrane.damping_ratio",
+                z,
+                (0.0..=1.0).contains(&z),
+                "must be in [0, 1]",
+            )?;
+        }
         check(
             "membrane.local_damping",
             self.local_damping,
@@ -152,18 +181,25 @@ impl MembraneSettings {
     }
 
     /// The boundary's configuration for a specimen of radius `radius` between `z_bottom` and
-    /// `z_top` \[m\] around grains of mean diameter `d_mean` \[m\], with grain–platen friction
-    /// `platen_friction` and the servo `servo`: `FlexibleMembraneConfig::new` and then this
-    /// struct's fields (fields the boundary adds later keep its defaults).
+    /// `z_top` \[m\] around the grains of `world` (mean diameter `d_mean` \[m\]), with
+    /// grain–platen friction `platen_friction` and the servo `servo`:
+    /// `FlexibleMembraneConfig::new`, then this struct's fields (fields the boundary adds
+    /// later keep its defaults), then the quasi-static mass scale and damping for `world`'s
+    /// grains if [`Self::inertia`] is quasi-static.
+    ///
+    /// Errors: those of [`FlexibleMembrane::quasi_static_membrane`] (a bad mesh or
+    /// setting), as [`crate::TriaxialError::Boundary`].
+    #[allow(clippy::too_many_arguments)]
     pub fn boundary_config(
         &self,
+        world: &World<Law>,
         radius: f64,
         z_bottom: f64,
         z_top: f64,
         d_mean: f64,
         platen_friction: f64,
         servo: ServoConfig,
-    ) -> FlexibleMembraneConfig {
+    ) -> Result<FlexibleMembraneConfig> {
         let (n_circ, n_axial) = self.mesh(radius, z_top - z_bottom, d_mean);
         let mut c = FlexibleMembraneConfig::new(radius, z_bottom, z_top, n_circ);
         c.n_axial = Some(n_axial);
@@ -172,6 +208,62 @@ impl MembraneSettings {
         c.membrane_friction = self.membrane_friction;
         c.platen_friction = platen_friction;
         c.servo = servo;
-        c
+        if let MembraneInertia::QuasiStatic { damping_ratio } = self.inertia {
+            c.membrane = FlexibleMembrane::quasi_static_membrane(world, &c, damping_ratio)?;
+        }
+        Ok(c)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use dem_core::{Domain, Particles, Vec3, WorldConfig};
+
+    fn world() -> World<Law> {
+        let p = Particles::new(
+            vec![Vec3::new(0.0, 0.0, 0.01), Vec3::new(0.0, 0.0, 0.02)],
+            vec![2e-3, 3e-3],
+            2650.0,
+        )
+        .unwrap();
+        World::new(p, Domain::Open, Law::default(), WorldConfig::default()).unwrap()
+    }
+
+    fn config(set: &MembraneSettings, w: &World<Law>) -> Result<FlexibleMembraneConfig> {
+        set.boundary_config(w, 0.01, 0.0, 0.03, 4e-3, 0.5, ServoConfig::default())
+    }
+
+    #[test]
+    fn quasi_static_inertia_is_the_boundary_recipe_and_as_given_keeps_the_numbers() {
+        let w = world();
+        let set = MembraneSettings::default();
+        let c = config(&set, &w).unwrap();
+        let expected = FlexibleMembrane::quasi_static_membrane(&w, &c, 0.025).unwrap();
+        assert_eq!(c.membrane, expected);
+        assert!(c.membrane.mass_scale >= 1.0 && c.membrane.damping > 0.0);
+        let given = MembraneSettings {
+            membrane: MembraneConfig {
+                mass_scale: 1e4,
+                damping: 2e5,
+                ..Default::default()
+            },
+            inertia: MembraneInertia::AsGiven,
+            ..set
+        };
+        let c = config(&given, &w).unwrap();
+        assert_eq!((c.membrane.mass_scale, c.membrane.damping), (1e4, 2e5));
+    }
+
+    #[test]
+    fn a_damping_ratio_outside_zero_one_is_refused_naming_it() {
+        for z in [-0.1, 1.5, f64::NAN] {
+            let set = MembraneSettings {
+                inertia: MembraneInertia::QuasiStatic { damping_ratio: z },
+                ..Default::default()
+            };
+            let e = set.validate().unwrap_err();
+            assert!(e.to_string().contains("membrane.damping_ratio"), "{e}");
+        }
     }
 }

@@ -578,7 +578,8 @@ impl Runner {
             let s = b.state();
             let n = 1.0 - self.solids / s.volume;
             let r = self.coupling_ratio(pore.volumetric_stiffness(n)?);
-            let e = s.axial_stress() - base;
+            // The axial servo acts on the top platen's stress (AxialControl::Stress).
+            let e = s.axial_stress_top - base;
             return Ok(base + e * (r / (1.0 + r)));
         }
         Ok(base)
@@ -979,8 +980,11 @@ pub(crate) fn cyclic<L: SurfaceLaw, B: Driven<L> + ?Sized>(
     } else {
         Progress::silent()
     };
-    // Start from the consolidated axial stress so the first step does not jump.
-    let s_a0 = drv.dyn_ref().state().axial_stress();
+    // Start from the consolidated stress of the top platen, the one the axial servo
+    // controls (AxialControl::Stress), so the first step does not jump. The bottom platen
+    // may differ from it (on the membrane by the membrane's share of the axial load and the
+    // wall friction); the recorded `q` is the mean of both platens.
+    let s_a0 = drv.dyn_ref().state().axial_stress_top;
     let mut clamped_axial = 0u64;
     let mut window = [(f64::INFINITY, f64::NEG_INFINITY); 2];
     let mut cycle_index = 0u64;

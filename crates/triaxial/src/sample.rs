@@ -740,13 +740,14 @@ fn prepare_membrane(spec: &SampleSpec, cloud: &Cloud) -> Result<PreparedSample> 
     let mut world = World::new(particles, Domain::Open, prep_law, spec.world.clone())?;
     let d_mean = mean_diameter(&cloud.radii);
     let cfg0 = set.boundary_config(
+        &world,
         0.5 * (cloud.hi.x - cloud.lo.x),
         cloud.lo.z,
         cloud.hi.z,
         d_mean,
         spec.preparation_friction,
         spec.servo,
-    );
+    )?;
     let mut rigid = FlexibleMembrane::new(&world, cfg0)?;
     let cfg = CompactionConfig {
         stress_tolerance: spec.stress_tolerance,
@@ -762,13 +763,14 @@ fn prepare_membrane(spec: &SampleSpec, cloud: &Cloud) -> Result<PreparedSample> 
     let mut world = World::new(true_p, Domain::Open, spec.shear_law, spec.world.clone())?;
     let [z_bottom, z_top] = rigid.platens();
     let mcfg = set.boundary_config(
+        &world,
         rigid.radius(),
         z_bottom,
         z_top,
         d_mean,
         set.platen_friction.unwrap_or(spec.shear_law.mu),
         spec.servo,
-    );
+    )?;
     let mut b = FlexibleMembrane::new(&world, mcfg)?;
     b.set_isotropic_target(spec.confining_stress)?;
     b.install_membrane()?;

@@ -257,20 +257,27 @@ fn cyclic_on_the_membrane_follows_the_amplitude_and_the_pore_pressure_stop_fires
         (a.max(x.q_top), b.min(x.q_top))
     });
     eprintln!("membrane cyclic: q in [{qmin:.0}, {qmax:.0}], q_top in [{tmin:.0}, {tmax:.0}] for amplitude {q_amp:.0}");
-    // The cycles run about the consolidated state: on the membrane the platens end the
-    // consolidation a few percent off the cell pressure (tolerance 10 %), so q oscillates
-    // about that initial offset q0 (measured: q0 = -4.6 kPa, half range 19.7 kPa for a
-    // 19.7 kPa amplitude).
-    let q0 = r.records[0].q;
-    let half = 0.5 * (qmax - qmin);
+    // The servo cycles the top platen's stress about its consolidated value; on the
+    // membrane the bottom platen ends the consolidation a few percent off the top one
+    // (tolerance 10 %) and that difference changes during the cycle, so the servoed
+    // q_top is what must follow the amplitude about its initial value q0. The mean q
+    // follows too, looser. Measured for a 20.2 kPa amplitude: q_top half range 19.6 kPa,
+    // centre 0.3 kPa from q0; mean q half range 18.5 kPa.
+    let q0 = r.records[0].q_top;
+    let half = 0.5 * (tmax - tmin);
     assert!(
         (half - q_amp).abs() < 0.1 * q_amp,
         "half range {half} vs {q_amp}"
     );
-    let centre = 0.5 * (qmax + qmin);
+    let centre = 0.5 * (tmax + tmin);
     assert!(
         (centre - q0).abs() < 0.1 * q_amp,
         "centre {centre} vs q0 {q0}"
+    );
+    let mean_half = 0.5 * (qmax - qmin);
+    assert!(
+        (mean_half - q_amp).abs() < 0.2 * q_amp,
+        "mean half range {mean_half} vs {q_amp}"
     );
     for x in &r.records {
         assert_eq!(x.s_r, P0);

@@ -83,13 +83,18 @@ const FAR_MARGIN: f64 = 1e-6;
 /// computation), never "closer".
 ///
 /// Why: the broad phase hands the narrow phase every triangle within
-/// `radius + skin` (16.6 per grain on the `coupled_step` bench scene, of which
-/// about 4 overlap), and [`TriangleFrame::new`] plus the exact closest point cost
-/// about 450 instructions per candidate (callgrind), most of it spent on
+/// `radius + skin` (24,720 pairs for the 1,485 grains in contact on the
+/// `coupled_step` bench scene, 16.6 per grain, for one contact each), and
+/// [`TriangleFrame::new`] plus the exact closest point cost about 450
+/// instructions per candidate (callgrind), most of it spent on
 /// triangles next to the one touched: their plane is within the radius (the
 /// membrane is nearly flat at the grain scale) but the centre projects outside
 /// one of their edges by more than the contact circle. This bound rejects those
-/// for a fraction of that (about 185 instructions). It is not used in the broad
+/// for a fraction of that: about 185 instructions computed whole per pair, fewer
+/// with the triangle's part shared ([`TriangleBound`]; 11.8 → 10.1 M
+/// instructions per bench step). On the bench scene 86.6 % of the candidates
+/// are rejected; 3,323 per step go on to the exact computation.
+/// It is not used in the broad
 /// phase's rebuild: there, most triangles that pass the bounding-sphere and plane
 /// tests are within `radius + skin`, and the bound cost more than it saved.
 ///
@@ -133,11 +138,59 @@ impl ReachTest {
     /// Whether triangle `x` (m) is certainly farther than the reach (see the
     /// type's docs).
     pub fn surely_farther(&self, x: &[Vector3<f64>; 3]) -> bool {
-        let d0 = self.c - x[0];
+        self.surely_farther_than_bound(&TriangleBound::new(x))
+    }
+
+    /// [`surely_farther`](Self::surely_farther) with the triangle's part
+    /// precomputed (same arithmetic, same answer).
+    pub fn surely_farther_than_bound(&self, t: &TriangleBound) -> bool {
+        let d0 = self.c - t.x[0];
         // `!(a <= b)` is also true for NaN: not sure.
-        if !(self.enabled && d0.norm_squared() <= self.d2_max) {
+        if !(t.usable && self.enabled && d0.norm_squared() <= self.d2_max) {
             return false;
         }
+        // Squared distances scaled by |nt|²: plane distance² = h² / n2.
+        let k = self.r2 * t.n2;
+        let h = d0.dot(&t.nt);
+        let h2 = h * h;
+        if h2 > k {
+            return true;
+        }
+        let d = [d0, self.c - t.x[1], self.c - t.x[2]];
+        for i in 0..3 {
+            // s > 0 when c projects outside edge i, and then the distance² is
+            // at least h² / n2 + s² / (|e_i|² n2).
+            let s = d[i].dot(&t.out[i]);
+            if s > 0.0 && h2 * t.l[i] + s * s > k * t.l[i] {
+                return true;
+            }
+        }
+        false
+    }
+}
+
+/// The triangle's part of [`ReachTest`]: it does not depend on the query point,
+/// so the narrow phase computes it once per triangle and step and shares it
+/// between the grains that list the triangle (4.7 each on the bench scene).
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct TriangleBound {
+    x: [Vector3<f64>; 3],
+    /// Right-hand normal (x1 − x0) × (x2 − x0), not normalised, m².
+    nt: Vector3<f64>,
+    /// |nt|², m⁴.
+    n2: f64,
+    /// e_i × nt with e_i = x_(i+1) − x_i: points out of the triangle across
+    /// edge i, with length |e_i| |nt|, m³.
+    out: [Vector3<f64>; 3],
+    /// |e_i|², m².
+    l: [f64; 3],
+    /// Finite and well-shaped (see [`ReachTest`]); if not, never declared far.
+    usable: bool,
+}
+
+impl TriangleBound {
+    /// The bound's data for triangle `x` (m).
+    pub fn new(x: &[Vector3<f64>; 3]) -> Self {
         let e = [x[1] - x[0], x[2] - x[1], x[0] - x[2]];
         let l = [
             e[0].norm_squared(),
@@ -145,30 +198,38 @@ impl ReachTest {
             e[2].norm_squared(),
         ];
         let l_max = l[0].max(l[1]).max(l[2]);
-        // Right-hand normal (x1 - x0) x (x2 - x0) = e2 x e0, not normalised.
+        // (x1 - x0) x (x2 - x0) = e2 x e0.
         let nt = e[2].cross(&e[0]);
         let n2 = nt.norm_squared();
-        if !(n2.is_finite() && l_max.is_finite() && n2 >= 1e-4 * l_max * l_max) {
-            return false;
+        Self {
+            x: *x,
+            nt,
+            n2,
+            out: [e[0].cross(&nt), e[1].cross(&nt), e[2].cross(&nt)],
+            l,
+            // `>=` is false for NaN.
+            usable: n2.is_finite() && l_max.is_finite() && n2 >= 1e-4 * l_max * l_max,
         }
-        // Squared distances scaled by |nt|²: plane distance² = h² / n2.
-        let k = self.r2 * n2;
-        let h = d0.dot(&nt);
-        let h2 = h * h;
-        if h2 > k {
-            return true;
+    }
+
+    /// The data of triangle `ids` of the mesh `nodes` (m); never declared far if
+    /// a node index is out of range (the caller reports that error).
+    pub fn from_mesh(nodes: &[Vector3<f64>], ids: &[u32; 3]) -> Self {
+        match (
+            nodes.get(ids[0] as usize),
+            nodes.get(ids[1] as usize),
+            nodes.get(ids[2] as usize),
+        ) {
+            (Some(a), Some(b), Some(c)) => Self::new(&[*a, *b, *c]),
+            _ => Self {
+                x: [Vector3::zeros(); 3],
+                nt: Vector3::zeros(),
+                n2: 0.0,
+                out: [Vector3::zeros(); 3],
+                l: [0.0; 3],
+                usable: false,
+            },
         }
-        let d = [d0, self.c - x[1], self.c - x[2]];
-        for i in 0..3 {
-            // e_i × nt points out of the triangle across edge i, with length
-            // |e_i| |nt|; s > 0 when c projects outside that edge, and then the
-            // distance² is at least h² / n2 + s² / (|e_i|² n2).
-            let s = d[i].dot(&e[i].cross(&nt));
-            if s > 0.0 && h2 * l[i] + s * s > k * l[i] {
-                return true;
-            }
-        }
-        false
     }
 }
 

@@ -70,7 +70,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::broad_phase::GridBroadPhase;
 use crate::error::{check_finite_vec, CouplingError};
-use crate::geometry::{ReachTest, TriangleFrame};
+use crate::geometry::{ReachTest, TriangleBound, TriangleFrame};
 use crate::sphere_triangle::{
     check_radius, closest_point_canonical, contact_from_closest, Feature, SphereTriangleContact,
 };
@@ -212,6 +212,7 @@ pub fn sphere_mesh_contacts(
         triangles,
         candidates,
         cos_max,
+        &[],
         &mut Scratch::default(),
         &mut out,
     )?;
@@ -234,6 +235,8 @@ struct Scratch {
 
 /// [`sphere_mesh_contacts`] for a centre, radius and patch cosine already
 /// validated, appending `(sphere, contact)` to `out` in increasing key order.
+/// `bounds` holds every triangle's [`TriangleBound`], or is empty (then each
+/// candidate's is computed on the spot; same answer).
 #[allow(clippy::too_many_arguments)]
 fn sphere_contacts_into(
     sphere: u32,
@@ -243,6 +246,7 @@ fn sphere_contacts_into(
     triangles: &[[u32; 3]],
     candidates: &[u32],
     cos_max: f64,
+    bounds: &[TriangleBound],
     scratch: &mut Scratch,
     out: &mut Vec<(u32, MeshContact)>,
 ) -> Result<(), CouplingError> {
@@ -284,9 +288,14 @@ fn sphere_contacts_into(
                 })?;
         }
         // Most candidates are out of reach (on the bench scene 16.6 listed per
-        // grain, about 4 overlapping): skip those the cheap bound proves would
-        // report no overlap, before the frame and the exact closest point.
-        if far.surely_farther(&x) {
+        // grain in contact, 2.2 left after this test): skip those the cheap bound
+        // proves would report no overlap, before the frame and the exact closest
+        // point.
+        let out_of_reach = match bounds.get(t as usize) {
+            Some(b) => far.surely_farther_than_bound(b),
+            None => far.surely_farther(&x),
+        };
+        if out_of_reach {
             continue;
         }
         let frame = TriangleFrame::new(&x)?;
@@ -471,6 +480,18 @@ pub(crate) fn contacts_all(
         return Ok(Vec::new());
     }
     let cos_max = config.validate()?;
+    // The triangles' part of the reach test once per triangle rather than once
+    // per listed pair, when the lists name each triangle at least once on
+    // average (a membrane wrapped round grains: 4.7 times on the bench scene);
+    // for a few spheres on a large mesh, per candidate instead.
+    let bounds: Vec<TriangleBound> = if broad_phase.pair_count() >= triangles.len() {
+        triangles
+            .par_iter()
+            .map(|ids| TriangleBound::from_mesh(nodes, ids))
+            .collect()
+    } else {
+        Vec::new()
+    };
     // One output vector and one set of work buffers per rayon split (not per
     // sphere), concatenated in split order: the sphere order, whatever the
     // number of threads.
@@ -491,6 +512,7 @@ pub(crate) fn contacts_all(
                         triangles,
                         cand,
                         cos_max,
+                        &bounds,
                         &mut scratch,
                         &mut out,
                     )?;
@@ -1182,6 +1204,57 @@ mod tests {
             assert_eq!(
                 a.1.contact.point.map(f64::to_bits),
                 b.1.contact.point.map(f64::to_bits)
+            );
+            assert_eq!(a.1.contact.overlap.to_bits(), b.1.contact.overlap.to_bits());
+        }
+    }
+
+    #[test]
+    fn all_spheres_pass_equals_the_single_sphere_function_bitwise() {
+        // The all-spheres pass shares per-triangle data of the reach bound and
+        // work buffers between spheres; the single-sphere function computes
+        // everything afresh. Same contacts, same bits.
+        let (mut nodes, tris) = flat_mesh(12, 12, 0.01, 0.25, 8);
+        let mut rng = ChaCha8Rng::seed_from_u64(21);
+        for v in &mut nodes {
+            v.z = rng.gen_range(-0.002..0.002);
+        }
+        let centres: Vec<Vector3<f64>> = (0..600)
+            .map(|_| {
+                Vector3::new(
+                    rng.gen_range(0.0..0.12),
+                    rng.gen_range(0.0..0.12),
+                    rng.gen_range(-0.005..0.005),
+                )
+            })
+            .collect();
+        let radii: Vec<f64> = (0..600).map(|_| rng.gen_range(0.002..0.005)).collect();
+        let mut bp = GridBroadPhase::new(BroadPhaseConfig::default()).unwrap();
+        bp.update(&centres, &radii, &nodes, &tris).unwrap();
+        // Enough pairs for the shared per-triangle path.
+        assert!(bp.pair_count() >= tris.len(), "{}", bp.pair_count());
+        let cfg = PatchConfig::default();
+        let all = mesh_contacts_all(&centres, &radii, &nodes, &tris, &bp, &cfg).unwrap();
+        let mut one_by_one = Vec::new();
+        for i in 0..centres.len() {
+            let cand = bp.candidates(i);
+            if !cand.is_empty() {
+                let found =
+                    sphere_mesh_contacts(&centres[i], radii[i], &nodes, &tris, cand, &cfg).unwrap();
+                one_by_one.extend(found.into_iter().map(|c| (i as u32, c)));
+            }
+        }
+        assert!(all.len() > 200, "{}", all.len());
+        assert_eq!(all.len(), one_by_one.len());
+        for (a, b) in all.iter().zip(&one_by_one) {
+            assert_eq!((a.0, a.1.key, a.1.triangle), (b.0, b.1.key, b.1.triangle));
+            assert_eq!(
+                a.1.contact.point.map(f64::to_bits),
+                b.1.contact.point.map(f64::to_bits)
+            );
+            assert_eq!(
+                a.1.contact.normal.map(f64::to_bits),
+                b.1.contact.normal.map(f64::to_bits)
             );
             assert_eq!(a.1.contact.overlap.to_bits(), b.1.contact.overlap.to_bits());
         }

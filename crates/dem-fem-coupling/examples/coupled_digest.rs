@@ -9,8 +9,8 @@
 //!
 //! Two runs on the scene (argument: rayon threads, default 1):
 //! * "teleport": 12 calls of `compute_contacts` + membrane step with every grain
-//!   displaced by a seeded offset of 0.3–0.6 mm at most per axis that alternates in sign, so the broad
-//!   phase rebuilds at most calls, patches migrate and break;
+//!   displaced by a seeded offset (at most 0.3–0.6 mm per axis) that alternates in
+//!   sign, so the broad phase rebuilds at every call and patches migrate and break;
 //! * "dynamic": 300 coupled steps (`World::step_with`) from seeded random grain
 //!   velocities of up to 0.5 m/s.
 //!

@@ -3,7 +3,9 @@
 //! membrane.
 //!
 //! ```text
-//! cargo run --release --example drained_compare                  # default scale, a few minutes
+//! cargo run --release --example drained_compare                  # RigidBox + PeriodicCell, a few minutes
+//! cargo run --release --example drained_compare -- --boundaries RigidBox,PeriodicCell,FlexibleMembrane
+//!                                                                 # the three-way comparison (membrane ~30 min)
 //! cargo run --release --example drained_compare -- --paper-scale # 7,500 grains, 200 x 200 x 300 mm
 //! cargo run --release --features plots --example drained_compare # also SVG plots
 //! options: --config examples/configs/drained_compare.toml, or any key: --out DIR --n N

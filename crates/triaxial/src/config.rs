@@ -30,8 +30,8 @@ pub struct DrainedCompareConfig {
     pub paper_scale: bool,
     /// Grain count (absent: 400, or 7,500 at paper scale).
     pub n: Option<usize>,
-    /// Axial strain at the end \[-\] (default 0.05: the three boundaries then run in about
-    /// six minutes on two cores; the paper's curves go to larger strains, `--strain 0.2`).
+    /// Axial strain at the end \[-\] (default 0.05; the paper's curves go to larger
+    /// strains, `--strain 0.2`).
     pub strain: f64,
     /// Inertia number that sets the strain rate \[-\] (default 1e-4, the paper's cap).
     pub inertia: f64,
@@ -41,7 +41,12 @@ pub struct DrainedCompareConfig {
     pub cell_pressure: f64,
     /// Seed of the grading and the cloud (the same for every boundary).
     pub seed: u64,
-    /// Boundaries to run, in order (default all three).
+    /// Boundaries to run, in order. Default RigidBox and PeriodicCell, a few minutes on two
+    /// cores; add FlexibleMembrane (`--boundaries RigidBox,PeriodicCell,FlexibleMembrane`)
+    /// for the paper's three-way comparison: its column alone takes about 30 minutes on one
+    /// core at the default scale (400 grains of about 16 mm at 400 kPa wrap the soft latex
+    /// around them, so each grain touches many membrane facets; measured 2026-12-17,
+    /// `docs/performance.md`).
     pub boundaries: Vec<BoundaryKind>,
     /// Membrane settings (FlexibleMembrane only).
     pub membrane: MembraneSettings,
@@ -58,11 +63,7 @@ impl Default for DrainedCompareConfig {
             e0: 0.668,
             cell_pressure: 400e3,
             seed: 2024,
-            boundaries: vec![
-                BoundaryKind::RigidBox,
-                BoundaryKind::PeriodicCell,
-                BoundaryKind::FlexibleMembrane,
-            ],
+            boundaries: vec![BoundaryKind::RigidBox, BoundaryKind::PeriodicCell],
             membrane: MembraneSettings::default(),
         }
     }

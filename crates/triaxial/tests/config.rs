@@ -95,7 +95,14 @@ fn options_override_the_file_in_order_and_unknown_or_bad_options_are_errors_nami
 #[test]
 fn drained_compare_gives_the_three_boundaries_the_same_volume_and_the_same_grains() {
     let c = DrainedCompareConfig::default();
-    let specs: Vec<_> = c.boundaries.iter().map(|&k| c.spec(k)).collect();
+    let specs: Vec<_> = [
+        BoundaryKind::RigidBox,
+        BoundaryKind::PeriodicCell,
+        BoundaryKind::FlexibleMembrane,
+    ]
+    .iter()
+    .map(|&k| c.spec(k))
+    .collect();
     let v0 = specs[0].shape.volume();
     let r0 = generate_cloud(&specs[0]).unwrap().radii;
     for s in &specs[1..] {

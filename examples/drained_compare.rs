@@ -142,7 +142,9 @@ fn main() {
             r.max_inertia_number
         );
     }
-    println!("(membrane: e0 in the 95 % measurement sphere, eps_v from the Eq. 8 membrane volume; q from the mean of the two platens)");
+    if cfg.boundaries.contains(&BoundaryKind::FlexibleMembrane) {
+        println!("(membrane: e0 in the 95 % measurement sphere, eps_v from the Eq. 8 membrane volume; q from the mean of the two platens)");
+    }
     println!();
     for (kind, _, _, csv) in &rows {
         println!(

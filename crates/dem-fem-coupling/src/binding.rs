@@ -34,7 +34,8 @@
 //! [`CouplingError::GrainPassedThrough`], never resolved silently.
 //!
 //! # Critical time step
-//! [`MembraneContacts::stable_time_step`]: Gershgorin row sums of the contact
+//! [`CoupledMembrane::stable_time_step_with`] (with
+//! [`MembraneContacts::node_time_step`]): Gershgorin row sums of the contact
 //! springs ([`crate::stability`]) against the lumped node masses, combined with
 //! the membrane element limit from cst-membrane (wave speed and element size)
 //! and with the grains' own limit. The node masses are tiny for a latex

@@ -32,12 +32,7 @@ fn bench(c: &mut Criterion) {
             .build()
             .unwrap();
         let (mut world, mut body) = scene();
-        let dt = 0.5
-            * body
-                .membrane()
-                .critical_time_step()
-                .dt
-                .min(world.time_step());
+        let dt = coupled_scene::scene_time_step(&world, &body);
         pool.install(|| {
             world.compute_forces().unwrap();
             let (p, _, _, mut sink) = world.force_sink();

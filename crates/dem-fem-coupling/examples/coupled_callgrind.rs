@@ -22,12 +22,7 @@ fn main() {
         .map(|s| s.parse().expect("step count"))
         .unwrap_or(20);
     let (mut world, mut body) = coupled_scene::scene();
-    let dt = 0.5
-        * body
-            .membrane()
-            .critical_time_step()
-            .dt
-            .min(world.time_step());
+    let dt = coupled_scene::scene_time_step(&world, &body);
     world.compute_forces().unwrap();
     for _ in 0..n {
         let (p, _, _, mut sink) = world.force_sink();

@@ -93,12 +93,7 @@ fn main() {
     pool.install(|| {
         // Teleport: large alternating offsets force broad-phase rebuilds.
         let (mut world, mut body) = coupled_scene::scene();
-        let dt = 0.5
-            * body
-                .membrane()
-                .critical_time_step()
-                .dt
-                .min(world.time_step());
+        let dt = coupled_scene::scene_time_step(&world, &body);
         // The grain step is not integrated here; force it past the check that
         // the teleported overlaps would trip.
         world.force_time_step(world.time_step()).unwrap();

@@ -78,3 +78,17 @@ pub fn scene() -> (
     let body = CoupledMembrane::new(m, law, CouplingConfig::default()).unwrap();
     (world, body)
 }
+
+/// The step every user of the scene takes \[s\]: half the smaller of the membrane's
+/// element limit and the grains' step (the bench and the examples must agree, or the
+/// digests and instruction counts would not describe the benched step).
+pub fn scene_time_step(
+    world: &World<RollingResistanceLinear>,
+    body: &CoupledMembrane<RollingResistanceLinear>,
+) -> f64 {
+    0.5 * body
+        .membrane()
+        .critical_time_step()
+        .dt
+        .min(world.time_step())
+}

@@ -81,7 +81,8 @@
 //! platen caps ([`Membrane::closing_caps`], built once). After consolidation:
 //! [`Membrane::reset_reference`]. For records: [`Membrane::triangle_resultants`],
 //! [`Membrane::strain_energy`], [`Membrane::kinetic_energy`]; for restarts:
-//! [`Membrane::checkpoint`] / [`Membrane::from_checkpoint`].
+//! [`Membrane::checkpoint`] / [`Membrane::from_checkpoint`], or serde on [`Membrane`]
+//! itself (same format).
 //!
 //! ## Meshes
 //! [`Mesh::new`] validates any triangle list (errors name the element or node);

@@ -127,10 +127,23 @@ pub struct MembraneCheckpoint {
     pub time: f64,
     /// Steps taken.
     pub steps: u64,
+    /// Net nodal forces `R_ext - R_int` \[N\] of the last step ([`Membrane::nodal_forces`]),
+    /// so that a resumed membrane reports them before its first step. Not needed to continue
+    /// bitwise (every step overwrites them); absent (empty) in checkpoints written before
+    /// the field existed, and then zero.
+    #[serde(default)]
+    pub nodal_forces: Vec<Vector3<f64>>,
 }
 
 /// A CST membrane: reference shape, current state (positions at step n, velocities at
 /// n - 1/2), loads and kinematic constraints.
+///
+/// Serde: a membrane serialises as its [`MembraneCheckpoint`] (the same fields, so either
+/// reads the other's output) and deserialises through [`Membrane::from_checkpoint`], with
+/// its validation (errors as serde's custom errors). Everything else (element reference
+/// data, lumped masses, node incidence, per-step buffers) is recomputed from the saved
+/// reference positions by the same code, so a deserialised membrane continues bitwise as
+/// the saved one would (tested; through JSON with serde_json's `float_roundtrip`).
 #[derive(Debug, Clone)]
 pub struct Membrane {
     config: MembraneConfig,
@@ -281,6 +294,7 @@ impl Membrane {
             pressure_caps: self.caps.loops().to_vec(),
             time: self.time,
             steps: self.steps,
+            nodal_forces: self.nodal_forces.clone(),
         }
     }
 
@@ -323,6 +337,18 @@ impl Membrane {
         }
         m.time = ck.time;
         m.steps = ck.steps;
+        if !ck.nodal_forces.is_empty() {
+            if ck.nodal_forces.len() != m.n_nodes() {
+                return Err(MembraneError::LengthMismatch {
+                    what: "nodal_forces",
+                    expected: m.n_nodes(),
+                    got: ck.nodal_forces.len(),
+                });
+            }
+            // Not checked for finiteness: after `Diverged` they may hold the failed step's
+            // forces, which the saved membrane reported too.
+            m.nodal_forces = ck.nodal_forces;
+        }
         Ok(m)
     }
 
@@ -734,6 +760,19 @@ impl Membrane {
                 element_resultants(r, &x, &cfg.material, cfg.wrinkling)
             })
             .collect()
+    }
+}
+
+impl Serialize for Membrane {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> std::result::Result<S::Ok, S::Error> {
+        self.checkpoint().serialize(s)
+    }
+}
+
+impl<'de> Deserialize<'de> for Membrane {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> std::result::Result<Self, D::Error> {
+        let ck = MembraneCheckpoint::deserialize(d)?;
+        Membrane::from_checkpoint(ck).map_err(serde::de::Error::custom)
     }
 }
 

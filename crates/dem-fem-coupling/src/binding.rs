@@ -126,7 +126,12 @@ struct PatchHit {
 /// last step. Generic over dem-core's contact law `L`; pass the membrane's own
 /// law (R2 = 0 is applied here; friction is the law's μ; it must have no
 /// rolling stiffness).
-#[derive(Debug, Clone)]
+///
+/// Serde: everything (law, detector with its broad phase and shear histories,
+/// the last step's nodal forces, contact records, update summary and energy
+/// accumulators). The records are not scratch: the next step's time-step limit
+/// is computed from them before the contacts are found again.
+#[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct MembraneContacts<L> {
     law: L,
     config: CouplingConfig,
@@ -437,12 +442,75 @@ impl<L: ContactLaw> MembraneContacts<L> {
 /// steps the membrane with their reactions at the same dt. The membrane's cell
 /// pressure, prescribed rings and everything else are set on
 /// [`membrane_mut`](Self::membrane_mut) between steps.
-#[derive(Debug, Clone)]
+///
+/// Serde: the membrane (as its [`cst_membrane::MembraneCheckpoint`]), the
+/// contacts ([`MembraneContacts`]) and the local damping; a deserialised coupled
+/// membrane continues bitwise as the saved one would (with serde_json, enable
+/// `float_roundtrip`). Reading checks that the contacts belong to the membrane
+/// (same triangles and node count) and returns a serde error otherwise.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(try_from = "CoupledMembraneData<L>")]
+#[serde(bound(deserialize = "L: Deserialize<'de>"))]
 pub struct CoupledMembrane<L> {
     membrane: Membrane,
     contacts: MembraneContacts<L>,
     local_damping: f64,
+    /// Damped contact forces handed to the membrane step: cleared and refilled
+    /// before every use, so not saved.
+    #[serde(skip)]
     scratch: Vec<Vector3<f64>>,
+}
+
+/// The serde form of [`CoupledMembrane`], checked on the way in.
+#[derive(Deserialize)]
+struct CoupledMembraneData<L> {
+    membrane: Membrane,
+    contacts: MembraneContacts<L>,
+    local_damping: f64,
+}
+
+impl<L> TryFrom<CoupledMembraneData<L>> for CoupledMembrane<L> {
+    type Error = CouplingError;
+
+    fn try_from(d: CoupledMembraneData<L>) -> Result<Self, CouplingError> {
+        let tris = d.membrane.triangles();
+        if d.contacts.triangles.len() != tris.len() {
+            return Err(CouplingError::LengthMismatch {
+                what: "contact triangles (saved coupled membrane)",
+                expected: tris.len(),
+                got: d.contacts.triangles.len(),
+            });
+        }
+        if d.contacts.node_forces.len() != d.membrane.n_nodes() {
+            return Err(CouplingError::LengthMismatch {
+                what: "contact node forces (saved coupled membrane)",
+                expected: d.membrane.n_nodes(),
+                got: d.contacts.node_forces.len(),
+            });
+        }
+        for (t, (a, b)) in d.contacts.triangles.iter().zip(tris).enumerate() {
+            if (0..3).any(|k| a[k] as usize != b[k]) {
+                return Err(CouplingError::InvalidConfig {
+                    name: "saved contact triangle (not the membrane's triangle of that index)",
+                    value: t as f64,
+                    reason: "the contacts belong to another mesh",
+                });
+            }
+        }
+        if !(d.local_damping.is_finite() && (0.0..1.0).contains(&d.local_damping)) {
+            return Err(CouplingError::InvalidConfig {
+                name: "membrane local damping (saved coupled membrane)",
+                value: d.local_damping,
+                reason: "must be in [0, 1)",
+            });
+        }
+        Ok(Self {
+            membrane: d.membrane,
+            contacts: d.contacts,
+            local_damping: d.local_damping,
+            scratch: Vec::new(),
+        })
+    }
 }
 
 impl<L: ContactLaw> CoupledMembrane<L> {
@@ -818,6 +886,160 @@ mod tests {
             matches!(e, CouplingError::GrainPassedThrough { sphere: 0, depth, .. } if (depth - 0.001).abs() < 1e-12),
             "{e:?}"
         );
+    }
+
+    /// A small coupled scene: 2 layers of 10 x 10 grains of radius 1 mm (2.05 mm apart)
+    /// resting on a 24 mm square CST sheet (12 x 12 squares, edges clamped, mass scale
+    /// 1e3, damping 1e3 1/s, node local damping 0.3) under 2000 m/s^2 gravity, each layer
+    /// pressed by its weight's overlap (16 nm) into the one below, with seeded horizontal
+    /// velocities of up to 0.5 m/s
+    /// (the grains slide on it), friction 0.5, broad-phase skin 10 um; and the step \[s\].
+    fn small_coupled_sheet() -> (
+        World<RollingResistanceLinear>,
+        CoupledMembrane<RollingResistanceLinear>,
+        f64,
+    ) {
+        use cst_membrane::{MembraneConfig, Mesh};
+        let (n, h, rg, s) = (12usize, 0.002, 1e-3, 2.05e-3);
+        let (nodes, tris) = sheet(n, h, 0.0);
+        let mut x = Vec::new();
+        for k in 0..2 {
+            for j in 0..10 {
+                for i in 0..10 {
+                    x.push(Vector3::new(
+                        0.002 + i as f64 * s,
+                        0.002 + j as f64 * s,
+                        rg - 1.6e-8 + k as f64 * (2.0 * rg - 1.6e-8),
+                    ));
+                }
+            }
+        }
+        let radii = vec![rg; x.len()];
+        let p = Particles::new(x, radii, 2650.0).unwrap();
+        let cfg = WorldConfig {
+            gravity: Vector3::new(0.0, 0.0, -2000.0),
+            ..WorldConfig::default()
+        };
+        let mut w = World::new(p, Domain::Open, surface_law(0.5), cfg).unwrap();
+        {
+            let p = w.particles_mut();
+            for i in 0..p.len() {
+                let a = i as f64;
+                p.velocity[i] = Vector3::new((1.3 * a).sin(), (2.1 * a).cos(), 0.0) * 0.5;
+            }
+        }
+        let cfg = MembraneConfig {
+            mass_scale: 1e3,
+            damping: 1e3,
+            ..Default::default()
+        };
+        let mut m = Membrane::new(Mesh::new(nodes.clone(), tris).unwrap(), cfg).unwrap();
+        let edge: Vec<usize> = (0..nodes.len())
+            .filter(|&i| {
+                let (a, b) = (i % (n + 1), i / (n + 1));
+                a == 0 || b == 0 || a == n || b == n
+            })
+            .collect();
+        m.prescribe_velocity(&edge, Vector3::zeros()).unwrap();
+        // A 10 um skin: the broad phase rebuilds every few tens of steps.
+        let config = CouplingConfig {
+            grain_side: GrainSide::Positive,
+            detector: DetectorConfig {
+                broad_phase: crate::broad_phase::BroadPhaseConfig {
+                    skin: 1e-5,
+                    cell_size: None,
+                },
+                ..Default::default()
+            },
+        };
+        let mut body = CoupledMembrane::new(m, surface_law(0.5), config).unwrap();
+        body.set_local_damping(0.3).unwrap();
+        let dt = 0.25
+            * body
+                .stable_time_step(w.particles(), w.law())
+                .unwrap()
+                .min(w.time_step());
+        w.force_time_step(dt).unwrap();
+        (w, body, dt)
+    }
+
+    fn bits(v: &[Vector3<f64>]) -> Vec<[u64; 3]> {
+        v.iter().map(|x| x.map(f64::to_bits).into()).collect()
+    }
+
+    #[test]
+    fn a_coupled_membrane_and_its_world_resume_bitwise_through_json() {
+        let (mut wa, mut a, _) = small_coupled_sheet();
+        for _ in 0..150 {
+            wa.step_with(&mut [&mut a]).unwrap();
+        }
+        let builds_at_save = a.contacts().detector().broad_phase().builds();
+        let wj = serde_json::to_string(&wa).unwrap();
+        let bj = serde_json::to_string(&a).unwrap();
+        let mut wb: World<RollingResistanceLinear> = serde_json::from_str(&wj).unwrap();
+        let mut b: CoupledMembrane<RollingResistanceLinear> = serde_json::from_str(&bj).unwrap();
+        // What the next step's time-step check reads is there before any step.
+        assert_eq!(a.contacts().contacts(), b.contacts().contacts());
+        assert_eq!(
+            a.stable_time_step(wa.particles(), wa.law()),
+            b.stable_time_step(wb.particles(), wb.law())
+        );
+        for _ in 0..250 {
+            wa.step_with(&mut [&mut a]).unwrap();
+            wb.step_with(&mut [&mut b]).unwrap();
+        }
+        let (ca, cb) = (a.contacts(), b.contacts());
+        // Grain-membrane contacts were active, with loaded shear springs.
+        assert!(ca.contacts().len() > 20, "{}", ca.contacts().len());
+        assert!(ca
+            .detector()
+            .patches()
+            .iter()
+            .any(|p| p.history.shear_force.norm() > 0.0));
+        // The broad phase rebuilt after the save, on the same schedule.
+        assert!(ca.detector().broad_phase().builds() > builds_at_save);
+        assert_eq!(
+            ca.detector().broad_phase().builds(),
+            cb.detector().broad_phase().builds()
+        );
+        assert_eq!(
+            bits(&wa.particles().position),
+            bits(&wb.particles().position)
+        );
+        assert_eq!(
+            bits(&wa.particles().velocity),
+            bits(&wb.particles().velocity)
+        );
+        assert_eq!(
+            bits(&wa.particles().angular_velocity),
+            bits(&wb.particles().angular_velocity)
+        );
+        assert_eq!(
+            bits(a.membrane().positions()),
+            bits(b.membrane().positions())
+        );
+        assert_eq!(
+            bits(a.membrane().velocities()),
+            bits(b.membrane().velocities())
+        );
+        assert_eq!(bits(ca.node_forces()), bits(cb.node_forces()));
+        assert_eq!(ca.contacts(), cb.contacts());
+        assert_eq!(ca.detector().patches(), cb.detector().patches());
+        assert_eq!(ca.energy(), cb.energy());
+        assert_eq!(ca.last_update(), cb.last_update());
+    }
+
+    #[test]
+    fn a_saved_coupled_membrane_with_contacts_of_another_mesh_is_refused() {
+        let (_, a, _) = small_coupled_sheet();
+        let mut v: serde_json::Value = serde_json::to_value(&a).unwrap();
+        v["contacts"]["triangles"][5][0] = serde_json::json!(0);
+        let e = serde_json::from_value::<CoupledMembrane<RollingResistanceLinear>>(v.clone())
+            .unwrap_err();
+        assert!(e.to_string().contains("another mesh"), "{e}");
+        v["contacts"]["node_forces"].as_array_mut().unwrap().pop();
+        let e = serde_json::from_value::<CoupledMembrane<RollingResistanceLinear>>(v).unwrap_err();
+        assert!(e.to_string().contains("node forces"), "{e}");
     }
 
     #[test]

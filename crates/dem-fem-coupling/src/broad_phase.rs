@@ -73,7 +73,10 @@ impl Default for BroadPhaseConfig {
 }
 
 /// Sphere–triangle candidate lists on a uniform grid with a Verlet skin.
-#[derive(Debug, Clone, Default)]
+///
+/// Serde: the whole state (lists, positions at the last build, build count), so a
+/// deserialised broad phase rebuilds at the same steps as the saved one would have.
+#[derive(Debug, Clone, Default, Serialize, Deserialize)]
 pub struct GridBroadPhase {
     config: BroadPhaseConfig,
     ref_centres: Vec<Vector3<f64>>,

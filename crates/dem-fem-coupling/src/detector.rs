@@ -19,7 +19,10 @@ pub struct DetectorConfig {
 
 /// Sphere–mesh contacts kept from step to step, each with a history `H`
 /// (e.g. the shear spring of the contact law).
-#[derive(Debug, Clone)]
+///
+/// Serde: configuration, broad phase (with its lists, so the rebuild schedule
+/// continues unchanged) and patch tracker (with the histories).
+#[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct MeshContactDetector<H> {
     config: DetectorConfig,
     broad: GridBroadPhase,

@@ -68,11 +68,16 @@
 //! rayon threads (parallel per sphere or per contact, sequential fixed-order
 //! accumulation).
 //!
-//! Checkpoints: the contacts found do not depend on when the broad phase was
-//! last rebuilt (only on positions), so a resumed run need not store it; the
-//! [`mesh_contacts::PatchTracker`] (with its histories) is serde-serialisable.
-//! With serde_json, enable its `float_roundtrip` feature, or some f64 come back
-//! one ulp off and the resumed run is no longer bitwise identical (tested).
+//! Checkpoints: [`binding::CoupledMembrane`] (membrane, contacts, histories,
+//! broad phase, energy accumulators) is serde-serialisable and a deserialised
+//! one continues bitwise. The contacts found do not depend on when the broad
+//! phase was last rebuilt (only on positions; tested), so a
+//! [`detector::MeshContactDetector::with_tracker`] resume from the
+//! [`mesh_contacts::PatchTracker`] alone gives the same contacts; the serde form
+//! of the detector stores the broad phase anyway, so the rebuild schedule (and
+//! its build count) continue exactly. With serde_json, enable its
+//! `float_roundtrip` feature, or some f64 come back one ulp off and the resumed
+//! run is no longer bitwise identical (tested).
 //!
 //! ## Example
 //!

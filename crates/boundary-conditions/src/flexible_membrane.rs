@@ -194,7 +194,7 @@ impl FlexibleMembraneConfig {
 }
 
 /// The membrane and what it needs once installed.
-#[derive(Debug, Clone)]
+#[derive(Debug, Clone, Serialize, Deserialize)]
 struct MembranePart<L> {
     body: CoupledMembrane<L>,
     caps: ClosingCaps,
@@ -204,7 +204,16 @@ struct MembranePart<L> {
 }
 
 /// CST membrane between two rigid platens (module docs). Implements [`Boundary`].
-#[derive(Debug, Clone)]
+///
+/// Serde (for a law `L` that is serde, as [`dem_core::World`] needs too): the whole state
+/// — platens, rigid wall and servo state, controls, platen and wall contact histories, the
+/// last step's forces and contacts, strain references, energy accumulators, and once
+/// installed the membrane (nodes, reference, prescribed rings, pressure), its grain
+/// contacts with their shear histories and broad phase, the closing caps and rings, and the
+/// time-step cache. Saved with its world (serde_json with `float_roundtrip`), a boundary
+/// read back continues bitwise as the saved one would (tested during shearing with
+/// grain–membrane contacts).
+#[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct FlexibleMembrane<L> {
     cfg: FlexibleMembraneConfig,
     n: usize,
@@ -237,7 +246,73 @@ pub struct FlexibleMembrane<L> {
     rho: f64,
     r_max: f64,
     saturated: bool,
+    /// Saved, not rebuilt on load: a cache filled at a different step would report a
+    /// neighbour-list change and re-set the time step ([`apply_time_step`]).
+    #[serde(with = "pair_stiffness_serde")]
     kcache: PairStiffness,
+}
+
+/// Serde form of the pair-stiffness cache: its contents and the list it belongs to. The
+/// world's own step can be infinite (no stiffness at all), which JSON cannot hold: saved
+/// as `None`.
+mod pair_stiffness_serde {
+    use crate::common::PairStiffness;
+    use serde::{Deserialize, Deserializer, Serialize, Serializer};
+
+    #[derive(Serialize)]
+    struct Out<'a> {
+        kt: &'a [f64],
+        kr: &'a [f64],
+        world_dt: Option<f64>,
+        rebuild: u64,
+        step: u64,
+        pairs: usize,
+        valid: bool,
+    }
+
+    #[derive(Deserialize)]
+    struct In {
+        kt: Vec<f64>,
+        kr: Vec<f64>,
+        world_dt: Option<f64>,
+        rebuild: u64,
+        step: u64,
+        pairs: usize,
+        valid: bool,
+    }
+
+    pub fn serialize<S: Serializer>(c: &PairStiffness, s: S) -> Result<S::Ok, S::Error> {
+        Out {
+            kt: &c.kt,
+            kr: &c.kr,
+            world_dt: c.world_dt.is_finite().then_some(c.world_dt),
+            rebuild: c.rebuild,
+            step: c.step,
+            pairs: c.pairs,
+            valid: c.valid,
+        }
+        .serialize(s)
+    }
+
+    pub fn deserialize<'de, D: Deserializer<'de>>(d: D) -> Result<PairStiffness, D::Error> {
+        let c = In::deserialize(d)?;
+        if c.kt.len() != c.kr.len() {
+            return Err(serde::de::Error::custom(format!(
+                "pair-stiffness cache: {} translational and {} rotational entries",
+                c.kt.len(),
+                c.kr.len()
+            )));
+        }
+        Ok(PairStiffness {
+            kt: c.kt,
+            kr: c.kr,
+            world_dt: c.world_dt.unwrap_or(f64::INFINITY),
+            rebuild: c.rebuild,
+            step: c.step,
+            pairs: c.pairs,
+            valid: c.valid,
+        })
+    }
 }
 
 fn sphere(p: &Particles, i: usize) -> SphereState {
@@ -845,6 +920,10 @@ impl<L: SurfaceLaw> Boundary<L> for FlexibleMembrane<L> {
 
     fn step(&mut self, world: &mut World<L>) -> Result<()> {
         check_particle_count(self.n, world)?;
+        // A cache read from a file written for another sample is refilled, not indexed.
+        if self.kcache.kt.len() != self.n {
+            self.kcache.valid = false;
+        }
         let event = self.kcache.refresh(world);
         let limit = self.limit_with(world, &self.kcache);
         apply_time_step(world, self.cfg.time_step, limit, event)?;
@@ -884,7 +963,7 @@ impl<L: SurfaceLaw> Boundary<L> for FlexibleMembrane<L> {
     }
 
     fn stable_time_step(&self, world: &World<L>) -> f64 {
-        if self.kcache.is_current(world) {
+        if self.kcache.is_current(world) && self.kcache.kt.len() == world.particles().len() {
             self.limit_with(world, &self.kcache)
         } else {
             let mut cache = PairStiffness::default();

@@ -13,8 +13,11 @@
 //! ```
 //!
 //! The membrane specimen is the cylinder of the same volume and height as the box (diameter
-//! `W sqrt(4/pi)`), so the grains are the same in the three. Its void ratio is measured in
-//! the 95 % measurement sphere (SPEC §4.7), the others' from the boundary volume.
+//! `W sqrt(4/pi)`), so the grains are the same in the three. The void ratio is measured in
+//! the 95 % measurement sphere (SPEC §4.7) of every boundary (`porosity_measure`): at 400
+//! grains the rigid box's own volume counts a loose layer along its walls, which puts
+//! e = 0.668 out of its reach; `--porosity-measure Paper` measures the box and the cell by
+//! their volume, as the paper does at 7,500 grains.
 //!
 //! Prints a table of the initial coordination number and fabric anisotropy, the peak
 //! deviator and its strain, and the volumetric strain at the end; writes one CSV per
@@ -64,7 +67,7 @@ fn main() {
         sigma_c / 1e3, cfg.e0, cfg.strain, cfg.inertia
     );
     let start = Instant::now();
-    let mut rows: Vec<(BoundaryKind, f64, TestResult, PathBuf)> = Vec::new();
+    let mut rows: Vec<(BoundaryKind, [f64; 2], TestResult, PathBuf)> = Vec::new();
     for &kind in &cfg.boundaries {
         let t = Instant::now();
         let spec = cfg.spec(kind);
@@ -76,13 +79,15 @@ fn main() {
         );
         if let Some(m) = s.report.measurement_sphere {
             println!(
-                "{kind:?}: void ratio {:.3} in the 95 % measurement sphere ({} grains reach it), {:.3} from the Eq. 8 volume; platens {:.1} / {:.1} kPa under {:.1} kPa",
+                "{kind:?}: void ratio {:.3} in the 95 % measurement sphere ({} grains reach it), {:.3} from the {} volume; stresses x {:.1}, y {:.1}, top {:.1}, bottom {:.1} kPa",
                 m.void_ratio,
                 m.n_intersecting,
                 s.report.boundary_porosity / (1.0 - s.report.boundary_porosity),
+                if kind == BoundaryKind::FlexibleMembrane { "Eq. 8" } else { "boundary" },
+                s.report.stresses[0] / 1e3,
+                s.report.stresses[1] / 1e3,
                 s.report.stresses[2] / 1e3,
-                s.report.stresses[3] / 1e3,
-                s.report.stresses[0] / 1e3
+                s.report.stresses[3] / 1e3
             );
         }
         let p = s.world.particles();
@@ -119,21 +124,23 @@ fn main() {
                 triaxial::vtk::write_file(&path, m).unwrap_or_else(|e| fail("vtk", e));
             }
         }
-        rows.push((kind, s.report.void_ratio, r, csv));
+        let e_volume = s.report.boundary_porosity / (1.0 - s.report.boundary_porosity);
+        rows.push((kind, [s.report.void_ratio, e_volume], r, csv));
     }
     println!();
     println!(
-        "{:<17} {:>6} {:>6} {:>7} {:>10} {:>11} {:>10} {:>9}",
-        "boundary", "e0", "Z0", "A0", "q_peak kPa", "eps_a pk %", "eps_v end %", "max I"
+        "{:<17} {:>6} {:>6} {:>6} {:>7} {:>10} {:>11} {:>10} {:>9}",
+        "boundary", "e0", "e0 vol", "Z0", "A0", "q_peak kPa", "eps_a pk %", "eps_v end %", "max I"
     );
-    for (kind, e0, r, _) in &rows {
+    for (kind, [e0, e_volume], r, _) in &rows {
         let first = &r.records[0];
         let peak = r.peak().expect("records");
         let last = r.records.last().expect("records");
         println!(
-            "{:<17} {:>6.3} {:>6.2} {:>7.3} {:>10.1} {:>11.2} {:>10.2} {:>9.1e}",
+            "{:<17} {:>6.3} {:>6.3} {:>6.2} {:>7.3} {:>10.1} {:>11.2} {:>10.2} {:>9.1e}",
             format!("{kind:?}"),
             e0,
+            e_volume,
             first.z,
             first.fabric_a,
             peak.q / 1e3,
@@ -142,8 +149,14 @@ fn main() {
             r.max_inertia_number
         );
     }
+    println!(
+        "(e0: void ratio as set by porosity_measure = {:?}; e0 vol: from the boundary volume, the membrane's Eq. 8 volume)",
+        cfg.porosity_measure
+    );
     if cfg.boundaries.contains(&BoundaryKind::FlexibleMembrane) {
-        println!("(membrane: e0 in the 95 % measurement sphere, eps_v from the Eq. 8 membrane volume; q from the mean of the two platens)");
+        println!(
+            "(membrane: eps_v from the Eq. 8 membrane volume; q from the mean of the two platens)"
+        );
     }
     println!();
     for (kind, _, _, csv) in &rows {

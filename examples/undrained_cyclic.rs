@@ -40,7 +40,7 @@ fn main() {
     };
     let out = PathBuf::from(&cfg.out);
     let sigma_c = cfg.cell_pressure;
-    let spec = config::undrained_spec(
+    let mut spec = config::undrained_spec(
         cfg.boundary,
         cfg.paper_scale,
         cfg.n,
@@ -49,6 +49,7 @@ fn main() {
         cfg.seed,
         cfg.membrane,
     );
+    spec.preparation_rolling_friction = cfg.preparation_rolling_friction;
     let (s, note) = config::prepare_closest(&spec, cfg.e0, 0.01, 0.1, 1.0, 6)
         .unwrap_or_else(|e| fail("preparation failed", e));
     println!(

@@ -13,7 +13,9 @@
 use crate::error::{Result, TriaxialError};
 use crate::membrane::MembraneSettings;
 use crate::protocol::VolumeSource;
-use crate::sample::{prepare, prepare_to_void_ratio, PreparedSample, SampleSpec, SpecimenShape};
+use crate::sample::{
+    prepare, prepare_to_void_ratio, PorosityMeasure, PreparedSample, SampleSpec, SpecimenShape,
+};
 use boundary_conditions::BoundaryKind;
 use serde::de::DeserializeOwned;
 use serde::{Deserialize, Serialize};
@@ -48,6 +50,12 @@ pub struct DrainedCompareConfig {
     /// around them, so each grain touches many membrane facets; measured 2026-12-17,
     /// `docs/performance.md`).
     pub boundaries: Vec<BoundaryKind>,
+    /// How `e0` is measured (default [`PorosityMeasure::MeasurementSphere`]: in the 95 %
+    /// sphere at the specimen's centre for every boundary, so the three samples share an
+    /// interior void ratio; at 400 grains a rigid box's volume counts a loose wall layer that
+    /// raises its void ratio by about 0.1–0.15, out of reach of 0.668). `Paper` measures the
+    /// box and the cell by their volume, as the paper does at 7,500 grains.
+    pub porosity_measure: PorosityMeasure,
     /// Membrane settings (FlexibleMembrane only).
     pub membrane: MembraneSettings,
 }
@@ -64,6 +72,7 @@ impl Default for DrainedCompareConfig {
             cell_pressure: 400e3,
             seed: 2024,
             boundaries: vec![BoundaryKind::RigidBox, BoundaryKind::PeriodicCell],
+            porosity_measure: PorosityMeasure::MeasurementSphere,
             membrane: MembraneSettings::default(),
         }
     }
@@ -95,6 +104,7 @@ impl DrainedCompareConfig {
         let mut s = SampleSpec::new(kind, shape, n, self.cell_pressure);
         s.seed = self.seed;
         s.membrane = self.membrane;
+        s.porosity_measure = self.porosity_measure;
         s
     }
 }
@@ -113,6 +123,12 @@ pub struct UndrainedMonotonicConfig {
     pub n: Option<usize>,
     /// Target void ratio \[-\] (default 0.79, the paper's loose sample).
     pub e0: f64,
+    /// Rolling friction during compaction \[-\] (default 0.3; ASSUMPTION: the paper sets
+    /// its loose sample with both friction coefficients but prints neither. With sliding
+    /// friction alone, up to 1, the 400-grain membrane sample at 400 kPa stops at e = 0.71 in
+    /// the measurement sphere; with 0.3 it reaches 0.87 at friction 1). The preparation
+    /// friction is searched in \[0.1, 1\] for `e0`.
+    pub preparation_rolling_friction: f64,
     /// Cell pressure \[Pa\] (default 400 kPa).
     pub cell_pressure: f64,
     /// Seed.
@@ -144,6 +160,7 @@ impl Default for UndrainedMonotonicConfig {
             paper_scale: false,
             n: None,
             e0: 0.79,
+            preparation_rolling_friction: 0.3,
             cell_pressure: 400e3,
             seed: 79,
             back_pressure: 300e3,
@@ -171,6 +188,12 @@ pub struct UndrainedCyclicConfig {
     pub n: Option<usize>,
     /// Target void ratio \[-\] (default 0.79).
     pub e0: f64,
+    /// Rolling friction during compaction \[-\] (default 0.3; ASSUMPTION: the paper sets
+    /// its loose sample with both friction coefficients but prints neither. With sliding
+    /// friction alone, up to 1, the 400-grain membrane sample at 400 kPa stops at e = 0.71 in
+    /// the measurement sphere; with 0.3 it reaches 0.87 at friction 1). The preparation
+    /// friction is searched in \[0.1, 1\] for `e0`.
+    pub preparation_rolling_friction: f64,
     /// Cell pressure \[Pa\] (default 400 kPa).
     pub cell_pressure: f64,
     /// Seed.
@@ -200,6 +223,7 @@ impl Default for UndrainedCyclicConfig {
             paper_scale: false,
             n: None,
             e0: 0.79,
+            preparation_rolling_friction: 0.3,
             cell_pressure: 400e3,
             seed: 79,
             back_pressure: 300e3,
@@ -215,7 +239,8 @@ impl Default for UndrainedCyclicConfig {
 
 /// The sample spec of the undrained examples: the membrane cylinder `D x 1.5 D`
 /// (D = 0.1 m, paper scale 0.2 m) or the box `D x D x 1.5 D`, Toyoura grading scaled to `n`
-/// grains, the expected solid fraction of the target void ratio.
+/// grains, the expected solid fraction of the target void ratio, the void ratio measured in
+/// the 95 % sphere whatever the boundary.
 pub fn undrained_spec(
     boundary: BoundaryKind,
     paper_scale: bool,
@@ -245,6 +270,9 @@ pub fn undrained_spec(
     s.seed = seed;
     s.expected_solid_fraction = 1.0 / (1.0 + e0);
     s.membrane = membrane;
+    // The same interior measure on every boundary (the paper's for the membrane), so a rigid
+    // or periodic run is prepared to the membrane sample's void ratio.
+    s.porosity_measure = PorosityMeasure::MeasurementSphere;
     s
 }
 

@@ -77,7 +77,8 @@ pub mod sample;
 #[cfg(any(test, feature = "proptest"))]
 pub mod strategies;
 pub use sample::{
-    generate_cloud, prepare, prepare_to_void_ratio, Cloud, PreparationReport, PreparedSample,
+    generate_cloud, porosity_in_measurement_sphere, prepare, prepare_to_void_ratio,
+    specimen_measurement_sphere, Cloud, PorosityMeasure, PreparationReport, PreparedSample,
     PsdChoice, SampleBoundary, SampleSpec, Sizing, SpecimenShape, VoidRatioSearch,
 };
 pub mod protocol;

@@ -144,6 +144,23 @@ pub enum Sizing {
     },
 }
 
+/// Which porosity a preparation reports as *the* porosity of the sample (and so which one
+/// [`prepare_to_void_ratio`] aims at). Both are always in the [`PreparationReport`].
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+pub enum PorosityMeasure {
+    /// The paper's choice (Section 3.1): rigid box and periodic cell from the boundary
+    /// volume, membrane from the 95 % measurement sphere.
+    #[default]
+    Paper,
+    /// Always from the boundary volume (membrane: the Eq. 8 volume enclosed by the mesh).
+    BoundaryVolume,
+    /// Always from the 95 % measurement sphere at the specimen's centre (SPEC §4.7; see
+    /// [`specimen_measurement_sphere`]). On a small rigid-box sample this leaves out most of
+    /// the loose layer of grains along the walls, which the boundary volume counts; use it to
+    /// give the three boundaries the same interior void ratio.
+    MeasurementSphere,
+}
+
 /// Everything that defines a prepared sample, as plain data (serde; one JSON file).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct SampleSpec {
@@ -167,9 +184,14 @@ pub struct SampleSpec {
     pub expected_solid_fraction: f64,
     /// Isotropic consolidation stress \[Pa\] (paper: 400 kPa).
     pub confining_stress: f64,
-    /// Sliding friction during compaction \[-\] (lower = denser). Rolling resistance is off
-    /// during compaction.
+    /// Sliding friction during compaction \[-\] (lower = denser).
     pub preparation_friction: f64,
+    /// Rolling friction coefficient mu_r during compaction \[-\] (default 0: off). The paper
+    /// regulates the porosity with both coefficients (Section 3.1); rolling resistance
+    /// reaches looser packings than sliding friction alone (at 400 kPa and 400 grains,
+    /// friction up to 1 alone stops near e = 0.71 in the membrane). Absent in a file: 0.
+    #[serde(default)]
+    pub preparation_rolling_friction: f64,
     /// Contact law for shearing (paper Table 1; see dem-core for the kn/ks assumption).
     pub shear_law: Law,
     /// Sliding friction particle–platen for a rigid box \[-\] (default 0: the paper's
@@ -194,6 +216,10 @@ pub struct SampleSpec {
     /// in a file: the defaults.
     #[serde(default)]
     pub membrane: MembraneSettings,
+    /// Which porosity is the sample's (default [`PorosityMeasure::Paper`]). Absent in a file:
+    /// the default.
+    #[serde(default)]
+    pub porosity_measure: PorosityMeasure,
 }
 
 impl SampleSpec {
@@ -216,6 +242,7 @@ impl SampleSpec {
             expected_solid_fraction: 0.6,
             confining_stress,
             preparation_friction: 0.1,
+            preparation_rolling_friction: 0.0,
             shear_law: Law::default(),
             platen_friction: 0.0,
             world: WorldConfig {
@@ -231,6 +258,7 @@ impl SampleSpec {
             unbalanced_tolerance: 0.01,
             max_steps: 400_000,
             membrane: MembraneSettings::default(),
+            porosity_measure: PorosityMeasure::Paper,
         }
     }
 
@@ -266,6 +294,12 @@ impl SampleSpec {
             "preparation_friction",
             self.preparation_friction,
             self.preparation_friction >= 0.0,
+            "must be >= 0",
+        )?;
+        check(
+            "preparation_rolling_friction",
+            self.preparation_rolling_friction,
+            self.preparation_rolling_friction >= 0.0,
             "must be >= 0",
         )?;
         check(
@@ -569,18 +603,20 @@ pub struct PreparationReport {
     pub stress_error: f64,
     /// Unbalanced force ratio at the end \[-\].
     pub unbalanced: f64,
-    /// Porosity of the sample \[-\]: rigid box and periodic cell from the boundary volume
-    /// and the grain volume; membrane from the 95 % measurement sphere (SPEC §4.7, see
-    /// `measurement_sphere`). This is what [`prepare_to_void_ratio`] aims at.
+    /// Porosity of the sample \[-\] as chosen by [`SampleSpec::porosity_measure`]: by
+    /// default rigid box and periodic cell from the boundary volume and the grain volume,
+    /// membrane from the 95 % measurement sphere (SPEC §4.7, see `measurement_sphere`).
+    /// This is what [`prepare_to_void_ratio`] aims at.
     pub porosity: f64,
     /// Void ratio `porosity / (1 - porosity)` \[-\].
     pub void_ratio: f64,
     /// Porosity from the boundary volume (membrane: Eq. 8) and the grain volume \[-\].
     #[serde(default)]
     pub boundary_porosity: f64,
-    /// Membrane samples: porosity in the sphere of 95 % of the sample diameter at the
-    /// specimen's centre (exact sphere–sphere intersection volumes, granular-stats);
-    /// `None` for the other boundaries (their walls are inside such a sphere's reach).
+    /// Porosity in the 95 % measurement sphere at the specimen's centre (exact
+    /// sphere–sphere intersection volumes, granular-stats; see
+    /// [`porosity_in_measurement_sphere`]), for every boundary. `None` only in files written
+    /// before it was measured for all boundaries.
     #[serde(default)]
     pub measurement_sphere: Option<PorosityMeasurement>,
 }
@@ -614,8 +650,79 @@ pub fn boundary_porosity(p: &Particles, volume: f64) -> f64 {
     1.0 - solid_volume(p) / volume
 }
 
-/// Prepares `spec`: cloud, compaction with the preparation friction (no rolling
-/// resistance) to `confining_stress`, switch to `shear_law` (shear springs restart from
+/// The specimen's 95 % measurement sphere (SPEC §4.7, paper Section 3.1): centred at the
+/// specimen's centre, with a diameter of 0.95 times the specimen's smallest width \[m\]
+/// (rigid box: wall to wall in x, y and z; periodic cell: the smallest distance between
+/// opposite cell faces; membrane: the diameter of the deformed membrane, centred on its
+/// axis half-way between the platens).
+///
+/// Errors: [`TriaxialError::Stats`] for a degenerate specimen (a non-positive width).
+pub fn specimen_measurement_sphere(
+    world: &World<Law>,
+    boundary: &SampleBoundary,
+) -> Result<MeasurementSphere> {
+    let (centre, width) = match boundary {
+        SampleBoundary::RigidBox(b) => {
+            let w = b.wall_positions();
+            let lo = Vec3::new(w[0], w[2], w[4]);
+            let hi = Vec3::new(w[1], w[3], w[5]);
+            (0.5 * (lo + hi), (hi - lo).min())
+        }
+        SampleBoundary::PeriodicCell(_) => match world.domain() {
+            Domain::Periodic(c) => (c.origin() + 0.5 * c.h().column_sum(), c.widths().min()),
+            Domain::Open => return Err(TriaxialError::Unsupported {
+                what: "a periodic-cell boundary on an open domain",
+                alternative:
+                    "prepare the sample with triaxial::prepare, which builds the periodic domain",
+            }),
+        },
+        SampleBoundary::FlexibleMembrane(b) => {
+            let [zb, zt] = b.platens();
+            (
+                Vec3::new(0.0, 0.0, 0.5 * (zb + zt)),
+                b.state().lateral_size[0],
+            )
+        }
+    };
+    Ok(MeasurementSphere::paper(centre, width)?)
+}
+
+/// Porosity and void ratio inside [`specimen_measurement_sphere`], with exact sphere–sphere
+/// intersection volumes (granular-stats). In a periodic cell every periodic image of a
+/// grain that reaches the sphere counts: the sphere's diameter is 95 % of the cell width, so
+/// a grain straddling a face can reach it through two images.
+///
+/// Errors: those of [`specimen_measurement_sphere`] and of
+/// [`granular_stats::porosity_in_sphere`] (no grain in the sphere, bad particle data).
+pub fn porosity_in_measurement_sphere(
+    world: &World<Law>,
+    boundary: &SampleBoundary,
+) -> Result<PorosityMeasurement> {
+    let sphere = specimen_measurement_sphere(world, boundary)?;
+    let p = world.particles();
+    match world.domain() {
+        Domain::Open => Ok(porosity_in_sphere(&p.position, &p.radius, &sphere)?),
+        Domain::Periodic(cell) => {
+            let (mut x, mut r) = (Vec::new(), Vec::new());
+            for (xi, &ri) in p.position.iter().zip(&p.radius) {
+                // The grain's image nearest the centre, then its neighbours in the lattice.
+                let near = sphere.centre + cell.minimum_image(&sphere.centre, xi);
+                for k in 0..27i32 {
+                    let shift = cell.shift([k % 3 - 1, (k / 3) % 3 - 1, k / 9 - 1]);
+                    let xk = near + shift;
+                    if (xk - sphere.centre).norm() < sphere.radius + ri {
+                        x.push(xk);
+                        r.push(ri);
+                    }
+                }
+            }
+            Ok(porosity_in_sphere(&x, &r, &sphere)?)
+        }
+    }
+}
+
+/// Prepares `spec`: cloud, compaction with the preparation friction and rolling friction
+/// (default none) to `confining_stress`, switch to `shear_law` (shear springs restart from
 /// zero), re-consolidation, strain reference reset.
 ///
 /// Errors: [`SampleSpec::validate`]; cloud generation; [`TriaxialError::Boundary`] for a
@@ -633,7 +740,7 @@ pub fn prepare(spec: &SampleSpec) -> Result<PreparedSample> {
     )?;
     let prep_law = Law {
         mu: spec.preparation_friction,
-        mu_r: 0.0,
+        mu_r: spec.preparation_rolling_friction,
         ..spec.shear_law
     };
     let domain = match spec.boundary {
@@ -685,7 +792,12 @@ pub fn prepare(spec: &SampleSpec) -> Result<PreparedSample> {
     let second = compact_isotropic(boundary.as_dyn_mut(), &mut world, &cfg)?;
     boundary.as_dyn_mut().reset_reference();
     let s = second.state;
-    let porosity = boundary_porosity(world.particles(), s.volume);
+    let by_volume = boundary_porosity(world.particles(), s.volume);
+    let sphere = porosity_in_measurement_sphere(&world, &boundary)?;
+    let porosity = match spec.porosity_measure {
+        PorosityMeasure::MeasurementSphere => sphere.porosity,
+        PorosityMeasure::Paper | PorosityMeasure::BoundaryVolume => by_volume,
+    };
     let report = PreparationReport {
         n_particles: world.particles().len(),
         diameter_range: [
@@ -704,8 +816,8 @@ pub fn prepare(spec: &SampleSpec) -> Result<PreparedSample> {
         unbalanced: second.unbalanced,
         porosity,
         void_ratio: porosity / (1.0 - porosity),
-        boundary_porosity: porosity,
-        measurement_sphere: None,
+        boundary_porosity: by_volume,
+        measurement_sphere: Some(sphere),
     };
     Ok(PreparedSample {
         spec: spec.clone(),
@@ -734,7 +846,7 @@ fn prepare_membrane(spec: &SampleSpec, cloud: &Cloud) -> Result<PreparedSample> 
     )?;
     let prep_law = Law {
         mu: spec.preparation_friction,
-        mu_r: 0.0,
+        mu_r: spec.preparation_rolling_friction,
         ..spec.shear_law
     };
     let mut world = World::new(particles, Domain::Open, prep_law, spec.world.clone())?;
@@ -782,10 +894,14 @@ fn prepare_membrane(spec: &SampleSpec, cloud: &Cloud) -> Result<PreparedSample> 
     let second = compact_isotropic(&mut b, &mut world, &c2)?;
     b.reset_reference();
     let s = b.state();
-    let [zb, zt] = b.platens();
-    let sphere = MeasurementSphere::paper(Vec3::new(0.0, 0.0, 0.5 * (zb + zt)), s.lateral_size[0])?;
+    let boundary = SampleBoundary::FlexibleMembrane(b);
+    let measured = porosity_in_measurement_sphere(&world, &boundary)?;
     let p = world.particles();
-    let measured = porosity_in_sphere(&p.position, &p.radius, &sphere)?;
+    let by_volume = boundary_porosity(p, s.volume);
+    let porosity = match spec.porosity_measure {
+        PorosityMeasure::BoundaryVolume => by_volume,
+        PorosityMeasure::Paper | PorosityMeasure::MeasurementSphere => measured.porosity,
+    };
     let report = PreparationReport {
         n_particles: p.len(),
         diameter_range: [
@@ -802,15 +918,15 @@ fn prepare_membrane(spec: &SampleSpec, cloud: &Cloud) -> Result<PreparedSample> 
         ],
         stress_error: second.stress_error,
         unbalanced: second.unbalanced,
-        porosity: measured.porosity,
-        void_ratio: measured.void_ratio,
-        boundary_porosity: boundary_porosity(p, s.volume),
+        porosity,
+        void_ratio: porosity / (1.0 - porosity),
+        boundary_porosity: by_volume,
         measurement_sphere: Some(measured),
     };
     Ok(PreparedSample {
         spec: spec.clone(),
         world,
-        boundary: SampleBoundary::FlexibleMembrane(b),
+        boundary,
         report,
     })
 }

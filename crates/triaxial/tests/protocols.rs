@@ -99,6 +99,76 @@ fn same_seed_gives_the_same_sample_bitwise_and_another_seed_does_not() {
 }
 
 #[test]
+fn measurement_sphere_counts_periodic_images_and_leaves_out_the_loose_wall_layer() {
+    // Periodic cell: the image-aware measurement equals a brute-force one over the 27
+    // replicas of every grain in an open space.
+    let s = periodic();
+    let sphere = specimen_measurement_sphere(&s.world, &s.boundary).unwrap();
+    let cell = match s.world.domain() {
+        dem_core::Domain::Periodic(c) => c.clone(),
+        dem_core::Domain::Open => panic!("periodic sample on an open domain"),
+    };
+    let p = s.world.particles();
+    let (mut x, mut r) = (Vec::new(), Vec::new());
+    for (xi, &ri) in p.position.iter().zip(&p.radius) {
+        let home = xi - cell.shift(cell.wrap_image(xi));
+        for k in 0..27i32 {
+            x.push(home + cell.shift([k % 3 - 1, (k / 3) % 3 - 1, k / 9 - 1]));
+            r.push(ri);
+        }
+    }
+    let brute = granular_stats::porosity_in_sphere(&x, &r, &sphere).unwrap();
+    let measured = porosity_in_measurement_sphere(&s.world, &s.boundary).unwrap();
+    assert_eq!(s.report.measurement_sphere, Some(measured));
+    assert!(
+        (measured.solid_volume - brute.solid_volume).abs() <= 1e-12 * brute.solid_volume,
+        "{measured:?} vs {brute:?}"
+    );
+    assert_eq!(measured.n_intersecting, brute.n_intersecting);
+    // The default measure of the walled boundaries is their volume (the paper's).
+    assert_eq!(s.report.porosity, s.report.boundary_porosity);
+    // Rigid box: grains cannot fill the space along a flat wall, so the box volume counts a
+    // looser layer that the interior sphere mostly leaves out.
+    let b = rigid();
+    let inner = b
+        .report
+        .measurement_sphere
+        .expect("measured for every boundary");
+    let e_box = b.report.boundary_porosity / (1.0 - b.report.boundary_porosity);
+    println!(
+        "rigid box: e {e_box:.4} from the box, {:.4} in the sphere",
+        inner.void_ratio
+    );
+    assert!(inner.void_ratio < e_box - 0.02, "{inner:?} vs e {e_box}");
+    // Chosen as the sample's porosity, the sphere's is what the report gives.
+    let mut sp = spec(BoundaryKind::RigidBox, 60);
+    sp.porosity_measure = PorosityMeasure::MeasurementSphere;
+    let small = prepare(&sp).unwrap();
+    let m = small.report.measurement_sphere.unwrap();
+    assert_eq!(small.report.porosity, m.porosity);
+    assert_eq!(small.report.void_ratio, m.porosity / (1.0 - m.porosity));
+    assert!(small.report.porosity < small.report.boundary_porosity);
+}
+
+#[test]
+fn rolling_friction_during_compaction_gives_a_looser_sample() {
+    // The paper sets the porosity with both coefficients: rolling resistance lets a packing
+    // hold open arches that sliding friction alone lets collapse.
+    let mut sp = spec(BoundaryKind::PeriodicCell, 300);
+    sp.preparation_rolling_friction = 0.3;
+    let rolling = prepare(&sp).unwrap();
+    let plain = periodic();
+    println!(
+        "e {:.4} with mu_r 0.3, {:.4} without",
+        rolling.report.void_ratio, plain.report.void_ratio
+    );
+    // Measured: 0.7204 vs 0.7017 on this 300-grain cell at 100 kPa.
+    assert!(rolling.report.void_ratio > plain.report.void_ratio + 0.01);
+    // The shearing law is restored after compaction.
+    assert_eq!(rolling.world.law(), &sp.shear_law);
+}
+
+#[test]
 fn void_ratio_search_reaches_the_target_within_0_01() {
     let sp = spec(BoundaryKind::PeriodicCell, 300);
     let target = 0.695;
@@ -380,6 +450,17 @@ fn bad_input_and_mismatched_shapes_are_errors_naming_the_value() {
             ..
         })
     ));
+    for bad in [-0.1, f64::NAN] {
+        let mut sp = spec(BoundaryKind::RigidBox, 100);
+        sp.preparation_rolling_friction = bad;
+        assert!(matches!(
+            prepare(&sp),
+            Err(TriaxialError::InvalidParameter {
+                name: "preparation_rolling_friction",
+                ..
+            })
+        ));
+    }
 }
 
 #[test]

@@ -16,16 +16,6 @@ pub enum TriaxialError {
         /// Admissible range.
         reason: &'static str,
     },
-    /// The requested feature exists in the SPEC but not in this crate yet (e.g. saving a
-    /// prepared FlexibleMembrane sample).
-    /// Fix: the message says what is missing; keep the sample in memory (clone it per test).
-    #[error("{what} is not available yet: {reason}")]
-    Unavailable {
-        /// What was asked for.
-        what: &'static str,
-        /// Why it is missing.
-        reason: &'static str,
-    },
     /// The combination asked for does not exist for this boundary (e.g. a constant-volume
     /// test on the flexible membrane).
     /// Fix: use the alternative the message names.

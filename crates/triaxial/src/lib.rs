@@ -28,8 +28,8 @@
 //! the membrane sample is compacted in a rigid cylinder, the membrane is installed at the
 //! compacted geometry and the sample consolidated under the cell pressure; its porosity is
 //! measured in the 95 % measurement sphere. Not on the membrane: the constant-volume test
-//! ([`TriaxialError::Unsupported`]: use a stiff Biot fluid) and saving a prepared sample
-//! ([`TriaxialError::Unavailable`]: the boundary has no serde form yet).
+//! ([`TriaxialError::Unsupported`]: use a stiff Biot fluid). Every prepared sample, the
+//! membrane's included, saves to JSON and reloads to the same bits.
 //!
 //! # Conventions
 //! SI units (m, s, kg, N, Pa, J). **Compression positive** for every public stress and

@@ -552,11 +552,8 @@ pub enum SampleBoundary {
     RigidBox(RigidBox<Law>),
     /// Periodic cell.
     PeriodicCell(PeriodicBoundary<Law>),
-    /// CST membrane between two platens. Not serialisable: boundary-conditions'
-    /// `FlexibleMembrane` has no serde form yet (its membrane nodes, the coupling's contact
-    /// histories and the servo state are private), so [`PreparedSample::save`] refuses a
-    /// membrane sample with [`TriaxialError::Unavailable`].
-    #[serde(skip)]
+    /// CST membrane between two platens (membrane nodes, grain–membrane contact histories
+    /// and servo state are all saved; a reloaded sample continues bitwise).
     FlexibleMembrane(FlexibleMembrane<Law>),
 }
 
@@ -970,18 +967,9 @@ fn bounding_region(spec: &SampleSpec) -> Result<(Vec3, Vec3)> {
 
 impl PreparedSample {
     /// Saves as JSON (exact floats: serde_json's `float_roundtrip` is enabled in the
-    /// workspace). Errors: [`TriaxialError::Io`], [`TriaxialError::Parse`].
-    ///
-    /// A membrane sample cannot be saved yet: [`TriaxialError::Unavailable`] (the
-    /// FlexibleMembrane of boundary-conditions has no serde form; keep the sample in memory
-    /// and clone it for each test, as [`PreparedSample::run_monotonic`] does).
+    /// workspace), for every boundary: a test on the reloaded sample gives the same bits as
+    /// on this one. Errors: [`TriaxialError::Io`], [`TriaxialError::Parse`].
     pub fn save(&self, path: &Path) -> Result<()> {
-        if let SampleBoundary::FlexibleMembrane(_) = self.boundary {
-            return Err(TriaxialError::Unavailable {
-                what: "saving a FlexibleMembrane sample",
-                reason: "boundary-conditions' FlexibleMembrane has no serde form (membrane nodes and reference, coupling contact histories, servo state are private) and cannot be rebuilt from public data",
-            });
-        }
         let text = serde_json::to_string(self).map_err(|e| TriaxialError::Parse {
             line: 0,
             reason: e.to_string(),

@@ -200,7 +200,33 @@ fn undrained_biot_on_the_membrane_sets_the_cell_pressure_to_sigma_c_minus_u() {
 }
 
 #[test]
-fn constant_volume_and_saving_are_refused_on_the_membrane_naming_why() {
+fn a_saved_membrane_sample_reloads_and_gives_the_same_test_bitwise() {
+    let s = sample();
+    let dir = std::env::temp_dir().join(format!("triaxial-membrane-{}", std::process::id()));
+    let path = dir.join("membrane_sample.json");
+    s.save(&path).unwrap();
+    let back = PreparedSample::load(&path).unwrap();
+    assert_eq!(back.world.particles(), s.world.particles());
+    assert_eq!(back.report, s.report);
+    let (m0, m1) = (
+        s.boundary.membrane().unwrap(),
+        back.boundary.membrane().unwrap(),
+    );
+    assert_eq!(
+        m0.membrane().unwrap().positions(),
+        m1.membrane().unwrap().positions()
+    );
+    let r0 = s.run_monotonic(&drained(s, 0.002)).unwrap();
+    let r1 = back.run_monotonic(&drained(&back, 0.002)).unwrap();
+    assert!(r0.records.len() > 3);
+    for (k, (x, y)) in r0.records.iter().zip(&r1.records).enumerate() {
+        assert_eq!(x.values(), y.values(), "record {k}");
+    }
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+#[test]
+fn constant_volume_is_refused_on_the_membrane_naming_why() {
     let s = sample();
     let mut c = drained(s, 0.002);
     c.drainage = Drainage::ConstantVolume;
@@ -209,10 +235,6 @@ fn constant_volume_and_saving_are_refused_on_the_membrane_naming_why() {
         matches!(e, TriaxialError::Unsupported { .. }) && e.to_string().contains("Drainage::Biot"),
         "{e}"
     );
-    let path = std::env::temp_dir().join("triaxial-membrane-never-written.json");
-    let e = s.save(&path).unwrap_err();
-    assert!(matches!(e, TriaxialError::Unavailable { .. }), "{e}");
-    assert!(!path.exists());
     // A membrane needs a cylinder, a cylinder needs the membrane.
     let mut b = spec(3);
     b.shape = SpecimenShape::Box {

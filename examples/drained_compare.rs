@@ -129,15 +129,24 @@ fn main() {
     }
     println!();
     println!(
-        "{:<17} {:>6} {:>6} {:>6} {:>7} {:>10} {:>11} {:>10} {:>9}",
-        "boundary", "e0", "e0 vol", "Z0", "A0", "q_peak kPa", "eps_a pk %", "eps_v end %", "max I"
+        "{:<17} {:>6} {:>6} {:>6} {:>7} {:>10} {:>11} {:>10} {:>9} {:>9}",
+        "boundary",
+        "e0",
+        "e0 vol",
+        "Z0",
+        "A0",
+        "q_peak kPa",
+        "eps_a pk %",
+        "eps_v end %",
+        "de_sphere",
+        "max I"
     );
     for (kind, [e0, e_volume], r, _) in &rows {
         let first = &r.records[0];
         let peak = r.peak().expect("records");
         let last = r.records.last().expect("records");
         println!(
-            "{:<17} {:>6.3} {:>6.3} {:>6.2} {:>7.3} {:>10.1} {:>11.2} {:>10.2} {:>9.1e}",
+            "{:<17} {:>6.3} {:>6.3} {:>6.2} {:>7.3} {:>10.1} {:>11.2} {:>10.2} {:>9.4} {:>9.1e}",
             format!("{kind:?}"),
             e0,
             e_volume,
@@ -146,11 +155,12 @@ fn main() {
             peak.q / 1e3,
             100.0 * peak.eps_a,
             100.0 * last.eps_v,
+            last.void_ratio_sphere - first.void_ratio_sphere,
             r.max_inertia_number
         );
     }
     println!(
-        "(e0: void ratio as set by porosity_measure = {:?}; e0 vol: from the boundary volume, the membrane's Eq. 8 volume)",
+        "(e0: void ratio as set by porosity_measure = {:?}; e0 vol: from the boundary volume, the membrane's Eq. 8 volume; de_sphere: change of the void ratio in the 95 % sphere over the test, > 0 dilating)",
         cfg.porosity_measure
     );
     if cfg.boundaries.contains(&BoundaryKind::FlexibleMembrane) {

@@ -82,6 +82,13 @@ pub struct CompactionConfig {
     pub checks_in_a_row: u32,
     /// Step budget. Default 200 000.
     pub max_steps: u64,
+    /// Bound on the relative change of the boundary volume between two checks,
+    /// `|V - V_prev| / V` \[-\], or `None` (default) for no volume criterion. A membrane
+    /// keeps sinking into the surface voids of the sample long after the stresses and the
+    /// forces on the grains have settled; this criterion waits for that creep to fade, so
+    /// that it does not show up as volumetric strain in the test that follows.
+    #[serde(default)]
+    pub volume_tolerance: Option<f64>,
 }
 
 impl CompactionConfig {
@@ -94,6 +101,7 @@ impl CompactionConfig {
             check_interval: 100,
             checks_in_a_row: 3,
             max_steps: 200_000,
+            volume_tolerance: None,
         }
     }
 }
@@ -112,9 +120,10 @@ pub struct CompactionReport {
 }
 
 /// Isotropic compaction (or consolidation) to `cfg.target`: sets both controls to a stress
-/// servo at the target and steps until every boundary stress is within the tolerance and
-/// the unbalanced force ratio below its bound, `checks_in_a_row` checks in a row. Leaves the
-/// controls at the target (the sample stays consolidated).
+/// servo at the target and steps until every boundary stress is within the tolerance, the
+/// unbalanced force ratio below its bound and (if set) the volume change since the last
+/// check below `volume_tolerance`, `checks_in_a_row` checks in a row. Leaves the controls at
+/// the target (the sample stays consolidated).
 ///
 /// Errors: [`BoundaryError::InvalidStressTarget`], [`BoundaryError::InvalidParameter`],
 /// [`BoundaryError::NotConverged`] with the last state when the budget runs out, and any
@@ -150,10 +159,14 @@ pub fn compact_isotropic<L: ContactLaw>(
             reason: "must be >= 1",
         });
     }
+    if let Some(v) = cfg.volume_tolerance {
+        check_param("volume_tolerance", v, v > 0.0, "must be > 0, or None")?;
+    }
     boundary.set_isotropic_target(cfg.target)?;
     let mut steps = 0u64;
     let mut passed = 0u32;
-    let mut last = (0.0, f64::INFINITY, [0.0; 4]);
+    let mut last = (0.0, f64::INFINITY, [0.0; 4], f64::INFINITY);
+    let mut volume = boundary.state().volume;
     while steps < cfg.max_steps {
         for _ in 0..cfg.check_interval {
             boundary.step(world)?;
@@ -171,8 +184,11 @@ pub fn compact_isotropic<L: ContactLaw>(
             .map(|v| ((v - cfg.target) / cfg.target).abs())
             .fold(0.0, f64::max);
         let ub = unbalanced_force_ratio(world, boundary);
-        last = (err, ub, st);
-        if err <= cfg.stress_tolerance && ub <= cfg.unbalanced_tolerance {
+        let creep = ((s.volume - volume) / s.volume).abs();
+        volume = s.volume;
+        last = (err, ub, st, creep);
+        let settled = cfg.volume_tolerance.is_none_or(|v| creep <= v);
+        if err <= cfg.stress_tolerance && ub <= cfg.unbalanced_tolerance && settled {
             passed += 1;
             if passed >= cfg.checks_in_a_row {
                 return Ok(CompactionReport {
@@ -191,5 +207,6 @@ pub fn compact_isotropic<L: ContactLaw>(
         target: cfg.target,
         stresses: last.2,
         unbalanced: last.1,
+        volume_change: last.3,
     })
 }

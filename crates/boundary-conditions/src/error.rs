@@ -118,7 +118,7 @@ pub enum BoundaryError {
     },
     /// Isotropic compaction did not reach the target within the step budget.
     /// Fix: raise `max_steps`, loosen the tolerances, or check the target is reachable.
-    #[error("compaction not converged after {steps} steps: stresses {stresses:?} Pa for target {target} Pa, unbalanced force ratio {unbalanced}")]
+    #[error("compaction not converged after {steps} steps: stresses {stresses:?} Pa for target {target} Pa, unbalanced force ratio {unbalanced}, relative volume change over the last check {volume_change}")]
     NotConverged {
         /// Steps run.
         steps: u64,
@@ -128,6 +128,9 @@ pub enum BoundaryError {
         stresses: [f64; 4],
         /// Last unbalanced force ratio \[-\].
         unbalanced: f64,
+        /// Relative volume change between the last two checks \[-\] (see
+        /// `CompactionConfig::volume_tolerance`).
+        volume_change: f64,
     },
     /// An error from the DEM engine.
     /// Fix: see the engine's message.

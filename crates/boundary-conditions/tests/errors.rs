@@ -225,4 +225,26 @@ fn compaction_with_zero_target_or_zero_budget_is_an_error() {
         }
         other => panic!("expected NotConverged, got {other:?}"),
     }
+    for bad in [0.0, -1e-4, f64::NAN] {
+        cfg = CompactionConfig::new(100e3);
+        cfg.volume_tolerance = Some(bad);
+        assert!(matches!(
+            compact_isotropic(&mut b, &mut w, &cfg),
+            Err(BoundaryError::InvalidParameter {
+                name: "volume_tolerance",
+                ..
+            })
+        ));
+    }
+    // A volume criterion no moving sample can meet keeps the compaction going; the error
+    // reports the last volume change.
+    cfg = CompactionConfig::new(100e3);
+    cfg.volume_tolerance = Some(1e-300);
+    cfg.max_steps = 300;
+    match compact_isotropic(&mut b, &mut w, &cfg) {
+        Err(BoundaryError::NotConverged { volume_change, .. }) => {
+            assert!(volume_change > 1e-300, "{volume_change}")
+        }
+        other => panic!("expected NotConverged, got {other:?}"),
+    }
 }

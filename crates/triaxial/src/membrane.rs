@@ -74,6 +74,17 @@ pub struct MembraneSettings {
     pub stress_tolerance: f64,
     /// Step budget of the consolidation under the membrane (default 200 000).
     pub max_steps: u64,
+    /// Bound on the relative change of the Eq. 8 volume over 1000 steps at the end of the
+    /// consolidation under the membrane \[-\], > 0 (default 1e-4). The stresses and the
+    /// unbalanced force settle within a few thousand steps, but the soft membrane keeps
+    /// sinking into the surface voids for tens of thousands more (measured on the
+    /// 400-grain `drained_compare` sample at 400 kPa, holding the cell pressure after the
+    /// stress criteria: Eq. 8 volume -0.27 % after 1,000 steps, -0.94 % after 10,000,
+    /// -1.19 % after 35,000, while the void ratio in the measurement sphere stayed at
+    /// 0.675). Ending the consolidation there put a 1 % volumetric "contraction" in the
+    /// first 0.3 % of axial strain of the drained test. Smaller: less creep left in the
+    /// test, longer consolidation.
+    pub volume_tolerance: f64,
 }
 
 /// How the membrane's nodal mass scale and mass-proportional damping are chosen: the
@@ -112,6 +123,7 @@ impl Default for MembraneSettings {
             platen_friction: None,
             stress_tolerance: 0.1,
             max_steps: 200_000,
+            volume_tolerance: 1e-4,
         }
     }
 }
@@ -165,6 +177,12 @@ impl MembraneSettings {
             "membrane.stress_tolerance",
             self.stress_tolerance,
             self.stress_tolerance > 0.0,
+            "must be > 0",
+        )?;
+        check(
+            "membrane.volume_tolerance",
+            self.volume_tolerance,
+            self.volume_tolerance > 0.0,
             "must be > 0",
         )?;
         Ok(())

@@ -275,6 +275,9 @@ pub(crate) trait Driven<L: SurfaceLaw> {
     fn dyn_ref(&self) -> &dyn Boundary<L>;
     /// Legacy VTK text of the membrane mesh, `None` without a membrane.
     fn membrane_vtk(&self, title: &str) -> Result<Option<String>>;
+    /// Void ratio in the specimen's 95 % measurement sphere \[-\], NaN when the boundary
+    /// does not say where its specimen is (a bare `dyn Boundary`).
+    fn sphere_void_ratio(&self, world: &World<L>) -> Result<f64>;
 }
 
 impl<L: SurfaceLaw> Driven<L> for dyn Boundary<L> + '_ {
@@ -286,6 +289,9 @@ impl<L: SurfaceLaw> Driven<L> for dyn Boundary<L> + '_ {
     }
     fn membrane_vtk(&self, _title: &str) -> Result<Option<String>> {
         Ok(None)
+    }
+    fn sphere_void_ratio(&self, _world: &World<L>) -> Result<f64> {
+        Ok(f64::NAN)
     }
 }
 
@@ -309,6 +315,9 @@ impl Driven<crate::sample::Law> for crate::SampleBoundary {
             .map(|(x, x0)| [x.x - x0.x, x.y - x0.y, x.z - x0.z])
             .collect();
         crate::vtk::mesh_vtk(title, &nodes, m.triangles(), &[("displacement", &disp)]).map(Some)
+    }
+    fn sphere_void_ratio(&self, world: &World<crate::sample::Law>) -> Result<f64> {
+        Ok(crate::sample::porosity_in_measurement_sphere(world, self)?.void_ratio)
     }
 }
 
@@ -651,12 +660,13 @@ impl Runner {
         Ok(())
     }
 
-    fn record<L: SurfaceLaw>(
+    fn record<L: SurfaceLaw, B: Driven<L> + ?Sized>(
         &mut self,
         world: &World<L>,
-        b: &dyn Boundary<L>,
+        drv: &B,
         cycle: f64,
     ) -> Result<Record> {
+        let b = drv.dyn_ref();
         let s = b.state();
         let p = world.particles();
         let n = p.len();
@@ -727,6 +737,7 @@ impl Runner {
             r_u: self.u / self.p0,
             porosity,
             void_ratio: porosity / (1.0 - porosity),
+            void_ratio_sphere: drv.sphere_void_ratio(world)?,
             z,
             z_mech,
             fabric_a,
@@ -887,7 +898,7 @@ pub(crate) fn monotonic<L: SurfaceLaw, B: Driven<L> + ?Sized>(
     let mut vtk_at: Vec<f64> = cfg.vtk_at.clone();
     vtk_at.sort_by(f64::total_cmp);
     let mut next_vtk = 0;
-    run.record(world, drv.dyn_ref(), 0.0)?;
+    run.record(world, &*drv, 0.0)?;
     let mut steps = 0u64;
     let mut since = 0u64;
     loop {
@@ -898,7 +909,7 @@ pub(crate) fn monotonic<L: SurfaceLaw, B: Driven<L> + ?Sized>(
         }
         if eps.abs() >= target.abs() {
             if since > 0 {
-                run.record(world, drv.dyn_ref(), 0.0)?;
+                run.record(world, &*drv, 0.0)?;
             }
             return Ok(run.finish(StopReason::TargetStrain));
         }
@@ -915,7 +926,7 @@ pub(crate) fn monotonic<L: SurfaceLaw, B: Driven<L> + ?Sized>(
         since += 1;
         if since >= cfg.records.interval {
             since = 0;
-            let r = run.record(world, drv.dyn_ref(), 0.0)?;
+            let r = run.record(world, &*drv, 0.0)?;
             progress.update(r.eps_a);
         }
     }
@@ -988,7 +999,7 @@ pub(crate) fn cyclic<L: SurfaceLaw, B: Driven<L> + ?Sized>(
     let mut clamped_axial = 0u64;
     let mut window = [(f64::INFINITY, f64::NEG_INFINITY); 2];
     let mut cycle_index = 0u64;
-    run.record(world, drv.dyn_ref(), 0.0)?;
+    run.record(world, &*drv, 0.0)?;
     let mut steps = 0u64;
     let mut since = 0u64;
     let stop = loop {
@@ -1020,7 +1031,7 @@ pub(crate) fn cyclic<L: SurfaceLaw, B: Driven<L> + ?Sized>(
         };
         if let Some(stop) = stop {
             if since > 0 {
-                run.record(world, drv.dyn_ref(), cycle)?;
+                run.record(world, &*drv, cycle)?;
             }
             break stop;
         }
@@ -1042,7 +1053,7 @@ pub(crate) fn cyclic<L: SurfaceLaw, B: Driven<L> + ?Sized>(
         if since >= cfg.records.interval {
             since = 0;
             let c = (world.time() - run.t0) / cfg.period;
-            run.record(world, drv.dyn_ref(), c)?;
+            run.record(world, &*drv, c)?;
             progress.update(c);
         }
     };

@@ -106,10 +106,16 @@ record! {
     u: "Pa",
     /// Pore pressure ratio `r_u = u / p'_0` \[-\].
     r_u: "-",
-    /// Porosity `n` \[-\] (boundary volume; membrane: measurement sphere).
+    /// Porosity `n` \[-\] from the boundary volume and the grain volume (membrane: the
+    /// Eq. 8 volume, which includes the membrane's penetration into the surface voids).
     porosity: "-",
-    /// Void ratio `e = n/(1 - n)` \[-\].
+    /// Void ratio `e = n/(1 - n)` \[-\] of `porosity`.
     void_ratio: "-",
+    /// Void ratio in the 95 % measurement sphere at the specimen's centre (SPEC §4.7) \[-\]:
+    /// the interior's, without the loose layer along rigid walls or the membrane's
+    /// penetration. NaN from [`crate::run_monotonic`] / [`crate::run_cyclic`] on a bare
+    /// boundary (the [`crate::PreparedSample`] methods measure it).
+    void_ratio_sphere: "-",
     /// Coordination number `Z = 2 N_c / N` \[-\] (particle–particle contacts, rattlers included).
     z: "-",
     /// Mechanical coordination number (rattlers removed, boundary contacts count) \[-\].

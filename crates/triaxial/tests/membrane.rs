@@ -105,6 +105,17 @@ fn after_consolidation_the_lateral_stress_is_the_cell_pressure_and_the_platens_w
         r.porosity
     );
     eprintln!("{r:?}");
+    // The membrane's creep into the surface voids has faded before the test starts: holding
+    // the cell pressure, the Eq. 8 volume changes by about the consolidation's volume
+    // tolerance per 1000 steps, not by the per cent it would without that criterion.
+    let (mut w, mut b) = (s.world.clone(), s.boundary.clone());
+    let v0 = b.as_dyn().state().volume;
+    for _ in 0..1000 {
+        b.as_dyn_mut().step(&mut w).unwrap();
+    }
+    let creep = (b.as_dyn().state().volume - v0).abs() / v0;
+    eprintln!("Eq. 8 volume change over 1000 steps after consolidation: {creep:.2e}");
+    assert!(creep < 3.0 * s.spec.membrane.volume_tolerance, "{creep}");
 }
 
 fn run_threads(s: &PreparedSample, cfg: &MonotonicConfig, n: usize) -> TestResult {

@@ -4,9 +4,18 @@
 use crate::control::{AxialControl, ServoConfig, TimeStepPolicy};
 use crate::error::{BoundaryError, Result};
 use dem_core::{ContactLaw, Particles, World};
+use serde::{Deserialize, Deserializer, Serialize, Serializer};
 
 /// Per-particle sums of the stiffnesses of listed pairs, as dem-core's own estimate counts
 /// them, refreshed when the neighbour list is rebuilt.
+///
+/// Serde: the contents and the list they belong to, so that a boundary read back from a
+/// checkpoint keeps the cache it had. Rebuilt on load instead, a cache filled at a later
+/// step than the saved one would report a neighbour-list change and re-set the time step
+/// to the limit of the moment ([`apply_time_step`]), which drifts between rebuilds with
+/// the grains near a wall or a membrane: the resumed run would take another step. The
+/// world's own step can be infinite (no stiffness at all), which JSON cannot hold: saved as
+/// `None`.
 #[derive(Debug, Clone, Default)]
 pub(crate) struct PairStiffness {
     /// Translational `sum (K_n + K_s)` \[N/m\], with dem-core's assumed minimum.
@@ -67,6 +76,65 @@ impl PairStiffness {
         self.pairs = world.pairs().len();
         self.valid = true;
         true
+    }
+}
+
+#[derive(Serialize)]
+struct PairStiffnessOut<'a> {
+    kt: &'a [f64],
+    kr: &'a [f64],
+    world_dt: Option<f64>,
+    rebuild: u64,
+    step: u64,
+    pairs: usize,
+    valid: bool,
+}
+
+#[derive(Deserialize)]
+struct PairStiffnessIn {
+    kt: Vec<f64>,
+    kr: Vec<f64>,
+    world_dt: Option<f64>,
+    rebuild: u64,
+    step: u64,
+    pairs: usize,
+    valid: bool,
+}
+
+impl Serialize for PairStiffness {
+    fn serialize<S: Serializer>(&self, s: S) -> std::result::Result<S::Ok, S::Error> {
+        PairStiffnessOut {
+            kt: &self.kt,
+            kr: &self.kr,
+            world_dt: self.world_dt.is_finite().then_some(self.world_dt),
+            rebuild: self.rebuild,
+            step: self.step,
+            pairs: self.pairs,
+            valid: self.valid,
+        }
+        .serialize(s)
+    }
+}
+
+impl<'de> Deserialize<'de> for PairStiffness {
+    fn deserialize<D: Deserializer<'de>>(d: D) -> std::result::Result<Self, D::Error> {
+        let c = PairStiffnessIn::deserialize(d)?;
+        if c.kt.len() != c.kr.len() {
+            return Err(serde::de::Error::custom(format!(
+                "pair-stiffness cache: {} translational and {} rotational entries",
+                c.kt.len(),
+                c.kr.len()
+            )));
+        }
+        Ok(Self {
+            kt: c.kt,
+            kr: c.kr,
+            world_dt: c.world_dt.unwrap_or(f64::INFINITY),
+            rebuild: c.rebuild,
+            step: c.step,
+            pairs: c.pairs,
+            valid: c.valid,
+        })
     }
 }
 

@@ -246,73 +246,8 @@ pub struct FlexibleMembrane<L> {
     rho: f64,
     r_max: f64,
     saturated: bool,
-    /// Saved, not rebuilt on load: a cache filled at a different step would report a
-    /// neighbour-list change and re-set the time step ([`apply_time_step`]).
-    #[serde(with = "pair_stiffness_serde")]
+    /// Saved, not rebuilt on load (see [`PairStiffness`]).
     kcache: PairStiffness,
-}
-
-/// Serde form of the pair-stiffness cache: its contents and the list it belongs to. The
-/// world's own step can be infinite (no stiffness at all), which JSON cannot hold: saved
-/// as `None`.
-mod pair_stiffness_serde {
-    use crate::common::PairStiffness;
-    use serde::{Deserialize, Deserializer, Serialize, Serializer};
-
-    #[derive(Serialize)]
-    struct Out<'a> {
-        kt: &'a [f64],
-        kr: &'a [f64],
-        world_dt: Option<f64>,
-        rebuild: u64,
-        step: u64,
-        pairs: usize,
-        valid: bool,
-    }
-
-    #[derive(Deserialize)]
-    struct In {
-        kt: Vec<f64>,
-        kr: Vec<f64>,
-        world_dt: Option<f64>,
-        rebuild: u64,
-        step: u64,
-        pairs: usize,
-        valid: bool,
-    }
-
-    pub fn serialize<S: Serializer>(c: &PairStiffness, s: S) -> Result<S::Ok, S::Error> {
-        Out {
-            kt: &c.kt,
-            kr: &c.kr,
-            world_dt: c.world_dt.is_finite().then_some(c.world_dt),
-            rebuild: c.rebuild,
-            step: c.step,
-            pairs: c.pairs,
-            valid: c.valid,
-        }
-        .serialize(s)
-    }
-
-    pub fn deserialize<'de, D: Deserializer<'de>>(d: D) -> Result<PairStiffness, D::Error> {
-        let c = In::deserialize(d)?;
-        if c.kt.len() != c.kr.len() {
-            return Err(serde::de::Error::custom(format!(
-                "pair-stiffness cache: {} translational and {} rotational entries",
-                c.kt.len(),
-                c.kr.len()
-            )));
-        }
-        Ok(PairStiffness {
-            kt: c.kt,
-            kr: c.kr,
-            world_dt: c.world_dt.unwrap_or(f64::INFINITY),
-            rebuild: c.rebuild,
-            step: c.step,
-            pairs: c.pairs,
-            valid: c.valid,
-        })
-    }
 }
 
 fn sphere(p: &Particles, i: usize) -> SphereState {

@@ -111,7 +111,9 @@ pub struct RigidBox<L> {
     rho: f64,
     saturated: bool,
     measured: bool,
-    #[serde(skip)]
+    /// Saved, not rebuilt on load (see [`PairStiffness`]). Missing in checkpoints written
+    /// before it was saved: then rebuilt at the first step.
+    #[serde(default)]
     kcache: PairStiffness,
 }
 

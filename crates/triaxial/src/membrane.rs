@@ -129,6 +129,21 @@ impl Default for MembraneSettings {
 }
 
 impl MembraneSettings {
+    /// The defaults with `volume_tolerance` 1e-3, for loose samples (the undrained examples'
+    /// e0 = 0.79). Their surface voids are larger: waiting for the creep to fade to 1e-4
+    /// let the membrane sink until a grain passed through it (measured on the 400-grain
+    /// undrained sample at 400 kPa, preparation friction 1 and rolling friction 0.3, e =
+    /// 0.87, after 249 s of preparation), while 1e-3 prepared it after 14,000 consolidation
+    /// steps.
+    pub fn loose_sample() -> Self {
+        Self {
+            volume_tolerance: 1e-3,
+            ..Self::default()
+        }
+    }
+}
+
+impl MembraneSettings {
     /// Checks every number. Errors: [`crate::TriaxialError::InvalidParameter`] naming the
     /// field (the membrane material is checked by boundary-conditions when the membrane is
     /// built, its error names the field).

@@ -148,7 +148,7 @@ pub struct UndrainedMonotonicConfig {
     pub strain: f64,
     /// Inertia number that sets the strain rate \[-\] (default 1e-4).
     pub inertia: f64,
-    /// Membrane settings (default [`MembraneSettings::loose_sample`]).
+    /// Membrane settings.
     pub membrane: MembraneSettings,
 }
 
@@ -169,7 +169,7 @@ impl Default for UndrainedMonotonicConfig {
             constant_volume: true,
             strain: 0.05,
             inertia: 1e-4,
-            membrane: MembraneSettings::loose_sample(),
+            membrane: MembraneSettings::default(),
         }
     }
 }
@@ -211,7 +211,7 @@ pub struct UndrainedCyclicConfig {
     pub cycles: f64,
     /// Period of one cycle \[s\], simulated time (default 0.05 s).
     pub period: f64,
-    /// Membrane settings (default [`MembraneSettings::loose_sample`]).
+    /// Membrane settings.
     pub membrane: MembraneSettings,
 }
 
@@ -232,7 +232,7 @@ impl Default for UndrainedCyclicConfig {
             csr: 0.2,
             cycles: 20.0,
             period: 0.05,
-            membrane: MembraneSettings::loose_sample(),
+            membrane: MembraneSettings::default(),
         }
     }
 }

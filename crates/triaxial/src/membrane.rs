@@ -75,16 +75,21 @@ pub struct MembraneSettings {
     /// Step budget of the consolidation under the membrane (default 200 000).
     pub max_steps: u64,
     /// Bound on the relative change of the Eq. 8 volume over 1000 steps at the end of the
-    /// consolidation under the membrane \[-\], > 0 (default 1e-4). The stresses and the
-    /// unbalanced force settle within a few thousand steps, but the soft membrane keeps
-    /// sinking into the surface voids for tens of thousands more (measured on the
-    /// 400-grain `drained_compare` sample at 400 kPa, holding the cell pressure after the
-    /// stress criteria: Eq. 8 volume -0.27 % after 1,000 steps, -0.94 % after 10,000,
-    /// -1.19 % after 35,000, while the void ratio in the measurement sphere stayed at
-    /// 0.675). Ending the consolidation there put a 1 % volumetric "contraction" in the
-    /// first 0.3 % of axial strain of the drained test. Smaller: less creep left in the
-    /// test, longer consolidation.
-    pub volume_tolerance: f64,
+    /// consolidation under the membrane \[-\], or `None` (default: the stress and
+    /// unbalanced-force criteria alone, checked every 100 steps). The stresses settle within
+    /// a few thousand steps, but the soft membrane keeps sinking into the surface voids for
+    /// tens of thousands more. Measured on the 400-grain `drained_compare` sample at
+    /// 400 kPa, holding the cell pressure after the stress criteria: Eq. 8 volume -0.27 %
+    /// after 1,000 steps, -0.94 % after 10,000, -1.19 % after 35,000, while the void ratio
+    /// in the measurement sphere stayed at 0.675; in the drained test that shows as a 1 %
+    /// volumetric "contraction" in the first 0.3 % of axial strain. `Some(1e-4)` waits for
+    /// most of it (29,000 consolidation steps instead of 4,000; 0.13 % creep in the next
+    /// 29,000) **but is not the default**: the deeper-sunk membrane then let a grain through
+    /// at 3.5 % axial strain of that drained test, and through the loose undrained sample
+    /// (e = 0.87) during consolidation. Read `eps_v` of membrane tests with the creep in
+    /// mind and compare with the records' `void_ratio_sphere`.
+    #[serde(default)]
+    pub volume_tolerance: Option<f64>,
 }
 
 /// How the membrane's nodal mass scale and mass-proportional damping are chosen: the
@@ -123,22 +128,7 @@ impl Default for MembraneSettings {
             platen_friction: None,
             stress_tolerance: 0.1,
             max_steps: 200_000,
-            volume_tolerance: 1e-4,
-        }
-    }
-}
-
-impl MembraneSettings {
-    /// The defaults with `volume_tolerance` 1e-3, for loose samples (the undrained examples'
-    /// e0 = 0.79). Their surface voids are larger: waiting for the creep to fade to 1e-4
-    /// let the membrane sink until a grain passed through it (measured on the 400-grain
-    /// undrained sample at 400 kPa, preparation friction 1 and rolling friction 0.3, e =
-    /// 0.87, after 249 s of preparation), while 1e-3 prepared it after 14,000 consolidation
-    /// steps.
-    pub fn loose_sample() -> Self {
-        Self {
-            volume_tolerance: 1e-3,
-            ..Self::default()
+            volume_tolerance: None,
         }
     }
 }
@@ -194,12 +184,14 @@ impl MembraneSettings {
             self.stress_tolerance > 0.0,
             "must be > 0",
         )?;
-        check(
-            "membrane.volume_tolerance",
-            self.volume_tolerance,
-            self.volume_tolerance > 0.0,
-            "must be > 0",
-        )?;
+        if let Some(v) = self.volume_tolerance {
+            check(
+                "membrane.volume_tolerance",
+                v,
+                v > 0.0,
+                "must be > 0, or absent",
+            )?;
+        }
         Ok(())
     }
 

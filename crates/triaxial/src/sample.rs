@@ -883,13 +883,17 @@ fn prepare_membrane(spec: &SampleSpec, cloud: &Cloud) -> Result<PreparedSample> 
     let mut b = FlexibleMembrane::new(&world, mcfg)?;
     b.set_isotropic_target(spec.confining_stress)?;
     b.install_membrane()?;
-    // Checks 1000 steps apart: the volume criterion needs a window longer than the
+    // With a volume criterion, checks 1000 steps apart: it needs a window longer than the
     // membrane's oscillations.
     let c2 = CompactionConfig {
         stress_tolerance: set.stress_tolerance,
         max_steps: set.max_steps,
-        check_interval: 1000,
-        volume_tolerance: Some(set.volume_tolerance),
+        check_interval: if set.volume_tolerance.is_some() {
+            1000
+        } else {
+            cfg.check_interval
+        },
+        volume_tolerance: set.volume_tolerance,
         ..cfg
     };
     let second = compact_isotropic(&mut b, &mut world, &c2)?;

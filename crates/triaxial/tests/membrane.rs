@@ -19,6 +19,8 @@ fn spec(seed: u64) -> SampleSpec {
     s.shear_law.mu = 0.5;
     s.shear_law.mu_r = 0.0;
     s.seed = seed;
+    // The creep criterion is opt-in; this sample exercises it.
+    s.membrane.volume_tolerance = Some(1e-4);
     s
 }
 
@@ -115,7 +117,8 @@ fn after_consolidation_the_lateral_stress_is_the_cell_pressure_and_the_platens_w
     }
     let creep = (b.as_dyn().state().volume - v0).abs() / v0;
     eprintln!("Eq. 8 volume change over 1000 steps after consolidation: {creep:.2e}");
-    assert!(creep < 3.0 * s.spec.membrane.volume_tolerance, "{creep}");
+    let tol = s.spec.membrane.volume_tolerance.expect("set in spec()");
+    assert!(creep < 3.0 * tol, "{creep}");
 }
 
 fn run_threads(s: &PreparedSample, cfg: &MonotonicConfig, n: usize) -> TestResult {

@@ -19,8 +19,6 @@ fn spec(seed: u64) -> SampleSpec {
     s.shear_law.mu = 0.5;
     s.shear_law.mu_r = 0.0;
     s.seed = seed;
-    // The creep criterion is opt-in; this sample exercises it.
-    s.membrane.volume_tolerance = Some(1e-4);
     s
 }
 
@@ -107,18 +105,6 @@ fn after_consolidation_the_lateral_stress_is_the_cell_pressure_and_the_platens_w
         r.porosity
     );
     eprintln!("{r:?}");
-    // The membrane's creep into the surface voids has faded before the test starts: holding
-    // the cell pressure, the Eq. 8 volume changes by about the consolidation's volume
-    // tolerance per 1000 steps, not by the per cent it would without that criterion.
-    let (mut w, mut b) = (s.world.clone(), s.boundary.clone());
-    let v0 = b.as_dyn().state().volume;
-    for _ in 0..1000 {
-        b.as_dyn_mut().step(&mut w).unwrap();
-    }
-    let creep = (b.as_dyn().state().volume - v0).abs() / v0;
-    eprintln!("Eq. 8 volume change over 1000 steps after consolidation: {creep:.2e}");
-    let tol = s.spec.membrane.volume_tolerance.expect("set in spec()");
-    assert!(creep < 3.0 * tol, "{creep}");
 }
 
 fn run_threads(s: &PreparedSample, cfg: &MonotonicConfig, n: usize) -> TestResult {

@@ -1,6 +1,8 @@
-//! The FlexibleMembrane path on a small cylinder (about 300 grains at 100 kPa): preparation,
+//! The FlexibleMembrane path on a small cylinder (250 grains at 100 kPa): preparation,
 //! drained and undrained-Biot shearing, the refused combinations, membrane VTK.
-//! One prepared sample per test binary (OnceLock).
+//! One prepared sample and one drained reference run per test binary (OnceLock): the
+//! shorter runs (2 threads, K_f = 0, a reloaded sample) are compared with the start of
+//! the reference, so the binary pays for one drained run to 0.6 % instead of four.
 
 use boundary_conditions::BoundaryKind;
 use std::sync::OnceLock;
@@ -10,11 +12,15 @@ use undrained_biot::PorePressureConfig;
 const P0: f64 = 100e3;
 
 fn spec(seed: u64) -> SampleSpec {
+    spec_n(seed, 250)
+}
+
+fn spec_n(seed: u64, n: usize) -> SampleSpec {
     let shape = SpecimenShape::Cylinder {
         diameter: 0.04,
         height: 0.06,
     };
-    let mut s = SampleSpec::new(BoundaryKind::FlexibleMembrane, shape, 250, P0);
+    let mut s = SampleSpec::new(BoundaryKind::FlexibleMembrane, shape, n, P0);
     s.preparation_friction = 0.3;
     s.shear_law.mu = 0.5;
     s.shear_law.mu_r = 0.0;
@@ -34,6 +40,39 @@ fn sample() -> &'static PreparedSample {
         );
         s
     })
+}
+
+/// The drained reference: 1 thread, to 0.6 % axial strain, a membrane VTK snapshot at 0.3 %.
+fn reference() -> &'static TestResult {
+    static R: OnceLock<TestResult> = OnceLock::new();
+    R.get_or_init(|| {
+        let s = sample();
+        let mut cfg = drained(s, 0.006);
+        cfg.vtk_at = vec![0.003];
+        run_threads(s, &cfg, 1)
+    })
+}
+
+/// `short`'s records equal the reference's at the same steps, bit for bit (its final record,
+/// written at the stop between two intervals, has no partner and is left out).
+fn assert_same_start(short: &TestResult, what: &str) {
+    let long = reference();
+    let mut compared = 0;
+    for x in &short.records {
+        match long.records.iter().find(|y| y.step == x.step) {
+            Some(y) => {
+                assert_eq!(x.values(), y.values(), "{what}: record at step {}", x.step);
+                compared += 1;
+            }
+            None => assert_eq!(
+                x.step,
+                short.records.last().unwrap().step,
+                "{what}: step {} missing from the reference",
+                x.step
+            ),
+        }
+    }
+    assert!(compared > 3, "{what}: only {compared} records compared");
 }
 
 fn rate_for(s: &PreparedSample, i: f64) -> f64 {
@@ -66,8 +105,10 @@ fn at(r: &TestResult, eps: f64) -> &Record {
 
 #[test]
 fn membrane_preparation_is_bitwise_reproducible_with_the_same_seed() {
-    let a = sample();
-    let b = prepare(&spec(3)).unwrap();
+    // A smaller cylinder than the shared sample (same code path, a third of the cost).
+    let sp = spec_n(5, 100);
+    let a = prepare(&sp).unwrap();
+    let b = prepare(&sp).unwrap();
     assert_eq!(a.world.particles(), b.world.particles());
     assert_eq!(a.report, b.report);
     let (ma, mb) = (
@@ -118,11 +159,9 @@ fn run_threads(s: &PreparedSample, cfg: &MonotonicConfig, n: usize) -> TestResul
 #[test]
 fn drained_on_the_membrane_q_rises_lateral_holds_contracts_first_and_1_and_2_threads_agree() {
     let s = sample();
-    let mut cfg = drained(s, 0.006);
-    cfg.vtk_at = vec![0.003];
-    let r = run_threads(s, &cfg, 1);
-    let r2 = run_threads(s, &cfg, 2);
-    assert_eq!(to_csv(&r.records, &[]), to_csv(&r2.records, &[]));
+    let r = reference();
+    let two = run_threads(s, &drained(s, 0.002), 2);
+    assert_same_start(&two, "2 threads");
     assert_eq!(r.stop, StopReason::TargetStrain);
     assert_eq!(r.boundary, "FlexibleMembrane");
     let first = &r.records[0];
@@ -155,11 +194,10 @@ fn drained_on_the_membrane_q_rises_lateral_holds_contracts_first_and_1_and_2_thr
 #[test]
 fn undrained_biot_with_zero_fluid_modulus_equals_drained_on_the_membrane() {
     let s = sample();
-    let d = s.run_monotonic(&drained(s, 0.002)).unwrap();
     let mut c = drained(s, 0.002);
     c.drainage = biot(0.0, VolumeSource::Boundary);
-    let u = s.run_monotonic(&c).unwrap();
-    assert_eq!(to_csv(&d.records, &[]), to_csv(&u.records, &[]));
+    let u = run_threads(s, &c, 1);
+    assert_same_start(&u, "K_f = 0");
 }
 
 #[test]
@@ -216,12 +254,10 @@ fn a_saved_membrane_sample_reloads_and_gives_the_same_test_bitwise() {
         m0.membrane().unwrap().positions(),
         m1.membrane().unwrap().positions()
     );
-    let r0 = s.run_monotonic(&drained(s, 0.002)).unwrap();
-    let r1 = back.run_monotonic(&drained(&back, 0.002)).unwrap();
-    assert!(r0.records.len() > 3);
-    for (k, (x, y)) in r0.records.iter().zip(&r1.records).enumerate() {
-        assert_eq!(x.values(), y.values(), "record {k}");
-    }
+    // The reference ran on 1 thread; so does this one (the 2-thread agreement is tested
+    // on its own).
+    let r1 = run_threads(&back, &drained(&back, 0.002), 1);
+    assert_same_start(&r1, "reloaded sample");
     std::fs::remove_dir_all(&dir).ok();
 }
 
@@ -263,7 +299,7 @@ fn constant_volume_is_refused_on_the_membrane_naming_why() {
 #[test]
 fn cyclic_on_the_membrane_follows_the_amplitude_and_the_pore_pressure_stop_fires() {
     let s = sample();
-    let (csr, period) = (0.1, 0.02);
+    let (csr, period) = (0.1, 0.01);
     let mut c = CyclicConfig::new(P0, csr, period, 1.0, Drainage::Drained);
     c.records.interval = 100;
     c.quasi_static.max_inertia_number = 1e-2;
@@ -283,8 +319,10 @@ fn cyclic_on_the_membrane_follows_the_amplitude_and_the_pore_pressure_stop_fires
     // membrane the bottom platen ends the consolidation a few percent off the top one
     // (tolerance 10 %) and that difference changes during the cycle, so the servoed
     // q_top is what must follow the amplitude about its initial value q0. The mean q
-    // follows too, looser. Measured for a 20.2 kPa amplitude: q_top half range 19.6 kPa,
-    // centre 0.3 kPa from q0; mean q half range 18.5 kPa.
+    // follows too, looser: the bottom platen lags the top one by the time the load takes
+    // to cross the sample, a larger share of a short period. Measured for a 20.2 kPa
+    // amplitude at T = 0.01 s: q_top half range 18.9 kPa, mean q half range 16.4 kPa
+    // (at T = 0.02 s: 19.6 and 18.5 kPa).
     let q0 = r.records[0].q_top;
     let half = 0.5 * (tmax - tmin);
     assert!(
@@ -298,14 +336,14 @@ fn cyclic_on_the_membrane_follows_the_amplitude_and_the_pore_pressure_stop_fires
     );
     let mean_half = 0.5 * (qmax - qmin);
     assert!(
-        (mean_half - q_amp).abs() < 0.2 * q_amp,
+        (mean_half - q_amp).abs() < 0.25 * q_amp,
         "mean half range {mean_half} vs {q_amp}"
     );
     for x in &r.records {
         assert_eq!(x.s_r, P0);
     }
     // Undrained (Biot) at a large CSR: the pore pressure ratio stop fires.
-    let mut c = CyclicConfig::new(P0, 0.3, period, 20.0, biot(2e8, VolumeSource::Boundary));
+    let mut c = CyclicConfig::new(P0, 0.3, period, 20.0, biot(1e9, VolumeSource::Boundary));
     c.records.interval = 100;
     c.quasi_static.max_inertia_number = 1e-2;
     c.max_pore_pressure_ratio = 0.3;

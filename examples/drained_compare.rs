@@ -129,7 +129,7 @@ fn main() {
     }
     println!();
     println!(
-        "{:<17} {:>6} {:>6} {:>6} {:>7} {:>10} {:>11} {:>10} {:>9} {:>9}",
+        "{:<17} {:>6} {:>6} {:>6} {:>7} {:>10} {:>11} {:>10} {:>10} {:>9} {:>9}",
         "boundary",
         "e0",
         "e0 vol",
@@ -138,6 +138,7 @@ fn main() {
         "q_peak kPa",
         "eps_a pk %",
         "eps_v end %",
+        "fit end %",
         "de_sphere",
         "max I"
     );
@@ -146,7 +147,7 @@ fn main() {
         let peak = r.peak().expect("records");
         let last = r.records.last().expect("records");
         println!(
-            "{:<17} {:>6.3} {:>6.3} {:>6.2} {:>7.3} {:>10.1} {:>11.2} {:>10.2} {:>9.4} {:>9.1e}",
+            "{:<17} {:>6.3} {:>6.3} {:>6.2} {:>7.3} {:>10.1} {:>11.2} {:>10.2} {:>10.2} {:>9.4} {:>9.1e}",
             format!("{kind:?}"),
             e0,
             e_volume,
@@ -155,12 +156,13 @@ fn main() {
             peak.q / 1e3,
             100.0 * peak.eps_a,
             100.0 * last.eps_v,
+            100.0 * last.eps_v_fit,
             last.void_ratio_sphere - first.void_ratio_sphere,
             r.max_inertia_number
         );
     }
     println!(
-        "(e0: void ratio as set by porosity_measure = {:?}; e0 vol: from the boundary volume, the membrane's Eq. 8 volume; de_sphere: change of the void ratio in the 95 % sphere over the test, > 0 dilating)",
+        "(e0: void ratio as set by porosity_measure = {:?}; e0 vol: from the boundary volume, the membrane's Eq. 8 volume; eps_v end: from that volume, fit end: trace of the strain fit of the grain motion (Eq. 9-11), both > 0 contracting; de_sphere: change of the void ratio in the 95 % sphere over the test, > 0 dilating)",
         cfg.porosity_measure
     );
     if cfg.boundaries.contains(&BoundaryKind::FlexibleMembrane) {

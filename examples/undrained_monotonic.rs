@@ -17,7 +17,7 @@
 
 use std::path::PathBuf;
 use triaxial::config::{self, Cli, UndrainedMonotonicConfig};
-use triaxial::{write_csv_file, Drainage, Fluid, MonotonicConfig, Record};
+use triaxial::{write_csv_file, Drainage, Fluid, InertiaPolicy, MonotonicConfig, Record};
 use undrained_biot::PorePressureConfig;
 
 const USAGE: &str =
@@ -90,7 +90,12 @@ fn main() {
         mc.drainage = drainage;
         mc.progress = true;
         mc.records.interval = 1000;
-        mc.quasi_static.max_inertia_number = 1.5 * cfg.inertia;
+        if cfg.limit_rate {
+            mc.quasi_static.max_inertia_number = cfg.inertia;
+            mc.quasi_static.policy = InertiaPolicy::LimitRate;
+        } else {
+            mc.quasi_static.max_inertia_number = 1.5 * cfg.inertia;
+        }
         mc.vtk_at = vec![0.5 * cfg.strain, cfg.strain];
         let r = s.run_monotonic(&mc).unwrap_or_else(|e| fail(&name, e));
         for w in &r.warnings {

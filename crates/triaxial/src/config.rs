@@ -148,6 +148,11 @@ pub struct UndrainedMonotonicConfig {
     pub strain: f64,
     /// Inertia number that sets the strain rate \[-\] (default 1e-4).
     pub inertia: f64,
+    /// Lower the strain rate as `p'` falls so that `I` stays at `inertia`
+    /// ([`crate::InertiaPolicy::LimitRate`]; default false: a constant rate, as in the
+    /// laboratory, with the records above 1.5 `inertia` counted in the warnings). The test
+    /// takes more steps the lower `p'` goes.
+    pub limit_rate: bool,
     /// Membrane settings.
     pub membrane: MembraneSettings,
 }
@@ -169,6 +174,7 @@ impl Default for UndrainedMonotonicConfig {
             constant_volume: true,
             strain: 0.05,
             inertia: 1e-4,
+            limit_rate: false,
             membrane: MembraneSettings::default(),
         }
     }

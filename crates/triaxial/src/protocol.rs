@@ -45,6 +45,19 @@ pub enum InertiaPolicy {
     Warn,
     /// Stop with [`TriaxialError::NotQuasiStatic`].
     Error,
+    /// Strain-controlled tests only ([`run_monotonic`]): lower the axial strain rate so that
+    /// `I` computed with the current mean effective stress `p'` stays at the cap, never above
+    /// the configured rate. At every step the rate is set to
+    /// `min(|rate|, cap / (d_mean sqrt(rho / p')))` with the configured sign, so an undrained
+    /// test slows down as `u` builds and `p'` falls, and speeds back up (at most to the
+    /// configured rate) when `p'` recovers. The price is run time: the step count grows as
+    /// `1/sqrt(p')`; `max_steps` bounds it. A step at `p' <= 0` (liquefied) stops the test
+    /// with [`TriaxialError::NotQuasiStatic`] (no finite rate is quasi-static there).
+    /// A record's `I` (the mean rate since the last record at the record's `p'`) can still
+    /// exceed the cap slightly while `p'` falls; such records are counted as with
+    /// [`InertiaPolicy::Warn`]. A cyclic (stress-controlled) test refuses it
+    /// ([`TriaxialError::Unsupported`]): its rate follows from the period.
+    LimitRate,
 }
 
 /// Quasi-static validity check (SPEC §4.2, paper 3.1).
@@ -884,10 +897,13 @@ pub(crate) fn monotonic<L: SurfaceLaw, B: Driven<L> + ?Sized>(
                 "rate {rate} 1/s gives I = {i0:e} at p'_0 = {} Pa, above the cap {:e}",
                 run.p0, cfg.quasi_static.max_inertia_number
             )),
+            InertiaPolicy::LimitRate => {}
         }
     }
+    let mut limiter = RateLimiter::new(&run, rate, &cfg.quasi_static);
+    let mut current = limiter.rate_at(run.p0, world.step_count(), 0.0)?;
     drv.dyn_mut().set_axial_control(AxialControl::StrainRate {
-        rate,
+        rate: current,
         allow_dynamic: true,
     })?;
     let mut progress = if cfg.progress {
@@ -911,6 +927,7 @@ pub(crate) fn monotonic<L: SurfaceLaw, B: Driven<L> + ?Sized>(
             if since > 0 {
                 run.record(world, &*drv, 0.0)?;
             }
+            limiter.report(&mut run.result.warnings);
             return Ok(run.finish(StopReason::TargetStrain));
         }
         if steps >= cfg.max_steps {
@@ -928,6 +945,78 @@ pub(crate) fn monotonic<L: SurfaceLaw, B: Driven<L> + ?Sized>(
             since = 0;
             let r = run.record(world, &*drv, 0.0)?;
             progress.update(r.eps_a);
+        }
+        if limiter.active {
+            let s = drv.dyn_ref().state();
+            let p_eff = (s.axial_stress() + 2.0 * s.lateral_stress_mean()) / 3.0;
+            let next = limiter.rate_at(p_eff, world.step_count(), s.axial_strain)?;
+            if next != current {
+                current = next;
+                drv.dyn_mut().set_axial_control(AxialControl::StrainRate {
+                    rate: current,
+                    allow_dynamic: true,
+                })?;
+            }
+        }
+    }
+}
+
+/// [`InertiaPolicy::LimitRate`]: the axial strain rate that keeps `I` at the cap for the
+/// current `p'` (the configured rate under any other policy).
+struct RateLimiter {
+    nominal: f64,
+    /// `d_mean sqrt(rho)` \[m kg^0.5 m^-1.5\]: `I = |rate| scale / sqrt(p')`.
+    scale: f64,
+    cap: f64,
+    active: bool,
+    lowered: u64,
+    slowest: f64,
+}
+
+impl RateLimiter {
+    fn new(run: &Runner, nominal: f64, qs: &QuasiStatic) -> Self {
+        Self {
+            nominal,
+            scale: run.d_mean * run.rho.sqrt(),
+            cap: qs.max_inertia_number,
+            active: qs.policy == InertiaPolicy::LimitRate,
+            lowered: 0,
+            slowest: nominal.abs(),
+        }
+    }
+
+    /// The rate to run at with mean effective stress `p_eff` \[Pa\] (`step`, `eps_a` name
+    /// the place in the error).
+    fn rate_at(&mut self, p_eff: f64, step: u64, eps_a: f64) -> Result<f64> {
+        if !self.active {
+            return Ok(self.nominal);
+        }
+        if p_eff.is_nan() || p_eff <= 0.0 {
+            return Err(TriaxialError::NotQuasiStatic {
+                inertia_number: f64::INFINITY,
+                cap: self.cap,
+                step,
+                axial_strain: eps_a,
+            });
+        }
+        let limit = self.cap * p_eff.sqrt() / self.scale;
+        if limit >= self.nominal.abs() {
+            return Ok(self.nominal);
+        }
+        self.lowered += 1;
+        self.slowest = self.slowest.min(limit);
+        Ok(limit.copysign(self.nominal))
+    }
+
+    fn report(&self, warnings: &mut Vec<String>) {
+        if self.lowered > 0 {
+            warnings.push(format!(
+                "strain rate lowered to keep I <= {:e} (InertiaPolicy::LimitRate) at {} records, down to {:e} 1/s from the configured {:e} 1/s",
+                self.cap,
+                self.lowered,
+                self.slowest,
+                self.nominal.abs()
+            ));
         }
     }
 }
@@ -974,6 +1063,12 @@ pub(crate) fn cyclic<L: SurfaceLaw, B: Driven<L> + ?Sized>(
         cfg.max_pore_pressure_ratio > 0.0,
         "must be > 0",
     )?;
+    if cfg.quasi_static.policy == InertiaPolicy::LimitRate {
+        return Err(TriaxialError::Unsupported {
+            what: "InertiaPolicy::LimitRate in a cyclic test (stress-controlled: the rate follows from the period)",
+            alternative: "InertiaPolicy::Warn or Error, and a longer period",
+        });
+    }
     let name = drv.dyn_ref().name();
     let mut run = Runner::new(
         world,

@@ -166,8 +166,8 @@ fn drained_on_the_membrane_q_rises_lateral_holds_contracts_first_and_1_and_2_thr
     assert_eq!(r.boundary, "FlexibleMembrane");
     let first = &r.records[0];
     assert!(first.q.abs() < 0.1 * P0, "q starts at {} Pa", first.q);
-    let q1 = at(&r, 0.001).q;
-    let q5 = at(&r, 0.005).q;
+    let q1 = at(r, 0.001).q;
+    let q5 = at(r, 0.005).q;
     assert!(q1 > 0.05 * P0 && q5 > q1, "q {q1} then {q5}");
     for x in &r.records {
         // Drained: the membrane carries the cell pressure exactly, no pore pressure.
@@ -175,7 +175,7 @@ fn drained_on_the_membrane_q_rises_lateral_holds_contracts_first_and_1_and_2_thr
         assert_eq!(x.u, 0.0);
         assert!(x.q_top.is_finite() && x.q_bottom.is_finite());
     }
-    let ev = at(&r, 0.002).eps_v;
+    let ev = at(r, 0.002).eps_v;
     assert!(ev > 0.0, "eps_v = {ev} at 0.2 %");
     // The VTK snapshot carries the membrane mesh.
     assert_eq!(r.vtk.len(), 1);

@@ -421,6 +421,52 @@ fn quasi_static_error_policy_stops_a_fast_test_and_warn_policy_reports_it() {
 }
 
 #[test]
+fn limit_rate_policy_keeps_the_inertia_number_at_the_cap_as_the_effective_stress_falls() {
+    // Constant volume on the medium-dense cell: u builds and p' falls (measured at a fixed
+    // rate: 31 kPa at 0.085 %, 7.6 kPa at 0.127 %, then liquefied near 1 kPa), so a rate that
+    // starts at I = 5e-4 ends above the cap of 1e-3.
+    let s = periodic();
+    let mut c = drained(s, 0.0012);
+    c.drainage = Drainage::ConstantVolume;
+    let fixed = s.run_monotonic(&c).unwrap();
+    assert!(
+        fixed.max_inertia_number > 1.4e-3,
+        "{}",
+        fixed.max_inertia_number
+    );
+    c.quasi_static.policy = InertiaPolicy::LimitRate;
+    let limited = s.run_monotonic(&c).unwrap();
+    assert_eq!(limited.stop, StopReason::TargetStrain);
+    let p_end = limited.records.last().unwrap().p_eff;
+    println!(
+        "max I {:.2e} fixed, {:.2e} limited; {} vs {} steps; p' at the end {p_end:.0} Pa",
+        fixed.max_inertia_number,
+        limited.max_inertia_number,
+        fixed.records.last().unwrap().step - fixed.records[0].step,
+        limited.records.last().unwrap().step - limited.records[0].step,
+    );
+    // The rate follows p' step by step, but a record's I is the mean rate over its interval
+    // at the record's p', a little behind a falling p' (measured: 1.08e-3 against 1.52e-3 at
+    // the fixed rate).
+    assert!(
+        limited.max_inertia_number < 1.1e-3,
+        "{}",
+        limited.max_inertia_number
+    );
+    // Never faster than configured: where p' is high both runs are the same test.
+    assert_eq!(limited.records[1].values(), fixed.records[1].values());
+    assert!(limited.records.len() > fixed.records.len());
+    assert!(limited.warnings.iter().any(|w| w.contains("LimitRate")));
+    // A stress-controlled (cyclic) test has no strain rate to lower.
+    let mut cy = CyclicConfig::new(P0, 0.1, 0.02, 1.0, Drainage::Drained);
+    cy.quasi_static.policy = InertiaPolicy::LimitRate;
+    assert!(matches!(
+        s.run_cyclic(&cy),
+        Err(TriaxialError::Unsupported { what, .. }) if what.contains("LimitRate")
+    ));
+}
+
+#[test]
 fn bad_input_and_mismatched_shapes_are_errors_naming_the_value() {
     let s = periodic();
     let mut c = drained(s, 0.001);

@@ -106,6 +106,11 @@ impl SurfaceLaw for LinearSpring {
 /// mass and critical step ([`Boundary::stable_time_step`]), volume from its geometry
 /// ([`BoundaryState::volume`]), the cell pressure as the lateral stress target (a follower
 /// load), its own energy ([`Boundary::energy`]).
+///
+/// A boundary belongs to the world it was built with (or saved and reloaded with): it keeps
+/// per-grain caches keyed on that world's neighbour-list rebuilds (the step-limit stiffness
+/// sums), which a *different* world with the same rebuild and pair counts would not
+/// invalidate. Build a new boundary for a new world, as `triaxial` does.
 pub trait Boundary<L: ContactLaw> {
     /// Which kind this is.
     fn kind(&self) -> BoundaryKind;

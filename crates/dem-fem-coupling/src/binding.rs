@@ -29,9 +29,16 @@
 //! # Grains passing through
 //! Each triangle's right-hand normal (node order) tells the two sides apart;
 //! [`GrainSide`] says on which side the grains live (for cst-membrane's cylinder,
-//! whose normals point outwards, [`GrainSide::Negative`]). A contact whose grain
-//! centre lies on the other side of its owner triangle is reported as
-//! [`CouplingError::GrainPassedThrough`], never resolved silently.
+//! whose normals point outwards, [`GrainSide::Negative`]). A face contact whose grain
+//! centre lies on the other side of its owner triangle is either
+//! - **shielded**: the same grain touches the membrane on the right side at least as
+//!   deeply elsewhere. That is the far wall of a narrow fold or pocket (the membrane
+//!   pressed into a void between surface grains, its two walls closer together than a
+//!   grain radius): the grain reaches it only *through* the near wall it presses on, so
+//!   it carries no force ([`MembraneContacts::shielded_contacts`] counts them);
+//! - or else a grain that crossed the sheet, reported as
+//!   [`CouplingError::GrainPassedThrough`], never resolved silently. A grain crossing a
+//!   face has that face as its nearest piece of membrane, so it cannot be shielded.
 //!
 //! # Critical time step
 //! [`CoupledMembrane::stable_time_step_with`] (with
@@ -56,7 +63,7 @@ use serde::{Deserialize, Serialize};
 use crate::detector::{DetectorConfig, MeshContactDetector};
 use crate::error::CouplingError;
 use crate::kinematics::interpolate_velocity;
-use crate::mesh_contacts::PatchUpdate;
+use crate::mesh_contacts::{ContactPatch, FeatureKey, PatchUpdate};
 use crate::nodal_forces::nodal_forces_at_barycentric;
 use crate::stability::contact_time_step;
 
@@ -141,6 +148,9 @@ pub struct MembraneContacts<L> {
     records: Vec<MembraneContactRecord>,
     last_update: PatchUpdate,
     energy: BodyEnergy,
+    /// Shielded contacts of the last step (module docs, "Grains passing through").
+    #[serde(default)]
+    shielded: usize,
 }
 
 impl<L: ContactLaw> MembraneContacts<L> {
@@ -200,7 +210,15 @@ impl<L: ContactLaw> MembraneContacts<L> {
             records: Vec::new(),
             last_update: PatchUpdate::default(),
             energy: BodyEnergy::default(),
+            shielded: 0,
         })
+    }
+
+    /// Face contacts of the last step that were on the wrong side of their triangle but
+    /// shielded by a deeper right-side contact of the same grain (the far wall of a fold
+    /// or pocket; see the module docs). They carry no force.
+    pub fn shielded_contacts(&self) -> usize {
+        self.shielded
     }
 
     /// The contact law.
@@ -293,14 +311,29 @@ impl<L: ContactLaw> MembraneContacts<L> {
         let side = self.config.grain_side;
         let law = &self.law;
         let triangles = &self.triangles;
+        let shielded = shielded_patches(
+            self.detector.patches(),
+            &particles.position,
+            nodes,
+            triangles,
+            side,
+        )?;
+        self.shielded = shielded.iter().filter(|&&s| s).count();
         // Per patch in parallel (each patch owns its history), then added up
         // sequentially in patch order: the same bits for any thread count.
         let per_patch: Vec<Result<PatchOut, CouplingError>> = self
             .detector
             .patches_mut()
             .par_iter_mut()
+            .zip(shielded.par_iter())
             .with_min_len(64)
-            .map(|patch| {
+            .map(|(patch, &shielded)| {
+                if shielded {
+                    return Ok(PatchOut {
+                        lost: 0.0,
+                        hit: None,
+                    });
+                }
                 let i = patch.sphere as usize;
                 let mc = patch.contact;
                 let ids = triangles[mc.triangle as usize];
@@ -310,23 +343,6 @@ impl<L: ContactLaw> MembraneContacts<L> {
                     nodes[ids[2] as usize],
                 ];
                 let centre = particles.position[i];
-                // Only a face contact can tell: at an edge or vertex of a fold (the membrane
-                // wrapped round a grain turns by more than 90 degrees) the centre can be in
-                // front of the owner triangle's plane while inside the membrane; a grain
-                // that really crosses the sheet does so through some face, which reports it.
-                let on_face = matches!(mc.key, crate::mesh_contacts::FeatureKey::Face(_));
-                if side != GrainSide::Either && on_face {
-                    let nt = (x[1] - x[0]).cross(&(x[2] - x[0]));
-                    let s = (centre - mc.contact.point).dot(&nt) / nt.norm();
-                    let beyond = if side == GrainSide::Negative { s } else { -s };
-                    if beyond > 0.0 {
-                        return Err(CouplingError::GrainPassedThrough {
-                            sphere: patch.sphere,
-                            triangle: mc.triangle,
-                            depth: beyond,
-                        });
-                    }
-                }
                 let nv = [
                     node_velocities[ids[0] as usize],
                     node_velocities[ids[1] as usize],
@@ -435,6 +451,80 @@ impl<L: ContactLaw> MembraneContacts<L> {
         }
         row
     }
+}
+
+/// How far (m) the centre lies beyond the owner triangle of a face contact, on the side
+/// the grains must not reach; `None` for a right-side face contact, for edge and vertex
+/// contacts (at an edge or vertex of a fold, where the membrane wrapped round a grain turns
+/// by more than 90 degrees, the centre can be in front of the owner triangle's plane while
+/// inside the membrane; a grain that really crosses the sheet does so through some face,
+/// which reports it) and for [`GrainSide::Either`].
+fn wrong_side_depth<H>(
+    patch: &ContactPatch<H>,
+    centre: &Vector3<f64>,
+    nodes: &[Vector3<f64>],
+    triangles: &[[u32; 3]],
+    side: GrainSide,
+) -> Option<f64> {
+    let mc = &patch.contact;
+    if side == GrainSide::Either || !matches!(mc.key, FeatureKey::Face(_)) {
+        return None;
+    }
+    let ids = triangles[mc.triangle as usize];
+    let x = ids.map(|k| nodes[k as usize]);
+    let nt = (x[1] - x[0]).cross(&(x[2] - x[0]));
+    let s = (centre - mc.contact.point).dot(&nt) / nt.norm();
+    let beyond = if side == GrainSide::Negative { s } else { -s };
+    (beyond > 0.0).then_some(beyond)
+}
+
+/// Per patch (sorted by sphere): whether it is a shielded wrong-side contact (module docs).
+/// The first unshielded wrong-side contact in patch order is the error.
+fn shielded_patches<H>(
+    patches: &[ContactPatch<H>],
+    positions: &[Vector3<f64>],
+    nodes: &[Vector3<f64>],
+    triangles: &[[u32; 3]],
+    side: GrainSide,
+) -> Result<Vec<bool>, CouplingError> {
+    let mut shielded = vec![false; patches.len()];
+    let mut depth: Vec<Option<f64>> = Vec::new();
+    let mut a = 0;
+    while a < patches.len() {
+        let sphere = patches[a].sphere;
+        let b = a + patches[a..]
+            .iter()
+            .position(|p| p.sphere != sphere)
+            .unwrap_or(patches.len() - a);
+        let centre = &positions[sphere as usize];
+        depth.clear();
+        depth.extend(
+            patches[a..b]
+                .iter()
+                .map(|p| wrong_side_depth(p, centre, nodes, triangles, side)),
+        );
+        let deepest_right = patches[a..b]
+            .iter()
+            .zip(&depth)
+            .filter(|(_, d)| d.is_none())
+            .map(|(p, _)| p.contact.contact.overlap)
+            .fold(f64::NEG_INFINITY, f64::max);
+        for (k, d) in depth.iter().enumerate() {
+            let Some(d) = *d else { continue };
+            let p = &patches[a + k];
+            if deepest_right >= p.contact.contact.overlap {
+                shielded[a + k] = true;
+            } else {
+                return Err(CouplingError::GrainPassedThrough {
+                    sphere,
+                    triangle: p.contact.triangle,
+                    depth: d,
+                });
+            }
+        }
+        a = b;
+    }
+    Ok(shielded)
 }
 
 /// A [`Membrane`] with its grain contacts, as one dem-core [`ExternalBody`]:
@@ -886,6 +976,74 @@ mod tests {
             matches!(e, CouplingError::GrainPassedThrough { sphere: 0, depth, .. } if (depth - 0.001).abs() < 1e-12),
             "{e:?}"
         );
+    }
+
+    /// `sheet(4, 0.01, 0)` (normals +z, grains below) plus a second copy at height `z2`
+    /// with the node order reversed (normals -z, grains above it).
+    fn two_facing_sheets(z2: f64) -> (Vec<Vector3<f64>>, Vec<[usize; 3]>) {
+        let (mut nodes, mut tris) = sheet(4, 0.01, 0.0);
+        let (n2, t2) = sheet(4, 0.01, 0.0);
+        let off = nodes.len();
+        nodes.extend(n2.iter().map(|x| Vector3::new(x.x, x.y, z2)));
+        tris.extend(t2.iter().map(|t| [t[0] + off, t[2] + off, t[1] + off]));
+        (nodes, tris)
+    }
+
+    fn contacts_with(
+        nodes: &[Vector3<f64>],
+        tris: &[[usize; 3]],
+        centre: Vector3<f64>,
+    ) -> (
+        Result<(), CouplingError>,
+        MembraneContacts<RollingResistanceLinear>,
+    ) {
+        let vel = vec![Vector3::zeros(); nodes.len()];
+        let mut mc = MembraneContacts::new(
+            surface_law(0.3),
+            CouplingConfig::default(),
+            tris,
+            nodes.len(),
+        )
+        .unwrap();
+        let mut w = world(vec![centre], 0.002);
+        w.compute_forces().unwrap();
+        let (p, _, _, mut sink) = w.force_sink();
+        let r = mc.compute(p, nodes, &vel, 1e-6, &mut sink).map(|_| ());
+        (r, mc)
+    }
+
+    #[test]
+    fn the_far_wall_of_a_narrow_fold_is_shielded_and_a_grain_inside_the_fold_is_an_error() {
+        // A pocket 0.3 mm wide: the grain (radius 2 mm) presses 0.5 mm into the near wall
+        // from below and reaches the far wall 1.8 mm away only through it.
+        let (nodes, tris) = two_facing_sheets(3e-4);
+        let (r, mc) = contacts_with(&nodes, &tris, Vector3::new(0.015, 0.022, -1.5e-3));
+        r.unwrap();
+        assert_eq!(mc.shielded_contacts(), 1);
+        assert_eq!(mc.contacts().len(), 1);
+        let c = mc.contacts()[0];
+        assert!((c.overlap - 5e-4).abs() < 1e-12, "{c:?}");
+        let kn = surface_law(0.3).stiffness(0.002, 0.0).normal;
+        assert!((c.force_on_sphere - Vector3::new(0.0, 0.0, -kn * 5e-4)).norm() < 1e-9 * kn * 5e-4);
+        // Inside the fold the grain is on the wrong side of both walls.
+        let (r, _) = contacts_with(&nodes, &tris, Vector3::new(0.015, 0.022, 1e-4));
+        assert!(
+            matches!(r, Err(CouplingError::GrainPassedThrough { .. })),
+            "{r:?}"
+        );
+        // A grain that crossed the near wall (0.1 mm) while it touches a right-side sheet
+        // only lightly (0.1 mm overlap, 3.8 mm below): the crossed wall is the nearest, so
+        // nothing shields it.
+        let (nodes, tris) = two_facing_sheets(-3.8e-3);
+        let (r, _) = contacts_with(&nodes, &tris, Vector3::new(0.015, 0.022, 1e-4));
+        assert!(
+            matches!(r, Err(CouplingError::GrainPassedThrough { depth, .. }) if (depth - 1e-4).abs() < 1e-12),
+            "{r:?}"
+        );
+        // The same floor alone, touched from its right side: a plain contact.
+        let (r, mc) = contacts_with(&nodes, &tris, Vector3::new(0.015, 0.022, -2.0e-3));
+        r.unwrap();
+        assert_eq!((mc.contacts().len(), mc.shielded_contacts()), (1, 0));
     }
 
     /// A small coupled scene: 2 layers of 10 x 10 grains of radius 1 mm (2.05 mm apart)

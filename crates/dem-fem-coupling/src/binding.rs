@@ -30,15 +30,24 @@
 //! Each triangle's right-hand normal (node order) tells the two sides apart;
 //! [`GrainSide`] says on which side the grains live (for cst-membrane's cylinder,
 //! whose normals point outwards, [`GrainSide::Negative`]). A face contact whose grain
-//! centre lies on the other side of its owner triangle is either
-//! - **shielded**: the same grain touches the membrane on the right side at least as
-//!   deeply elsewhere. That is the far wall of a narrow fold or pocket (the membrane
-//!   pressed into a void between surface grains, its two walls closer together than a
-//!   grain radius): the grain reaches it only *through* the near wall it presses on, so
-//!   it carries no force ([`MembraneContacts::shielded_contacts`] counts them);
-//! - or else a grain that crossed the sheet, reported as
-//!   [`CouplingError::GrainPassedThrough`], never resolved silently. A grain crossing a
-//!   face has that face as its nearest piece of membrane, so it cannot be shielded.
+//! centre lies on the other side of its owner triangle is one of three things:
+//! - **a grain crossing the sheet**, when its overlap is at least half its radius: the
+//!   centre moves a tiny fraction of a radius per step, so a grain that crosses a face is
+//!   met within a step of the crossing, pressed into the membrane by about its whole
+//!   radius. Reported as [`CouplingError::GrainPassedThrough`], never resolved silently.
+//!   (Edge and vertex contacts are not checked: at a fold where the membrane turns by more
+//!   than 90 degrees the centre can be in front of the owner triangle's plane while inside
+//!   the membrane; a grain that really crosses the sheet does so through some face.)
+//! - **shielded**, when the overlap is smaller and the same grain touches the membrane on
+//!   the right side at least as deeply elsewhere: the far wall of a fold or pocket narrower
+//!   than a grain radius, which the grain reaches only *through* the near wall. No force
+//!   ([`MembraneContacts::shielded_contacts`]).
+//! - **reversed**, otherwise: a grain lightly touching a triangle that the membrane turned
+//!   over (an element folded or inverted where the latex, which has no bending stiffness,
+//!   wraps round a grain; seen on a loose sample shrinking under the membrane, where the
+//!   membrane's axial shortening buckles it). The contact force acts along the geometric
+//!   normal from the contact point to the centre, which does not depend on the triangle's
+//!   orientation, so the contact is kept as is ([`MembraneContacts::reversed_contacts`]).
 //!
 //! # Critical time step
 //! [`CoupledMembrane::stable_time_step_with`] (with
@@ -148,9 +157,12 @@ pub struct MembraneContacts<L> {
     records: Vec<MembraneContactRecord>,
     last_update: PatchUpdate,
     energy: BodyEnergy,
-    /// Shielded contacts of the last step (module docs, "Grains passing through").
+    /// Shielded and reversed contacts of the last step (module docs, "Grains passing
+    /// through").
     #[serde(default)]
     shielded: usize,
+    #[serde(default)]
+    reversed: usize,
 }
 
 impl<L: ContactLaw> MembraneContacts<L> {
@@ -211,14 +223,22 @@ impl<L: ContactLaw> MembraneContacts<L> {
             last_update: PatchUpdate::default(),
             energy: BodyEnergy::default(),
             shielded: 0,
+            reversed: 0,
         })
     }
 
-    /// Face contacts of the last step that were on the wrong side of their triangle but
-    /// shielded by a deeper right-side contact of the same grain (the far wall of a fold
-    /// or pocket; see the module docs). They carry no force.
+    /// Face contacts of the last step on the wrong side of their triangle, shallower than
+    /// half the grain radius and shielded by a deeper right-side contact of the same grain
+    /// (the far wall of a fold or pocket; module docs). They carry no force.
     pub fn shielded_contacts(&self) -> usize {
         self.shielded
+    }
+
+    /// Face contacts of the last step on the wrong side of their triangle, shallower than
+    /// half the grain radius and not shielded: a triangle the membrane turned over, touched
+    /// from the grains' side (module docs). They carry their force as any contact.
+    pub fn reversed_contacts(&self) -> usize {
+        self.reversed
     }
 
     /// The contact law.
@@ -311,24 +331,19 @@ impl<L: ContactLaw> MembraneContacts<L> {
         let side = self.config.grain_side;
         let law = &self.law;
         let triangles = &self.triangles;
-        let shielded = shielded_patches(
-            self.detector.patches(),
-            &particles.position,
-            nodes,
-            triangles,
-            side,
-        )?;
-        self.shielded = shielded.iter().filter(|&&s| s).count();
+        let sides = classify_sides(self.detector.patches(), particles, nodes, triangles, side)?;
+        self.shielded = sides.iter().filter(|&&s| s == Side::Shielded).count();
+        self.reversed = sides.iter().filter(|&&s| s == Side::Reversed).count();
         // Per patch in parallel (each patch owns its history), then added up
         // sequentially in patch order: the same bits for any thread count.
         let per_patch: Vec<Result<PatchOut, CouplingError>> = self
             .detector
             .patches_mut()
             .par_iter_mut()
-            .zip(shielded.par_iter())
+            .zip(sides.par_iter())
             .with_min_len(64)
-            .map(|(patch, &shielded)| {
-                if shielded {
+            .map(|(patch, &side)| {
+                if side == Side::Shielded {
                     return Ok(PatchOut {
                         lost: 0.0,
                         hit: None,
@@ -455,10 +470,7 @@ impl<L: ContactLaw> MembraneContacts<L> {
 
 /// How far (m) the centre lies beyond the owner triangle of a face contact, on the side
 /// the grains must not reach; `None` for a right-side face contact, for edge and vertex
-/// contacts (at an edge or vertex of a fold, where the membrane wrapped round a grain turns
-/// by more than 90 degrees, the centre can be in front of the owner triangle's plane while
-/// inside the membrane; a grain that really crosses the sheet does so through some face,
-/// which reports it) and for [`GrainSide::Either`].
+/// contacts and for [`GrainSide::Either`] (module docs).
 fn wrong_side_depth<H>(
     patch: &ContactPatch<H>,
     centre: &Vector3<f64>,
@@ -478,16 +490,30 @@ fn wrong_side_depth<H>(
     (beyond > 0.0).then_some(beyond)
 }
 
-/// Per patch (sorted by sphere): whether it is a shielded wrong-side contact (module docs).
-/// The first unshielded wrong-side contact in patch order is the error.
-fn shielded_patches<H>(
+/// What a contact is with respect to the grains' side (module docs).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Side {
+    /// On the grains' side, or not checked (edge, vertex, [`GrainSide::Either`]).
+    Right,
+    /// Wrong side, shallow, a deeper right-side contact of the same grain: no force.
+    Shielded,
+    /// Wrong side, shallow, nothing deeper: a turned-over triangle, force as usual.
+    Reversed,
+}
+
+/// Per patch (sorted by sphere), its [`Side`]. The first crossing grain in patch order
+/// (wrong side, overlap >= half the radius) is the error.
+fn classify_sides<H>(
     patches: &[ContactPatch<H>],
-    positions: &[Vector3<f64>],
+    particles: &Particles,
     nodes: &[Vector3<f64>],
     triangles: &[[u32; 3]],
     side: GrainSide,
-) -> Result<Vec<bool>, CouplingError> {
-    let mut shielded = vec![false; patches.len()];
+) -> Result<Vec<Side>, CouplingError> {
+    let mut sides = vec![Side::Right; patches.len()];
+    if side == GrainSide::Either {
+        return Ok(sides);
+    }
     let mut depth: Vec<Option<f64>> = Vec::new();
     let mut a = 0;
     while a < patches.len() {
@@ -496,7 +522,8 @@ fn shielded_patches<H>(
             .iter()
             .position(|p| p.sphere != sphere)
             .unwrap_or(patches.len() - a);
-        let centre = &positions[sphere as usize];
+        let centre = &particles.position[sphere as usize];
+        let radius = particles.radius[sphere as usize];
         depth.clear();
         depth.extend(
             patches[a..b]
@@ -512,19 +539,22 @@ fn shielded_patches<H>(
         for (k, d) in depth.iter().enumerate() {
             let Some(d) = *d else { continue };
             let p = &patches[a + k];
-            if deepest_right >= p.contact.contact.overlap {
-                shielded[a + k] = true;
-            } else {
+            let overlap = p.contact.contact.overlap;
+            sides[a + k] = if overlap >= 0.5 * radius {
                 return Err(CouplingError::GrainPassedThrough {
                     sphere,
                     triangle: p.contact.triangle,
                     depth: d,
                 });
-            }
+            } else if deepest_right >= overlap {
+                Side::Shielded
+            } else {
+                Side::Reversed
+            };
         }
         a = b;
     }
-    Ok(shielded)
+    Ok(sides)
 }
 
 /// A [`Membrane`] with its grain contacts, as one dem-core [`ExternalBody`]:
@@ -960,7 +990,8 @@ mod tests {
     fn a_grain_on_the_wrong_side_is_an_error_not_a_force() {
         let (nodes, tris) = sheet(4, 0.01, 0.0);
         let vel = vec![Vector3::zeros(); nodes.len()];
-        // Grains must stay behind the normals (below z = 0); this one is above.
+        // Grains must stay behind the normals (below z = 0); this one crossed: its centre is
+        // 0.5 mm above, pressed 1.5 mm (of its 2 mm radius) into the sheet.
         let mut mc = MembraneContacts::new(
             surface_law(0.3),
             CouplingConfig::default(),
@@ -968,14 +999,22 @@ mod tests {
             nodes.len(),
         )
         .unwrap();
-        let mut w = world(vec![Vector3::new(0.015, 0.022, 0.001)], 0.002);
+        let mut w = world(vec![Vector3::new(0.015, 0.022, 5e-4)], 0.002);
         w.compute_forces().unwrap();
         let (p, _, _, mut sink) = w.force_sink();
         let e = mc.compute(p, &nodes, &vel, 1e-6, &mut sink).unwrap_err();
         assert!(
-            matches!(e, CouplingError::GrainPassedThrough { sphere: 0, depth, .. } if (depth - 0.001).abs() < 1e-12),
+            matches!(e, CouplingError::GrainPassedThrough { sphere: 0, depth, .. } if (depth - 5e-4).abs() < 1e-12),
             "{e:?}"
         );
+        // Touching the back of the sheet lightly (0.2 mm overlap) is no crossing: the sheet
+        // is taken as turned over there and pushes the grain away along the geometric normal.
+        let (r, mc) = contacts_with(&nodes, &tris, Vector3::new(0.015, 0.022, 1.8e-3));
+        r.unwrap();
+        assert_eq!((mc.reversed_contacts(), mc.shielded_contacts()), (1, 0));
+        let c = mc.contacts()[0];
+        let kn = surface_law(0.3).stiffness(0.002, 0.0).normal;
+        assert!((c.force_on_sphere - Vector3::new(0.0, 0.0, kn * 2e-4)).norm() < 1e-9 * kn * 2e-4);
     }
 
     /// `sheet(4, 0.01, 0)` (normals +z, grains below) plus a second copy at height `z2`
@@ -1019,7 +1058,7 @@ mod tests {
         let (nodes, tris) = two_facing_sheets(3e-4);
         let (r, mc) = contacts_with(&nodes, &tris, Vector3::new(0.015, 0.022, -1.5e-3));
         r.unwrap();
-        assert_eq!(mc.shielded_contacts(), 1);
+        assert_eq!((mc.shielded_contacts(), mc.reversed_contacts()), (1, 0));
         assert_eq!(mc.contacts().len(), 1);
         let c = mc.contacts()[0];
         assert!((c.overlap - 5e-4).abs() < 1e-12, "{c:?}");

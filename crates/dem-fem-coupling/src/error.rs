@@ -122,7 +122,9 @@ pub enum CouplingError {
     },
     /// A grain passed through the membrane: its centre is on the wrong side of
     /// the triangle it touches (the side the grains must not reach, see
-    /// [`crate::binding::GrainSide`]), `depth` m beyond the triangle's plane.
+    /// [`crate::binding::GrainSide`]), `depth` m beyond the triangle's plane, with an
+    /// overlap of at least half its radius (a shallower wrong-side contact is a fold or
+    /// a turned-over triangle, not a crossing: see the binding module's docs).
     /// Fix: a smaller time step, a finer mesh (element edge at most the grain
     /// diameter), a stiffer or heavier membrane, or a lower cell pressure.
     #[error(

@@ -84,10 +84,13 @@ pub struct MembraneSettings {
     /// in the measurement sphere stayed at 0.675; in the drained test that shows as a 1 %
     /// volumetric "contraction" in the first 0.3 % of axial strain. `Some(1e-4)` waits for
     /// most of it (29,000 consolidation steps instead of 4,000; 0.13 % creep in the next
-    /// 29,000) **but is not the default**: the deeper-sunk membrane then let a grain through
-    /// at 3.5 % axial strain of that drained test, and through the loose undrained sample
-    /// (e = 0.87) during consolidation. Read `eps_v` of membrane tests with the creep in
-    /// mind and compare with the records' `void_ratio_sphere`.
+    /// 29,000) **but is not the default**: two runs with it failed, the drained test at
+    /// 3.5 % axial strain and the loose undrained sample (e = 0.87) during consolidation,
+    /// both with a grain reported through the membrane. The loose sample's report was a
+    /// false alarm that dem-fem-coupling no longer raises (a turned-over triangle touched
+    /// lightly, not a crossing), but the same sample's membrane integration then diverged
+    /// at step 116,587 where the membrane had buckled. Read `eps_v` of membrane tests with
+    /// the creep in mind and compare with the records' `void_ratio_sphere`.
     #[serde(default)]
     pub volume_tolerance: Option<f64>,
 }

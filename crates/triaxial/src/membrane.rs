@@ -89,8 +89,10 @@ pub struct MembraneSettings {
     /// both with a grain reported through the membrane. The loose sample's report was a
     /// false alarm that dem-fem-coupling no longer raises (a turned-over triangle touched
     /// lightly, not a crossing), but the same sample's membrane integration then diverged
-    /// at step 116,587 where the membrane had buckled. Read `eps_v` of membrane tests with
-    /// the creep in mind and compare with the records' `void_ratio_sphere`.
+    /// (a node faster than the divergence bound) at step 116,587, and at step 120,385 with
+    /// the tension-field wrinkling model; the cause is not found yet. Read `eps_v` of
+    /// membrane tests with the creep in mind and compare with the records'
+    /// `void_ratio_sphere`.
     #[serde(default)]
     pub volume_tolerance: Option<f64>,
 }

@@ -90,7 +90,9 @@ pub struct MembraneSettings {
     /// false alarm that dem-fem-coupling no longer raises (a turned-over triangle touched
     /// lightly, not a crossing), but the same sample's membrane integration then diverged
     /// (a node faster than the divergence bound) at step 116,587, and at step 120,385 with
-    /// the tension-field wrinkling model; the cause is not found yet. Read `eps_v` of
+    /// the tension-field wrinkling model; the drained test, rerun, passed 3.5 % and
+    /// stopped at 4.1 % on a NaN equivalent diameter of the membrane (Eq. 8 volume) at a
+    /// record. Causes not found yet. Read `eps_v` of
     /// membrane tests with the creep in mind and compare with the records'
     /// `void_ratio_sphere`.
     #[serde(default)]

@@ -948,8 +948,7 @@ pub(crate) fn monotonic<L: SurfaceLaw, B: Driven<L> + ?Sized>(
         }
         if limiter.active {
             let s = drv.dyn_ref().state();
-            let p_eff = (s.axial_stress() + 2.0 * s.lateral_stress_mean()) / 3.0;
-            let next = limiter.rate_at(p_eff, world.step_count(), s.axial_strain)?;
+            let next = limiter.rate_at(s.mean_stress(), world.step_count(), s.axial_strain)?;
             if next != current {
                 current = next;
                 drv.dyn_mut().set_axial_control(AxialControl::StrainRate {
@@ -1011,7 +1010,7 @@ impl RateLimiter {
     fn report(&self, warnings: &mut Vec<String>) {
         if self.lowered > 0 {
             warnings.push(format!(
-                "strain rate lowered to keep I <= {:e} (InertiaPolicy::LimitRate) at {} records, down to {:e} 1/s from the configured {:e} 1/s",
+                "strain rate lowered to keep I <= {:e} (InertiaPolicy::LimitRate) on {} steps, down to {:e} 1/s from the configured {:e} 1/s",
                 self.cap,
                 self.lowered,
                 self.slowest,

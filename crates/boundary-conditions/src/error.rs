@@ -132,6 +132,22 @@ pub enum BoundaryError {
         /// `CompactionConfig::volume_tolerance`).
         volume_change: f64,
     },
+    /// The volume the membrane and the two platens enclose (Eq. 8) is no longer positive and
+    /// finite although every node is finite: the membrane has folded through itself or turned
+    /// inside out. Every later measure (equivalent diameter, volumetric strain, pore pressure)
+    /// would be meaningless, so the run stops at the step it happens.
+    /// Fix: a smaller time step (`WorldConfig::safety_factor`), more membrane damping, or a
+    /// stiffer membrane (larger `E t`, which also lowers the penetration into surface voids);
+    /// see docs/user-guide.md, membrane settings.
+    #[error("membrane volume {volume} m^3 is not finite and > 0 at step {step} (reference {reference} m^3): the membrane has folded through itself")]
+    MembraneCollapsed {
+        /// Enclosed volume \[m^3\] at the failing step.
+        volume: f64,
+        /// Volume at the strain reference \[m^3\].
+        reference: f64,
+        /// World step count when detected.
+        step: u64,
+    },
     /// An error from the DEM engine.
     /// Fix: see the engine's message.
     #[error("dem-core: {0}")]

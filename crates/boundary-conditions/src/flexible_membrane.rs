@@ -551,6 +551,21 @@ impl<L: SurfaceLaw> FlexibleMembrane<L> {
         }
     }
 
+    /// The Eq. 8 volume must stay positive: nodes that are all finite can still enclose a
+    /// negative volume once the membrane has folded through itself, and the equivalent
+    /// diameter `2 sqrt(V / (pi H))` would then be NaN at the next record.
+    fn check_volume(&self, step: u64) -> Result<()> {
+        let volume = self.volume();
+        if volume.is_finite() && volume > 0.0 {
+            return Ok(());
+        }
+        Err(BoundaryError::MembraneCollapsed {
+            volume,
+            reference: self.ref_geom[2],
+            step,
+        })
+    }
+
     fn check_inside(&self, p: &Particles, step: u64) -> Result<()> {
         let r_out = match &self.membrane {
             Some(m) => m
@@ -869,6 +884,7 @@ impl<L: SurfaceLaw> Boundary<L> for FlexibleMembrane<L> {
         }
         world.integrate()?;
         self.advance(world.time_step())?;
+        self.check_volume(world.step_count())?;
         self.check_inside(world.particles(), world.step_count())
     }
 

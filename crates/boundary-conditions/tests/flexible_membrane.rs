@@ -6,8 +6,8 @@
 
 use boundary_conditions::testing::{self, CloudSpec};
 use boundary_conditions::{
-    specimen_stress, AxialControl, Boundary, BoundaryKind, CompactionConfig, FlexibleMembrane,
-    FlexibleMembraneConfig, LateralControl,
+    specimen_stress, AxialControl, Boundary, BoundaryError, BoundaryKind, CompactionConfig,
+    FlexibleMembrane, FlexibleMembraneConfig, LateralControl,
 };
 use dem_core::{Domain, Particles, RollingResistanceLinear, Vec3, World, WorldConfig};
 use std::f64::consts::PI;
@@ -445,4 +445,48 @@ fn membrane_alone_under_internal_pressure_expands_as_the_thin_wall_solution() {
     assert!(err < 0.025, "u_r {u_r} vs {exact}: {err}");
     // Volume (Eq. 8) grows and the volumetric strain is negative (dilation).
     assert!(b.state().volumetric_strain < 0.0);
+}
+
+#[test]
+fn a_membrane_folded_through_itself_stops_the_run_with_its_negative_volume() {
+    // One small grain on the axis, touching nothing, so the membrane alone is stepped.
+    let p = Particles::new(vec![Vec3::new(0.0, 0.0, 0.05)], vec![1e-3], 2650.0).unwrap();
+    let mut world = World::new(p, Domain::Open, law(), world_config()).unwrap();
+    let cfg = FlexibleMembraneConfig::new(0.035, 0.0, 0.1, 24);
+    let mut b = FlexibleMembrane::with_membrane(&world, cfg).unwrap();
+    b.set_lateral_control(LateralControl::Stress { target: 1e3 })
+        .unwrap();
+    b.reset_reference();
+    let v0 = b.state().volume;
+    let mut intact = world.clone();
+    let mut ok = b.clone();
+    ok.step(&mut intact).unwrap();
+    // Mirroring every node through the x = 0 plane keeps each node finite, the cylinder's
+    // shape and every element's strain (a reflection leaves F^T F unchanged), but turns the
+    // surface inside out: the same closed surface, enclosing -V.
+    let mut json = serde_json::to_value(&b).unwrap();
+    let nodes = json["membrane"]["body"]["membrane"]["positions"]
+        .as_array_mut()
+        .unwrap();
+    for x in nodes.iter_mut() {
+        x[0] = serde_json::json!(-x[0].as_f64().unwrap());
+    }
+    let mut folded: FlexibleMembrane<Law> = serde_json::from_value(json).unwrap();
+    let folded_volume = folded.state().volume;
+    assert!(
+        (folded_volume + v0).abs() <= 1e-12 * v0,
+        "{folded_volume} vs {v0}"
+    );
+    match folded.step(&mut world) {
+        Err(BoundaryError::MembraneCollapsed {
+            volume,
+            reference,
+            step,
+        }) => {
+            assert!(volume < -0.99 * v0, "{volume} vs {v0}");
+            assert_eq!(reference, v0);
+            assert_eq!(step, 1);
+        }
+        other => panic!("expected MembraneCollapsed, got {other:?}"),
+    }
 }

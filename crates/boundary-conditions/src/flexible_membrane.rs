@@ -22,7 +22,14 @@
 //! platen velocity), the effective cell pressure is a follower load on the membrane
 //! (`LateralControl::Stress { target }` sets it; undrained tests change it every step), and
 //! the grain–membrane contacts go through `dem-fem-coupling` (sliding friction
-//! [`FlexibleMembraneConfig::membrane_friction`], no rolling resistance, R2 = 0).
+//! [`FlexibleMembraneConfig::membrane_friction`], no rolling resistance, R2 = 0). For the
+//! membrane the platens are rigid cylinders of the rings' radius (the pedestal below the
+//! bottom face, the top cap above the top one): a membrane node that a step takes inside
+//! one is put back on the surface it crossed, frictionless and without rebound
+//! ([`FlexibleMembrane::membrane_nodes_on_platens`] counts them; the momentum goes into
+//! [`FlexibleMembrane::ring_forces`]). Without this a fold of the membrane next to a ring
+//! was pushed through the bottom platen (9 mm deep at 5 % axial strain in the 400-grain
+//! `drained_compare` membrane run).
 //!
 //! # What is reported (compression positive, SI)
 //! * Volume: Eq. 8 over the membrane triangles plus the two platen faces closing the rings
@@ -248,6 +255,80 @@ pub struct FlexibleMembrane<L> {
     saturated: bool,
     /// Saved, not rebuilt on load (see [`PairStiffness`]).
     kcache: PairStiffness,
+    /// Membrane nodes put back out of a platen in the last step (see `keep_out_of_platens`).
+    #[serde(default)]
+    membrane_on_platens: usize,
+}
+
+/// Keeps the membrane out of the two platens, rigid cylinders of the rings' radius below the
+/// bottom face and above the top one (the pedestal and the top cap of a triaxial cell). In the
+/// model the membrane ends at the clamped rings and nothing else stops a fold of it near a
+/// ring from being pushed through a platen face by the cell pressure and the grains; a
+/// membrane node inside a platen then drags the grains it touches along at the membrane's
+/// wave speed until the integration diverges (measured on a loose 400-grain sample under a
+/// long consolidation, and nodes 9 mm inside the bottom platen at 5 % axial strain in the
+/// drained `drained_compare` membrane run).
+///
+/// A free node found inside a platen after a membrane step is put back on the surface it
+/// crossed (the face if it came from the sample side, the cylinder's side if it came from
+/// outside; from the position before the step) and loses its velocity into the platen
+/// relative to the platen: a perfectly plastic, frictionless contact with a rigid body. The
+/// momentum it loses is what the platen received, added to the ring force of that platen
+/// (N, along the platen's outward normal, compression positive). Returns the number of nodes
+/// put back and those forces. Nodes never inside a platen are not touched, so a run whose
+/// membrane stays clear of the platens is bitwise unchanged.
+fn keep_out_of_platens<L: SurfaceLaw>(
+    m: &mut MembranePart<L>,
+    z: [f64; 2],
+    v_top: f64,
+    dt: f64,
+) -> std::result::Result<(usize, [f64; 2]), cst_membrane::MembraneError> {
+    let radius = m.ring_radius;
+    let inside = |x: &Vec3| x.xy().norm() < radius && (x.z < z[0] || x.z > z[1]);
+    let mem = m.body.membrane();
+    let hits: Vec<usize> = (0..mem.n_nodes())
+        .filter(|&i| !mem.is_prescribed(i) && inside(&mem.positions()[i]))
+        .collect();
+    if hits.is_empty() {
+        return Ok((0, [0.0; 2]));
+    }
+    let mut x = mem.positions().to_vec();
+    let mut v = mem.velocities().to_vec();
+    let masses = mem.lumped_masses();
+    let mut push = [0.0; 2];
+    for &i in &hits {
+        let before = x[i] - v[i] * dt;
+        let (w, face, v_face) = if x[i].z < z[0] {
+            (0, z[0], 0.0)
+        } else {
+            (1, z[1], v_top)
+        };
+        // Outward normal of platen w's face: -z for the bottom platen, +z for the top one.
+        let n_out = if w == 0 { -1.0 } else { 1.0 };
+        let rho = x[i].xy().norm();
+        let from_sample = (before.z - face) * n_out <= 0.0;
+        if from_sample || rho == 0.0 {
+            x[i].z = face;
+            // Velocity relative to the platen into it (along n_out) is removed.
+            let into = (v[i].z - v_face) * n_out;
+            if into > 0.0 {
+                v[i].z -= into * n_out;
+                push[w] += masses[i] * into / dt;
+            }
+        } else {
+            let e = Vec3::new(x[i].x / rho, x[i].y / rho, 0.0);
+            x[i].x = e.x * radius;
+            x[i].y = e.y * radius;
+            let inward = -v[i].dot(&e);
+            if inward > 0.0 {
+                v[i] += e * inward;
+            }
+        }
+    }
+    let mm = m.body.membrane_mut();
+    mm.set_positions(&x)?;
+    mm.set_velocities(&v)?;
+    Ok((hits.len(), push))
 }
 
 fn sphere(p: &Particles, i: usize) -> SphereState {
@@ -306,6 +387,7 @@ impl<L: SurfaceLaw> FlexibleMembrane<L> {
             r_max: p.max_radius(),
             saturated: false,
             kcache: PairStiffness::default(),
+            membrane_on_platens: 0,
         };
         b.check_inside(p, world.step_count())?;
         b.reset_reference();
@@ -496,9 +578,19 @@ impl<L: SurfaceLaw> FlexibleMembrane<L> {
 
     /// Force of the membrane on the bottom and top platens through the clamped rings, along
     /// each platen's outward normal \[N\] (compression positive), from the last membrane
-    /// step; 0 in the rigid phase.
+    /// step, plus the momentum per step of any membrane node the platen face stopped
+    /// ([`membrane_nodes_on_platens`](Self::membrane_nodes_on_platens)); 0 in the rigid
+    /// phase.
     pub fn ring_forces(&self) -> [f64; 2] {
         self.ring_force
+    }
+
+    /// Membrane nodes that the last step found inside a platen and put back on its surface
+    /// (the platens are rigid cylinders of the rings' radius; a fold of the membrane near a
+    /// ring would otherwise pass through them). 0 in the rigid phase and whenever the
+    /// membrane stays clear of the platens.
+    pub fn membrane_nodes_on_platens(&self) -> usize {
+        self.membrane_on_platens
     }
 
     /// Axial force on platen `w` (0 bottom, 1 top) \[N\] that the reported stress and the
@@ -742,6 +834,10 @@ impl<L: SurfaceLaw> FlexibleMembrane<L> {
                 -m.bottom_ring.iter().map(|&i| f[i].z).sum::<f64>(),
                 m.top_ring.iter().map(|&i| f[i].z).sum::<f64>(),
             ];
+            let (count, push) = keep_out_of_platens(m, self.z, self.v_top, dt).map_err(mem_err)?;
+            self.membrane_on_platens = count;
+            self.ring_force[0] += push[0];
+            self.ring_force[1] += push[1];
         }
         self.saturated = saturated;
         Ok(())

@@ -490,3 +490,100 @@ fn a_membrane_folded_through_itself_stops_the_run_with_its_negative_volume() {
         other => panic!("expected MembraneCollapsed, got {other:?}"),
     }
 }
+
+/// The empty membrane of `a_membrane_folded_through_itself...` after one step, saved, with
+/// the bottom platen's face raised to `face_below(z) ` under node 24 (the first node of the
+/// second row, at rest at height z) and node 24's position and velocity changed by `edit`;
+/// read back and stepped once more. Returns the boundary and node 24's position and
+/// velocity after that step, and the time step.
+fn step_with_node_moved(
+    face_below: impl Fn(f64, f64) -> f64,
+    edit: impl Fn(&mut [f64; 3], &mut [f64; 3], f64),
+) -> (FlexibleMembrane<Law>, [f64; 3], [f64; 3], f64) {
+    let p = Particles::new(vec![Vec3::new(0.0, 0.0, 0.05)], vec![1e-3], 2650.0).unwrap();
+    let mut world = World::new(p, Domain::Open, law(), world_config()).unwrap();
+    let mut cfg = FlexibleMembraneConfig::new(0.035, 0.0, 0.1, 24);
+    cfg.n_axial = Some(32);
+    let mut b = FlexibleMembrane::with_membrane(&world, cfg).unwrap();
+    b.set_lateral_control(LateralControl::Stress { target: 1e3 })
+        .unwrap();
+    b.step(&mut world).unwrap();
+    assert_eq!(b.membrane_nodes_on_platens(), 0);
+    let dt = world.time_step();
+    let mut json = serde_json::to_value(&b).unwrap();
+    let node = 24;
+    let m = &mut json["membrane"]["body"]["membrane"];
+    let get =
+        |v: &serde_json::Value| -> [f64; 3] { [0, 1, 2].map(|k| v[node][k].as_f64().unwrap()) };
+    let (mut x, mut v) = (get(&m["positions"]), get(&m["velocities"]));
+    let z_face = face_below(x[2], dt);
+    edit(&mut x, &mut v, dt);
+    m["positions"][node] = serde_json::json!(x);
+    m["velocities"][node] = serde_json::json!(v);
+    json["z"][0] = serde_json::json!(z_face);
+    let mut b2: FlexibleMembrane<Law> = serde_json::from_value(json).unwrap();
+    assert_eq!(b2.platens()[0], z_face);
+    b2.step(&mut world).unwrap();
+    let mem = b2.membrane().unwrap();
+    let (xi, vi) = (mem.positions()[node], mem.velocities()[node]);
+    (b2, [xi.x, xi.y, xi.z], [vi.x, vi.y, vi.z], dt)
+}
+
+#[test]
+fn a_membrane_node_driven_through_a_platen_face_is_put_back_on_it() {
+    // The face one step's travel at 1 m/s under the node, which moves down at 2 m/s, just
+    // inside the rim: one step takes it through the face.
+    let (b, x, v, dt) = step_with_node_moved(
+        |z, dt| z - 1.0 * dt,
+        |x, v, _| {
+            x[0] *= 0.999;
+            x[1] *= 0.999;
+            *v = [0.0, 0.0, -2.0];
+        },
+    );
+    let face = b.platens()[0];
+    assert_eq!(b.membrane_nodes_on_platens(), 1);
+    assert_eq!(x[2], face, "on the bottom face");
+    assert_eq!(v[2], 0.0, "no velocity into the resting platen");
+    // The momentum the node lost went into the bottom platen (compression positive): about
+    // m * 2 m/s / dt; the step's element and pressure forces change it by a little.
+    let m = b.membrane().unwrap().lumped_masses()[24];
+    let expected = m * 2.0 / dt;
+    let push = b.ring_forces()[0];
+    assert!(
+        (push - expected).abs() < 0.01 * expected,
+        "{push} vs {expected}"
+    );
+}
+
+#[test]
+fn a_membrane_node_pushed_into_a_platen_from_the_side_is_put_back_on_the_side() {
+    // The face 1 mm above the node, which sits just outside the rim moving inwards at 3 m/s:
+    // one step takes it into the platen through its side.
+    let (b, x, v, dt) = step_with_node_moved(
+        |z, _| z + 1e-3,
+        |x, v, dt| {
+            let r = (x[0] * x[0] + x[1] * x[1]).sqrt();
+            let e = [x[0] / r, x[1] / r];
+            let r_new = 0.035 + 1.0 * dt;
+            x[0] = e[0] * r_new;
+            x[1] = e[1] * r_new;
+            *v = [-3.0 * e[0], -3.0 * e[1], 0.0];
+        },
+    );
+    // Row-two neighbours, now below the raised face, whose radius rounds to just under the
+    // ring's may be counted too.
+    assert!(b.membrane_nodes_on_platens() >= 1);
+    let r = (x[0] * x[0] + x[1] * x[1]).sqrt();
+    let ring = b.radius();
+    assert!((r - ring).abs() <= 1e-15 * ring, "{r} vs {ring} (dt {dt})");
+    assert!(
+        x[2] < b.platens()[0],
+        "still below the face, beside the platen"
+    );
+    let inward = -(v[0] * x[0] + v[1] * x[1]) / r;
+    assert!(
+        inward.abs() < 1e-12,
+        "radial velocity into the platen {inward}"
+    );
+}

@@ -92,6 +92,12 @@ fn main() {
         }
         let p = s.world.particles();
         let d = p.radius.iter().map(|r| 2.0 * r).sum::<f64>() / p.len() as f64;
+        if let Some(pi) = s
+            .membrane_penetration_number()
+            .unwrap_or_else(|e| fail("grading", e))
+        {
+            println!("{kind:?}: membrane penetration number p d50 / (E t) = {pi:.2} (laboratory, Toyoura in 0.3 mm latex at 400 kPa: 0.19)");
+        }
         let rate = cfg.inertia / (d * (spec.grain_density / sigma_c).sqrt());
         let mut mc = MonotonicConfig::drained(sigma_c, rate, cfg.strain);
         mc.progress = true;

@@ -56,6 +56,12 @@ fn main() {
         "{:?}: prepared {} grains: {note}",
         cfg.boundary, s.report.n_particles
     );
+    if let Some(pi) = s
+        .membrane_penetration_number()
+        .unwrap_or_else(|e| fail("grading", e))
+    {
+        println!("membrane penetration number p d50 / (E t) = {pi:.2} (laboratory, Toyoura in 0.3 mm latex at 400 kPa: 0.19)");
+    }
     let mut runs: Vec<(String, Vec<Record>)> = Vec::new();
     for &kf in &cfg.fluid_moduli {
         let name = format!("kf_{kf:e}").replace('.', "_");

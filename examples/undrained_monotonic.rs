@@ -59,6 +59,12 @@ fn main() {
         "{:?}: prepared {} grains: {note}",
         cfg.boundary, s.report.n_particles
     );
+    if let Some(pi) = s
+        .membrane_penetration_number()
+        .unwrap_or_else(|e| fail("grading", e))
+    {
+        println!("membrane penetration number p d50 / (E t) = {pi:.2} (laboratory, Toyoura in 0.3 mm latex at 400 kPa: 0.19)");
+    }
     let p = s.world.particles();
     let d = p.radius.iter().map(|r| 2.0 * r).sum::<f64>() / p.len() as f64;
     let rate = cfg.inertia / (d * (spec.grain_density / sigma_c).sqrt());

@@ -141,6 +141,27 @@ impl Default for MembraneSettings {
 }
 
 impl MembraneSettings {
+    /// Membrane penetration number `p d50 / (E t)` \[-\] of this membrane under the
+    /// effective cell pressure `p` \[Pa\] on grains of mass-median diameter `d50` \[m\]: the
+    /// cell pressure's load on one surface void over the membrane's tensile stiffness. The
+    /// deflection into a void of span s is of order `s (p s / (E t))^(1/3)`, so samples with
+    /// the same number see the same relative membrane penetration. A laboratory test on
+    /// Toyoura sand (d50 0.201 mm) in 0.3 mm latex (E 1.4 MPa) at 400 kPa has 0.19; the
+    /// same latex on the 400-grain `drained_compare` membrane sample (d50 17 mm) has 16.
+    /// Scaling `membrane.material.thickness` with the grains (25 mm there) restores the
+    /// laboratory number, at the price of a stiffer hoop (docs/user-guide.md, "Membrane
+    /// penetration", has the measured effect of both on one sample).
+    ///
+    /// ```
+    /// use triaxial::MembraneSettings;
+    /// let lab = MembraneSettings::default().penetration_number(400e3, 0.201e-3);
+    /// assert!((lab - 0.191).abs() < 1e-3);
+    /// ```
+    pub fn penetration_number(&self, effective_pressure: f64, d50: f64) -> f64 {
+        let m = &self.membrane.material;
+        effective_pressure * d50 / (m.young_modulus * m.thickness)
+    }
+
     /// Checks every number. Errors: [`crate::TriaxialError::InvalidParameter`] naming the
     /// field (the membrane material is checked by boundary-conditions when the membrane is
     /// built, its error names the field).

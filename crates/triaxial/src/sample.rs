@@ -1122,6 +1122,24 @@ pub fn prepare_to_void_ratio(
 }
 
 impl PreparedSample {
+    /// The membrane penetration number `p d50 / (E t)` \[-\] of a FlexibleMembrane sample
+    /// ([`crate::MembraneSettings::penetration_number`]) with the spec's confining stress
+    /// and the grains' mass-median diameter; `None` on the other boundaries. 16 on the
+    /// 400-grain `drained_compare` sample in the default latex, 0.19 in the laboratory.
+    ///
+    /// Errors: [`TriaxialError::Stats`] if the grading of the grains cannot be formed.
+    pub fn membrane_penetration_number(&self) -> Result<Option<f64>> {
+        if self.spec.boundary != BoundaryKind::FlexibleMembrane {
+            return Ok(None);
+        }
+        let d50 = Psd::from_radii(&self.world.particles().radius)?.diameter_at_percent(50.0)?;
+        Ok(Some(
+            self.spec
+                .membrane
+                .penetration_number(self.spec.confining_stress, d50),
+        ))
+    }
+
     /// Runs [`crate::run_monotonic`] on a copy of this sample (the sample is unchanged, so
     /// one packing serves several tests).
     pub fn run_monotonic(&self, cfg: &crate::MonotonicConfig) -> Result<crate::TestResult> {

@@ -84,17 +84,22 @@ pub struct MembraneSettings {
     /// in the measurement sphere stayed at 0.675; in the drained test that shows as a 1 %
     /// volumetric "contraction" in the first 0.3 % of axial strain. `Some(1e-4)` waits for
     /// most of it (29,000 consolidation steps instead of 4,000; 0.13 % creep in the next
-    /// 29,000) **but is not the default**: two runs with it failed, the drained test at
-    /// 3.5 % axial strain and the loose undrained sample (e = 0.87) during consolidation,
-    /// both with a grain reported through the membrane. The loose sample's report was a
-    /// false alarm that dem-fem-coupling no longer raises (a turned-over triangle touched
-    /// lightly, not a crossing), but the same sample's membrane integration then diverged
-    /// (a node faster than the divergence bound) at step 116,587, and at step 120,385 with
-    /// the tension-field wrinkling model; the drained test, rerun, passed 3.5 % and
-    /// stopped at 4.1 % on a NaN equivalent diameter of the membrane (Eq. 8 volume) at a
-    /// record. Causes not found yet. Read `eps_v` of
-    /// membrane tests with the creep in mind and compare with the records'
-    /// `void_ratio_sphere`.
+    /// 29,000) **but is not the default**: with the default latex two runs with it failed,
+    /// the drained test at 3.5 % axial strain and the loose undrained sample (e = 0.87)
+    /// during consolidation. Traced on the loose sample, printing the membrane every 500
+    /// steps: from about step 10,000 of the consolidation under the membrane, 19–41 nodes
+    /// per step had to be put back out of a platen, and a fold of the membrane grew above
+    /// the top platen and away from the axis (nodes 8 cm above the top platen and 12.6 cm
+    /// from the axis by step 112,500, on a sample of 5 cm radius) while the enclosed volume
+    /// fell from 1.13e-3 to 8e-5 m^3; the run now stops there with
+    /// `BoundaryError::MembraneCollapsed` (world step 112,858; before the platens stopped
+    /// the membrane it ended as a divergence of the membrane integration at membrane step
+    /// 116,587).
+    /// With a 3 mm membrane (penetration number ten times smaller, see
+    /// [`MembraneSettings::penetration_number`]) the same sample consolidates with
+    /// `Some(1e-4)` in 42 s (e = 0.861). The drained run that stopped at 4.1 % on a NaN
+    /// equivalent diameter has not been rerun since. Read `eps_v` of membrane tests with
+    /// the creep in mind and compare with the records' `void_ratio_sphere`.
     #[serde(default)]
     pub volume_tolerance: Option<f64>,
 }

@@ -97,6 +97,18 @@ pub enum StatsError {
         threshold: f64,
     },
 
+    /// The points of a convex hull span no volume (all on a plane or a line, or
+    /// coincident), or the hull algorithm could not close the hull.
+    ///
+    /// Fix: pass the centres of a 3-D packing (at least 4 points not on a plane).
+    #[error("convex hull of {points} points has no volume: {reason}")]
+    DegenerateHull {
+        /// Number of points passed.
+        points: usize,
+        /// What the hull algorithm reported.
+        reason: String,
+    },
+
     /// A contact refers to a particle index outside `0..n_particles`.
     ///
     /// Fix: contacts passed to the coordination functions must be

@@ -61,6 +61,7 @@
 pub mod coordination;
 pub mod error;
 pub mod fabric;
+pub mod hull;
 pub mod inertia;
 pub mod porosity;
 pub mod psd;
@@ -76,6 +77,7 @@ pub use coordination::{
 };
 pub use error::{Result, StatsError};
 pub use fabric::{Fabric, UNIT_NORMAL_TOLERANCE};
+pub use hull::convex_hull_volume;
 pub use inertia::{inertia_number, QUASI_STATIC_LIMIT};
 pub use porosity::{
     porosity_in_sphere, relative_density, sphere_intersection_volume, sphere_volume,

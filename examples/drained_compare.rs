@@ -135,7 +135,7 @@ fn main() {
     }
     println!();
     println!(
-        "{:<17} {:>6} {:>6} {:>6} {:>7} {:>10} {:>11} {:>10} {:>10} {:>9} {:>9}",
+        "{:<17} {:>6} {:>6} {:>6} {:>7} {:>10} {:>11} {:>10} {:>10} {:>10} {:>9} {:>9}",
         "boundary",
         "e0",
         "e0 vol",
@@ -145,6 +145,7 @@ fn main() {
         "eps_a pk %",
         "eps_v end %",
         "fit end %",
+        "hull end %",
         "de_sphere",
         "max I"
     );
@@ -153,7 +154,7 @@ fn main() {
         let peak = r.peak().expect("records");
         let last = r.records.last().expect("records");
         println!(
-            "{:<17} {:>6.3} {:>6.3} {:>6.2} {:>7.3} {:>10.1} {:>11.2} {:>10.2} {:>10.2} {:>9.4} {:>9.1e}",
+            "{:<17} {:>6.3} {:>6.3} {:>6.2} {:>7.3} {:>10.1} {:>11.2} {:>10.2} {:>10.2} {:>10.2} {:>9.4} {:>9.1e}",
             format!("{kind:?}"),
             e0,
             e_volume,
@@ -163,12 +164,13 @@ fn main() {
             100.0 * peak.eps_a,
             100.0 * last.eps_v,
             100.0 * last.eps_v_fit,
+            100.0 * last.eps_v_hull,
             last.void_ratio_sphere - first.void_ratio_sphere,
             r.max_inertia_number
         );
     }
     println!(
-        "(e0: void ratio as set by porosity_measure = {:?}; e0 vol: from the boundary volume, the membrane's Eq. 8 volume; eps_v end: from that volume, fit end: trace of the strain fit of the grain motion (Eq. 9-11; one linear field, so a barrelling sample's bulge is partly missed), both > 0 contracting; de_sphere: change of the void ratio in the 95 % sphere over the test, > 0 dilating)",
+        "(e0: void ratio as set by porosity_measure = {:?}; e0 vol: from the boundary volume, the membrane's Eq. 8 volume; eps_v end: from that volume, fit end: trace of the strain fit of the grain motion (Eq. 9-11; one linear field, so a barrelling sample's bulge is partly missed), hull end: from the convex hull of the grain centres (the skeleton's outline, which the membrane's sag into the surface voids does not move; NaN in the periodic cell), all > 0 contracting; de_sphere: change of the void ratio in the 95 % sphere over the test, > 0 dilating)",
         cfg.porosity_measure
     );
     if cfg.boundaries.contains(&BoundaryKind::FlexibleMembrane) {

@@ -378,6 +378,9 @@ struct Runner {
     acc: StrainAccumulator,
     t0: f64,
     solids: f64,
+    /// Convex-hull volume of the grain centres at the start \[m^3\] (`None` in a periodic
+    /// cell, where the hull of wrapped centres is the cell).
+    hull0: Option<f64>,
     d_mean: f64,
     rho: f64,
     p0: f64,
@@ -389,6 +392,17 @@ struct Runner {
     since_fit: u64,
     result: TestResult,
     clamped: u64,
+}
+
+/// Volume of the convex hull of the grain centres \[m^3\] on an open domain, `None` in a
+/// periodic cell.
+fn centre_hull_volume<L: SurfaceLaw>(world: &World<L>) -> Result<Option<f64>> {
+    match world.domain() {
+        Domain::Open => Ok(Some(granular_stats::convex_hull_volume(
+            &world.particles().position,
+        )?)),
+        Domain::Periodic(_) => Ok(None),
+    }
 }
 
 /// Servo compliances `[lateral, axial]` \[1/Pa\]: volumetric strain per unit effective-stress
@@ -551,6 +565,7 @@ impl Runner {
             acc: StrainAccumulator::new(),
             t0: world.time(),
             solids,
+            hull0: centre_hull_volume(world)?,
             d_mean,
             rho,
             p0,
@@ -717,6 +732,10 @@ impl Runner {
             f64::INFINITY
         };
         let porosity = 1.0 - self.solids / s.volume;
+        let eps_v_hull = match (self.hull0, centre_hull_volume(world)?) {
+            (Some(v0), Some(v)) => -(v - v0) / v0,
+            _ => f64::NAN,
+        };
         let e = self.acc.strain();
         let r = Record {
             step: world.step_count(),
@@ -757,6 +776,7 @@ impl Runner {
             inertia,
             kinetic_energy: p.kinetic_energy_translational() + p.kinetic_energy_rotational(),
             cycle,
+            eps_v_hull,
         };
         self.result.max_inertia_number = self.result.max_inertia_number.max(inertia);
         if inertia > self.qs.max_inertia_number {

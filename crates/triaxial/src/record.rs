@@ -130,6 +130,11 @@ record! {
     /// Cycle number of a cyclic test (completed cycles plus the fraction of the current
     /// one); 0 for monotonic tests \[-\].
     cycle: "-",
+    /// Volumetric strain of the convex hull of the grain centres `-dV_hull/V_hull0` \[-\]
+    /// (contraction positive; granular-stats' `convex_hull_volume`): the grain skeleton's
+    /// outline, which the membrane's sag into the surface voids does not move. Convex, so
+    /// it spans a kinked or waisted outline; NaN in a periodic cell (its `eps_v` is exact).
+    eps_v_hull: "-",
 }
 
 /// The CSV header line (no newline): `step[-],time[s],...`.

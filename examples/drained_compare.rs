@@ -170,7 +170,7 @@ fn main() {
         );
     }
     println!(
-        "(e0: void ratio as set by porosity_measure = {:?}; e0 vol: from the boundary volume, the membrane's Eq. 8 volume; eps_v end: from that volume, fit end: trace of the strain fit of the grain motion (Eq. 9-11; one linear field, so a barrelling sample's bulge is partly missed), hull end: from the convex hull of the grain centres (the skeleton's outline, which the membrane's sag into the surface voids does not move; NaN in the periodic cell), all > 0 contracting; de_sphere: change of the void ratio in the 95 % sphere over the test, > 0 dilating)",
+        "(e0: void ratio as set by porosity_measure = {:?}; e0 vol: from the boundary volume, the membrane's Eq. 8 volume; eps_v end: from that volume, fit end: trace of the strain fit of the grain motion (Eq. 9-11; one linear field, so a barrelling sample's bulge is partly missed), hull end: from the convex hull of the grain centres (the skeleton's outline, which the membrane's sag into the surface voids does not move; the cell's in the periodic cell), all > 0 contracting; de_sphere: change of the void ratio in the 95 % sphere over the test, > 0 dilating)",
         cfg.porosity_measure
     );
     if cfg.boundaries.contains(&BoundaryKind::FlexibleMembrane) {

@@ -379,7 +379,8 @@ struct Runner {
     t0: f64,
     solids: f64,
     /// Convex-hull volume of the grain centres at the start \[m^3\] (`None` in a periodic
-    /// cell, where the hull of wrapped centres is the cell).
+    /// cell, where the hull of wrapped centres would be the cell: `eps_v_hull` is the cell's
+    /// `eps_v` there).
     hull0: Option<f64>,
     d_mean: f64,
     rho: f64,
@@ -734,7 +735,7 @@ impl Runner {
         let porosity = 1.0 - self.solids / s.volume;
         let eps_v_hull = match (self.hull0, centre_hull_volume(world)?) {
             (Some(v0), Some(v)) => -(v - v0) / v0,
-            _ => f64::NAN,
+            _ => s.volumetric_strain,
         };
         let e = self.acc.strain();
         let r = Record {

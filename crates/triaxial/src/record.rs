@@ -133,7 +133,8 @@ record! {
     /// Volumetric strain of the convex hull of the grain centres `-dV_hull/V_hull0` \[-\]
     /// (contraction positive; granular-stats' `convex_hull_volume`): the grain skeleton's
     /// outline, which the membrane's sag into the surface voids does not move. Convex, so
-    /// it spans a kinked or waisted outline; NaN in a periodic cell (its `eps_v` is exact).
+    /// it spans a kinked or waisted outline. In a periodic cell, where the cell is the
+    /// skeleton and the hull of wrapped centres would be the cell, it is `eps_v`.
     eps_v_hull: "-",
 }
 

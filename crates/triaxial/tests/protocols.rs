@@ -236,12 +236,13 @@ fn drained_deviator_rises_lateral_stress_holds_and_the_sample_contracts_first() 
         // Contraction first: eps_v > 0 at small strain.
         let ev = at(&r, 0.002).eps_v;
         assert!(ev > 0.0, "{}: eps_v = {ev} at 0.2 %", r.boundary);
-        // The convex hull of the grain centres: none in the periodic cell; in the rigid box
-        // it starts at 0 and follows the box volume, loosely on 300 grains at 1 % (measured:
+        // The convex hull of the grain centres: the cell's volume in the periodic cell; in
+        // the rigid box it starts at 0 and follows the box volume, loosely on 300 grains at
+        // 1 % (measured:
         // box 0.24 %, hull 0.69 %; on the 400- and 1000-grain drained_compare samples at
         // 5 %: box -3.68 / -2.38 %, hull -3.41 / -2.52 %).
         if r.boundary == "PeriodicCell" {
-            assert!(r.records.iter().all(|x| x.eps_v_hull.is_nan()));
+            assert!(r.records.iter().all(|x| x.eps_v_hull == x.eps_v));
         } else {
             assert_eq!(first.eps_v_hull, 0.0);
             assert!(

@@ -136,9 +136,10 @@ pub enum BoundaryError {
     /// finite although every node is finite: the membrane has folded through itself or turned
     /// inside out. Every later measure (equivalent diameter, volumetric strain, pore pressure)
     /// would be meaningless, so the run stops at the step it happens.
-    /// Fix: a smaller time step (`WorldConfig::safety_factor`), more membrane damping, or a
-    /// stiffer membrane (larger `E t`, which also lowers the penetration into surface voids);
-    /// see docs/user-guide.md, membrane settings.
+    /// Fix: a stiffer membrane (larger `E t`: on the loose 400-grain sample that collapsed
+    /// with the 0.3 mm latex, 3 mm consolidated cleanly); untested alternatives are a
+    /// smaller time step (`WorldConfig::safety_factor`) or more membrane damping. See
+    /// docs/user-guide.md, "Membrane penetration and the membrane's thickness".
     #[error("membrane volume {volume} m^3 is not finite and > 0 at step {step} (reference {reference} m^3): the membrane has folded through itself")]
     MembraneCollapsed {
         /// Enclosed volume \[m^3\] at the failing step.

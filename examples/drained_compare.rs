@@ -71,7 +71,7 @@ fn main() {
     for &kind in &cfg.boundaries {
         let t = Instant::now();
         let spec = cfg.spec(kind);
-        let (s, note) = config::prepare_closest(&spec, cfg.e0, 0.01, 0.02, 0.5, 6)
+        let (s, note) = config::prepare_closest(&spec, cfg.e0, 0.01, 0.02, 0.5, 6, true)
             .unwrap_or_else(|e| fail(&format!("{kind:?}: preparation failed"), e));
         println!(
             "{kind:?}: prepared in {:.0} s: {note}",
@@ -135,7 +135,7 @@ fn main() {
     }
     println!();
     println!(
-        "{:<17} {:>6} {:>6} {:>6} {:>7} {:>10} {:>11} {:>10} {:>10} {:>10} {:>9} {:>9}",
+        "{:<17} {:>6} {:>6} {:>6} {:>7} {:>10} {:>11} {:>11} {:>8} {:>10} {:>10} {:>10} {:>9} {:>9}",
         "boundary",
         "e0",
         "e0 vol",
@@ -143,6 +143,8 @@ fn main() {
         "A0",
         "q_peak kPa",
         "eps_a pk %",
+        "s_rg pk kPa",
+        "phi' deg",
         "eps_v end %",
         "fit end %",
         "hull end %",
@@ -153,8 +155,18 @@ fn main() {
         let first = &r.records[0];
         let peak = r.peak().expect("records");
         let last = r.records.last().expect("records");
+        // Peak friction angle against the confinement the grains carry (the membrane's
+        // hoop included), so that a stiff membrane's extra confinement is not read as
+        // strength.
+        let phi = r
+            .records
+            .iter()
+            .filter(|x| x.s_a + x.s_r_grains > 0.0)
+            .map(|x| ((x.s_a - x.s_r_grains) / (x.s_a + x.s_r_grains)).asin())
+            .fold(f64::NEG_INFINITY, f64::max)
+            .to_degrees();
         println!(
-            "{:<17} {:>6.3} {:>6.3} {:>6.2} {:>7.3} {:>10.1} {:>11.2} {:>10.2} {:>10.2} {:>10.2} {:>9.4} {:>9.1e}",
+            "{:<17} {:>6.3} {:>6.3} {:>6.2} {:>7.3} {:>10.1} {:>11.2} {:>11.1} {:>8.2} {:>10.2} {:>10.2} {:>10.2} {:>9.4} {:>9.1e}",
             format!("{kind:?}"),
             e0,
             e_volume,
@@ -162,6 +174,8 @@ fn main() {
             first.fabric_a,
             peak.q / 1e3,
             100.0 * peak.eps_a,
+            peak.s_r_grains / 1e3,
+            phi,
             100.0 * last.eps_v,
             100.0 * last.eps_v_fit,
             100.0 * last.eps_v_hull,
@@ -170,7 +184,7 @@ fn main() {
         );
     }
     println!(
-        "(e0: void ratio as set by porosity_measure = {:?}; e0 vol: from the boundary volume, the membrane's Eq. 8 volume; eps_v end: from that volume, fit end: trace of the strain fit of the grain motion (Eq. 9-11; one linear field, so a barrelling sample's bulge is partly missed), hull end: from the convex hull of the grain centres (the skeleton's outline, which the membrane's sag into the surface voids does not move; the cell's in the periodic cell), all > 0 contracting; de_sphere: change of the void ratio in the 95 % sphere over the test, > 0 dilating)",
+        "(e0: void ratio as set by porosity_measure = {:?}; s_rg pk: lateral stress on the grains at the peak, the cell pressure plus the membrane's hoop; phi': peak friction angle asin((s_a - s_rg)/(s_a + s_rg)); e0 vol: from the boundary volume, the membrane's Eq. 8 volume; eps_v end: from that volume, fit end: trace of the strain fit of the grain motion (Eq. 9-11; one linear field, so a barrelling sample's bulge is partly missed), hull end: from the convex hull of the grain centres (the skeleton's outline, which the membrane's sag into the surface voids does not move; the cell's in the periodic cell), all > 0 contracting; de_sphere: change of the void ratio in the 95 % sphere over the test, > 0 dilating)",
         cfg.porosity_measure
     );
     if cfg.boundaries.contains(&BoundaryKind::FlexibleMembrane) {

@@ -53,7 +53,7 @@ fn main() {
         cfg.membrane,
     );
     spec.preparation_rolling_friction = cfg.preparation_rolling_friction;
-    let (s, note) = config::prepare_closest(&spec, cfg.e0, 0.01, 0.1, 1.0, 6)
+    let (s, note) = config::prepare_closest(&spec, cfg.e0, 0.01, 0.1, 1.0, 6, true)
         .unwrap_or_else(|e| fail("preparation failed", e));
     println!(
         "{:?}: prepared {} grains: {note}",

@@ -13,7 +13,7 @@ pub enum BoundaryKind {
     RigidBox,
     /// Homogeneously deformed periodic cell ([`crate::PeriodicBoundary`]).
     PeriodicCell,
-    /// CST membrane between two rigid platens (issue 6; not in this crate yet).
+    /// CST membrane between two rigid platens ([`crate::FlexibleMembrane`]).
     FlexibleMembrane,
 }
 
@@ -144,6 +144,18 @@ pub trait Boundary<L: ContactLaw> {
 
     /// What the boundary measures now (after the last step).
     fn state(&self) -> BoundaryState;
+
+    /// Mean lateral stress the boundary exerts on the grains now \[Pa\], compression
+    /// positive. Rigid walls and the periodic cell measure their lateral stress on the
+    /// grains, so this is [`BoundaryState::lateral_stress_mean`] (the default). The membrane
+    /// reports its cell pressure as the lateral stress and the grains' share here, the
+    /// cell pressure plus the confinement of its own tension
+    /// ([`crate::FlexibleMembrane::lateral_stress_on_grains`]). Not part of
+    /// [`Boundary::state`], which servos read every step: this one costs a pass over the
+    /// membrane, so it is read where it is recorded.
+    fn lateral_stress_on_grains(&self) -> f64 {
+        self.state().lateral_stress_mean()
+    }
 
     /// Makes the current geometry the reference for strains (`H0`, `W0`, `V0`), e.g. at the
     /// end of consolidation before shearing.

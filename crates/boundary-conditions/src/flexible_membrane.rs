@@ -40,7 +40,9 @@
 //!   before). The axial force of the membrane on each platen through its clamped ring is
 //!   reported separately ([`FlexibleMembrane::ring_forces`]) and not counted (see there).
 //! * Lateral stress: the membrane's cell pressure (the applied effective confinement), or
-//!   the rigid wall's normal force over its area in the rigid phase.
+//!   the rigid wall's normal force over its area in the rigid phase. What the grains carry
+//!   laterally, the cell pressure plus the membrane's hoop, is reported apart
+//!   ([`FlexibleMembrane::lateral_stress_on_grains`]).
 //! * Lateral size: the diameter of the cylinder of the same volume and height.
 //!
 //! # Time step
@@ -593,6 +595,58 @@ impl<L: SurfaceLaw> FlexibleMembrane<L> {
         self.membrane_on_platens
     }
 
+    /// Mean radial stress the lateral boundary exerts on the grains \[Pa\], compression
+    /// positive: the grains' share of the confinement, which the reported lateral stress
+    /// (the cell pressure) leaves out.
+    ///
+    /// Membrane phase: the inward radial component of the membrane's contact forces on the
+    /// grains (last step), over the inward radial projection of the lateral area that the
+    /// free nodes carry (each triangle's vector area, a third to each of its nodes that is
+    /// not clamped to a ring). The cell pressure on that area is exactly the pressure force
+    /// of the free nodes, so a membrane without stiffness and inertia hands the grains the
+    /// cell pressure itself; what differs is the membrane's own work:
+    /// * hoop tension of a bulged membrane adds about `N_theta / R` (`N_theta` the hoop
+    ///   force per unit length \[N/m\]): with `E t` of the laboratory latex a few hundred
+    ///   pascals at a few percent of radial strain, tens of kilopascals for a membrane made
+    ///   thick against penetration (user guide);
+    /// * the rows next to the rings hang part of their load on the rings, so the grains
+    ///   carry less than the cell pressure there.
+    ///
+    /// Rigid phase: the wall's normal force over its area, as the lateral stress.
+    pub fn lateral_stress_on_grains(&self) -> f64 {
+        let Some(m) = &self.membrane else {
+            return self.lateral_stress();
+        };
+        let inward = |x: &Vec3, v: &Vec3| {
+            let rho = x.xy().norm();
+            if rho > 0.0 {
+                -(v.x * x.x + v.y * x.y) / rho
+            } else {
+                0.0
+            }
+        };
+        let on_grains: f64 = m
+            .body
+            .contacts()
+            .contacts()
+            .iter()
+            .map(|c| inward(&c.point, &c.force_on_sphere))
+            .sum();
+        let mem = m.body.membrane();
+        let x = mem.positions();
+        let mut area = 0.0;
+        for t in mem.triangles() {
+            // Outward vector area of the triangle over 3: the share of each node.
+            let share = (x[t[1]] - x[t[0]]).cross(&(x[t[2]] - x[t[0]])) / 6.0;
+            for &k in t {
+                if !mem.is_prescribed(k) {
+                    area -= inward(&x[k], &share);
+                }
+            }
+        }
+        on_grains / area
+    }
+
     /// Axial force on platen `w` (0 bottom, 1 top) \[N\] that the reported stress and the
     /// servo use: the grains' only, the stress the sample carries (paper Fig. 9). The
     /// membrane wraps round the surface grains and carries part of the axial load to the
@@ -1003,6 +1057,10 @@ impl<L: SurfaceLaw> Boundary<L> for FlexibleMembrane<L> {
             lateral_stress: [lat, lat],
             saturated: self.saturated,
         }
+    }
+
+    fn lateral_stress_on_grains(&self) -> f64 {
+        FlexibleMembrane::lateral_stress_on_grains(self)
     }
 
     fn reset_reference(&mut self) {

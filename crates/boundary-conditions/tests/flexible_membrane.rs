@@ -587,3 +587,83 @@ fn a_membrane_node_pushed_into_a_platen_from_the_side_is_put_back_on_the_side() 
         "radial velocity into the platen {inward}"
     );
 }
+
+/// Area-weighted mean hoop membrane force `e_theta . N . e_theta` \[N/m\] over the
+/// membrane's triangles, compression positive (cst-membrane's convention: tension < 0).
+fn mean_hoop_force(b: &FlexibleMembrane<Law>) -> f64 {
+    let (mut n, mut a) = (0.0, 0.0);
+    for t in b.membrane().unwrap().triangle_resultants() {
+        let c = t.centroid;
+        let e = Vec3::new(-c.y, c.x, 0.0).normalize();
+        n += t.area * e.dot(&(t.membrane_force * e));
+        a += t.area;
+    }
+    n / a
+}
+
+#[test]
+fn the_grains_carry_the_cell_pressure_plus_the_hoop_of_a_stretched_membrane() {
+    let prep = prepared();
+    let r = prep.boundary.radius();
+    // Laboratory latex (E t = 420 N/m), consolidated: the grains carry the cell pressure.
+    // The free nodes' share of the area is what makes this exact for a membrane without
+    // stiffness: counting the ring rows' area too would put the grains ~3 % low here.
+    // Measured +0.98 %.
+    let latex = prep.boundary.lateral_stress_on_grains();
+    eprintln!(
+        "latex: lateral stress on the grains {latex:.1} Pa, mean hoop force {:.2} N/m",
+        mean_hoop_force(&prep.boundary)
+    );
+    assert!(((latex - P0) / P0).abs() < 0.02, "{latex} Pa vs {P0} Pa");
+    // A stiff membrane in hoop tension: E t x 200 (the nodal masses too, so the wave speed,
+    // the time step and the damping ratio stay), the stress-free reference the present
+    // shape shrunk radially by 0.5 %, the grains held fixed while the membrane settles.
+    // A cylinder in hoop tension N_theta [N/m] adds N_theta / R to the radial stress
+    // (Laplace), so the grains must carry p + N_theta / R. Measured with N_theta the mean
+    // hoop force of the triangles and R the rings' radius: the excess is 1.12 x N_theta / R
+    // after 10 000 steps (1.11 x after 20 000, still settling).
+    let (eps, k) = (0.005, 200.0);
+    let mut json = serde_json::to_value(&prep.boundary).unwrap();
+    let body = &mut json["membrane"]["body"]["membrane"];
+    let mut reference = body["positions"].clone();
+    for x in reference.as_array_mut().unwrap() {
+        for c in 0..2 {
+            x[c] = serde_json::json!(x[c].as_f64().unwrap() * (1.0 - eps));
+        }
+    }
+    body["reference_positions"] = reference;
+    let stiffer = |cfg: &mut serde_json::Value| {
+        let e = cfg["material"]["young_modulus"].as_f64().unwrap();
+        cfg["material"]["young_modulus"] = serde_json::json!(e * k);
+        let m = cfg["mass_scale"].as_f64().unwrap();
+        cfg["mass_scale"] = serde_json::json!(m * k);
+    };
+    stiffer(&mut json["membrane"]["body"]["membrane"]["config"]);
+    stiffer(&mut json["cfg"]["membrane"]);
+    let mut b: FlexibleMembrane<Law> = serde_json::from_value(json).unwrap();
+    let mut world = prep.world.clone();
+    for i in 0..world.particles().len() {
+        world.particles_mut().set_fixed(i, true).unwrap();
+    }
+    b.set_axial_control(AxialControl::Fixed).unwrap();
+    for _ in 0..10_000 {
+        b.step(&mut world).unwrap();
+    }
+    let s = b.state();
+    assert_eq!(s.lateral_stress[0], P0, "the cell pressure is unchanged");
+    let laplace = -mean_hoop_force(&b) / r;
+    let excess = b.lateral_stress_on_grains() - P0;
+    eprintln!(
+        "stiff: grains {:.1} Pa, excess {excess:.1} Pa, N_theta / R {laplace:.1} Pa ({:.3})",
+        b.lateral_stress_on_grains(),
+        excess / laplace
+    );
+    assert!(
+        laplace > 0.1 * P0,
+        "the membrane is not in tension: {laplace} Pa"
+    );
+    assert!(
+        (excess / laplace - 1.0).abs() < 0.15,
+        "excess {excess} Pa vs N_theta / R {laplace} Pa"
+    );
+}

@@ -14,7 +14,8 @@ use crate::error::{Result, TriaxialError};
 use crate::membrane::MembraneSettings;
 use crate::protocol::VolumeSource;
 use crate::sample::{
-    prepare, prepare_to_void_ratio, PorosityMeasure, PreparedSample, SampleSpec, SpecimenShape,
+    prepare, prepare_to_void_ratio_reporting, FrictionTrial, PorosityMeasure, PreparedSample,
+    SampleSpec, SpecimenShape,
 };
 use boundary_conditions::BoundaryKind;
 use serde::de::DeserializeOwned;
@@ -282,12 +283,15 @@ pub fn undrained_spec(
     s
 }
 
-/// The examples' preparation: [`prepare_to_void_ratio`] in `[mu_low, mu_high]`; when the
+/// The examples' preparation: [`prepare_to_void_ratio`](crate::prepare_to_void_ratio) in `[mu_low, mu_high]`; when the
 /// target is out of that bracket's reach, the sample of the bracket end whose void ratio is
 /// closer. Returns the sample and a one-line note of what was reached (printed and written
 /// into the CSV headers).
 ///
-/// Errors: those of [`prepare_to_void_ratio`] other than
+/// With `progress`, each trial is printed on stderr as it ends (friction, void ratio, wall
+/// time): at paper scale a trial takes tens of minutes.
+///
+/// Errors: those of [`prepare_to_void_ratio`](crate::prepare_to_void_ratio) other than
 /// [`TriaxialError::VoidRatioUnreachable`], and of [`prepare`].
 pub fn prepare_closest(
     spec: &SampleSpec,
@@ -296,8 +300,24 @@ pub fn prepare_closest(
     mu_low: f64,
     mu_high: f64,
     max_trials: usize,
+    progress: bool,
 ) -> Result<(PreparedSample, String)> {
-    match prepare_to_void_ratio(spec, target, tolerance, mu_low, mu_high, max_trials) {
+    let start = std::time::Instant::now();
+    let mut k = 0;
+    let on_trial = |t: &FrictionTrial| {
+        k += 1;
+        if progress {
+            eprintln!(
+                "  preparation trial {k}: prep friction {:.3} -> e0 {:.3} (target {target}), {:.0} s elapsed",
+                t.friction,
+                t.void_ratio,
+                start.elapsed().as_secs_f64()
+            );
+        }
+    };
+    match prepare_to_void_ratio_reporting(
+        spec, target, tolerance, mu_low, mu_high, max_trials, on_trial,
+    ) {
         Ok((s, search)) => {
             let note = format!(
                 "e0 {:.3} (target {target}, prep friction {:.3}, {} trials{})",

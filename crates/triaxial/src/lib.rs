@@ -78,8 +78,9 @@ pub mod sample;
 pub mod strategies;
 pub use sample::{
     generate_cloud, porosity_in_measurement_sphere, prepare, prepare_to_void_ratio,
-    specimen_measurement_sphere, Cloud, PorosityMeasure, PreparationReport, PreparedSample,
-    PsdChoice, SampleBoundary, SampleSpec, Sizing, SpecimenShape, VoidRatioSearch,
+    prepare_to_void_ratio_reporting, specimen_measurement_sphere, Cloud, PorosityMeasure,
+    PreparationReport, PreparedSample, PsdChoice, SampleBoundary, SampleSpec, Sizing,
+    SpecimenShape, VoidRatioSearch,
 };
 pub mod protocol;
 pub use protocol::{

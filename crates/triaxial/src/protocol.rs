@@ -778,6 +778,7 @@ impl Runner {
             kinetic_energy: p.kinetic_energy_translational() + p.kinetic_energy_rotational(),
             cycle,
             eps_v_hull,
+            s_r_grains: b.lateral_stress_on_grains(),
         };
         self.result.max_inertia_number = self.result.max_inertia_number.max(inertia);
         if inertia > self.qs.max_inertia_number {

@@ -136,6 +136,12 @@ record! {
     /// it spans a kinked or waisted outline. In a periodic cell, where the cell is the
     /// skeleton and the hull of wrapped centres would be the cell, it is `eps_v`.
     eps_v_hull: "-",
+    /// Mean radial effective stress the lateral boundary exerts on the grains \[Pa\]
+    /// (boundary-conditions' `lateral_stress_on_grains`): `s_r` for rigid walls and the
+    /// periodic cell, which measure it on the grains; for the membrane, `s_r` (its cell
+    /// pressure) plus the confinement its hoop tension adds. `s_a - s_r_grains` is the
+    /// deviator the grains carry against what confines them.
+    s_r_grains: "Pa",
 }
 
 /// The CSV header line (no newline): `step[-],time[s],...`.

@@ -1041,14 +1041,36 @@ pub fn prepare_to_void_ratio(
     mu_high: f64,
     max_trials: usize,
 ) -> Result<(PreparedSample, VoidRatioSearch)> {
+    prepare_to_void_ratio_reporting(spec, target, tolerance, mu_low, mu_high, max_trials, |_| {})
+}
+
+/// [`prepare_to_void_ratio`], calling `on_trial` with each trial as it ends: a search on
+/// thousands of grains runs for tens of minutes per trial, and this is where a caller can
+/// show how it goes (the examples print each trial on stderr).
+///
+/// Errors: those of [`prepare_to_void_ratio`].
+pub fn prepare_to_void_ratio_reporting(
+    spec: &SampleSpec,
+    target: f64,
+    tolerance: f64,
+    mu_low: f64,
+    mu_high: f64,
+    max_trials: usize,
+    mut on_trial: impl FnMut(&FrictionTrial),
+) -> Result<(PreparedSample, VoidRatioSearch)> {
     check("target void ratio", target, target > 0.0, "must be > 0")?;
     check("tolerance", tolerance, tolerance > 0.0, "must be > 0")?;
     check("mu_low", mu_low, mu_low >= 0.0, "must be >= 0")?;
     check("mu_high", mu_high, mu_high > mu_low, "must be > mu_low")?;
-    let run = |mu: f64| -> Result<PreparedSample> {
+    let mut run = |mu: f64| -> Result<PreparedSample> {
         let mut s = spec.clone();
         s.preparation_friction = mu;
-        prepare(&s)
+        let s = prepare(&s)?;
+        on_trial(&FrictionTrial {
+            friction: mu,
+            void_ratio: s.report.void_ratio,
+        });
+        Ok(s)
     };
     let mut trials = Vec::new();
     let mut best: Option<PreparedSample> = None;

@@ -177,6 +177,20 @@ fn drained_on_the_membrane_q_rises_lateral_holds_contracts_first_and_1_and_2_thr
     }
     let ev = at(r, 0.002).eps_v;
     assert!(ev > 0.0, "eps_v = {ev} at 0.2 %");
+    // The laboratory latex adds little to the confinement the grains carry: a few percent
+    // from its stretch into the surface voids, tens of pascals from its hoop at 0.6 %
+    // (measured: 103.2 to 103.6 kPa over the run).
+    let (lo, hi) = r
+        .records
+        .iter()
+        .fold((f64::INFINITY, 0.0f64), |(lo, hi), x| {
+            (lo.min(x.s_r_grains), hi.max(x.s_r_grains))
+        });
+    eprintln!("lateral stress on the grains {lo:.0} to {hi:.0} Pa");
+    assert!(
+        lo > 0.97 * P0 && hi < 1.05 * P0,
+        "s_r_grains {lo} to {hi} Pa"
+    );
     // The VTK snapshot carries the membrane mesh.
     assert_eq!(r.vtk.len(), 1);
     let text = r.vtk[0].membrane.as_ref().expect("membrane mesh");

@@ -172,8 +172,12 @@ fn rolling_friction_during_compaction_gives_a_looser_sample() {
 fn void_ratio_search_reaches_the_target_within_0_01() {
     let sp = spec(BoundaryKind::PeriodicCell, 300);
     let target = 0.695;
-    let (sample, search) = prepare_to_void_ratio(&sp, target, 0.01, 0.1, 0.6, 8).unwrap();
+    let mut seen = Vec::new();
+    let (sample, search) =
+        prepare_to_void_ratio_reporting(&sp, target, 0.01, 0.1, 0.6, 8, |t| seen.push(*t)).unwrap();
     println!("{search:?}");
+    // Every trial is reported as it ends, in the search's order.
+    assert_eq!(seen, search.trials);
     assert!(search.converged);
     assert!(
         search.trials.len() > 2,
@@ -252,6 +256,8 @@ fn drained_deviator_rises_lateral_stress_holds_and_the_sample_contracts_first() 
                 last.eps_v
             );
         }
+        // Walls and the cell measure their lateral stress on the grains.
+        assert!(r.records.iter().all(|x| x.s_r_grains == x.s_r));
         println!(
             "{}: q(0.1%) {q1:.0} q(0.5%) {q5:.0} eps_v(0.2%) {ev:.2e} lateral {worst:.4} I {:e}",
             r.boundary, r.max_inertia_number

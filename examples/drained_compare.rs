@@ -8,6 +8,8 @@
 //!                                                                 # the three-way comparison (membrane ~30 min)
 //! cargo run --release --example drained_compare -- --paper-scale # 7,500 grains, 200 x 200 x 300 mm
 //! cargo run --release --features plots --example drained_compare # also SVG plots
+//! cargo run --release --example drained_compare -- --paper-scale --samples out/samples
+//!                                                                 # save the samples, reuse them next time
 //! options: --config examples/configs/drained_compare.toml, or any key: --out DIR --n N
 //!          --strain EPS --inertia I --e0 E --boundaries RigidBox,FlexibleMembrane ... (--help)
 //! ```
@@ -71,8 +73,13 @@ fn main() {
     for &kind in &cfg.boundaries {
         let t = Instant::now();
         let spec = cfg.spec(kind);
-        let (s, note) = config::prepare_closest(&spec, cfg.e0, 0.01, 0.02, 0.5, 6, true)
-            .unwrap_or_else(|e| fail(&format!("{kind:?}: preparation failed"), e));
+        let file = cfg
+            .samples
+            .as_ref()
+            .map(|d| PathBuf::from(d).join(format!("{}_sample.json", file_name(kind))));
+        let (s, note) =
+            config::prepare_or_reuse(&spec, cfg.e0, 0.01, 0.02, 0.5, 6, true, file.as_deref())
+                .unwrap_or_else(|e| fail(&format!("{kind:?}: preparation failed"), e));
         println!(
             "{kind:?}: prepared in {:.0} s: {note}",
             t.elapsed().as_secs_f64()

@@ -57,6 +57,12 @@ pub struct DrainedCompareConfig {
     /// raises its void ratio by about 0.1–0.15, out of reach of 0.668). `Paper` measures the
     /// box and the cell by their volume, as the paper does at 7,500 grains.
     pub porosity_measure: PorosityMeasure,
+    /// Folder of prepared samples (`{boundary}_sample.json`, one per boundary): a sample
+    /// there that was prepared for this run's spec and target is loaded instead of
+    /// prepared, otherwise the new preparation is saved there ([`prepare_or_reuse`]).
+    /// Absent (default): nothing saved. At paper scale it saves the ~45 minutes of a
+    /// rigid-box preparation on every later run (`--samples out/samples`).
+    pub samples: Option<String>,
     /// Membrane settings (FlexibleMembrane only).
     pub membrane: MembraneSettings,
 }
@@ -74,6 +80,7 @@ impl Default for DrainedCompareConfig {
             seed: 2024,
             boundaries: vec![BoundaryKind::RigidBox, BoundaryKind::PeriodicCell],
             porosity_measure: PorosityMeasure::MeasurementSphere,
+            samples: None,
             membrane: MembraneSettings::default(),
         }
     }
@@ -348,6 +355,86 @@ pub fn prepare_closest(
         }
         Err(e) => Err(e),
     }
+}
+
+/// A sample saved by [`prepare_or_reuse`]: the spec and search it was asked for (before the
+/// search chose the preparation friction), the note of what was reached, the sample.
+#[derive(Serialize, Deserialize)]
+struct SavedSample {
+    spec: SampleSpec,
+    search: [f64; 4],
+    max_trials: usize,
+    note: String,
+    sample: PreparedSample,
+}
+
+/// [`prepare_closest`] with a sample file, so that one preparation serves several runs (at
+/// paper scale a rigid-box preparation takes about 45 minutes on 2 cores): when `file`
+/// holds a sample prepared for the same `spec` and the same search (`target`, `tolerance`,
+/// `mu_low`, `mu_high`, `max_trials`), it is loaded instead of prepared, and a test on it
+/// gives the same bits as on the fresh preparation; otherwise the sample is prepared and
+/// written there (replacing a sample prepared for something else, which is said on stderr
+/// with `progress`). `None`: [`prepare_closest`] alone. The note says which happened.
+///
+/// Errors: those of [`prepare_closest`]; [`TriaxialError::Io`] / [`TriaxialError::Parse`]
+/// for a file that cannot be written, or that exists and is not a saved sample (it is left
+/// as it is: remove it or name another folder).
+#[allow(clippy::too_many_arguments)]
+pub fn prepare_or_reuse(
+    spec: &SampleSpec,
+    target: f64,
+    tolerance: f64,
+    mu_low: f64,
+    mu_high: f64,
+    max_trials: usize,
+    progress: bool,
+    file: Option<&Path>,
+) -> Result<(PreparedSample, String)> {
+    let Some(file) = file else {
+        return prepare_closest(
+            spec, target, tolerance, mu_low, mu_high, max_trials, progress,
+        );
+    };
+    let search = [target, tolerance, mu_low, mu_high];
+    if file.exists() {
+        let text = std::fs::read_to_string(file).map_err(|e| crate::error::io_err(file, e))?;
+        let saved: SavedSample = serde_json::from_str(&text).map_err(|e| TriaxialError::Parse {
+            line: e.line(),
+            reason: format!("{}: not a saved sample ({e})", file.display()),
+        })?;
+        if saved.spec == *spec && saved.search == search && saved.max_trials == max_trials {
+            let note = format!("{}; loaded from {}", saved.note, file.display());
+            return Ok((saved.sample, note));
+        }
+        if progress {
+            eprintln!(
+                "  {} was prepared for another spec or target: preparing anew, it will be replaced",
+                file.display()
+            );
+        }
+    }
+    let (sample, note) = prepare_closest(
+        spec, target, tolerance, mu_low, mu_high, max_trials, progress,
+    )?;
+    let saved = SavedSample {
+        spec: spec.clone(),
+        search,
+        max_trials,
+        note,
+        sample,
+    };
+    let text = serde_json::to_string(&saved).map_err(|e| TriaxialError::Parse {
+        line: 0,
+        reason: e.to_string(),
+    })?;
+    if let Some(dir) = file.parent() {
+        if !dir.as_os_str().is_empty() {
+            std::fs::create_dir_all(dir).map_err(|e| crate::error::io_err(dir, e))?;
+        }
+    }
+    std::fs::write(file, text).map_err(|e| crate::error::io_err(file, e))?;
+    let note = format!("{}; saved to {}", saved.note, file.display());
+    Ok((saved.sample, note))
 }
 
 /// What [`from_args`] found.

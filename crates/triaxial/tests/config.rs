@@ -111,3 +111,63 @@ fn drained_compare_gives_the_three_boundaries_the_same_volume_and_the_same_grain
     }
     assert_eq!(r0.len(), 400);
 }
+
+#[test]
+fn a_saved_sample_is_reused_only_for_the_same_spec_and_target_and_shears_to_the_same_bits() {
+    use triaxial::{MonotonicConfig, SampleSpec, SpecimenShape};
+    let shape = SpecimenShape::Box {
+        width_x: 0.03,
+        width_y: 0.03,
+        height: 0.045,
+    };
+    let mut spec = SampleSpec::new(BoundaryKind::RigidBox, shape, 60, 100e3);
+    spec.shear_law.mu_r = 0.0;
+    let dir = std::env::temp_dir().join(format!("triaxial-samples-{}", std::process::id()));
+    let file = dir.join("rigid_box_sample.json");
+    let _ = std::fs::remove_dir_all(&dir);
+    let run = |spec: &SampleSpec, target: f64| {
+        prepare_or_reuse(spec, target, 0.05, 0.1, 0.5, 2, false, Some(&file)).unwrap()
+    };
+    let (fresh, note) = run(&spec, 0.7);
+    assert!(
+        note.ends_with(&format!("saved to {}", file.display())),
+        "{note}"
+    );
+    let (again, note) = run(&spec, 0.7);
+    assert!(
+        note.ends_with(&format!("loaded from {}", file.display())),
+        "{note}"
+    );
+    assert_eq!(again.world.particles(), fresh.world.particles());
+    assert_eq!(again.report, fresh.report);
+    assert_eq!(again.spec, fresh.spec);
+    // A test on the reloaded sample gives the same bits as on the fresh one.
+    let cfg = MonotonicConfig::drained(100e3, 2.0, 0.002);
+    let (a, b) = (
+        fresh.run_monotonic(&cfg).unwrap(),
+        again.run_monotonic(&cfg).unwrap(),
+    );
+    assert_eq!(a.records, b.records);
+    // Another target or another spec prepares anew and replaces the file.
+    let (_, note) = run(&spec, 0.75);
+    assert!(
+        note.ends_with(&format!("saved to {}", file.display())),
+        "{note}"
+    );
+    let mut other = spec.clone();
+    other.seed += 1;
+    let (s, note) = run(&other, 0.75);
+    assert!(note.contains("saved to"), "{note}");
+    assert_ne!(s.world.particles(), fresh.world.particles());
+    // A file that is not a saved sample is an error naming it, and is left alone.
+    std::fs::write(&file, "{}").unwrap();
+    match prepare_or_reuse(&spec, 0.7, 0.05, 0.1, 0.5, 2, false, Some(&file)) {
+        Err(TriaxialError::Parse { reason, .. }) => {
+            assert!(reason.contains("rigid_box_sample.json"), "{reason}")
+        }
+        Err(e) => panic!("expected a parse error, got {e}"),
+        Ok(_) => panic!("a broken file was accepted"),
+    }
+    assert_eq!(std::fs::read_to_string(&file).unwrap(), "{}");
+    let _ = std::fs::remove_dir_all(&dir);
+}

@@ -605,10 +605,13 @@ impl<L: SurfaceLaw> FlexibleMembrane<L> {
     /// not clamped to a ring). The cell pressure on that area is exactly the pressure force
     /// of the free nodes, so a membrane without stiffness and inertia hands the grains the
     /// cell pressure itself; what differs is the membrane's own work:
-    /// * hoop tension of a bulged membrane adds about `N_theta / R` (`N_theta` the hoop
-    ///   force per unit length \[N/m\]): with `E t` of the laboratory latex a few hundred
-    ///   pascals at a few percent of radial strain, tens of kilopascals for a membrane made
-    ///   thick against penetration (user guide);
+    /// * its hoop tension adds about `N_theta / R` (`N_theta` the hoop force per unit
+    ///   length \[N/m\], a Laplace law; 1.12 x the triangles' mean `N_theta / R` on a
+    ///   stiffened membrane, tested). The tension comes from the bulge and, more, from the
+    ///   stretch of a membrane draped over the surface grains: measured +3.2 to +3.6 % of
+    ///   a 100 kPa cell pressure with the laboratory latex on 250 grains of 4–13 mm, and
+    ///   +14 kPa (consolidated) to +31 kPa (2 % axial strain) at 400 kPa with a 22 mm
+    ///   membrane on 16 mm grains (user guide);
     /// * the rows next to the rings hang part of their load on the rings, so the grains
     ///   carry less than the cell pressure there.
     ///

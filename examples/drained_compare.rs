@@ -73,12 +73,9 @@ fn main() {
     for &kind in &cfg.boundaries {
         let t = Instant::now();
         let spec = cfg.spec(kind);
-        let file = cfg
-            .samples
-            .as_ref()
-            .map(|d| PathBuf::from(d).join(format!("{}_sample.json", file_name(kind))));
+        let samples = cfg.samples.as_ref().map(PathBuf::from);
         let (s, note) =
-            config::prepare_or_reuse(&spec, cfg.e0, 0.01, 0.02, 0.5, 6, true, file.as_deref())
+            config::prepare_or_reuse(&spec, cfg.e0, 0.01, 0.02, 0.5, 6, true, samples.as_deref())
                 .unwrap_or_else(|e| fail(&format!("{kind:?}: preparation failed"), e));
         println!(
             "{kind:?}: prepared in {:.0} s: {note}",

@@ -50,8 +50,10 @@ fn main() {
         cfg.membrane,
     );
     spec.preparation_rolling_friction = cfg.preparation_rolling_friction;
-    let (s, note) = config::prepare_closest(&spec, cfg.e0, 0.01, 0.1, 1.0, 6, true)
-        .unwrap_or_else(|e| fail("preparation failed", e));
+    let samples = cfg.samples.as_ref().map(std::path::PathBuf::from);
+    let (s, note) =
+        config::prepare_or_reuse(&spec, cfg.e0, 0.01, 0.1, 1.0, 6, true, samples.as_deref())
+            .unwrap_or_else(|e| fail("preparation failed", e));
     println!(
         "{:?}: prepared {} grains: {note}",
         cfg.boundary, s.report.n_particles

@@ -57,11 +57,11 @@ pub struct DrainedCompareConfig {
     /// raises its void ratio by about 0.1–0.15, out of reach of 0.668). `Paper` measures the
     /// box and the cell by their volume, as the paper does at 7,500 grains.
     pub porosity_measure: PorosityMeasure,
-    /// Folder of prepared samples (`{boundary}_sample.json`, one per boundary): a sample
-    /// there that was prepared for this run's spec and target is loaded instead of
-    /// prepared, otherwise the new preparation is saved there ([`prepare_or_reuse`]).
-    /// Absent (default): nothing saved. At paper scale it saves the ~45 minutes of a
-    /// rigid-box preparation on every later run (`--samples out/samples`).
+    /// Folder of prepared samples, shared by every example ([`prepare_or_reuse`]): a
+    /// sample there that was prepared for this run's spec and target is loaded instead of
+    /// prepared, otherwise the new preparation is saved there. Absent (default): nothing
+    /// saved. At paper scale it saves the ~45 minutes of a rigid-box preparation on every
+    /// later run (`--samples out/samples`).
     pub samples: Option<String>,
     /// Membrane settings (FlexibleMembrane only).
     pub membrane: MembraneSettings,
@@ -161,6 +161,10 @@ pub struct UndrainedMonotonicConfig {
     /// laboratory, with the records above 1.5 `inertia` counted in the warnings). The test
     /// takes more steps the lower `p'` goes.
     pub limit_rate: bool,
+    /// Folder of prepared samples, shared by every example ([`prepare_or_reuse`]): the
+    /// sample is loaded from there when it was prepared for this run's spec and target,
+    /// else prepared and saved there. Absent (default): nothing saved.
+    pub samples: Option<String>,
     /// Membrane settings.
     pub membrane: MembraneSettings,
 }
@@ -183,6 +187,7 @@ impl Default for UndrainedMonotonicConfig {
             strain: 0.05,
             inertia: 1e-4,
             limit_rate: false,
+            samples: None,
             membrane: MembraneSettings::default(),
         }
     }
@@ -225,6 +230,10 @@ pub struct UndrainedCyclicConfig {
     pub cycles: f64,
     /// Period of one cycle \[s\], simulated time (default 0.05 s).
     pub period: f64,
+    /// Folder of prepared samples, shared by every example ([`prepare_or_reuse`]): the
+    /// sample is loaded from there when it was prepared for this run's spec and target,
+    /// else prepared and saved there. Absent (default): nothing saved.
+    pub samples: Option<String>,
     /// Membrane settings.
     pub membrane: MembraneSettings,
 }
@@ -246,6 +255,7 @@ impl Default for UndrainedCyclicConfig {
             csr: 0.2,
             cycles: 20.0,
             period: 0.05,
+            samples: None,
             membrane: MembraneSettings::default(),
         }
     }
@@ -368,17 +378,27 @@ struct SavedSample {
     sample: PreparedSample,
 }
 
-/// [`prepare_closest`] with a sample file, so that one preparation serves several runs (at
-/// paper scale a rigid-box preparation takes about 45 minutes on 2 cores): when `file`
-/// holds a sample prepared for the same `spec` and the same search (`target`, `tolerance`,
-/// `mu_low`, `mu_high`, `max_trials`), it is loaded instead of prepared, and a test on it
-/// gives the same bits as on the fresh preparation; otherwise the sample is prepared and
-/// written there (replacing a sample prepared for something else, which is said on stderr
-/// with `progress`). `None`: [`prepare_closest`] alone. The note says which happened.
+/// FNV-1a, 64 bits: a file-name key that stays the same across Rust versions and machines
+/// (std's hasher does not promise that).
+fn fnv1a(bytes: &[u8]) -> u64 {
+    bytes.iter().fold(0xcbf2_9ce4_8422_2325, |h, &b| {
+        (h ^ u64::from(b)).wrapping_mul(0x0000_0100_0000_01b3)
+    })
+}
+
+/// [`prepare_closest`] with a folder of prepared samples, so that one preparation serves
+/// every later run that asks for it (at paper scale a rigid-box preparation took 46
+/// minutes on 2 cores). The sample of `spec` and this search (`target`, `tolerance`,
+/// `mu_low`, `mu_high`, `max_trials`) lives in `dir` as
+/// `<boundary>_<key>.json`, the key a hash of the spec and the search; the file also holds
+/// them, and they are compared in full before it is used. Found: loaded instead of
+/// prepared, and a test on it gives the same bits as on the fresh preparation. Not found:
+/// prepared and saved there. `None`: [`prepare_closest`] alone. The note says which
+/// happened and names the file.
 ///
 /// Errors: those of [`prepare_closest`]; [`TriaxialError::Io`] / [`TriaxialError::Parse`]
-/// for a file that cannot be written, or that exists and is not a saved sample (it is left
-/// as it is: remove it or name another folder).
+/// for a folder that cannot be written, or a file of that name that is not the saved
+/// sample of this spec (it is left as it is: remove it or name another folder).
 #[allow(clippy::too_many_arguments)]
 pub fn prepare_or_reuse(
     spec: &SampleSpec,
@@ -388,30 +408,37 @@ pub fn prepare_or_reuse(
     mu_high: f64,
     max_trials: usize,
     progress: bool,
-    file: Option<&Path>,
+    dir: Option<&Path>,
 ) -> Result<(PreparedSample, String)> {
-    let Some(file) = file else {
+    let Some(dir) = dir else {
         return prepare_closest(
             spec, target, tolerance, mu_low, mu_high, max_trials, progress,
         );
     };
     let search = [target, tolerance, mu_low, mu_high];
+    let parse = |reason: String| TriaxialError::Parse { line: 0, reason };
+    let key =
+        serde_json::to_string(&(spec, search, max_trials)).map_err(|e| parse(e.to_string()))?;
+    let boundary = match spec.boundary {
+        BoundaryKind::RigidBox => "rigid_box",
+        BoundaryKind::PeriodicCell => "periodic_cell",
+        BoundaryKind::FlexibleMembrane => "flexible_membrane",
+    };
+    let file = dir.join(format!("{boundary}_{:016x}.json", fnv1a(key.as_bytes())));
     if file.exists() {
-        let text = std::fs::read_to_string(file).map_err(|e| crate::error::io_err(file, e))?;
+        let text = std::fs::read_to_string(&file).map_err(|e| crate::error::io_err(&file, e))?;
         let saved: SavedSample = serde_json::from_str(&text).map_err(|e| TriaxialError::Parse {
             line: e.line(),
             reason: format!("{}: not a saved sample ({e})", file.display()),
         })?;
-        if saved.spec == *spec && saved.search == search && saved.max_trials == max_trials {
-            let note = format!("{}; loaded from {}", saved.note, file.display());
-            return Ok((saved.sample, note));
-        }
-        if progress {
-            eprintln!(
-                "  {} was prepared for another spec or target: preparing anew, it will be replaced",
+        if saved.spec != *spec || saved.search != search || saved.max_trials != max_trials {
+            return Err(parse(format!(
+                "{}: holds the sample of another spec or search (a hash collision); remove it",
                 file.display()
-            );
+            )));
         }
+        let note = format!("{}; loaded from {}", saved.note, file.display());
+        return Ok((saved.sample, note));
     }
     let (sample, note) = prepare_closest(
         spec, target, tolerance, mu_low, mu_high, max_trials, progress,
@@ -423,16 +450,9 @@ pub fn prepare_or_reuse(
         note,
         sample,
     };
-    let text = serde_json::to_string(&saved).map_err(|e| TriaxialError::Parse {
-        line: 0,
-        reason: e.to_string(),
-    })?;
-    if let Some(dir) = file.parent() {
-        if !dir.as_os_str().is_empty() {
-            std::fs::create_dir_all(dir).map_err(|e| crate::error::io_err(dir, e))?;
-        }
-    }
-    std::fs::write(file, text).map_err(|e| crate::error::io_err(file, e))?;
+    let text = serde_json::to_string(&saved).map_err(|e| parse(e.to_string()))?;
+    std::fs::create_dir_all(dir).map_err(|e| crate::error::io_err(dir, e))?;
+    std::fs::write(&file, text).map_err(|e| crate::error::io_err(&file, e))?;
     let note = format!("{}; saved to {}", saved.note, file.display());
     Ok((saved.sample, note))
 }

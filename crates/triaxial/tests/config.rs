@@ -123,21 +123,21 @@ fn a_saved_sample_is_reused_only_for_the_same_spec_and_target_and_shears_to_the_
     let mut spec = SampleSpec::new(BoundaryKind::RigidBox, shape, 60, 100e3);
     spec.shear_law.mu_r = 0.0;
     let dir = std::env::temp_dir().join(format!("triaxial-samples-{}", std::process::id()));
-    let file = dir.join("rigid_box_sample.json");
     let _ = std::fs::remove_dir_all(&dir);
     let run = |spec: &SampleSpec, target: f64| {
-        prepare_or_reuse(spec, target, 0.05, 0.1, 0.5, 2, false, Some(&file)).unwrap()
+        prepare_or_reuse(spec, target, 0.05, 0.1, 0.5, 2, false, Some(&dir)).unwrap()
+    };
+    let file_of = |note: &str, how: &str| -> PathBuf {
+        let (_, path) = note
+            .split_once(how)
+            .unwrap_or_else(|| panic!("{how}: {note}"));
+        PathBuf::from(path)
     };
     let (fresh, note) = run(&spec, 0.7);
-    assert!(
-        note.ends_with(&format!("saved to {}", file.display())),
-        "{note}"
-    );
+    let file = file_of(&note, "; saved to ");
+    assert!(file.starts_with(&dir) && file.exists(), "{note}");
     let (again, note) = run(&spec, 0.7);
-    assert!(
-        note.ends_with(&format!("loaded from {}", file.display())),
-        "{note}"
-    );
+    assert_eq!(file_of(&note, "; loaded from "), file);
     assert_eq!(again.world.particles(), fresh.world.particles());
     assert_eq!(again.report, fresh.report);
     assert_eq!(again.spec, fresh.spec);
@@ -148,26 +148,35 @@ fn a_saved_sample_is_reused_only_for_the_same_spec_and_target_and_shears_to_the_
         again.run_monotonic(&cfg).unwrap(),
     );
     assert_eq!(a.records, b.records);
-    // Another target or another spec prepares anew and replaces the file.
+    // Another target or another spec is another sample, in another file; the first stays.
     let (_, note) = run(&spec, 0.75);
-    assert!(
-        note.ends_with(&format!("saved to {}", file.display())),
-        "{note}"
-    );
+    let other_target = file_of(&note, "; saved to ");
+    assert_ne!(other_target, file);
     let mut other = spec.clone();
     other.seed += 1;
-    let (s, note) = run(&other, 0.75);
-    assert!(note.contains("saved to"), "{note}");
+    let (s, note) = run(&other, 0.7);
+    assert_ne!(file_of(&note, "; saved to "), file);
     assert_ne!(s.world.particles(), fresh.world.particles());
-    // A file that is not a saved sample is an error naming it, and is left alone.
+    let (_, note) = run(&spec, 0.7);
+    assert_eq!(file_of(&note, "; loaded from "), file);
+    // A file of that name that is not a saved sample is an error naming it, left alone.
     std::fs::write(&file, "{}").unwrap();
-    match prepare_or_reuse(&spec, 0.7, 0.05, 0.1, 0.5, 2, false, Some(&file)) {
+    match prepare_or_reuse(&spec, 0.7, 0.05, 0.1, 0.5, 2, false, Some(&dir)) {
         Err(TriaxialError::Parse { reason, .. }) => {
-            assert!(reason.contains("rigid_box_sample.json"), "{reason}")
+            assert!(reason.contains(&file.display().to_string()), "{reason}")
         }
         Err(e) => panic!("expected a parse error, got {e}"),
         Ok(_) => panic!("a broken file was accepted"),
     }
     assert_eq!(std::fs::read_to_string(&file).unwrap(), "{}");
+    // The sample of another spec under this spec's name (a hash collision) is refused.
+    std::fs::copy(&other_target, &file).unwrap();
+    match prepare_or_reuse(&spec, 0.7, 0.05, 0.1, 0.5, 2, false, Some(&dir)) {
+        Err(TriaxialError::Parse { reason, .. }) => {
+            assert!(reason.contains("another spec or search"), "{reason}")
+        }
+        Err(e) => panic!("expected a parse error, got {e}"),
+        Ok(_) => panic!("another spec's sample was accepted"),
+    }
     let _ = std::fs::remove_dir_all(&dir);
 }

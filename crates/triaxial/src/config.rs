@@ -425,6 +425,14 @@ pub fn prepare_or_reuse(
         BoundaryKind::FlexibleMembrane => "flexible_membrane",
     };
     let file = dir.join(format!("{boundary}_{:016x}.json", fnv1a(key.as_bytes())));
+    if progress {
+        let what = if file.exists() {
+            "loading it"
+        } else {
+            "not there yet: preparing, then saving it"
+        };
+        eprintln!("  prepared sample {}: {what}", file.display());
+    }
     if file.exists() {
         let text = std::fs::read_to_string(&file).map_err(|e| crate::error::io_err(&file, e))?;
         let saved: SavedSample = serde_json::from_str(&text).map_err(|e| TriaxialError::Parse {

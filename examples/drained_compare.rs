@@ -48,6 +48,56 @@ fn file_name(kind: BoundaryKind) -> &'static str {
     }
 }
 
+/// One column's cost, printed as the machine-readable `column=...` line.
+struct ColumnTiming {
+    kind: BoundaryKind,
+    grains: usize,
+    prepare_s: f64,
+    shear_s: f64,
+    steps: u64,
+    /// Mean time step of the shearing \[s\].
+    dt_s: f64,
+    strain: f64,
+}
+
+impl ColumnTiming {
+    fn new(kind: BoundaryKind, grains: usize, prepare_s: f64, shear_s: f64, r: &TestResult) -> Self {
+        let (first, last) = (r.records.first(), r.records.last());
+        let steps = match (first, last) {
+            (Some(a), Some(b)) => b.step - a.step,
+            _ => 0,
+        };
+        let time = match (first, last) {
+            (Some(a), Some(b)) => b.time - a.time,
+            _ => 0.0,
+        };
+        Self {
+            kind,
+            grains,
+            prepare_s,
+            shear_s,
+            steps,
+            dt_s: if steps > 0 { time / steps as f64 } else { 0.0 },
+            strain: last.map_or(0.0, |b| b.eps_a),
+        }
+    }
+}
+
+impl std::fmt::Display for ColumnTiming {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let ms = if self.steps > 0 {
+            1e3 * self.shear_s / self.steps as f64
+        } else {
+            0.0
+        };
+        write!(
+            f,
+            "column={:?} grains={} prepare_s={:.1} shear_s={:.1} steps={} dt_s={:.4e} ms_per_step={:.4} strain={:.5}",
+            self.kind, self.grains, self.prepare_s, self.shear_s, self.steps, self.dt_s, ms, self.strain
+        )
+    }
+}
+
 fn main() {
     let args: Vec<String> = std::env::args().skip(1).collect();
     let cfg: DrainedCompareConfig = match config::from_args(&args, USAGE) {
@@ -70,6 +120,7 @@ fn main() {
     );
     let start = Instant::now();
     let mut rows: Vec<(BoundaryKind, [f64; 2], TestResult, PathBuf)> = Vec::new();
+    let mut timing: Vec<ColumnTiming> = Vec::new();
     for &kind in &cfg.boundaries {
         let t = Instant::now();
         let spec = cfg.spec(kind);
@@ -77,6 +128,11 @@ fn main() {
         let (s, note) =
             config::prepare_or_reuse(&spec, cfg.e0, 0.01, 0.02, 0.5, 6, true, samples.as_deref())
                 .unwrap_or_else(|e| fail(&format!("{kind:?}: preparation failed"), e));
+        let prepare_s = if note.contains("; loaded from ") {
+            0.0
+        } else {
+            t.elapsed().as_secs_f64()
+        };
         println!(
             "{kind:?}: prepared in {:.0} s: {note}",
             t.elapsed().as_secs_f64()
@@ -112,11 +168,12 @@ fn main() {
         let r = s
             .run_monotonic(&mc)
             .unwrap_or_else(|e| fail(&format!("{kind:?}: test failed"), e));
+        let shear_s = t.elapsed().as_secs_f64();
         println!(
-            "{kind:?}: sheared in {:.0} s ({} records)",
-            t.elapsed().as_secs_f64(),
+            "{kind:?}: sheared in {shear_s:.0} s ({} records)",
             r.records.len()
         );
+        timing.push(ColumnTiming::new(kind, p.len(), prepare_s, shear_s, &r));
         for w in &r.warnings {
             println!("{kind:?}: warning: {w}");
         }
@@ -195,6 +252,10 @@ fn main() {
         println!(
             "(membrane: eps_v from the Eq. 8 membrane volume; q from the mean of the two platens)"
         );
+    }
+    println!();
+    for t in &timing {
+        println!("{t}");
     }
     println!();
     for (kind, _, _, csv) in &rows {

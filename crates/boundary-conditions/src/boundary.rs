@@ -111,7 +111,10 @@ impl SurfaceLaw for LinearSpring {
 /// per-grain caches keyed on that world's neighbour-list rebuilds (the step-limit stiffness
 /// sums), which a *different* world with the same rebuild and pair counts would not
 /// invalidate. Build a new boundary for a new world, as `triaxial` does.
-pub trait Boundary<L: ContactLaw> {
+///
+/// `Send`: the loops that step a boundary run on a rayon worker ([`dem_core::on_worker`]),
+/// so that the parallel regions of each step start from inside the pool.
+pub trait Boundary<L: ContactLaw>: Send {
     /// Which kind this is.
     fn kind(&self) -> BoundaryKind;
 

@@ -133,6 +133,15 @@ pub fn compact_isotropic<L: ContactLaw>(
     world: &mut World<L>,
     cfg: &CompactionConfig,
 ) -> Result<CompactionReport> {
+    // On a rayon worker: each step's parallel regions then start from inside the pool.
+    dem_core::on_worker(|| compact_on_worker(boundary, world, cfg))
+}
+
+fn compact_on_worker<L: ContactLaw>(
+    boundary: &mut dyn Boundary<L>,
+    world: &mut World<L>,
+    cfg: &CompactionConfig,
+) -> Result<CompactionReport> {
     check_target("isotropic compaction", cfg.target)?;
     if cfg.target == 0.0 {
         return Err(BoundaryError::InvalidStressTarget {

@@ -163,6 +163,12 @@ pub struct Membrane {
     nodal_forces: Vec<Vector3<f64>>,
     scratch_v: Vec<Vector3<f64>>,
     scratch_x: Vec<Vector3<f64>>,
+    /// Per-node lower bound on the mass the integration uses \[kg\] (empty: none); see
+    /// [`Membrane::set_node_mass_floor`].
+    mass_floor: Vec<f64>,
+    /// The element pass of the current positions and pressure, run ahead by
+    /// [`Membrane::prepare_step`]: its critical step and the pressure it used (bits).
+    prepared: Option<(TimeStepEstimate, u64)>,
     time: f64,
     steps: u64,
 }
@@ -222,6 +228,8 @@ impl Membrane {
             nodal_forces: vec![Vector3::zeros(); n],
             scratch_v: vec![Vector3::zeros(); n],
             scratch_x: vec![Vector3::zeros(); n],
+            mass_floor: Vec::new(),
+            prepared: None,
             positions,
             time: 0.0,
             steps: 0,
@@ -357,6 +365,7 @@ impl Membrane {
     pub fn set_positions(&mut self, positions: &[Vector3<f64>]) -> Result<()> {
         check_field("positions", positions, self.n_nodes())?;
         self.positions.copy_from_slice(positions);
+        self.prepared = None;
         Ok(())
     }
 
@@ -501,6 +510,7 @@ impl Membrane {
             .collect();
         self.references = refs;
         self.masses = masses;
+        self.prepared = None;
         self.reference_positions = self.positions.clone();
         Ok(())
     }
@@ -615,6 +625,70 @@ impl Membrane {
         score_estimate(score, element, &cfg)
     }
 
+    /// [`Membrane::critical_time_step`] by running this state's element pass now (element
+    /// forces and critical step at the current positions and pressure), which the next
+    /// [`Membrane::step`] then reuses instead of repeating it. For a caller that needs the
+    /// membrane's limit before it picks the step (a coupled run): one element pass per
+    /// step instead of two. The same bits as without it; any change of the positions,
+    /// the reference or the pressure before the step makes the step run its own pass.
+    pub fn prepare_step(&mut self) -> TimeStepEstimate {
+        let pressure = self.pressure;
+        let critical = self.element_pass(pressure);
+        self.prepared = Some((critical, pressure.to_bits()));
+        critical
+    }
+
+    /// Per-node lower bound \[kg\] on the mass the next steps integrate with: node `i`
+    /// moves with `max(m_i, floor[i])`, `m_i` its lumped mass ([`Membrane::lumped_masses`],
+    /// mass scaling included). This is node mass scaling, the quasi-static device of explicit
+    /// DEM–FEM codes: a node pressed by stiff contacts gets the mass that keeps its contact
+    /// limit `sqrt(m / k)` at the step the grains set (the caller computes the floor from
+    /// its contact springs, see boundary-conditions' `NodeMassScaling`). Valid while the
+    /// node's inertia force `m a` stays small against the loads; the mass-proportional
+    /// damping (Eq. 3) follows the scaled mass. The kinetic energy reports these masses.
+    /// Not part of the checkpoint: a caller that uses it sets it again before each step.
+    /// An empty slice removes the floor.
+    ///
+    /// Errors: [`MembraneError::LengthMismatch`] for a non-empty slice of the wrong
+    /// length; [`MembraneError::InvalidParameter`] for an entry that is not finite and
+    /// >= 0 (named `node mass floor`).
+    pub fn set_node_mass_floor(&mut self, floor: &[f64]) -> Result<()> {
+        if floor.is_empty() {
+            self.mass_floor.clear();
+            return Ok(());
+        }
+        if floor.len() != self.n_nodes() {
+            return Err(MembraneError::LengthMismatch {
+                what: "node mass floor",
+                expected: self.n_nodes(),
+                got: floor.len(),
+            });
+        }
+        if let Some(&bad) = floor.iter().find(|m| !(m.is_finite() && **m >= 0.0)) {
+            return Err(MembraneError::InvalidParameter {
+                name: "node mass floor",
+                value: bad,
+                reason: "must be finite and >= 0 [kg]",
+            });
+        }
+        self.mass_floor.clear();
+        self.mass_floor.extend_from_slice(floor);
+        Ok(())
+    }
+
+    /// The masses the integration uses \[kg\]: the lumped masses raised to the floor of
+    /// [`Membrane::set_node_mass_floor`] (the lumped masses when there is none).
+    pub fn node_masses(&self) -> Vec<f64> {
+        if self.mass_floor.is_empty() {
+            return self.masses.clone();
+        }
+        self.masses
+            .iter()
+            .zip(&self.mass_floor)
+            .map(|(m, f)| m.max(*f))
+            .collect()
+    }
+
     /// One explicit central-difference step (Eq. 7 with `C = alpha M`):
     /// `v_{n+1/2} = ((1 - alpha dt/2) v_{n-1/2} + dt M^-1 (R_ext - R_int)(x_n)) / (1 + alpha dt/2)`,
     /// `x_{n+1} = x_n + dt v_{n+1/2}`; nodes with prescribed motion take their velocity.
@@ -647,7 +721,10 @@ impl Membrane {
             check_field("external_forces", external, self.n_nodes())?;
         }
         let pressure = self.pressure;
-        let critical = self.element_pass(pressure);
+        let critical = match self.prepared.take() {
+            Some((c, bits)) if bits == pressure.to_bits() => c,
+            _ => self.element_pass(pressure),
+        };
         if !forced && (dt > critical.dt || critical.dt.is_nan()) {
             return Err(MembraneError::TimeStepTooLarge {
                 dt,
@@ -664,6 +741,7 @@ impl Membrane {
         let bound2 = bound * bound;
         let forces = &self.nodal_forces;
         let masses = &self.masses;
+        let floor = &self.mass_floor;
         let prescribed = &self.prescribed;
         let v_old = &self.velocities;
         let x_old = &self.positions;
@@ -676,7 +754,13 @@ impl Membrane {
             .map(|(i, (v, x))| {
                 let vn = match prescribed[i] {
                     Some(vp) => vp,
-                    None => (v_old[i] * c1 + forces[i] * (dt / masses[i])) * c2,
+                    None => {
+                        let m = match floor.get(i) {
+                            Some(&f) if f > masses[i] => f,
+                            _ => masses[i],
+                        };
+                        (v_old[i] * c1 + forces[i] * (dt / m)) * c2
+                    }
                 };
                 *v = vn;
                 *x = x_old[i] + vn * dt;
@@ -730,7 +814,11 @@ impl Membrane {
 
     /// Kinetic energy \[J\] of the stored half-step velocities, `1/2 sum m_i |v_i|^2`.
     pub fn kinetic_energy(&self) -> f64 {
-        kinetic_energy(&self.masses, &self.velocities)
+        if self.mass_floor.is_empty() {
+            kinetic_energy(&self.masses, &self.velocities)
+        } else {
+            kinetic_energy(&self.node_masses(), &self.velocities)
+        }
     }
 
     /// Enclosed volume \[m^3\] of the current shape with the given caps (Eq. 8; see

@@ -78,6 +78,7 @@ pub mod neighbor;
 pub mod particles;
 #[cfg(any(test, feature = "proptest"))]
 pub mod strategies;
+mod threads;
 pub mod world;
 
 pub use domain::{Domain, PeriodicCell};
@@ -87,6 +88,7 @@ pub use law::{
     RollingResistanceLinear, Stiffness,
 };
 pub use particles::Particles;
+pub use threads::on_worker;
 pub use world::{
     BodyEnergy, ContactInfo, EnergyLedger, EnergyReport, ExternalBody, ForceSink, Timing, World,
     WorldConfig,

@@ -1317,12 +1317,14 @@ impl<L: ContactLaw> World<L> {
         self.integrate()
     }
 
-    /// `n` steps without external bodies.
+    /// `n` steps without external bodies, on a rayon worker ([`crate::on_worker`]).
     pub fn run(&mut self, n: u64) -> Result<(), Error> {
-        for _ in 0..n {
-            self.step()?;
-        }
-        Ok(())
+        crate::on_worker(|| {
+            for _ in 0..n {
+                self.step()?;
+            }
+            Ok(())
+        })
     }
 
     /// One step with external bodies: contact forces, each body's `add_forces` (in the

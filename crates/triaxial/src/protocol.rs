@@ -877,7 +877,15 @@ pub fn run_monotonic<L: SurfaceLaw>(
     monotonic(world, boundary, cfg)
 }
 
-pub(crate) fn monotonic<L: SurfaceLaw, B: Driven<L> + ?Sized>(
+pub(crate) fn monotonic<L: SurfaceLaw, B: Driven<L> + Send + ?Sized>(
+    world: &mut World<L>,
+    drv: &mut B,
+    cfg: &MonotonicConfig,
+) -> Result<TestResult> {
+    dem_core::on_worker(|| monotonic_on_worker(world, drv, cfg))
+}
+
+fn monotonic_on_worker<L: SurfaceLaw, B: Driven<L> + ?Sized>(
     world: &mut World<L>,
     drv: &mut B,
     cfg: &MonotonicConfig,
@@ -1059,7 +1067,15 @@ pub fn run_cyclic<L: SurfaceLaw>(
     cyclic(world, boundary, cfg)
 }
 
-pub(crate) fn cyclic<L: SurfaceLaw, B: Driven<L> + ?Sized>(
+pub(crate) fn cyclic<L: SurfaceLaw, B: Driven<L> + Send + ?Sized>(
+    world: &mut World<L>,
+    drv: &mut B,
+    cfg: &CyclicConfig,
+) -> Result<TestResult> {
+    dem_core::on_worker(|| cyclic_on_worker(world, drv, cfg))
+}
+
+fn cyclic_on_worker<L: SurfaceLaw, B: Driven<L> + ?Sized>(
     world: &mut World<L>,
     drv: &mut B,
     cfg: &CyclicConfig,

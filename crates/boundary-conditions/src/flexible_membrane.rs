@@ -130,6 +130,55 @@ pub struct FlexibleMembraneConfig {
     pub servo: ServoConfig,
     /// Time-step policy.
     pub time_step: TimeStepPolicy,
+    /// How the membrane nodes' masses meet the step (default [`NodeMassScaling::Fixed`];
+    /// [`FlexibleMembrane::quasi_static_membrane`]'s recipe, which triaxial uses, goes with
+    /// [`NodeMassScaling::ToGrainStep`]). Absent in a file: `Fixed`.
+    #[serde(default)]
+    pub node_mass_scaling: NodeMassScaling,
+}
+
+/// How the membrane's node masses meet the time step of a coupled run.
+///
+/// A membrane node pressed by grains is a mass on the contact springs: its limit
+/// `safety sqrt(m / k)` (k: its Gershgorin row, `2 k lambda` per contact plus one full
+/// contact of the stiffest grain) falls as grains pile onto its triangles. With fixed
+/// masses that node limit, not the grains', sets the step of the whole run (the 400-grain
+/// `drained_compare` membrane column stepped at 0.98 us where the rigid box stepped at
+/// 1.64 us). Explicit DEM–FEM codes scale the node masses in a quasi-static test instead.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+pub enum NodeMassScaling {
+    /// Node masses fixed: the lumped masses times `membrane.mass_scale`; each node's
+    /// contact limit enters the step.
+    #[default]
+    Fixed,
+    /// Every step, each free node moves with `max(m_i, k_i (dt / safety)^2)` (m_i its
+    /// lumped mass, k_i its row under this step's contacts, dt the step): its contact limit
+    /// is then never below the step, and the step is the grains' (and platens') limit.
+    /// The added mass sits only on pressed nodes and only while they are pressed; it is
+    /// inertia a quasi-static test does not feel while the membrane's `m a` stays small
+    /// against the cell pressure on its area (measured: docs/performance.md, "Membrane
+    /// node mass scaling"). The element limit still applies (it is above the grains' with
+    /// the quasi-static recipe).
+    ToGrainStep,
+}
+
+/// The stable step of each part of a coupled run \[s\], the world's safety factor
+/// included ([`FlexibleMembrane::time_step_limits`]): the step is the minimum of those
+/// that apply.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct TimeStepLimits {
+    /// The grains among themselves: dem-core's own estimate (every Verlet pair counted,
+    /// at least `assumed_contacts` per grain).
+    pub grains: f64,
+    /// The grains with their platen and membrane contacts added (the lowest grain).
+    pub grains_with_boundary: f64,
+    /// The membrane nodes on their contact springs with the node masses of the last step
+    /// (under [`NodeMassScaling::ToGrainStep`] the masses adapt so that this part never
+    /// binds; it is still reported). Infinite before the membrane is on.
+    pub membrane_nodes: f64,
+    /// The membrane elements (wave speed and size, cst-membrane). Infinite before the
+    /// membrane is on.
+    pub membrane_elements: f64,
 }
 
 impl FlexibleMembraneConfig {
@@ -158,6 +207,7 @@ impl FlexibleMembraneConfig {
             },
             servo: ServoConfig::default(),
             time_step: TimeStepPolicy::Auto,
+            node_mass_scaling: NodeMassScaling::Fixed,
         }
     }
 
@@ -550,6 +600,23 @@ impl<L: SurfaceLaw> FlexibleMembrane<L> {
         Ok(())
     }
 
+    /// Switches the node mass scaling from the next step on (e.g. to shear a sample
+    /// prepared with one setting under the other).
+    pub fn set_node_mass_scaling(&mut self, mode: NodeMassScaling) -> Result<()> {
+        self.cfg.node_mass_scaling = mode;
+        if mode == NodeMassScaling::Fixed {
+            if let Some(m) = &mut self.membrane {
+                m.body
+                    .membrane_mut()
+                    .set_node_mass_floor(&[])
+                    .map_err(|e| {
+                        BoundaryError::Engine(dem_core::Error::Body(format!("cst-membrane: {e}")))
+                    })?;
+            }
+        }
+        Ok(())
+    }
+
     /// The membrane, once installed.
     pub fn membrane(&self) -> Option<&Membrane> {
         self.membrane.as_ref().map(|m| m.body.membrane())
@@ -828,7 +895,20 @@ impl<L: SurfaceLaw> FlexibleMembrane<L> {
     }
 
     /// Servo velocities from this step's forces, then platens, wall and membrane move.
-    fn advance(&mut self, dt: f64) -> Result<()> {
+    fn advance(&mut self, dt: f64, safety: f64) -> Result<()> {
+        // Node mass scaling: the masses that put every node's contact limit at this step,
+        // from the contacts that act in it.
+        let floor = match (&self.membrane, self.cfg.node_mass_scaling) {
+            (Some(m), NodeMassScaling::ToGrainStep) => {
+                let target = dt / safety;
+                let mut row = self.node_rows(m);
+                for k in &mut row {
+                    *k *= target * target;
+                }
+                Some(row)
+            }
+            _ => None,
+        };
         let servo = self.cfg.servo;
         let mut saturated = false;
         self.v_top = match self.axial {
@@ -878,6 +958,12 @@ impl<L: SurfaceLaw> FlexibleMembrane<L> {
             let mem_err = |e: cst_membrane::MembraneError| {
                 BoundaryError::Engine(dem_core::Error::Body(format!("cst-membrane: {e}")))
             };
+            if let Some(floor) = &floor {
+                m.body
+                    .membrane_mut()
+                    .set_node_mass_floor(floor)
+                    .map_err(mem_err)?;
+            }
             let v = Vec3::new(0.0, 0.0, self.v_top);
             let mm = m.body.membrane_mut();
             mm.prescribe_velocity(&m.top_ring, v).map_err(mem_err)?;
@@ -900,10 +986,18 @@ impl<L: SurfaceLaw> FlexibleMembrane<L> {
         Ok(())
     }
 
-    /// Combined limit (safety factor included) with a given pair-stiffness cache.
-    fn limit_with(&self, world: &World<L>, cache: &PairStiffness) -> f64 {
+    /// The stable step of each part (safety factor included) with a given pair-stiffness
+    /// cache; `elements`: the membrane's element limit without the safety factor, when the
+    /// caller has it already (the element pass run ahead by `prepare_step`).
+    fn limits_with(
+        &self,
+        world: &World<L>,
+        cache: &PairStiffness,
+        elements: Option<f64>,
+    ) -> TimeStepLimits {
         let p = world.particles();
         let skin = world.skin();
+        let safety = world.config().safety_factor;
         let mut k_extra = vec![0.0; p.len()];
         for (i, k) in k_extra.iter_mut().enumerate() {
             let (x, r) = (p.position[i], p.radius[i]);
@@ -920,37 +1014,76 @@ impl<L: SurfaceLaw> FlexibleMembrane<L> {
             }
             *k += near * (s.normal + s.tangential);
         }
-        let mut dt = f64::INFINITY;
+        let (mut nodes_dt, mut elements_dt) = (f64::INFINITY, f64::INFINITY);
         if let Some(m) = &self.membrane {
-            let row = m.body.contacts().sphere_row_stiffness(p.len());
-            for (k, r) in k_extra.iter_mut().zip(row) {
-                *k += r;
-            }
-            let mem = m.body.membrane();
-            dt = dt.min(mem.critical_time_step().dt);
-            // Every node may carry a full contact of the stiffest grain at any step.
-            let s = self.wall_law.stiffness(self.r_max, 0.0);
-            let k_min = 2.0 * s.normal.max(s.tangential);
-            let masses = mem.lumped_masses();
-            let mut row = vec![k_min; masses.len()];
             for c in m.body.contacts().contacts() {
-                let ids = mem.triangles()[c.triangle as usize];
-                for a in 0..3 {
-                    row[ids[a]] += 2.0 * c.stiffness * c.barycentric[a].abs();
+                if let Some(k) = k_extra.get_mut(c.sphere as usize) {
+                    *k += 2.0 * c.stiffness;
                 }
             }
+            let mem = m.body.membrane();
+            elements_dt = elements.unwrap_or_else(|| mem.critical_time_step().dt);
+            let row = self.node_rows(m);
+            let masses = mem.node_masses();
             for (m_i, k_i) in masses.iter().zip(&row) {
-                dt = dt.min((m_i / k_i).sqrt());
+                nodes_dt = nodes_dt.min((m_i / k_i).sqrt());
             }
         }
+        let mut grains_dt = f64::INFINITY;
         for (i, k) in k_extra.iter().enumerate() {
             if *k > 0.0 {
-                dt = dt.min((p.mass[i] / (cache.kt[i] + k)).sqrt());
+                grains_dt = grains_dt.min((p.mass[i] / (cache.kt[i] + k)).sqrt());
                 let r = p.radius[i];
-                dt = dt.min((p.inertia[i] / (cache.kr[i] + k * r * r)).sqrt());
+                grains_dt = grains_dt.min((p.inertia[i] / (cache.kr[i] + k * r * r)).sqrt());
             }
         }
-        (world.config().safety_factor * dt).min(cache.world_dt)
+        TimeStepLimits {
+            grains: cache.world_dt,
+            grains_with_boundary: (safety * grains_dt).min(cache.world_dt),
+            membrane_nodes: safety * nodes_dt,
+            membrane_elements: safety * elements_dt,
+        }
+    }
+
+    /// Per membrane node, its Gershgorin row under this step's contacts \[N/m\]: one full
+    /// contact of the stiffest grain (so that a new contact does not drop the limit) plus
+    /// `2 k |lambda|` per contact on its triangles.
+    fn node_rows(&self, m: &MembranePart<L>) -> Vec<f64> {
+        let mem = m.body.membrane();
+        let s = self.wall_law.stiffness(self.r_max, 0.0);
+        let k_min = 2.0 * s.normal.max(s.tangential);
+        let mut row = vec![k_min; mem.n_nodes()];
+        for c in m.body.contacts().contacts() {
+            let ids = mem.triangles()[c.triangle as usize];
+            for a in 0..3 {
+                row[ids[a]] += 2.0 * c.stiffness * c.barycentric[a].abs();
+            }
+        }
+        row
+    }
+
+    /// Combined limit (safety factor included): the minimum of the parts that bind (the
+    /// membrane nodes not under [`NodeMassScaling::ToGrainStep`]).
+    fn limit_of(&self, l: &TimeStepLimits) -> f64 {
+        let mut dt = l.grains_with_boundary.min(l.membrane_elements);
+        if self.cfg.node_mass_scaling == NodeMassScaling::Fixed {
+            dt = dt.min(l.membrane_nodes);
+        }
+        dt
+    }
+
+    /// The stable step of each part of the run as it stands (grains, grains with their
+    /// boundary contacts, membrane nodes, membrane elements), safety factor included: what
+    /// sets the step, and by how much. Recomputes the grains' stiffness sums if the world
+    /// rebuilt its list since the last step.
+    pub fn time_step_limits(&self, world: &World<L>) -> TimeStepLimits {
+        if self.kcache.is_current(world) && self.kcache.kt.len() == world.particles().len() {
+            self.limits_with(world, &self.kcache, None)
+        } else {
+            let mut cache = PairStiffness::default();
+            cache.refresh(world);
+            self.limits_with(world, &cache, None)
+        }
     }
 }
 
@@ -1028,15 +1161,21 @@ impl<L: SurfaceLaw> Boundary<L> for FlexibleMembrane<L> {
             self.kcache.valid = false;
         }
         let event = self.kcache.refresh(world);
-        let limit = self.limit_with(world, &self.kcache);
-        apply_time_step(world, self.cfg.time_step, limit, event)?;
+        // The membrane's element pass of this step, run now for its limit and reused by
+        // its step (the same bits as running it there).
+        let elements = self
+            .membrane
+            .as_mut()
+            .map(|m| m.body.membrane_mut().prepare_step().dt);
+        let limits = self.limits_with(world, &self.kcache, elements);
+        apply_time_step(world, self.cfg.time_step, self.limit_of(&limits), event)?;
         world.compute_forces()?;
         {
             let (p, _, dt, mut sink) = world.force_sink();
             self.add_forces(p, dt, &mut sink)?;
         }
         world.integrate()?;
-        self.advance(world.time_step())?;
+        self.advance(world.time_step(), world.config().safety_factor)?;
         self.check_volume(world.step_count())?;
         self.check_inside(world.particles(), world.step_count())
     }
@@ -1071,13 +1210,7 @@ impl<L: SurfaceLaw> Boundary<L> for FlexibleMembrane<L> {
     }
 
     fn stable_time_step(&self, world: &World<L>) -> f64 {
-        if self.kcache.is_current(world) && self.kcache.kt.len() == world.particles().len() {
-            self.limit_with(world, &self.kcache)
-        } else {
-            let mut cache = PairStiffness::default();
-            cache.refresh(world);
-            self.limit_with(world, &cache)
-        }
+        self.limit_of(&self.time_step_limits(world))
     }
 
     /// `j = n_particles + 0` bottom platen, `+ 1` top platen, `+ 2` the rigid wall (rigid

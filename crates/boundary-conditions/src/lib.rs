@@ -86,6 +86,8 @@ pub use driver::{
     CompactionConfig, CompactionReport,
 };
 pub use error::{BoundaryError, Result};
-pub use flexible_membrane::{FlexibleMembrane, FlexibleMembraneConfig};
+pub use flexible_membrane::{
+    FlexibleMembrane, FlexibleMembraneConfig, NodeMassScaling, TimeStepLimits,
+};
 pub use periodic::{PeriodicBoundary, PeriodicConfig};
 pub use rigid_box::{RigidBox, RigidBoxConfig, WallContact, BOTTOM, TOP, WALLS};

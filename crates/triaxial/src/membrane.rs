@@ -22,7 +22,7 @@
 
 use crate::error::{check, Result};
 use crate::sample::Law;
-use boundary_conditions::{FlexibleMembrane, FlexibleMembraneConfig, ServoConfig};
+use boundary_conditions::{FlexibleMembrane, FlexibleMembraneConfig, NodeMassScaling, ServoConfig};
 use cst_membrane::MembraneConfig;
 use dem_core::World;
 use serde::{Deserialize, Serialize};
@@ -102,6 +102,13 @@ pub struct MembraneSettings {
     /// the creep in mind and compare with the records' `void_ratio_sphere`.
     #[serde(default)]
     pub volume_tolerance: Option<f64>,
+    /// How the membrane nodes' masses meet the step (default
+    /// [`NodeMassScaling::ToGrainStep`]: a node pressed by grains is given the mass that
+    /// keeps its contact limit at the grains' step, so the membrane does not lower the
+    /// step; [`NodeMassScaling::Fixed`] keeps the lumped masses and lets the node limit
+    /// bind, as before this setting existed). See
+    /// [`FlexibleMembraneConfig::node_mass_scaling`].
+    pub node_mass_scaling: NodeMassScaling,
 }
 
 /// How the membrane's nodal mass scale and mass-proportional damping are chosen: the
@@ -138,6 +145,7 @@ impl Default for MembraneSettings {
             row_diameters: 0.5,
             membrane_friction: 0.0,
             platen_friction: None,
+            node_mass_scaling: NodeMassScaling::ToGrainStep,
             stress_tolerance: 0.1,
             max_steps: 200_000,
             volume_tolerance: None,
@@ -266,6 +274,7 @@ impl MembraneSettings {
         c.membrane_friction = self.membrane_friction;
         c.platen_friction = platen_friction;
         c.servo = servo;
+        c.node_mass_scaling = self.node_mass_scaling;
         if let MembraneInertia::QuasiStatic { damping_ratio } = self.inertia {
             c.membrane = FlexibleMembrane::quasi_static_membrane(world, &c, damping_ratio)?;
         }

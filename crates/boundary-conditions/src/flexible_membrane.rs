@@ -307,6 +307,10 @@ pub struct FlexibleMembrane<L> {
     saturated: bool,
     /// Saved, not rebuilt on load (see [`PairStiffness`]).
     kcache: PairStiffness,
+    /// Set when the step limit changed without a rebuild (a new node mass scaling): the
+    /// next step re-sets the step to the limit.
+    #[serde(default)]
+    retune_step: bool,
     /// Membrane nodes put back out of a platen in the last step (see `keep_out_of_platens`).
     #[serde(default)]
     membrane_on_platens: usize,
@@ -439,6 +443,7 @@ impl<L: SurfaceLaw> FlexibleMembrane<L> {
             r_max: p.max_radius(),
             saturated: false,
             kcache: PairStiffness::default(),
+            retune_step: false,
             membrane_on_platens: 0,
         };
         b.check_inside(p, world.step_count())?;
@@ -604,6 +609,8 @@ impl<L: SurfaceLaw> FlexibleMembrane<L> {
     /// prepared with one setting under the other).
     pub fn set_node_mass_scaling(&mut self, mode: NodeMassScaling) -> Result<()> {
         self.cfg.node_mass_scaling = mode;
+        // The limit changes without a neighbour-list rebuild: re-set the step to it.
+        self.retune_step = true;
         if mode == NodeMassScaling::Fixed {
             if let Some(m) = &mut self.membrane {
                 m.body
@@ -1160,7 +1167,7 @@ impl<L: SurfaceLaw> Boundary<L> for FlexibleMembrane<L> {
         if self.kcache.kt.len() != self.n {
             self.kcache.valid = false;
         }
-        let event = self.kcache.refresh(world);
+        let event = self.kcache.refresh(world) | std::mem::take(&mut self.retune_step);
         // The membrane's element pass of this step, run now for its limit and reused by
         // its step (the same bits as running it there).
         let elements = self

@@ -7,7 +7,7 @@
 use boundary_conditions::testing::{self, CloudSpec};
 use boundary_conditions::{
     specimen_stress, AxialControl, Boundary, BoundaryError, BoundaryKind, CompactionConfig,
-    FlexibleMembrane, FlexibleMembraneConfig, LateralControl,
+    FlexibleMembrane, FlexibleMembraneConfig, LateralControl, NodeMassScaling,
 };
 use dem_core::{Domain, Particles, RollingResistanceLinear, Vec3, World, WorldConfig};
 use std::f64::consts::PI;
@@ -665,5 +665,148 @@ fn the_grains_carry_the_cell_pressure_plus_the_hoop_of_a_stretched_membrane() {
     assert!(
         (excess / laplace - 1.0).abs() < 0.15,
         "excess {excess} Pa vs N_theta / R {laplace} Pa"
+    );
+}
+
+/// Steps `steps` of a drained compression at `rate` from the prepared sample with the given
+/// node mass scaling. Checks on every step that the step taken is within the boundary's
+/// limit of that moment and, under `ToGrainStep`, that the combined limit leaves the nodes
+/// out and the scaled nodes stay stable at the step taken. Returns the simulated time and
+/// the mean of the grains' limit (with their boundary contacts) \[s\].
+fn shear_checking_the_step(mode: NodeMassScaling, rate: f64, steps: usize) -> (f64, f64) {
+    let prep = prepared();
+    let mut world = prep.world.clone();
+    let mut b = prep.boundary.clone();
+    b.set_node_mass_scaling(mode).unwrap();
+    b.set_axial_control(AxialControl::StrainRate {
+        rate,
+        allow_dynamic: true,
+    })
+    .unwrap();
+    let (mut time, mut grains) = (0.0, 0.0);
+    for k in 0..steps {
+        let limit = b.stable_time_step(&world);
+        let l = b.time_step_limits(&world);
+        if mode == NodeMassScaling::ToGrainStep {
+            assert_eq!(
+                limit,
+                l.grains_with_boundary.min(l.membrane_elements),
+                "step {k}: {l:?}"
+            );
+        }
+        b.step(&mut world).unwrap();
+        let dt = world.time_step();
+        assert!(dt <= limit, "step {k}: dt {dt} above the limit {limit}");
+        if mode == NodeMassScaling::ToGrainStep {
+            // The masses were set for this step's contacts and step.
+            let after = b.time_step_limits(&world);
+            assert!(
+                after.membrane_nodes >= dt * (1.0 - 1e-12),
+                "step {k}: scaled nodes' limit {} below the step {dt}",
+                after.membrane_nodes
+            );
+        }
+        time += dt;
+        grains += l.grains_with_boundary;
+    }
+    (time, grains / steps as f64)
+}
+
+#[test]
+fn with_node_mass_scaling_the_coupled_step_is_the_grains_limit() {
+    let prep = prepared();
+    let l = prep.boundary.time_step_limits(&prep.world);
+    eprintln!("limits of the prepared sample: {l:?}");
+    // Without scaling the pressed nodes bind: the case the scaling is for.
+    assert!(l.membrane_nodes < 0.9 * l.grains_with_boundary, "{l:?}");
+    assert!(l.membrane_elements > 2.0 * l.grains_with_boundary, "{l:?}");
+    let steps = 3000;
+    let (t_fixed, _) = shear_checking_the_step(NodeMassScaling::Fixed, 0.2, steps);
+    let (t_scaled, grains) = shear_checking_the_step(NodeMassScaling::ToGrainStep, 0.2, steps);
+    let mean_dt = t_scaled / steps as f64;
+    eprintln!(
+        "mean step: fixed {:.4e} s, scaled {mean_dt:.4e} s, grains' limit {grains:.4e} s",
+        t_fixed / steps as f64
+    );
+    // The scaled run steps at the grains' limit (the limit is re-applied at every
+    // neighbour-list rebuild and whenever it falls; between rebuilds it may rise a little
+    // above the step kept)...
+    assert!(mean_dt >= 0.97 * grains, "{mean_dt} vs {grains}");
+    // ...which the fixed masses did not reach.
+    assert!(t_scaled > 1.1 * t_fixed, "{t_scaled} vs {t_fixed}");
+}
+
+/// Holds the prepared sample under the cell pressure (both platens servoed to it) for
+/// `steps` steps with the given node mass scaling. Returns the kinetic energy of grains and
+/// membrane every 500 steps, the stored elastic energy at the end \[J\] and the Love–Weber
+/// lateral stress \[Pa\] averaged over the snapshots of the second half (the grains
+/// rearrange in bursts, and one snapshot can fall in one), and the net radial force on the
+/// membrane's free nodes as a fraction of its radial pressure load \[-\] (what inertia and
+/// damping carry).
+fn hold(mode: NodeMassScaling, steps: usize) -> (Vec<f64>, f64, f64, f64) {
+    let prep = prepared();
+    let mut world = prep.world.clone();
+    let mut b = prep.boundary.clone();
+    b.set_node_mass_scaling(mode).unwrap();
+    b.set_axial_control(AxialControl::Stress { target: P0 })
+        .unwrap();
+    let (mut kinetic, mut lateral) = (Vec::new(), Vec::new());
+    for k in 0..steps {
+        b.step(&mut world).unwrap();
+        if k % 500 == 499 {
+            let e = world.energy();
+            let m = b.membrane().unwrap().kinetic_energy();
+            kinetic.push(e.kinetic_translational + e.kinetic_rotational + m);
+            if k >= steps / 2 {
+                let sig = specimen_stress(&world, &b).unwrap();
+                lateral.push(0.5 * (sig[(0, 0)] + sig[(1, 1)]));
+            }
+        }
+    }
+    let elastic = world.energy().elastic + b.energy().stored_elastic;
+    let mean = lateral.iter().sum::<f64>() / lateral.len() as f64;
+    let (pf, free) = membrane_balance(&b);
+    eprintln!(
+        "{mode:?}: radial pressure on the membrane {pf:.2} N, net on its free nodes {free:.3} N; on the grains {:.1} Pa",
+        b.lateral_stress_on_grains()
+    );
+    (kinetic, elastic, mean, free / pf)
+}
+
+#[test]
+fn a_mass_scaled_membrane_holds_the_cell_pressure_quietly() {
+    let steps = 12_000;
+    let (ke, elastic, lateral, carried) = hold(NodeMassScaling::ToGrainStep, steps);
+    let (ke_fixed, _, lateral_fixed, _) = hold(NodeMassScaling::Fixed, steps);
+    let max = |v: &[f64]| v.iter().copied().fold(0.0, f64::max);
+    let half = ke.len() / 2;
+    let (first, second) = (max(&ke[..half]), max(&ke[half..]));
+    eprintln!(
+        "kinetic energy, scaled: max {first:.3e} J in the first {} steps, {second:.3e} J in the last; fixed masses: {:.3e} J; stored elastic {elastic:.3e} J\nscaled {ke:?}\nfixed {ke_fixed:?}",
+        half * 500,
+        max(&ke_fixed[half..])
+    );
+    // Bounded: no growth over the run (both runs see the same rearrangement bursts of
+    // the grains, up to ~1e-4 J, then settle), and no noisier than the membrane of fixed
+    // masses over as many steps (1.6 times less simulated time for the fixed masses).
+    assert!(second <= first, "{second} after {first}");
+    assert!(max(&ke) <= 1.5 * max(&ke_fixed), "{ke:?} vs {ke_fixed:?}");
+    assert!(max(&ke) < 2e-3 * elastic, "{ke:?} vs {elastic}");
+    // The scaled nodes' inertia and damping carry a small part of the pressure (measured
+    // 0.20 %, fixed masses 0.12 %)...
+    assert!(carried.abs() < 0.005, "{carried}");
+    // ...so the grains carry the cell pressure (Love–Weber of every contact over the Eq. 8
+    // volume): measured 1.18 % low, and 0.85 % low with fixed masses; the rest of the gap
+    // is the membrane's own hoop and its sag into the surface voids, which Eq. 8 counts as
+    // specimen volume (see the Love–Weber test above).
+    let rel = (lateral - P0).abs() / P0;
+    eprintln!(
+        "Love–Weber lateral: scaled {lateral:.1} Pa ({:.3} % off the cell pressure), fixed {lateral_fixed:.1} Pa",
+        100.0 * rel
+    );
+    assert!(rel < 0.015, "lateral {lateral} vs {P0}");
+    assert!(
+        (lateral - lateral_fixed).abs() < 0.005 * P0,
+        "{lateral} vs {lateral_fixed}"
     );
 }

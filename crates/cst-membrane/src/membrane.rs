@@ -644,8 +644,11 @@ impl Membrane {
     /// DEM–FEM codes: a node pressed by stiff contacts gets the mass that keeps its contact
     /// limit `sqrt(m / k)` at the step the grains set (the caller computes the floor from
     /// its contact springs, see boundary-conditions' `NodeMassScaling`). Valid while the
-    /// node's inertia force `m a` stays small against the loads; the mass-proportional
-    /// damping (Eq. 3) follows the scaled mass. The kinetic energy reports these masses.
+    /// node's inertia force `m a` stays small against the loads. The added mass is inertia
+    /// only: a scaled node keeps the damping force `alpha m_i v` of its lumped mass (Eq. 3
+    /// with `C = alpha M` of the lumped masses), so that a heavier node creeping into the
+    /// surface voids is not held back by a larger damping force (which would carry part of
+    /// the cell pressure). The kinetic energy reports the scaled masses.
     /// Not part of the checkpoint: a caller that uses it sets it again before each step.
     /// An empty slice removes the floor.
     ///
@@ -754,13 +757,15 @@ impl Membrane {
             .map(|(i, (v, x))| {
                 let vn = match prescribed[i] {
                     Some(vp) => vp,
-                    None => {
-                        let m = match floor.get(i) {
-                            Some(&f) if f > masses[i] => f,
-                            _ => masses[i],
-                        };
-                        (v_old[i] * c1 + forces[i] * (dt / m)) * c2
-                    }
+                    None => match floor.get(i) {
+                        // A scaled node keeps the damping force of its lumped mass
+                        // (`alpha m_i v`): the added mass is inertia only.
+                        Some(&f) if f > masses[i] => {
+                            let a = 0.5 * alpha * dt * (masses[i] / f);
+                            (v_old[i] * (1.0 - a) + forces[i] * (dt / f)) / (1.0 + a)
+                        }
+                        _ => (v_old[i] * c1 + forces[i] * (dt / masses[i])) * c2,
+                    },
                 };
                 *v = vn;
                 *x = x_old[i] + vn * dt;

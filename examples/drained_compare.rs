@@ -61,7 +61,13 @@ struct ColumnTiming {
 }
 
 impl ColumnTiming {
-    fn new(kind: BoundaryKind, grains: usize, prepare_s: f64, shear_s: f64, r: &TestResult) -> Self {
+    fn new(
+        kind: BoundaryKind,
+        grains: usize,
+        prepare_s: f64,
+        shear_s: f64,
+        r: &TestResult,
+    ) -> Self {
         let (first, last) = (r.records.first(), r.records.last());
         let steps = match (first, last) {
             (Some(a), Some(b)) => b.step - a.step,

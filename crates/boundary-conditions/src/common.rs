@@ -263,3 +263,83 @@ pub(crate) fn apply_time_step<L: ContactLaw>(
         }
     }
 }
+
+/// Per plane wall, the particles that can touch it or come within `r + skin` of it before
+/// the next refresh, so that the per-step wall loops visit those instead of every particle.
+///
+/// Built from the positions of a neighbour-list rebuild: until the next rebuild no particle
+/// moves more than half the world's skin from them (dem-core's rebuild rule), and the lists
+/// are rebuilt whenever a wall has moved more than half the skin since. A particle is
+/// listed for a wall when its gap is below `r + 3 skin` (one skin of that is the limit test's
+/// reach, one the travel of particle and wall, one the step that triggers the next rebuild)
+/// or its history with the wall is not fresh; any other particle is farther than
+/// `r + skin` from the wall until the lists are rebuilt, and the loops would skip it. The
+/// lists are ascending, so the loops visit the listed particles in the order of a full loop
+/// and give the same bits. Not saved: rebuilt at the first step after a load.
+#[derive(Debug, Clone, Default)]
+pub(crate) struct WallCandidates {
+    /// Per wall, ascending particle indices.
+    pub lists: Vec<Vec<u32>>,
+    /// Every particle listed for some wall, ascending.
+    pub any: Vec<u32>,
+    /// Wall positions at the build \[m\].
+    built_at: Vec<f64>,
+    rebuild: u64,
+    particles: usize,
+    valid: bool,
+}
+
+impl WallCandidates {
+    /// Rebuilds the lists if the world rebuilt its neighbour list or a wall moved more
+    /// than half the skin since the last build. `gap(w, i)` is particle `i`'s centre
+    /// distance to wall `w` (positive inside), `fresh(w, i)` whether its history with the
+    /// wall is fresh.
+    pub fn refresh<L: ContactLaw>(
+        &mut self,
+        world: &World<L>,
+        walls: &[f64],
+        gap: impl Fn(usize, usize) -> f64,
+        fresh: impl Fn(usize, usize) -> bool,
+    ) {
+        if self.is_current(world, walls) {
+            return;
+        }
+        let skin = world.skin();
+        let p = world.particles();
+        self.lists.resize(walls.len(), Vec::new());
+        for (w, list) in self.lists.iter_mut().enumerate() {
+            list.clear();
+            list.extend(
+                (0..p.len())
+                    .filter(|&i| gap(w, i) < p.radius[i] + 3.0 * skin || !fresh(w, i))
+                    .map(|i| i as u32),
+            );
+        }
+        self.any.clear();
+        for list in &self.lists {
+            self.any.extend_from_slice(list);
+        }
+        self.any.sort_unstable();
+        self.any.dedup();
+        self.built_at.clear();
+        self.built_at.extend_from_slice(walls);
+        self.rebuild = world.rebuild_count();
+        self.particles = p.len();
+        self.valid = true;
+    }
+
+    /// True when the lists were built for the world's current neighbour list (a rebuild
+    /// since makes them stale until the next refresh).
+    pub fn is_current<L: ContactLaw>(&self, world: &World<L>, walls: &[f64]) -> bool {
+        let skin = world.skin();
+        self.valid
+            && self.rebuild == world.rebuild_count()
+            && self.particles == world.particles().len()
+            && self.built_at.len() == walls.len()
+            && self
+                .built_at
+                .iter()
+                .zip(walls)
+                .all(|(a, b)| (a - b).abs() <= 0.5 * skin)
+    }
+}

@@ -3,6 +3,7 @@
 use crate::boundary::{Boundary, BoundaryKind, BoundaryState, SurfaceLaw};
 use crate::common::{
     apply_time_step, check_axial, check_particle_count, sample_scales, servo_speed, PairStiffness,
+    WallCandidates,
 };
 use crate::control::{AxialControl, LateralControl, ServoConfig, TimeStepPolicy};
 use crate::error::{check_param, BoundaryError, Result};
@@ -115,6 +116,9 @@ pub struct RigidBox<L> {
     /// before it was saved: then rebuilt at the first step.
     #[serde(default)]
     kcache: PairStiffness,
+    /// The particles the per-step wall loops visit (see [`WallCandidates`]).
+    #[serde(skip)]
+    candidates: WallCandidates,
 }
 
 fn sphere(p: &Particles, i: usize) -> SphereState {
@@ -187,6 +191,7 @@ impl<L: SurfaceLaw> RigidBox<L> {
             saturated: false,
             measured: false,
             kcache: PairStiffness::default(),
+            candidates: WallCandidates::default(),
         };
         b.reset_reference_sizes();
         Ok(b)
@@ -269,6 +274,17 @@ impl<L: SurfaceLaw> RigidBox<L> {
         }
     }
 
+    fn refresh_candidates(&mut self, world: &World<L>) {
+        let p = world.particles();
+        let (pos, history, n) = (self.pos, &self.history, self.n);
+        self.candidates.refresh(
+            world,
+            &pos,
+            |w, i| (p.position[i][w / 2] - pos[w]) * Self::inward(w)[w / 2],
+            |w, i| history[w * n + i].is_fresh(),
+        );
+    }
+
     fn wall_limit(&mut self, world: &World<L>) -> (f64, bool) {
         let event = self.kcache.refresh(world);
         // Only a rebuild counts as an event (the step may then rise again); a grain coming
@@ -282,7 +298,17 @@ impl<L: SurfaceLaw> RigidBox<L> {
         let law = world.law().surface_law(0.0);
         let skin = world.skin();
         let mut dt = f64::INFINITY;
-        for i in 0..p.len() {
+        // Every particle within `r + skin` of a wall is a candidate (WallCandidates); the
+        // minimum does not depend on the order.
+        let all: Vec<u32>;
+        let near: &[u32] = if self.candidates.is_current(world, &self.pos) {
+            &self.candidates.any
+        } else {
+            all = (0..p.len() as u32).collect();
+            &all
+        };
+        for &i in near {
+            let i = i as usize;
             let (x, r) = (p.position[i], p.radius[i]);
             let mut kw = 0.0;
             let mut krw = 0.0;
@@ -332,7 +358,8 @@ impl<L: SurfaceLaw> RigidBox<L> {
             point[axis] = self.pos[w];
             let mut v_wall = Vec3::zeros();
             v_wall[axis] = self.vel[w];
-            for i in 0..p.len() {
+            for &i in &self.candidates.lists[w] {
+                let i = i as usize;
                 // Cheap rejection before the law call: most grains are far from any wall.
                 let gap = (p.position[i][axis] - self.pos[w]) * n_in[axis];
                 let h = &mut self.history[w * self.n + i];
@@ -487,7 +514,9 @@ impl<L: SurfaceLaw> RigidBox<L> {
     }
 
     fn check_inside(&self, p: &Particles, step: u64) -> Result<()> {
-        for i in 0..p.len() {
+        // A particle outside the box is within reach of a wall, hence a candidate.
+        for &i in &self.candidates.any {
+            let i = i as usize;
             let x = p.position[i];
             for a in 0..3 {
                 if !(x[a] >= self.pos[2 * a] && x[a] <= self.pos[2 * a + 1]) {
@@ -556,9 +585,12 @@ impl<L: SurfaceLaw> Boundary<L> for RigidBox<L> {
 
     fn step(&mut self, world: &mut World<L>) -> Result<()> {
         check_particle_count(self.n, world)?;
+        self.refresh_candidates(world);
         let (limit, event) = self.wall_limit(world);
         apply_time_step(world, self.cfg.time_step, limit, event)?;
         world.compute_forces()?;
+        // After a neighbour-list rebuild, at the positions it was built from.
+        self.refresh_candidates(world);
         {
             let (p, law, dt, mut sink) = world.force_sink();
             self.add_wall_forces(p, law, dt, &mut sink)?;

@@ -69,6 +69,7 @@
 use crate::boundary::{Boundary, BoundaryKind, BoundaryState, SurfaceLaw};
 use crate::common::{
     apply_time_step, check_axial, check_particle_count, sample_scales, servo_speed, PairStiffness,
+    WallCandidates,
 };
 use crate::control::{AxialControl, LateralControl, ServoConfig, TimeStepPolicy};
 use crate::error::{check_param, BoundaryError, Result};
@@ -307,6 +308,9 @@ pub struct FlexibleMembrane<L> {
     saturated: bool,
     /// Saved, not rebuilt on load (see [`PairStiffness`]).
     kcache: PairStiffness,
+    /// The particles the per-step platen and wall loops visit (see [`WallCandidates`]).
+    #[serde(skip)]
+    candidates: WallCandidates,
     /// Set when the step limit changed without a rebuild (a new node mass scaling): the
     /// next step re-sets the step to the limit.
     #[serde(default)]
@@ -444,6 +448,7 @@ impl<L: SurfaceLaw> FlexibleMembrane<L> {
             saturated: false,
             kcache: PairStiffness::default(),
             retune_step: false,
+            candidates: WallCandidates::default(),
             membrane_on_platens: 0,
         };
         b.check_inside(p, world.step_count())?;
@@ -608,9 +613,9 @@ impl<L: SurfaceLaw> FlexibleMembrane<L> {
     /// Switches the node mass scaling from the next step on (e.g. to shear a sample
     /// prepared with one setting under the other).
     pub fn set_node_mass_scaling(&mut self, mode: NodeMassScaling) -> Result<()> {
-        self.cfg.node_mass_scaling = mode;
         // The limit changes without a neighbour-list rebuild: re-set the step to it.
-        self.retune_step = true;
+        self.retune_step |= mode != self.cfg.node_mass_scaling;
+        self.cfg.node_mass_scaling = mode;
         if mode == NodeMassScaling::Fixed {
             if let Some(m) = &mut self.membrane {
                 m.body
@@ -831,7 +836,8 @@ impl<L: SurfaceLaw> FlexibleMembrane<L> {
             } else {
                 &self.wall_law
             };
-            for i in 0..p.len() {
+            for &i in &self.candidates.lists[w] {
+                let i = i as usize;
                 let x = p.position[i];
                 let (point, n_in, vel) = match w {
                     0 => (Vec3::new(x.x, x.y, self.z[0]), Vec3::z(), Vec3::zeros()),
@@ -1006,7 +1012,22 @@ impl<L: SurfaceLaw> FlexibleMembrane<L> {
         let skin = world.skin();
         let safety = world.config().safety_factor;
         let mut k_extra = vec![0.0; p.len()];
-        for (i, k) in k_extra.iter_mut().enumerate() {
+        // Every particle within `r + skin` of a platen or the rigid wall is a candidate
+        // (WallCandidates); the others add nothing here.
+        let all: Vec<u32>;
+        let walls = self.wall_positions();
+        let near_walls: &[u32] = if self
+            .candidates
+            .is_current(world, &walls[..self.wall_count()])
+        {
+            &self.candidates.any
+        } else {
+            all = (0..p.len() as u32).collect();
+            &all
+        };
+        for &i in near_walls {
+            let i = i as usize;
+            let k = &mut k_extra[i];
             let (x, r) = (p.position[i], p.radius[i]);
             let s = self.platen_law.stiffness(r, 0.0);
             let mut near = 0.0;
@@ -1067,6 +1088,40 @@ impl<L: SurfaceLaw> FlexibleMembrane<L> {
             }
         }
         row
+    }
+
+    /// Positions of the plane walls for [`WallCandidates`]: bottom and top platen
+    /// elevations, the rigid wall's radius \[m\].
+    fn wall_positions(&self) -> [f64; 3] {
+        [self.z[0], self.z[1], self.radius]
+    }
+
+    /// The plane walls in use: the platens, and the rigid wall until the membrane is on.
+    fn wall_count(&self) -> usize {
+        if self.membrane.is_some() {
+            2
+        } else {
+            3
+        }
+    }
+
+    fn refresh_candidates(&mut self, world: &World<L>) {
+        let p = world.particles();
+        let (walls, history, n) = (self.wall_positions(), &self.history, self.n);
+        let count = self.wall_count();
+        self.candidates.refresh(
+            world,
+            &walls[..count],
+            |w, i| {
+                let x = p.position[i];
+                match w {
+                    0 => x.z - walls[0],
+                    1 => walls[1] - x.z,
+                    _ => walls[2] - x.xy().norm(),
+                }
+            },
+            |w, i| history[w * n + i].is_fresh(),
+        );
     }
 
     /// Combined limit (safety factor included): the minimum of the parts that bind (the
@@ -1168,6 +1223,7 @@ impl<L: SurfaceLaw> Boundary<L> for FlexibleMembrane<L> {
             self.kcache.valid = false;
         }
         let event = self.kcache.refresh(world) | std::mem::take(&mut self.retune_step);
+        self.refresh_candidates(world);
         // The membrane's element pass of this step, run now for its limit and reused by
         // its step (the same bits as running it there).
         let elements = self
@@ -1177,6 +1233,8 @@ impl<L: SurfaceLaw> Boundary<L> for FlexibleMembrane<L> {
         let limits = self.limits_with(world, &self.kcache, elements);
         apply_time_step(world, self.cfg.time_step, self.limit_of(&limits), event)?;
         world.compute_forces()?;
+        // After a neighbour-list rebuild, at the positions it was built from.
+        self.refresh_candidates(world);
         {
             let (p, _, dt, mut sink) = world.force_sink();
             self.add_forces(p, dt, &mut sink)?;

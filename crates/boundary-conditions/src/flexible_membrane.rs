@@ -311,6 +311,10 @@ pub struct FlexibleMembrane<L> {
     /// The particles the per-step platen and wall loops visit (see [`WallCandidates`]).
     #[serde(skip)]
     candidates: WallCandidates,
+    /// Eq. 8 volume \[m^3\] and the membrane step count it was computed at (the membrane
+    /// moves only in its steps and in `advance`, after which it is refilled).
+    #[serde(skip)]
+    volume_cache: Option<(u64, f64)>,
     /// Set when the step limit changed without a rebuild (a new node mass scaling): the
     /// next step re-sets the step to the limit.
     #[serde(default)]
@@ -449,6 +453,7 @@ impl<L: SurfaceLaw> FlexibleMembrane<L> {
             kcache: PairStiffness::default(),
             retune_step: false,
             candidates: WallCandidates::default(),
+            volume_cache: None,
             membrane_on_platens: 0,
         };
         b.check_inside(p, world.step_count())?;
@@ -751,7 +756,13 @@ impl<L: SurfaceLaw> FlexibleMembrane<L> {
 
     fn volume(&self) -> f64 {
         match &self.membrane {
-            Some(m) => m.body.membrane().enclosed_volume(&m.caps),
+            Some(m) => {
+                let steps = m.body.membrane().time().1;
+                match self.volume_cache {
+                    Some((k, v)) if k == steps => v,
+                    _ => m.body.membrane().enclosed_volume(&m.caps),
+                }
+            }
             None => PI * self.radius * self.radius * (self.z[1] - self.z[0]),
         }
     }
@@ -1241,6 +1252,13 @@ impl<L: SurfaceLaw> Boundary<L> for FlexibleMembrane<L> {
         }
         world.integrate()?;
         self.advance(world.time_step(), world.config().safety_factor)?;
+        // The Eq. 8 volume of this step, read by the checks, the state and the records
+        // until the membrane moves again.
+        self.volume_cache = None;
+        self.volume_cache = self
+            .membrane
+            .as_ref()
+            .map(|m| (m.body.membrane().time().1, self.volume()));
         self.check_volume(world.step_count())?;
         self.check_inside(world.particles(), world.step_count())
     }

@@ -660,6 +660,9 @@ impl Runner {
         } else {
             false
         };
+        if matches!(self.coupling, Coupling::Drained) {
+            return Ok(());
+        }
         let s = b.state();
         match &mut self.coupling {
             Coupling::Drained => {}

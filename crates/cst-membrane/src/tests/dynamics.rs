@@ -534,3 +534,112 @@ fn resumed_checkpoint_continues_bitwise() {
     assert_eq!(a.checkpoint(), b.checkpoint());
     assert!(a.strain_energy() > 0.0);
 }
+
+/// Period \[s\] of `z` (sampled every `dt`) from its zero up-crossings.
+fn period_of(z: &[f64], dt: f64) -> f64 {
+    let mut crossings = Vec::new();
+    for k in 1..z.len() {
+        if z[k - 1] < 0.0 && z[k] >= 0.0 {
+            crossings.push((k - 1) as f64 + z[k - 1] / (z[k - 1] - z[k]));
+        }
+    }
+    assert!(crossings.len() >= 4, "{} crossings", crossings.len());
+    (crossings[crossings.len() - 1] - crossings[0]) / (crossings.len() - 1) as f64 * dt
+}
+
+#[test]
+fn a_node_mass_floor_of_four_times_the_mass_doubles_the_period_and_keeps_the_damping_force() {
+    let n = 12;
+    let centre = (n / 2) * (n + 1) + n / 2;
+    for alpha in [0.0, 30.0] {
+        let (mut m, w) = drum(n, 1.01, 1e-4, alpha);
+        let floor: Vec<f64> = m.lumped_masses().iter().map(|x| 4.0 * x).collect();
+        m.set_node_mass_floor(&floor).unwrap();
+        assert_eq!(m.node_masses(), floor);
+        let dt = 0.9 * m.critical_time_step().dt;
+        // Four times the mass: half the frequency (the element estimate ignores the floor,
+        // so it stays conservative).
+        let period = 2.0 * 2.0 * PI / w;
+        let steps = (6.0 * period / dt) as usize;
+        let u_static = m.strain_energy();
+        let (mut z, mut e) = (Vec::new(), Vec::new());
+        for _ in 0..steps {
+            z.push(m.positions()[centre].z);
+            e.push(m.strain_energy() - u_static + m.kinetic_energy());
+            m.step(dt, &[]).unwrap();
+        }
+        let measured = period_of(&z, dt);
+        let err = (measured - period).abs() / period;
+        eprintln!("alpha {alpha}: period {measured:.5e} s vs 2 x the analytic {period:.5e} s");
+        assert!(err < 0.03, "period error {err}");
+        if alpha > 0.0 {
+            // The damping force is that of the lumped mass, alpha m v: on four times the
+            // mass the vibration energy decays at alpha / 4.
+            let per = (period / dt).round() as usize;
+            let t = (4 * per) as f64 * dt;
+            let ratio = e[4 * per] / e[0];
+            let expected = (-0.25 * alpha * t).exp();
+            eprintln!("decay over 4 periods {ratio:.4} vs exp(-alpha t / 4) = {expected:.4}");
+            assert!(
+                (ratio - expected).abs() < 0.05 * expected,
+                "{ratio} vs {expected}"
+            );
+        }
+    }
+}
+
+#[test]
+fn a_node_mass_floor_below_the_lumped_masses_changes_nothing_and_a_bad_one_is_refused() {
+    let (mut a, _) = drum(8, 1.01, 1e-4, 30.0);
+    let mut b = a.clone();
+    let half: Vec<f64> = b.lumped_masses().iter().map(|x| 0.5 * x).collect();
+    b.set_node_mass_floor(&half).unwrap();
+    let dt = 0.9 * a.critical_time_step().dt;
+    for _ in 0..200 {
+        a.step(dt, &[]).unwrap();
+        b.step(dt, &[]).unwrap();
+    }
+    assert_eq!(a.positions(), b.positions());
+    assert_eq!(a.velocities(), b.velocities());
+    let mut bad = half.clone();
+    bad[3] = f64::NAN;
+    assert!(matches!(
+        b.set_node_mass_floor(&bad),
+        Err(MembraneError::InvalidParameter {
+            name: "node mass floor",
+            ..
+        })
+    ));
+    bad[3] = -1.0;
+    assert!(matches!(
+        b.set_node_mass_floor(&bad),
+        Err(MembraneError::InvalidParameter { value, .. }) if value == -1.0
+    ));
+    assert!(matches!(
+        b.set_node_mass_floor(&half[1..]),
+        Err(MembraneError::LengthMismatch { .. })
+    ));
+    b.set_node_mass_floor(&[]).unwrap();
+    assert_eq!(b.node_masses(), b.lumped_masses());
+}
+
+#[test]
+fn a_step_prepared_ahead_gives_the_same_bits_even_when_the_pressure_changes_in_between() {
+    let (mut a, _) = drum(10, 1.01, 1e-4, 30.0);
+    let mut b = a.clone();
+    let dt = 0.5 * a.critical_time_step().dt;
+    for k in 0..300 {
+        let c = b.prepare_step();
+        assert_eq!(c, b.critical_time_step());
+        if k == 150 {
+            // After the pass was run ahead: the step must not reuse it.
+            a.set_pressure(50.0).unwrap();
+            b.set_pressure(50.0).unwrap();
+        }
+        let ra = a.step(dt, &[]).unwrap();
+        let rb = b.step(dt, &[]).unwrap();
+        assert_eq!(ra, rb, "step {k}");
+    }
+    assert_eq!(a.positions(), b.positions());
+    assert_eq!(a.nodal_forces(), b.nodal_forces());
+}

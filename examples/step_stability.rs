@@ -8,7 +8,7 @@
 //! Z = 4.9), gives every grain a seeded random velocity whose kinetic energy is 1 % of the
 //! elastic energy of the packing (to excite every mode), and runs `N` steps (default
 //! 4,000) at a forced step of `f` times dem-core's estimate (`World::stable_time_step`:
-//! every Verlet pair counted, safety factor 0.8 included), for `f` from 1 to 3.5, with the
+//! every Verlet pair counted, safety factor 0.8 included), for `f` from 1 to 8, with the
 //! LIGGGHTS reference springs (k_n = 1e6 N/m, k_t = 2.857e5 N/m, friction 0.5, rolling 0.1)
 //! without viscous damping and with it (2e4 / 1e4 1/s), no local damping. A passive packing
 //! in a fixed periodic box can only lose energy, so the run is **bounded** when the largest
@@ -94,7 +94,7 @@ fn run(steps: u64, file: &std::path::Path) -> Result<(), Box<dyn std::error::Err
             .sum();
         let scale = (0.01 * e_elastic / ke1).sqrt();
         let dv: Vec<Vec3> = dv.iter().map(|v| v * scale).collect();
-        for factor in [1.0, 1.5, 2.0, 2.25, 2.5, 2.75, 3.0, 3.5] {
+        for factor in [1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 8.0] {
             let mut w = base.clone();
             w.add_velocities(&dv)?;
             w.force_time_step(factor * estimate)?;

@@ -72,6 +72,21 @@ pub enum TriaxialError {
         /// Highest friction tried \[-\].
         mu_high: f64,
     },
+    /// The one-pass preparation used its step or level budget before the void ratio
+    /// settled within the tolerance of the target.
+    /// Fix: raise the spec's `max_steps` or `OnePassConfig::max_levels`, or widen the
+    /// tolerance (the message gives the last void ratio).
+    #[error("preparation budget used up after {steps} steps and {levels} friction levels: void ratio {void_ratio}, target {target}")]
+    PreparationBudget {
+        /// Steps of the first stage run \[-\].
+        steps: u64,
+        /// Friction levels run.
+        levels: usize,
+        /// Last void ratio measured \[-\].
+        void_ratio: f64,
+        /// Target \[-\].
+        target: f64,
+    },
     /// A protocol used its step budget without reaching its end criterion.
     /// Fix: raise `max_steps`, raise the rate, or lower the target.
     #[error("step budget {max_steps} used up at eps_a = {axial_strain} (target not reached)")]

@@ -730,13 +730,50 @@ pub fn prepare(spec: &SampleSpec) -> Result<PreparedSample> {
     if spec.boundary == BoundaryKind::FlexibleMembrane {
         return prepare_membrane(spec, &cloud);
     }
+    let (mut world, mut boundary) = walls_first_stage(spec, &cloud, spec.preparation_friction)?;
+    // The first stage only has to bring the cloud to the target; equilibrium to the full
+    // tolerances is reached in the second stage, with the shearing law.
+    let loose = loose_compaction(spec);
+    let first = compact_isotropic(boundary.as_dyn_mut(), &mut world, &loose)?;
+    walls_second_stage(spec, &cloud, &world, boundary, first.steps)
+}
+
+/// The consolidation settings of the second stage (full tolerances).
+fn full_compaction(spec: &SampleSpec) -> CompactionConfig {
+    CompactionConfig {
+        stress_tolerance: spec.stress_tolerance,
+        unbalanced_tolerance: spec.unbalanced_tolerance,
+        max_steps: spec.max_steps,
+        ..CompactionConfig::new(spec.confining_stress)
+    }
+}
+
+/// The first (preparation-friction) stage of the rigid box and the periodic cell: five
+/// times the tolerances, one check passing.
+fn loose_compaction(spec: &SampleSpec) -> CompactionConfig {
+    let cfg = full_compaction(spec);
+    CompactionConfig {
+        stress_tolerance: 5.0 * cfg.stress_tolerance,
+        unbalanced_tolerance: 5.0 * cfg.unbalanced_tolerance,
+        checks_in_a_row: 1,
+        ..cfg
+    }
+}
+
+/// The world (preparation law with friction `mu`) and boundary of the cloud, rigid box or
+/// periodic cell.
+fn walls_first_stage(
+    spec: &SampleSpec,
+    cloud: &Cloud,
+    mu: f64,
+) -> Result<(World<Law>, SampleBoundary)> {
     let particles = Particles::new(
         cloud.positions.clone(),
         cloud.radii.clone(),
         spec.grain_density,
     )?;
     let prep_law = Law {
-        mu: spec.preparation_friction,
+        mu,
         mu_r: spec.preparation_rolling_friction,
         ..spec.shear_law
     };
@@ -747,22 +784,21 @@ pub fn prepare(spec: &SampleSpec) -> Result<PreparedSample> {
         _ => Domain::Open,
     };
     let world = World::new(particles, domain, prep_law, spec.world.clone())?;
-    let (mut world, mut boundary) = (world.clone(), new_boundary(spec, &world)?);
-    let cfg = CompactionConfig {
-        stress_tolerance: spec.stress_tolerance,
-        unbalanced_tolerance: spec.unbalanced_tolerance,
-        max_steps: spec.max_steps,
-        ..CompactionConfig::new(spec.confining_stress)
-    };
-    // The first stage only has to bring the cloud to the target; equilibrium to the full
-    // tolerances is reached in the second stage, with the shearing law.
-    let loose = CompactionConfig {
-        stress_tolerance: 5.0 * cfg.stress_tolerance,
-        unbalanced_tolerance: 5.0 * cfg.unbalanced_tolerance,
-        checks_in_a_row: 1,
-        ..cfg
-    };
-    let first = compact_isotropic(boundary.as_dyn_mut(), &mut world, &loose)?;
+    let boundary = new_boundary(spec, &world)?;
+    Ok((world, boundary))
+}
+
+/// The second stage of the rigid box and the periodic cell: the shearing law in a world and
+/// boundary rebuilt at the compacted geometry, consolidation to the full tolerances, strain
+/// reference reset, the report.
+fn walls_second_stage(
+    spec: &SampleSpec,
+    cloud: &Cloud,
+    world: &World<Law>,
+    boundary: SampleBoundary,
+    compaction_steps: u64,
+) -> Result<PreparedSample> {
+    let cfg = full_compaction(spec);
     // Second stage from rest with the shearing law, in a boundary
     // rebuilt at the compacted geometry (its grain density and contact springs restart;
     // normal forces follow from the geometry and are unchanged).
@@ -784,7 +820,12 @@ pub fn prepare(spec: &SampleSpec) -> Result<PreparedSample> {
         SampleBoundary::PeriodicCell(b) => {
             SampleBoundary::PeriodicCell(PeriodicBoundary::new(&world, *b.config())?)
         }
-        SampleBoundary::FlexibleMembrane(_) => unreachable!("prepare_membrane handles it"),
+        SampleBoundary::FlexibleMembrane(_) => {
+            return Err(TriaxialError::Unsupported {
+                what: "the rigid-box / periodic second stage on a membrane",
+                alternative: "prepare the membrane sample with triaxial::prepare",
+            })
+        }
     };
     let second = compact_isotropic(boundary.as_dyn_mut(), &mut world, &cfg)?;
     boundary.as_dyn_mut().reset_reference();
@@ -801,7 +842,7 @@ pub fn prepare(spec: &SampleSpec) -> Result<PreparedSample> {
             2.0 * cloud.radii.iter().copied().fold(f64::INFINITY, f64::min),
             2.0 * cloud.radii[0],
         ],
-        compaction_steps: first.steps,
+        compaction_steps,
         consolidation_steps: second.steps,
         stresses: [
             s.lateral_stress[0],
@@ -835,6 +876,20 @@ fn mean_diameter(radii: &[f64]) -> f64 {
 /// consolidated again under the cell pressure; strain reference reset. The porosity is
 /// measured in the 95 % measurement sphere.
 fn prepare_membrane(spec: &SampleSpec, cloud: &Cloud) -> Result<PreparedSample> {
+    let (mut world, mut rigid) = membrane_first_stage(spec, cloud, spec.preparation_friction)?;
+    // Full tolerances here (not the loose first stage of the walls): the membrane is made
+    // stress-free at this geometry, so it should be the consolidated one.
+    let first = compact_isotropic(&mut rigid, &mut world, &full_compaction(spec))?;
+    membrane_second_stage(spec, cloud, &world, &rigid, first.steps)
+}
+
+/// The world (preparation law with friction `mu`) and the rigid cylinder of the membrane
+/// path's first stage (its platens with friction `mu` too).
+fn membrane_first_stage(
+    spec: &SampleSpec,
+    cloud: &Cloud,
+    mu: f64,
+) -> Result<(World<Law>, FlexibleMembrane<Law>)> {
     let set = &spec.membrane;
     let particles = Particles::new(
         cloud.positions.clone(),
@@ -842,31 +897,36 @@ fn prepare_membrane(spec: &SampleSpec, cloud: &Cloud) -> Result<PreparedSample> 
         spec.grain_density,
     )?;
     let prep_law = Law {
-        mu: spec.preparation_friction,
+        mu,
         mu_r: spec.preparation_rolling_friction,
         ..spec.shear_law
     };
-    let mut world = World::new(particles, Domain::Open, prep_law, spec.world.clone())?;
-    let d_mean = mean_diameter(&cloud.radii);
+    let world = World::new(particles, Domain::Open, prep_law, spec.world.clone())?;
     let cfg0 = set.boundary_config(
         &world,
         0.5 * (cloud.hi.x - cloud.lo.x),
         cloud.lo.z,
         cloud.hi.z,
-        d_mean,
-        spec.preparation_friction,
+        mean_diameter(&cloud.radii),
+        mu,
         spec.servo,
     )?;
-    let mut rigid = FlexibleMembrane::new(&world, cfg0)?;
-    let cfg = CompactionConfig {
-        stress_tolerance: spec.stress_tolerance,
-        unbalanced_tolerance: spec.unbalanced_tolerance,
-        max_steps: spec.max_steps,
-        ..CompactionConfig::new(spec.confining_stress)
-    };
-    // Full tolerances here (not the loose first stage of the walls): the membrane is made
-    // stress-free at this geometry, so it should be the consolidated one.
-    let first = compact_isotropic(&mut rigid, &mut world, &cfg)?;
+    let rigid = FlexibleMembrane::new(&world, cfg0)?;
+    Ok((world, rigid))
+}
+
+/// The membrane path's second stage: the shearing law, the membrane installed at the
+/// compacted radius and height, consolidation under the cell pressure, the report.
+fn membrane_second_stage(
+    spec: &SampleSpec,
+    cloud: &Cloud,
+    world: &World<Law>,
+    rigid: &FlexibleMembrane<Law>,
+    compaction_steps: u64,
+) -> Result<PreparedSample> {
+    let set = &spec.membrane;
+    let cfg = full_compaction(spec);
+    let d_mean = mean_diameter(&cloud.radii);
     let p = world.particles();
     let true_p = Particles::new(p.position.clone(), p.radius.clone(), spec.grain_density)?;
     let mut world = World::new(true_p, Domain::Open, spec.shear_law, spec.world.clone())?;
@@ -913,7 +973,7 @@ fn prepare_membrane(spec: &SampleSpec, cloud: &Cloud) -> Result<PreparedSample> 
             2.0 * cloud.radii.iter().copied().fold(f64::INFINITY, f64::min),
             2.0 * cloud.radii[0],
         ],
-        compaction_steps: first.steps,
+        compaction_steps,
         consolidation_steps: second.steps,
         stresses: [
             s.lateral_stress[0],
@@ -1087,9 +1147,17 @@ pub fn prepare_to_void_ratio_reporting(
                 *best = Some(s);
             }
         };
+    let close = |b: &Option<PreparedSample>| {
+        b.as_ref()
+            .is_some_and(|s| (s.report.void_ratio - target).abs() <= tolerance)
+    };
     let lo = run(mu_low)?;
     let (mut a, mut fa) = (mu_low, lo.report.void_ratio - target);
     keep(lo, &mut trials, &mut best);
+    // A bracket end that already meets the target ends the search (it used to run on).
+    if close(&best) {
+        return Ok(finish_search(best, trials, target, true));
+    }
     let hi = run(mu_high)?;
     let (mut b, mut fb) = (mu_high, hi.report.void_ratio - target);
     keep(hi, &mut trials, &mut best);
@@ -1102,10 +1170,9 @@ pub fn prepare_to_void_ratio_reporting(
             mu_high,
         });
     }
-    let close = |b: &Option<PreparedSample>| {
-        b.as_ref()
-            .is_some_and(|s| (s.report.void_ratio - target).abs() <= tolerance)
-    };
+    if close(&best) {
+        return Ok(finish_search(best, trials, target, true));
+    }
     let mut side = 0i32;
     while !close(&best) && trials.len() < max_trials.max(2) {
         let mut c = (a * fb - b * fa) / (fb - fa);
@@ -1132,7 +1199,16 @@ pub fn prepare_to_void_ratio_reporting(
         }
     }
     let converged = close(&best);
-    let sample = best.expect("two trials were kept");
+    Ok(finish_search(best, trials, target, converged))
+}
+
+fn finish_search(
+    best: Option<PreparedSample>,
+    trials: Vec<FrictionTrial>,
+    target: f64,
+    converged: bool,
+) -> (PreparedSample, VoidRatioSearch) {
+    let sample = best.expect("a trial was kept");
     let search = VoidRatioSearch {
         target,
         reached: sample.report.void_ratio,
@@ -1140,7 +1216,7 @@ pub fn prepare_to_void_ratio_reporting(
         trials,
         converged,
     };
-    Ok((sample, search))
+    (sample, search)
 }
 
 impl PreparedSample {
@@ -1175,5 +1251,398 @@ impl PreparedSample {
         let mut world = self.world.clone();
         let mut b = self.boundary.clone();
         crate::protocol::cyclic(&mut world, &mut b, cfg)
+    }
+}
+
+/// Settings of [`prepare_one_pass`]: the preparation friction is steered down during one
+/// compaction of the cloud until the void ratio reaches the target (the YADE triaxial
+/// recipe of lowering the friction under the confining stress, with a controller instead of
+/// a fixed schedule).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(default)]
+pub struct OnePassConfig {
+    /// Target void ratio \[-\], > 0, measured as the spec's
+    /// [`SampleSpec::porosity_measure`] says.
+    pub target: f64,
+    /// Accepted `|e - target|` of the prepared sample \[-\], > 0. Default 0.01.
+    pub tolerance: f64,
+    /// Sliding friction of the compaction from the cloud \[-\] (default 0.5): the loosest
+    /// void ratio the pass can give is the one this friction gives. Must be > `mu_min`.
+    pub mu_start: f64,
+    /// Lowest sliding friction the pass may lower to \[-\], >= 0 (default 0.02): the densest
+    /// void ratio it can give.
+    pub mu_min: f64,
+    /// Factor of the first friction reduction, in (0, 1) (default 0.5); later reductions
+    /// follow the slope of the void ratio against `ln(mu)` measured on the way, each by a
+    /// factor in \[0.25, 0.9\].
+    pub first_factor: f64,
+    /// Steps between two measurements of the void ratio, >= 1 (default 1000).
+    pub check_interval: u64,
+    /// A friction level has settled when the void ratio changed by at most this between
+    /// two measurements \[-\], > 0 (default 0.001), every boundary stress is within five
+    /// times `stress_tolerance` of the target and the unbalanced force ratio is below five
+    /// times `unbalanced_tolerance` (the first-stage tolerances of [`prepare`]).
+    pub settle_change: f64,
+    /// A level is left before it has settled when the largest relative stress error is at
+    /// most this \[-\] (the sample carries the load) and the void ratio extrapolated from
+    /// the last three measurements (Aitken) stays above `target + tolerance` (default 0.25).
+    pub early_stress_error: f64,
+    /// Most friction levels, restarts after an overshoot included, >= 1 (default 24).
+    pub max_levels: usize,
+    /// How often the pass aims again when the consolidation with the shearing law moved the
+    /// void ratio out of the tolerance (default 2; each costs a second stage).
+    pub max_corrections: usize,
+}
+
+impl Default for OnePassConfig {
+    fn default() -> Self {
+        Self {
+            target: 0.668,
+            tolerance: 0.01,
+            mu_start: 0.5,
+            mu_min: 0.02,
+            first_factor: 0.5,
+            check_interval: 1000,
+            settle_change: 0.001,
+            early_stress_error: 0.25,
+            max_levels: 24,
+            max_corrections: 2,
+        }
+    }
+}
+
+impl OnePassConfig {
+    /// The defaults for `target` \[-\] within `tolerance` \[-\], friction in
+    /// `[mu_min, mu_start]`.
+    pub fn new(target: f64, tolerance: f64, mu_min: f64, mu_start: f64) -> Self {
+        Self {
+            target,
+            tolerance,
+            mu_start,
+            mu_min,
+            ..Default::default()
+        }
+    }
+
+    /// Checks every field. Errors: [`TriaxialError::InvalidParameter`] naming it.
+    pub fn validate(&self) -> Result<()> {
+        check("target void ratio", self.target, self.target > 0.0, "must be > 0")?;
+        check("tolerance", self.tolerance, self.tolerance > 0.0, "must be > 0")?;
+        check("mu_min", self.mu_min, self.mu_min >= 0.0, "must be >= 0")?;
+        check(
+            "mu_start",
+            self.mu_start,
+            self.mu_start > self.mu_min,
+            "must be > mu_min",
+        )?;
+        check(
+            "first_factor",
+            self.first_factor,
+            self.first_factor > 0.0 && self.first_factor < 1.0,
+            "must be in (0, 1)",
+        )?;
+        check(
+            "settle_change",
+            self.settle_change,
+            self.settle_change > 0.0,
+            "must be > 0",
+        )?;
+        check(
+            "early_stress_error",
+            self.early_stress_error,
+            self.early_stress_error > 0.0,
+            "must be > 0",
+        )?;
+        if self.check_interval == 0 || self.max_levels == 0 {
+            return Err(TriaxialError::InvalidParameter {
+                name: "check_interval / max_levels",
+                value: 0.0,
+                reason: "must be >= 1",
+            });
+        }
+        Ok(())
+    }
+}
+
+/// The void ratio of a sample under preparation, as `spec.porosity_measure` says (the
+/// membrane's rigid first stage: the measurement sphere, or the cylinder's volume).
+fn current_void_ratio(
+    spec: &SampleSpec,
+    world: &World<Law>,
+    boundary: &SampleBoundary,
+) -> Result<f64> {
+    let by_volume = |b: &SampleBoundary| boundary_porosity(world.particles(), b.as_dyn().state().volume);
+    let sphere = matches!(
+        (spec.porosity_measure, boundary),
+        (PorosityMeasure::MeasurementSphere, _)
+            | (PorosityMeasure::Paper, SampleBoundary::FlexibleMembrane(_))
+    );
+    let n = if sphere {
+        porosity_in_measurement_sphere(world, boundary)?.porosity
+    } else {
+        by_volume(boundary)
+    };
+    Ok(n / (1.0 - n))
+}
+
+/// How one friction level of the one pass ended.
+enum LevelEnd {
+    /// Settled at this void ratio.
+    Settled(f64),
+    /// Left early: this void ratio was extrapolated for the level, above the band.
+    Early(f64),
+    /// The void ratio fell below the band.
+    Overshoot(f64),
+}
+
+/// Runs the current level (friction already set in `world`) until it ends.
+#[allow(clippy::too_many_arguments)]
+fn run_level(
+    spec: &SampleSpec,
+    cfg: &OnePassConfig,
+    aim: f64,
+    first: bool,
+    world: &mut World<Law>,
+    boundary: &mut SampleBoundary,
+    steps: &mut u64,
+    levels: usize,
+) -> Result<LevelEnd> {
+    let p0 = spec.confining_stress;
+    let mut es: Vec<f64> = Vec::new();
+    loop {
+        if *steps >= spec.max_steps {
+            return Err(TriaxialError::PreparationBudget {
+                steps: *steps,
+                levels,
+                void_ratio: es.last().copied().unwrap_or(f64::NAN),
+                target: cfg.target,
+            });
+        }
+        for _ in 0..cfg.check_interval {
+            boundary.as_dyn_mut().step(world)?;
+        }
+        *steps += cfg.check_interval;
+        let e = current_void_ratio(spec, world, boundary)?;
+        if !first && e < aim - cfg.tolerance {
+            return Ok(LevelEnd::Overshoot(e));
+        }
+        let b = boundary.as_dyn();
+        let s = b.state();
+        let err = [
+            s.lateral_stress[0],
+            s.lateral_stress[1],
+            s.axial_stress_top,
+            s.axial_stress_bottom,
+        ]
+        .iter()
+        .map(|v| ((v - p0) / p0).abs())
+        .fold(0.0, f64::max);
+        let ub = boundary_conditions::unbalanced_force_ratio(world, b);
+        let change = es.last().map(|p| (p - e).abs());
+        es.push(e);
+        if err <= 5.0 * spec.stress_tolerance
+            && ub <= 5.0 * spec.unbalanced_tolerance
+            && change.is_some_and(|c| c <= cfg.settle_change)
+        {
+            return Ok(LevelEnd::Settled(e));
+        }
+        if err <= cfg.early_stress_error && es.len() >= 3 {
+            let k = es.len();
+            let (d1, d2) = (es[k - 2] - es[k - 3], es[k - 1] - es[k - 2]);
+            if d1 < 0.0 && d2 < 0.0 && d2 / d1 < 0.9 {
+                let r = d2 / d1;
+                let e_inf = e + d2 * r / (1.0 - r);
+                if e_inf > aim + cfg.tolerance {
+                    return Ok(LevelEnd::Early(e_inf));
+                }
+            }
+        }
+    }
+}
+
+/// The next, lower friction: along the slope of `e` against `ln(mu)` of the last two
+/// levels when it is positive, else `first_factor`; by a factor in \[0.25, 0.9\]; not
+/// below `mu_min`.
+fn next_friction(cfg: &OnePassConfig, hist: &[(f64, f64)], mu: f64, aim: f64) -> f64 {
+    let l = mu.ln();
+    let mut step = cfg.first_factor.ln();
+    if let [.., (l0, e0), (l1, e1)] = hist {
+        let slope = (e1 - e0) / (l1 - l0);
+        if slope.is_finite() && slope > 0.0 {
+            step = (aim + 0.25 * cfg.tolerance - e1) / slope;
+        }
+    }
+    let step = step.clamp(0.25f64.ln(), 0.9f64.ln());
+    (l + step).exp().max(cfg.mu_min)
+}
+
+/// One-pass preparation of `spec` to `cfg.target`: one compaction of the cloud, its
+/// sliding friction steered down from `cfg.mu_start` (rolling friction kept at
+/// `spec.preparation_rolling_friction`) under the confining stress until the void ratio
+/// (`spec.porosity_measure`) is within `cfg.tolerance` of the target; then, as in
+/// [`prepare`], the shearing law and a consolidation to the full tolerances. When that
+/// consolidation moves the void ratio out of the tolerance the pass aims again, by the
+/// amount it moved, from the state it had reached (at most `cfg.max_corrections` times).
+///
+/// Each friction level runs until its void ratio settles, or is left early when the sample
+/// carries the load and its extrapolated void ratio stays above the band. A level that
+/// goes below the band is run again from its start (the world and boundary are cloned at
+/// every level) with the friction half-way (geometric mean) to the level before: lowering
+/// the friction only densifies a packing, so the pass never has to loosen one.
+///
+/// The returned [`VoidRatioSearch`] lists every level in order (its friction and the void
+/// ratio it reached or was extrapolated to); `friction` is the last level's, also written
+/// into the sample's `spec.preparation_friction`. A target looser than `mu_start` gives or
+/// denser than `mu_min` gives returns the closest sample with `converged = false`.
+/// Deterministic: the same spec and settings give the same bits, with any thread count.
+///
+/// The membrane's rigid cylinder keeps platen friction `mu_start` while the grains' is
+/// lowered (the first stage of [`prepare`] uses the preparation friction for both).
+///
+/// Errors: [`OnePassConfig::validate`], [`SampleSpec::validate`], cloud generation;
+/// [`TriaxialError::PreparationBudget`] when the first stage used `spec.max_steps` steps or
+/// `cfg.max_levels` levels (raise them, or widen the tolerance); the errors of the second
+/// stage of [`prepare`].
+pub fn prepare_one_pass(
+    spec: &SampleSpec,
+    cfg: &OnePassConfig,
+) -> Result<(PreparedSample, VoidRatioSearch)> {
+    prepare_one_pass_reporting(spec, cfg, |_| {})
+}
+
+/// [`prepare_one_pass`], calling `on_level` with each friction level as it ends.
+///
+/// Errors: those of [`prepare_one_pass`].
+pub fn prepare_one_pass_reporting(
+    spec: &SampleSpec,
+    cfg: &OnePassConfig,
+    mut on_level: impl FnMut(&FrictionTrial),
+) -> Result<(PreparedSample, VoidRatioSearch)> {
+    cfg.validate()?;
+    let mut spec = spec.clone();
+    spec.preparation_friction = cfg.mu_start;
+    spec.validate()?;
+    let cloud = generate_cloud(&spec)?;
+    let membrane = spec.boundary == BoundaryKind::FlexibleMembrane;
+    let (mut world, mut boundary) = if membrane {
+        let (w, b) = membrane_first_stage(&spec, &cloud, cfg.mu_start)?;
+        (w, SampleBoundary::FlexibleMembrane(b))
+    } else {
+        walls_first_stage(&spec, &cloud, cfg.mu_start)?
+    };
+    boundary
+        .as_dyn_mut()
+        .set_isotropic_target(spec.confining_stress)?;
+    let second = |spec: &SampleSpec, world: &World<Law>, b: &SampleBoundary, steps: u64| match b
+    {
+        SampleBoundary::FlexibleMembrane(r) => membrane_second_stage(spec, &cloud, world, r, steps),
+        other => walls_second_stage(spec, &cloud, world, other.clone(), steps),
+    };
+    let target = cfg.target;
+    let mut aim = target;
+    let mut mu = cfg.mu_start;
+    let mut steps = 0u64;
+    let mut trials: Vec<FrictionTrial> = Vec::new();
+    // (ln mu, void ratio) of the levels passed on the way down, for the slope.
+    let mut hist: Vec<(f64, f64)> = Vec::new();
+    // The state at the start of the current level and the friction before it.
+    let mut start = (world.clone(), boundary.clone(), mu);
+    let mut corrections = 0usize;
+    let mut best: Option<PreparedSample> = None;
+    let set_mu = |world: &mut World<Law>, mu: f64| -> Result<()> {
+        Ok(world.set_law(Law {
+            mu,
+            ..*world.law()
+        })?)
+    };
+    let mut first = true;
+    loop {
+        if trials.len() >= cfg.max_levels {
+            return Err(TriaxialError::PreparationBudget {
+                steps,
+                levels: trials.len(),
+                void_ratio: trials.last().map_or(f64::NAN, |t| t.void_ratio),
+                target,
+            });
+        }
+        let end = run_level(
+            &spec,
+            cfg,
+            aim,
+            first,
+            &mut world,
+            &mut boundary,
+            &mut steps,
+            trials.len(),
+        )?;
+        let e = match end {
+            LevelEnd::Settled(e) | LevelEnd::Early(e) | LevelEnd::Overshoot(e) => e,
+        };
+        let t = FrictionTrial {
+            friction: mu,
+            void_ratio: e,
+        };
+        on_level(&t);
+        trials.push(t);
+        let was_first = first;
+        first = false;
+        let descend = |world: &mut World<Law>,
+                           boundary: &SampleBoundary,
+                           mu: &mut f64,
+                           start: &mut (World<Law>, SampleBoundary, f64),
+                           hist: &mut Vec<(f64, f64)>,
+                           e: f64,
+                           aim: f64|
+         -> Result<()> {
+            hist.push((mu.ln(), e));
+            *start = (world.clone(), boundary.clone(), *mu);
+            *mu = next_friction(cfg, hist, *mu, aim);
+            set_mu(world, *mu)
+        };
+        match end {
+            LevelEnd::Overshoot(_) => {
+                let prev = start.2;
+                (world, boundary) = (start.0.clone(), start.1.clone());
+                mu = (prev * mu).sqrt();
+                set_mu(&mut world, mu)?;
+            }
+            LevelEnd::Early(e) => {
+                descend(&mut world, &boundary, &mut mu, &mut start, &mut hist, e, aim)?
+            }
+            LevelEnd::Settled(e) => {
+                let within = (e - aim).abs() <= cfg.tolerance;
+                let floor = mu <= cfg.mu_min;
+                let too_loose_target = was_first && e < aim - cfg.tolerance;
+                if within || floor || too_loose_target {
+                    spec.preparation_friction = mu;
+                    let sample = second(&spec, &world, &boundary, steps)?;
+                    let e2 = sample.report.void_ratio;
+                    let better = best
+                        .as_ref()
+                        .is_none_or(|b| (e2 - target).abs() < (b.report.void_ratio - target).abs());
+                    if better {
+                        best = Some(sample);
+                    }
+                    let done = (e2 - target).abs() <= cfg.tolerance;
+                    if done || !within || corrections >= cfg.max_corrections {
+                        return Ok(finish_search(best, trials, target, done));
+                    }
+                    corrections += 1;
+                    aim -= e2 - e;
+                    if e > aim + cfg.tolerance {
+                        descend(&mut world, &boundary, &mut mu, &mut start, &mut hist, e, aim)?;
+                    } else {
+                        // Denser than the new aim: the level again from its start, with the
+                        // friction half-way to the level before.
+                        let prev = start.2;
+                        (world, boundary) = (start.0.clone(), start.1.clone());
+                        mu = (prev * mu).sqrt();
+                        set_mu(&mut world, mu)?;
+                    }
+                } else {
+                    descend(&mut world, &boundary, &mut mu, &mut start, &mut hist, e, aim)?;
+                }
+            }
+        }
     }
 }

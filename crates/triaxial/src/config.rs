@@ -14,7 +14,7 @@ use crate::error::{Result, TriaxialError};
 use crate::membrane::MembraneSettings;
 use crate::protocol::VolumeSource;
 use crate::sample::{
-    prepare, prepare_to_void_ratio_reporting, FrictionTrial, PorosityMeasure, PreparedSample,
+    prepare_one_pass_reporting, FrictionTrial, OnePassConfig, PorosityMeasure, PreparedSample,
     SampleSpec, SpecimenShape,
 };
 use boundary_conditions::BoundaryKind;
@@ -300,16 +300,26 @@ pub fn undrained_spec(
     s
 }
 
-/// The examples' preparation: [`prepare_to_void_ratio`](crate::prepare_to_void_ratio) in `[mu_low, mu_high]`; when the
-/// target is out of that bracket's reach, the sample of the bracket end whose void ratio is
-/// closer. Returns the sample and a one-line note of what was reached (printed and written
-/// into the CSV headers).
+/// The examples' preparation: the one-pass preparation
+/// ([`prepare_one_pass`](crate::prepare_one_pass)) to `target` within `tolerance`, its
+/// friction steered down from `mu_high` (the compaction of the cloud) to at most `mu_low`,
+/// with at most `4 max_trials` friction levels and `max_trials - 1` (at most 2) re-aims
+/// after the shearing-law consolidation. A target out of that friction range's reach gives
+/// the closest sample (the void ratio of `mu_high`, or of `mu_low`), said in the note.
+/// Returns the sample and a one-line note of what was reached (printed and written into
+/// the CSV headers).
 ///
-/// With `progress`, each trial is printed on stderr as it ends (friction, void ratio, wall
-/// time): at paper scale a trial takes tens of minutes.
+/// Until issue 15 this ran [`prepare_to_void_ratio`](crate::prepare_to_void_ratio), a
+/// regula falsi whose every trial was a full preparation from the cloud (17–46 minutes at
+/// paper scale; `docs/performance.md`, "Preparation in one pass"). That search is still
+/// there for callers who want each trial from the cloud.
 ///
-/// Errors: those of [`prepare_to_void_ratio`](crate::prepare_to_void_ratio) other than
-/// [`TriaxialError::VoidRatioUnreachable`], and of [`prepare`].
+/// With `progress`, each friction level is printed on stderr as it ends (friction, void
+/// ratio, wall time).
+///
+/// Errors: those of [`prepare_one_pass`](crate::prepare_one_pass)
+/// ([`TriaxialError::InvalidParameter`] for a bad target, tolerance or bracket,
+/// [`TriaxialError::PreparationBudget`] when the steps or levels ran out).
 pub fn prepare_closest(
     spec: &SampleSpec,
     target: f64,
@@ -321,62 +331,54 @@ pub fn prepare_closest(
 ) -> Result<(PreparedSample, String)> {
     let start = std::time::Instant::now();
     let mut k = 0;
-    let on_trial = |t: &FrictionTrial| {
+    let on_level = |t: &FrictionTrial| {
         k += 1;
         if progress {
             eprintln!(
-                "  preparation trial {k}: prep friction {:.3} -> e0 {:.3} (target {target}), {:.0} s elapsed",
+                "  preparation level {k}: prep friction {:.3} -> e0 {:.3} (target {target}), {:.0} s elapsed",
                 t.friction,
                 t.void_ratio,
                 start.elapsed().as_secs_f64()
             );
         }
     };
-    match prepare_to_void_ratio_reporting(
-        spec, target, tolerance, mu_low, mu_high, max_trials, on_trial,
-    ) {
-        Ok((s, search)) => {
-            let note = format!(
-                "e0 {:.3} (target {target}, prep friction {:.3}, {} trials{})",
-                search.reached,
-                search.friction,
-                search.trials.len(),
-                if search.converged {
-                    String::new()
-                } else {
-                    format!(", not within {tolerance}")
-                }
-            );
-            Ok((s, note))
+    let cfg = OnePassConfig {
+        max_levels: 4 * max_trials.max(1),
+        max_corrections: max_trials.saturating_sub(1).min(2),
+        ..OnePassConfig::new(target, tolerance, mu_low, mu_high)
+    };
+    let (s, search) = prepare_one_pass_reporting(spec, &cfg, on_level)?;
+    let note = format!(
+        "e0 {:.3} (target {target}, prep friction {:.3}, one pass: {} friction levels{})",
+        search.reached,
+        search.friction,
+        search.trials.len(),
+        if search.converged {
+            String::new()
+        } else {
+            format!(", not within {tolerance}: outside the reach of prep friction {mu_low}-{mu_high}")
         }
-        Err(TriaxialError::VoidRatioUnreachable { e_low, e_high, .. }) => {
-            let mut sp = spec.clone();
-            sp.preparation_friction = if (e_low - target).abs() < (e_high - target).abs() {
-                mu_low
-            } else {
-                mu_high
-            };
-            let s = prepare(&sp)?;
-            let note = format!(
-                "e0 {:.3}: target {target} outside [{e_low:.3}, {e_high:.3}] reachable with prep friction {mu_low}-{mu_high}",
-                s.report.void_ratio
-            );
-            Ok((s, note))
-        }
-        Err(e) => Err(e),
-    }
+    );
+    Ok((s, note))
 }
 
 /// A sample saved by [`prepare_or_reuse`]: the spec and search it was asked for (before the
 /// search chose the preparation friction), the note of what was reached, the sample.
 #[derive(Serialize, Deserialize)]
 struct SavedSample {
+    /// How it was prepared ([`PREPARATION_METHOD`]; absent in files written before).
+    #[serde(default)]
+    method: String,
     spec: SampleSpec,
     search: [f64; 4],
     max_trials: usize,
     note: String,
     sample: PreparedSample,
 }
+
+/// The preparation method of [`prepare_closest`], part of a saved sample's key: a sample
+/// saved by the regula-falsi search of earlier versions has another key and is not loaded.
+const PREPARATION_METHOD: &str = "one_pass";
 
 /// FNV-1a, 64 bits: a file-name key that stays the same across Rust versions and machines
 /// (std's hasher does not promise that).
@@ -387,8 +389,8 @@ fn fnv1a(bytes: &[u8]) -> u64 {
 }
 
 /// [`prepare_closest`] with a folder of prepared samples, so that one preparation serves
-/// every later run that asks for it (at paper scale a rigid-box preparation took 46
-/// minutes on 2 cores). The sample of `spec` and this search (`target`, `tolerance`,
+/// every later run that asks for it. The key also holds the preparation method, so a
+/// sample of the earlier regula-falsi search is prepared again, not loaded. The sample of `spec` and this search (`target`, `tolerance`,
 /// `mu_low`, `mu_high`, `max_trials`) lives in `dir` as
 /// `<boundary>_<key>.json`, the key a hash of the spec and the search; the file also holds
 /// them, and they are compared in full before it is used. Found: loaded instead of
@@ -417,8 +419,8 @@ pub fn prepare_or_reuse(
     };
     let search = [target, tolerance, mu_low, mu_high];
     let parse = |reason: String| TriaxialError::Parse { line: 0, reason };
-    let key =
-        serde_json::to_string(&(spec, search, max_trials)).map_err(|e| parse(e.to_string()))?;
+    let key = serde_json::to_string(&(PREPARATION_METHOD, spec, search, max_trials))
+        .map_err(|e| parse(e.to_string()))?;
     let boundary = match spec.boundary {
         BoundaryKind::RigidBox => "rigid_box",
         BoundaryKind::PeriodicCell => "periodic_cell",
@@ -439,7 +441,11 @@ pub fn prepare_or_reuse(
             line: e.line(),
             reason: format!("{}: not a saved sample ({e})", file.display()),
         })?;
-        if saved.spec != *spec || saved.search != search || saved.max_trials != max_trials {
+        if saved.method != PREPARATION_METHOD
+            || saved.spec != *spec
+            || saved.search != search
+            || saved.max_trials != max_trials
+        {
             return Err(parse(format!(
                 "{}: holds the sample of another spec or search (a hash collision); remove it",
                 file.display()
@@ -452,6 +458,7 @@ pub fn prepare_or_reuse(
         spec, target, tolerance, mu_low, mu_high, max_trials, progress,
     )?;
     let saved = SavedSample {
+        method: PREPARATION_METHOD.to_string(),
         spec: spec.clone(),
         search,
         max_trials,

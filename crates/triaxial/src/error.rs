@@ -78,7 +78,7 @@ pub enum TriaxialError {
     /// tolerance (the message gives the last void ratio).
     #[error("preparation budget used up after {steps} steps and {levels} friction levels: void ratio {void_ratio}, target {target}")]
     PreparationBudget {
-        /// Steps of the first stage run \[-\].
+        /// Steps of the first stage run.
         steps: u64,
         /// Friction levels run.
         levels: usize,

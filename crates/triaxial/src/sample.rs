@@ -1278,14 +1278,17 @@ pub struct OnePassConfig {
     pub first_factor: f64,
     /// Steps between two measurements of the void ratio, >= 1 (default 1000).
     pub check_interval: u64,
-    /// A friction level has settled when the void ratio changed by at most this between
-    /// two measurements \[-\], > 0 (default 0.001), every boundary stress is within five
-    /// times `stress_tolerance` of the target and the unbalanced force ratio is below five
-    /// times `unbalanced_tolerance` (the first-stage tolerances of [`prepare`]).
+    /// A friction level has settled when the void ratio changed by at most this over the
+    /// last two measurements \[-\], > 0 (default 0.001), every boundary stress is within
+    /// `stress_tolerance` of the target and the unbalanced force ratio is below
+    /// `unbalanced_tolerance` (the spec's full tolerances, not the five times looser ones of
+    /// the first stage of [`prepare`]: a packing that just meets those still creeps, by
+    /// several hundredths of void ratio in a small periodic cell).
     pub settle_change: f64,
     /// A level is left before it has settled when the largest relative stress error is at
-    /// most this \[-\] (the sample carries the load) and the void ratio extrapolated from
-    /// the last three measurements (Aitken) stays above `target + tolerance` (default 0.25).
+    /// most this \[-\] (the sample carries the load) and two void ratios in a row
+    /// extrapolated from the last three measurements (Aitken) are above
+    /// `target + tolerance` and within `tolerance` of each other (default 0.25).
     pub early_stress_error: f64,
     /// Most friction levels, restarts after an overshoot included, >= 1 (default 24).
     pub max_levels: usize,
@@ -1402,6 +1405,7 @@ fn run_level(
     cfg: &OnePassConfig,
     aim: f64,
     first: bool,
+    accept: bool,
     world: &mut World<Law>,
     boundary: &mut SampleBoundary,
     steps: &mut u64,
@@ -1409,6 +1413,7 @@ fn run_level(
 ) -> Result<LevelEnd> {
     let p0 = spec.confining_stress;
     let mut es: Vec<f64> = Vec::new();
+    let mut last_inf: Option<f64> = None;
     loop {
         if *steps >= spec.max_steps {
             return Err(TriaxialError::PreparationBudget {
@@ -1423,7 +1428,7 @@ fn run_level(
         }
         *steps += cfg.check_interval;
         let e = current_void_ratio(spec, world, boundary)?;
-        if !first && e < aim - cfg.tolerance {
+        if !first && !accept && e < aim - cfg.tolerance {
             return Ok(LevelEnd::Overshoot(e));
         }
         let b = boundary.as_dyn();
@@ -1438,26 +1443,38 @@ fn run_level(
         .map(|v| ((v - p0) / p0).abs())
         .fold(0.0, f64::max);
         let ub = boundary_conditions::unbalanced_force_ratio(world, b);
-        let change = es.last().map(|p| (p - e).abs());
+        // Over the last two checks: a slow creep must have faded too.
+        let change = (es.len() >= 2).then(|| (es[es.len() - 2] - e).abs());
         es.push(e);
-        if err <= 5.0 * spec.stress_tolerance
-            && ub <= 5.0 * spec.unbalanced_tolerance
+        if err <= spec.stress_tolerance
+            && ub <= spec.unbalanced_tolerance
             && change.is_some_and(|c| c <= cfg.settle_change)
         {
             return Ok(LevelEnd::Settled(e));
         }
-        if err <= cfg.early_stress_error && es.len() >= 3 {
-            let k = es.len();
-            let (d1, d2) = (es[k - 2] - es[k - 3], es[k - 1] - es[k - 2]);
-            if d1 < 0.0 && d2 < 0.0 && d2 / d1 < 0.9 {
-                let r = d2 / d1;
-                let e_inf = e + d2 * r / (1.0 - r);
-                if e_inf > aim + cfg.tolerance {
-                    return Ok(LevelEnd::Early(e_inf));
+        let e_inf = aitken(&es);
+        if !accept && err <= cfg.early_stress_error {
+            // Two extrapolations in a row above the band and within the tolerance of each
+            // other: one alone is often far off while the packing still rearranges.
+            if let (Some(a), Some(b)) = (e_inf, last_inf) {
+                let band = aim + cfg.tolerance;
+                if a > band && b > band && (a - b).abs() <= cfg.tolerance {
+                    return Ok(LevelEnd::Early(a));
                 }
             }
         }
+        last_inf = e_inf;
     }
+}
+
+/// Aitken's extrapolation of the last three void ratios, when they fall at a slowing rate.
+fn aitken(es: &[f64]) -> Option<f64> {
+    let [.., a, b, c] = es else { return None };
+    let (d1, d2) = (b - a, c - b);
+    (d1 < 0.0 && d2 < 0.0 && d2 / d1 < 0.9).then(|| {
+        let r = d2 / d1;
+        c + d2 * r / (1.0 - r)
+    })
 }
 
 /// The next, lower friction: along the slope of `e` against `ln(mu)` of the last two
@@ -1488,7 +1505,10 @@ fn next_friction(cfg: &OnePassConfig, hist: &[(f64, f64)], mu: f64, aim: f64) ->
 /// carries the load and its extrapolated void ratio stays above the band. A level that
 /// goes below the band is run again from its start (the world and boundary are cloned at
 /// every level) with the friction half-way (geometric mean) to the level before: lowering
-/// the friction only densifies a packing, so the pass never has to loosen one.
+/// the friction only densifies a packing, so the pass never has to loosen one. The third
+/// run of the same level is accepted wherever it settles (a small packing can creep
+/// through the band at any friction near the last one); `converged` then says whether it
+/// is within the tolerance.
 ///
 /// The returned [`VoidRatioSearch`] lists every level in order (its friction and the void
 /// ratio it reached or was extrapolated to); `friction` is the last level's, also written
@@ -1497,7 +1517,10 @@ fn next_friction(cfg: &OnePassConfig, hist: &[(f64, f64)], mu: f64, aim: f64) ->
 /// Deterministic: the same spec and settings give the same bits, with any thread count.
 ///
 /// The membrane's rigid cylinder keeps platen friction `mu_start` while the grains' is
-/// lowered (the first stage of [`prepare`] uses the preparation friction for both).
+/// lowered (the first stage of [`prepare`] uses the preparation friction for both), and its
+/// last level is consolidated to the full tolerances before the membrane is installed, as
+/// in [`prepare`]. The report's `compaction_steps` counts every step of the first stage,
+/// levels run again after an overshoot included.
 ///
 /// Errors: [`OnePassConfig::validate`], [`SampleSpec::validate`], cloud generation;
 /// [`TriaxialError::PreparationBudget`] when the first stage used `spec.max_steps` steps or
@@ -1535,7 +1558,13 @@ pub fn prepare_one_pass_reporting(
         .set_isotropic_target(spec.confining_stress)?;
     let second = |spec: &SampleSpec, world: &World<Law>, b: &SampleBoundary, steps: u64| match b
     {
-        SampleBoundary::FlexibleMembrane(r) => membrane_second_stage(spec, &cloud, world, r, steps),
+        SampleBoundary::FlexibleMembrane(r) => {
+            // The membrane is installed stress-free at the rigid cylinder's geometry, so
+            // that geometry is consolidated to the full tolerances first, as in prepare().
+            let (mut w, mut r) = (world.clone(), r.clone());
+            let c = compact_isotropic(&mut r, &mut w, &full_compaction(spec))?;
+            membrane_second_stage(spec, &cloud, &w, &r, steps + c.steps)
+        }
         other => walls_second_stage(spec, &cloud, world, other.clone(), steps),
     };
     let target = cfg.target;
@@ -1556,6 +1585,7 @@ pub fn prepare_one_pass_reporting(
         })?)
     };
     let mut first = true;
+    let mut restarts = 0usize;
     loop {
         if trials.len() >= cfg.max_levels {
             return Err(TriaxialError::PreparationBudget {
@@ -1565,11 +1595,15 @@ pub fn prepare_one_pass_reporting(
                 target,
             });
         }
+        // After two restarts of the same level the third run is accepted as it settles
+        // (a packing that creeps through the band at any friction near the last one).
+        let accept = restarts >= 2;
         let end = run_level(
             &spec,
             cfg,
             aim,
             first,
+            accept,
             &mut world,
             &mut boundary,
             &mut steps,
@@ -1592,25 +1626,37 @@ pub fn prepare_one_pass_reporting(
                            start: &mut (World<Law>, SampleBoundary, f64),
                            hist: &mut Vec<(f64, f64)>,
                            e: f64,
-                           aim: f64|
+                           aim: f64,
+                           restarts: &mut usize|
          -> Result<()> {
             hist.push((mu.ln(), e));
             *start = (world.clone(), boundary.clone(), *mu);
+            *restarts = 0;
             *mu = next_friction(cfg, hist, *mu, aim);
             set_mu(world, *mu)
         };
         match end {
             LevelEnd::Overshoot(_) => {
+                restarts += 1;
                 let prev = start.2;
                 (world, boundary) = (start.0.clone(), start.1.clone());
                 mu = (prev * mu).sqrt();
                 set_mu(&mut world, mu)?;
             }
             LevelEnd::Early(e) => {
-                descend(&mut world, &boundary, &mut mu, &mut start, &mut hist, e, aim)?
+                descend(
+                    &mut world,
+                    &boundary,
+                    &mut mu,
+                    &mut start,
+                    &mut hist,
+                    e,
+                    aim,
+                    &mut restarts,
+                )?
             }
             LevelEnd::Settled(e) => {
-                let within = (e - aim).abs() <= cfg.tolerance;
+                let within = (e - aim).abs() <= cfg.tolerance || accept;
                 let floor = mu <= cfg.mu_min;
                 let too_loose_target = was_first && e < aim - cfg.tolerance;
                 if within || floor || too_loose_target {
@@ -1630,17 +1676,39 @@ pub fn prepare_one_pass_reporting(
                     corrections += 1;
                     aim -= e2 - e;
                     if e > aim + cfg.tolerance {
-                        descend(&mut world, &boundary, &mut mu, &mut start, &mut hist, e, aim)?;
+                        descend(
+                    &mut world,
+                    &boundary,
+                    &mut mu,
+                    &mut start,
+                    &mut hist,
+                    e,
+                    aim,
+                    &mut restarts,
+                )?;
+                    } else if was_first {
+                        // Looser than the start friction gives: out of reach.
+                        return Ok(finish_search(best, trials, target, false));
                     } else {
                         // Denser than the new aim: the level again from its start, with the
                         // friction half-way to the level before.
+                        restarts += 1;
                         let prev = start.2;
                         (world, boundary) = (start.0.clone(), start.1.clone());
                         mu = (prev * mu).sqrt();
                         set_mu(&mut world, mu)?;
                     }
                 } else {
-                    descend(&mut world, &boundary, &mut mu, &mut start, &mut hist, e, aim)?;
+                    descend(
+                    &mut world,
+                    &boundary,
+                    &mut mu,
+                    &mut start,
+                    &mut hist,
+                    e,
+                    aim,
+                    &mut restarts,
+                )?;
                 }
             }
         }

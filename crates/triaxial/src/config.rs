@@ -60,8 +60,8 @@ pub struct DrainedCompareConfig {
     /// Folder of prepared samples, shared by every example ([`prepare_or_reuse`]): a
     /// sample there that was prepared for this run's spec and target is loaded instead of
     /// prepared, otherwise the new preparation is saved there. Absent (default): nothing
-    /// saved. At paper scale it saves the ~45 minutes of a rigid-box preparation on every
-    /// later run (`--samples out/samples`).
+    /// saved. At paper scale it saves the preparation (about 5 minutes for the rigid box
+    /// since the one pass, 45 before) on every later run (`--samples out/samples`).
     pub samples: Option<String>,
     /// Membrane settings (FlexibleMembrane only).
     pub membrane: MembraneSettings,
@@ -356,7 +356,9 @@ pub fn prepare_closest(
         if search.converged {
             String::new()
         } else {
-            format!(", not within {tolerance}: outside the reach of prep friction {mu_low}-{mu_high}")
+            format!(
+                ", not within {tolerance}: outside the reach of prep friction {mu_low}-{mu_high}"
+            )
         }
     );
     Ok((s, note))

@@ -1329,8 +1329,18 @@ impl OnePassConfig {
 
     /// Checks every field. Errors: [`TriaxialError::InvalidParameter`] naming it.
     pub fn validate(&self) -> Result<()> {
-        check("target void ratio", self.target, self.target > 0.0, "must be > 0")?;
-        check("tolerance", self.tolerance, self.tolerance > 0.0, "must be > 0")?;
+        check(
+            "target void ratio",
+            self.target,
+            self.target > 0.0,
+            "must be > 0",
+        )?;
+        check(
+            "tolerance",
+            self.tolerance,
+            self.tolerance > 0.0,
+            "must be > 0",
+        )?;
         check("mu_min", self.mu_min, self.mu_min >= 0.0, "must be >= 0")?;
         check(
             "mu_start",
@@ -1374,7 +1384,8 @@ fn current_void_ratio(
     world: &World<Law>,
     boundary: &SampleBoundary,
 ) -> Result<f64> {
-    let by_volume = |b: &SampleBoundary| boundary_porosity(world.particles(), b.as_dyn().state().volume);
+    let by_volume =
+        |b: &SampleBoundary| boundary_porosity(world.particles(), b.as_dyn().state().volume);
     let sphere = matches!(
         (spec.porosity_measure, boundary),
         (PorosityMeasure::MeasurementSphere, _)
@@ -1556,8 +1567,7 @@ pub fn prepare_one_pass_reporting(
     boundary
         .as_dyn_mut()
         .set_isotropic_target(spec.confining_stress)?;
-    let second = |spec: &SampleSpec, world: &World<Law>, b: &SampleBoundary, steps: u64| match b
-    {
+    let second = |spec: &SampleSpec, world: &World<Law>, b: &SampleBoundary, steps: u64| match b {
         SampleBoundary::FlexibleMembrane(r) => {
             // The membrane is installed stress-free at the rigid cylinder's geometry, so
             // that geometry is consolidated to the full tolerances first, as in prepare().
@@ -1579,10 +1589,7 @@ pub fn prepare_one_pass_reporting(
     let mut corrections = 0usize;
     let mut best: Option<PreparedSample> = None;
     let set_mu = |world: &mut World<Law>, mu: f64| -> Result<()> {
-        Ok(world.set_law(Law {
-            mu,
-            ..*world.law()
-        })?)
+        Ok(world.set_law(Law { mu, ..*world.law() })?)
     };
     let mut first = true;
     let mut restarts = 0usize;
@@ -1621,13 +1628,13 @@ pub fn prepare_one_pass_reporting(
         let was_first = first;
         first = false;
         let descend = |world: &mut World<Law>,
-                           boundary: &SampleBoundary,
-                           mu: &mut f64,
-                           start: &mut (World<Law>, SampleBoundary, f64),
-                           hist: &mut Vec<(f64, f64)>,
-                           e: f64,
-                           aim: f64,
-                           restarts: &mut usize|
+                       boundary: &SampleBoundary,
+                       mu: &mut f64,
+                       start: &mut (World<Law>, SampleBoundary, f64),
+                       hist: &mut Vec<(f64, f64)>,
+                       e: f64,
+                       aim: f64,
+                       restarts: &mut usize|
          -> Result<()> {
             hist.push((mu.ln(), e));
             *start = (world.clone(), boundary.clone(), *mu);
@@ -1643,18 +1650,16 @@ pub fn prepare_one_pass_reporting(
                 mu = (prev * mu).sqrt();
                 set_mu(&mut world, mu)?;
             }
-            LevelEnd::Early(e) => {
-                descend(
-                    &mut world,
-                    &boundary,
-                    &mut mu,
-                    &mut start,
-                    &mut hist,
-                    e,
-                    aim,
-                    &mut restarts,
-                )?
-            }
+            LevelEnd::Early(e) => descend(
+                &mut world,
+                &boundary,
+                &mut mu,
+                &mut start,
+                &mut hist,
+                e,
+                aim,
+                &mut restarts,
+            )?,
             LevelEnd::Settled(e) => {
                 let within = (e - aim).abs() <= cfg.tolerance || accept;
                 let floor = mu <= cfg.mu_min;
@@ -1677,15 +1682,15 @@ pub fn prepare_one_pass_reporting(
                     aim -= e2 - e;
                     if e > aim + cfg.tolerance {
                         descend(
-                    &mut world,
-                    &boundary,
-                    &mut mu,
-                    &mut start,
-                    &mut hist,
-                    e,
-                    aim,
-                    &mut restarts,
-                )?;
+                            &mut world,
+                            &boundary,
+                            &mut mu,
+                            &mut start,
+                            &mut hist,
+                            e,
+                            aim,
+                            &mut restarts,
+                        )?;
                     } else if was_first {
                         // Looser than the start friction gives: out of reach.
                         return Ok(finish_search(best, trials, target, false));
@@ -1700,15 +1705,15 @@ pub fn prepare_one_pass_reporting(
                     }
                 } else {
                     descend(
-                    &mut world,
-                    &boundary,
-                    &mut mu,
-                    &mut start,
-                    &mut hist,
-                    e,
-                    aim,
-                    &mut restarts,
-                )?;
+                        &mut world,
+                        &boundary,
+                        &mut mu,
+                        &mut start,
+                        &mut hist,
+                        e,
+                        aim,
+                        &mut restarts,
+                    )?;
                 }
             }
         }

@@ -33,23 +33,27 @@ fn one_pass_reaches_the_target_within_the_tolerance_with_the_friction_lowered() 
     for (kind, target) in [(BoundaryKind::RigidBox, 0.68)] {
         let sp = spec(kind, 300);
         let mut seen = Vec::new();
-        let (s, search) = prepare_one_pass_reporting(
-            &sp,
-            &OnePassConfig::new(target, 0.01, 0.05, 0.5),
-            |t| {
+        let (s, search) =
+            prepare_one_pass_reporting(&sp, &OnePassConfig::new(target, 0.01, 0.05, 0.5), |t| {
                 eprintln!("  level {t:?}");
                 seen.push(*t)
-            },
-        )
-        .unwrap();
+            })
+            .unwrap();
         println!("{kind:?}: {search:?}\n{:?}", s.report);
         assert!(search.converged, "{search:?}");
-        assert!((s.report.void_ratio - target).abs() <= 0.01, "{:?}", s.report);
+        assert!(
+            (s.report.void_ratio - target).abs() <= 0.01,
+            "{:?}",
+            s.report
+        );
         assert_eq!(search.reached, s.report.void_ratio);
         // Every level is reported as it ends, the friction stays in [mu_min, mu_start],
         // and the sample records the last one.
         assert_eq!(seen, search.trials);
-        assert!(search.trials.len() >= 2, "the start friction alone: {search:?}");
+        assert!(
+            search.trials.len() >= 2,
+            "the start friction alone: {search:?}"
+        );
         assert_eq!(search.trials[0].friction, 0.5);
         assert!(search
             .trials

@@ -1488,6 +1488,29 @@ fn aitken(es: &[f64]) -> Option<f64> {
     })
 }
 
+/// After an overshoot (or a consolidation denser than the new aim): the friction of the
+/// next run of the level, half-way (geometric mean) back to the level before; after two
+/// restarts from the same start, that start is dropped when an older one (not the cloud's)
+/// is left, and the level that began there is run again half-way between its friction and
+/// the one before it: the state a level was left early at can carry more creep than its
+/// extrapolation said.
+fn restart(
+    starts: &mut Vec<(World<Law>, SampleBoundary, f64)>,
+    restarts: &mut usize,
+    mu: &mut f64,
+) {
+    *restarts += 1;
+    if *restarts >= 3 && starts.len() > 2 {
+        if let Some((_, _, popped)) = starts.pop() {
+            *mu = popped;
+        }
+        *restarts = 0;
+    }
+    if let Some((_, _, prev)) = starts.last() {
+        *mu = (prev * *mu).sqrt();
+    }
+}
+
 /// The next, lower friction: along the slope of `e` against `ln(mu)` of the last two
 /// levels when it is positive, else `first_factor`; by a factor in \[0.25, 0.9\]; not
 /// below `mu_min`.
@@ -1516,10 +1539,12 @@ fn next_friction(cfg: &OnePassConfig, hist: &[(f64, f64)], mu: f64, aim: f64) ->
 /// carries the load and its extrapolated void ratio stays above the band. A level that
 /// goes below the band is run again from its start (the world and boundary are cloned at
 /// every level) with the friction half-way (geometric mean) to the level before: lowering
-/// the friction only densifies a packing, so the pass never has to loosen one. The third
-/// run of the same level is accepted wherever it settles (a small packing can creep
-/// through the band at any friction near the last one); `converged` then says whether it
-/// is within the tolerance.
+/// the friction only densifies a packing, so the pass never has to loosen one. After two
+/// restarts from the same start the pass goes one level further back (the state a level
+/// was left early at can carry more creep than its extrapolation said); back at the end of
+/// the first level, the third run is accepted wherever it settles (a small packing can
+/// creep through the band at any friction near the last one), and `converged` says
+/// whether it is within the tolerance.
 ///
 /// The returned [`VoidRatioSearch`] lists every level in order (its friction and the void
 /// ratio it reached or was extrapolated to); `friction` is the last level's, also written
@@ -1584,8 +1609,9 @@ pub fn prepare_one_pass_reporting(
     let mut trials: Vec<FrictionTrial> = Vec::new();
     // (ln mu, void ratio) of the levels passed on the way down, for the slope.
     let mut hist: Vec<(f64, f64)> = Vec::new();
-    // The state at the start of the current level and the friction before it.
-    let mut start = (world.clone(), boundary.clone(), mu);
+    // The states at the start of the levels on the way down (the last: the current level's),
+    // each with the friction of the level before it; the first is the cloud.
+    let mut starts = vec![(world.clone(), boundary.clone(), mu)];
     let mut corrections = 0usize;
     let mut best: Option<PreparedSample> = None;
     let set_mu = |world: &mut World<Law>, mu: f64| -> Result<()> {
@@ -1602,9 +1628,9 @@ pub fn prepare_one_pass_reporting(
                 target,
             });
         }
-        // After two restarts of the same level the third run is accepted as it settles
-        // (a packing that creeps through the band at any friction near the last one).
-        let accept = restarts >= 2;
+        // Two restarts from the first level's end and the third run is accepted as it
+        // settles (a packing that creeps through the band at any friction near the last).
+        let accept = restarts >= 2 && starts.len() <= 2;
         let end = run_level(
             &spec,
             cfg,
@@ -1630,31 +1656,30 @@ pub fn prepare_one_pass_reporting(
         let descend = |world: &mut World<Law>,
                        boundary: &SampleBoundary,
                        mu: &mut f64,
-                       start: &mut (World<Law>, SampleBoundary, f64),
+                       starts: &mut Vec<(World<Law>, SampleBoundary, f64)>,
                        hist: &mut Vec<(f64, f64)>,
                        e: f64,
                        aim: f64,
                        restarts: &mut usize|
          -> Result<()> {
             hist.push((mu.ln(), e));
-            *start = (world.clone(), boundary.clone(), *mu);
+            starts.push((world.clone(), boundary.clone(), *mu));
             *restarts = 0;
             *mu = next_friction(cfg, hist, *mu, aim);
             set_mu(world, *mu)
         };
         match end {
             LevelEnd::Overshoot(_) => {
-                restarts += 1;
-                let prev = start.2;
-                (world, boundary) = (start.0.clone(), start.1.clone());
-                mu = (prev * mu).sqrt();
+                restart(&mut starts, &mut restarts, &mut mu);
+                let top = starts.last().expect("the cloud's start is never removed");
+                (world, boundary) = (top.0.clone(), top.1.clone());
                 set_mu(&mut world, mu)?;
             }
             LevelEnd::Early(e) => descend(
                 &mut world,
                 &boundary,
                 &mut mu,
-                &mut start,
+                &mut starts,
                 &mut hist,
                 e,
                 aim,
@@ -1685,7 +1710,7 @@ pub fn prepare_one_pass_reporting(
                             &mut world,
                             &boundary,
                             &mut mu,
-                            &mut start,
+                            &mut starts,
                             &mut hist,
                             e,
                             aim,
@@ -1697,10 +1722,9 @@ pub fn prepare_one_pass_reporting(
                     } else {
                         // Denser than the new aim: the level again from its start, with the
                         // friction half-way to the level before.
-                        restarts += 1;
-                        let prev = start.2;
-                        (world, boundary) = (start.0.clone(), start.1.clone());
-                        mu = (prev * mu).sqrt();
+                        restart(&mut starts, &mut restarts, &mut mu);
+                        let top = starts.last().expect("the cloud's start is never removed");
+                        (world, boundary) = (top.0.clone(), top.1.clone());
                         set_mu(&mut world, mu)?;
                     }
                 } else {
@@ -1708,7 +1732,7 @@ pub fn prepare_one_pass_reporting(
                         &mut world,
                         &boundary,
                         &mut mu,
-                        &mut start,
+                        &mut starts,
                         &mut hist,
                         e,
                         aim,

@@ -8,7 +8,9 @@
 //! - [`sample`]: a [`SampleSpec`] (serde, one JSON file) → seeded contact-free cloud with
 //!   the Toyoura (or any) grading scaled to the specimen → isotropic compaction with a
 //!   preparation friction → shearing law → [`PreparedSample`] (save/load as JSON);
-//!   [`prepare_to_void_ratio`] picks the preparation friction for a target void ratio.
+//!   [`prepare_one_pass`] reaches a target void ratio in one compaction whose preparation
+//!   friction is steered down ([`prepare_to_void_ratio`]: a regula falsi, each trial a
+//!   full preparation).
 //! - [`protocol`]: [`run_monotonic`] (drained, undrained with undrained-biot, constant
 //!   volume) and [`run_cyclic`] (stress-controlled deviator cycles with CSR, cycle /
 //!   double-amplitude / r_u stops), each checking the inertia number ([`QuasiStatic`]).

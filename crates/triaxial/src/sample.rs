@@ -1,7 +1,8 @@
 //! Sample preparation (SPEC §4.9, paper Section 3.1): a seeded contact-free cloud with a
 //! scaled grading, isotropic compaction with a preparation friction, then the shearing
-//! contact law; a search on the preparation friction for a target void ratio; save and
-//! reload (serde JSON).
+//! contact law; a target void ratio in one pass (the preparation friction steered down
+//! during one compaction, [`prepare_one_pass`]) or by a search on the preparation friction
+//! ([`prepare_to_void_ratio`]); save and reload (serde JSON).
 
 use crate::error::{check, io_err, Result, TriaxialError};
 use crate::membrane::MembraneSettings;
@@ -1061,7 +1062,9 @@ impl PreparedSample {
     }
 }
 
-/// One trial of [`prepare_to_void_ratio`].
+/// One trial of [`prepare_to_void_ratio`] (a full preparation at this friction), or one
+/// friction level of [`prepare_one_pass`] (the void ratio it settled at, was extrapolated
+/// to when left early, or fell to when it overshot).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct FrictionTrial {
     /// Preparation friction \[-\].
@@ -1070,7 +1073,7 @@ pub struct FrictionTrial {
     pub void_ratio: f64,
 }
 
-/// What [`prepare_to_void_ratio`] reached.
+/// What [`prepare_to_void_ratio`] or [`prepare_one_pass`] reached.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct VoidRatioSearch {
     /// Target void ratio \[-\].
@@ -1079,7 +1082,8 @@ pub struct VoidRatioSearch {
     pub reached: f64,
     /// Its preparation friction \[-\].
     pub friction: f64,
-    /// Every trial in order (the bracket ends first).
+    /// Every trial in order (regula falsi: the bracket ends first, the second only when the
+    /// first missed the target), or every friction level of the one pass.
     pub trials: Vec<FrictionTrial>,
     /// True if `|reached - target| <= tolerance`.
     pub converged: bool,

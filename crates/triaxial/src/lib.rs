@@ -8,7 +8,9 @@
 //! - [`sample`]: a [`SampleSpec`] (serde, one JSON file) → seeded contact-free cloud with
 //!   the Toyoura (or any) grading scaled to the specimen → isotropic compaction with a
 //!   preparation friction → shearing law → [`PreparedSample`] (save/load as JSON);
-//!   [`prepare_to_void_ratio`] picks the preparation friction for a target void ratio.
+//!   [`prepare_one_pass`] reaches a target void ratio in one compaction whose preparation
+//!   friction is steered down ([`prepare_to_void_ratio`]: a regula falsi, each trial a
+//!   full preparation).
 //! - [`protocol`]: [`run_monotonic`] (drained, undrained with undrained-biot, constant
 //!   volume) and [`run_cyclic`] (stress-controlled deviator cycles with CSR, cycle /
 //!   double-amplitude / r_u stops), each checking the inertia number ([`QuasiStatic`]).
@@ -77,8 +79,9 @@ pub mod sample;
 #[cfg(any(test, feature = "proptest"))]
 pub mod strategies;
 pub use sample::{
-    generate_cloud, porosity_in_measurement_sphere, prepare, prepare_to_void_ratio,
-    prepare_to_void_ratio_reporting, specimen_measurement_sphere, Cloud, PorosityMeasure,
+    generate_cloud, porosity_in_measurement_sphere, prepare, prepare_one_pass,
+    prepare_one_pass_reporting, prepare_to_void_ratio, prepare_to_void_ratio_reporting,
+    specimen_measurement_sphere, Cloud, FrictionTrial, OnePassConfig, PorosityMeasure,
     PreparationReport, PreparedSample, PsdChoice, SampleBoundary, SampleSpec, Sizing,
     SpecimenShape, VoidRatioSearch,
 };

@@ -328,6 +328,23 @@ impl WallCandidates {
         self.valid = true;
     }
 
+    /// Lists every particle for each of `walls` walls: for a caller that cannot tell when
+    /// the world rebuilds its list (a boundary stepped as a dem-core `ExternalBody`). The
+    /// next refresh rebuilds the lists.
+    pub fn list_all(&mut self, walls: usize, particles: usize) {
+        let all_listed = !self.valid
+            && self.lists.len() == walls
+            && self.any.len() == particles
+            && self.lists.iter().all(|l| l.len() == particles);
+        if all_listed {
+            return;
+        }
+        let all: Vec<u32> = (0..particles as u32).collect();
+        self.lists = vec![all.clone(); walls];
+        self.any = all;
+        self.valid = false;
+    }
+
     /// True when the lists were built for the world's current neighbour list (a rebuild
     /// since makes them stale until the next refresh).
     pub fn is_current<L: ContactLaw>(&self, world: &World<L>, walls: &[f64]) -> bool {

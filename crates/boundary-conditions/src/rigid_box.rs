@@ -656,6 +656,9 @@ impl<L: SurfaceLaw> ExternalBody<L> for RigidBox<L> {
         dt: f64,
         sink: &mut ForceSink<'_>,
     ) -> std::result::Result<(), dem_core::Error> {
+        // Stepped by the world, the box cannot see its neighbour-list rebuilds: every
+        // particle is a candidate.
+        self.candidates.list_all(WALLS, particles.len());
         self.add_wall_forces(particles, law, dt, sink)
     }
 

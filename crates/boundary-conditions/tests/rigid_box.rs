@@ -408,3 +408,47 @@ fn stepping_as_a_dem_core_external_body_gives_the_same_bits() {
     assert_eq!(b1.wall_positions(), b2.wall_positions());
     assert!(b1.state().axial_strain > 0.0);
 }
+
+/// The box's per-wall candidate lists (rebuilt at neighbour-list rebuilds and when a wall
+/// has moved half a skin) against a box that visits every particle (stepped as a dem-core
+/// external body, where it cannot see the rebuilds): the same bits over a run with
+/// neighbour-list rebuilds and a platen travel of more than a skin.
+#[test]
+fn wall_candidate_lists_give_the_same_bits_as_visiting_every_particle() {
+    let p = rigid();
+    let pos = p.boundary.wall_positions();
+    let mut cfg = *p.boundary.config();
+    cfg.lo = dem_core::Vec3::new(pos[0], pos[2], pos[4]);
+    cfg.hi = dem_core::Vec3::new(pos[1], pos[3], pos[5]);
+    cfg.time_step = TimeStepPolicy::Check;
+    let mut w1 = p.world.clone();
+    let mut b1 = RigidBox::new(&w1, cfg).unwrap();
+    let dt = 0.9 * b1.stable_time_step(&w1);
+    w1.set_time_step(dt).unwrap();
+    b1.set_lateral_control(LateralControl::Stress { target: P0 })
+        .unwrap();
+    b1.set_axial_control(AxialControl::StrainRate {
+        rate: 8.0,
+        allow_dynamic: true,
+    })
+    .unwrap();
+    let (mut w2, mut b2) = (w1.clone(), b1.clone());
+    let (rebuilds0, top0) = (w1.rebuild_count(), b1.wall_positions()[5]);
+    for _ in 0..6000 {
+        b1.step(&mut w1).unwrap();
+        w2.step_with(&mut [&mut b2]).unwrap();
+    }
+    let travel = top0 - b1.wall_positions()[5];
+    eprintln!(
+        "{} rebuilds, top platen travel {travel:.3e} m (skin {:.3e} m)",
+        w1.rebuild_count() - rebuilds0,
+        w1.skin()
+    );
+    assert!(w1.rebuild_count() >= rebuilds0 + 2);
+    // Lists rebuilt for wall travel too (every half skin).
+    assert!(travel > 1.5 * w1.skin());
+    assert_eq!(w1.particles().position, w2.particles().position);
+    assert_eq!(w1.particles().velocity, w2.particles().velocity);
+    assert_eq!(b1.wall_positions(), b2.wall_positions());
+    assert_eq!(b1.state(), b2.state());
+}

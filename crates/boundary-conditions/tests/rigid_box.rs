@@ -380,8 +380,10 @@ fn a_20_percent_step_of_the_isotropic_target_settles_without_overshoot() {
     );
 }
 
-#[test]
-fn stepping_as_a_dem_core_external_body_gives_the_same_bits() {
+/// Two copies of the rigid sample in a box rebuilt at its walls, drained at `rate` \[1/s\]
+/// under the lateral stress P0 with a checked step of 0.9 times its limit: one to step as a
+/// `Boundary`, one to step as a dem-core external body.
+fn box_pair(rate: f64) -> ((World<Law>, RigidBox<Law>), (World<Law>, RigidBox<Law>)) {
     let p = rigid();
     let pos = p.boundary.wall_positions();
     let mut cfg = *p.boundary.config();
@@ -395,11 +397,16 @@ fn stepping_as_a_dem_core_external_body_gives_the_same_bits() {
     b1.set_lateral_control(LateralControl::Stress { target: P0 })
         .unwrap();
     b1.set_axial_control(AxialControl::StrainRate {
-        rate: 0.2,
+        rate,
         allow_dynamic: true,
     })
     .unwrap();
-    let (mut w2, mut b2) = (w1.clone(), b1.clone());
+    ((w1.clone(), b1.clone()), (w1, b1))
+}
+
+#[test]
+fn stepping_as_a_dem_core_external_body_gives_the_same_bits() {
+    let ((mut w1, mut b1), (mut w2, mut b2)) = box_pair(0.2);
     for _ in 0..300 {
         b1.step(&mut w1).unwrap();
         w2.step_with(&mut [&mut b2]).unwrap();
@@ -415,24 +422,7 @@ fn stepping_as_a_dem_core_external_body_gives_the_same_bits() {
 /// neighbour-list rebuilds and a platen travel of more than a skin.
 #[test]
 fn wall_candidate_lists_give_the_same_bits_as_visiting_every_particle() {
-    let p = rigid();
-    let pos = p.boundary.wall_positions();
-    let mut cfg = *p.boundary.config();
-    cfg.lo = dem_core::Vec3::new(pos[0], pos[2], pos[4]);
-    cfg.hi = dem_core::Vec3::new(pos[1], pos[3], pos[5]);
-    cfg.time_step = TimeStepPolicy::Check;
-    let mut w1 = p.world.clone();
-    let mut b1 = RigidBox::new(&w1, cfg).unwrap();
-    let dt = 0.9 * b1.stable_time_step(&w1);
-    w1.set_time_step(dt).unwrap();
-    b1.set_lateral_control(LateralControl::Stress { target: P0 })
-        .unwrap();
-    b1.set_axial_control(AxialControl::StrainRate {
-        rate: 8.0,
-        allow_dynamic: true,
-    })
-    .unwrap();
-    let (mut w2, mut b2) = (w1.clone(), b1.clone());
+    let ((mut w1, mut b1), (mut w2, mut b2)) = box_pair(8.0);
     let (rebuilds0, top0) = (w1.rebuild_count(), b1.wall_positions()[5]);
     for _ in 0..6000 {
         b1.step(&mut w1).unwrap();

@@ -380,10 +380,13 @@ fn a_20_percent_step_of_the_isotropic_target_settles_without_overshoot() {
     );
 }
 
+/// A world and its rigid box.
+type BoxedSample = (World<Law>, RigidBox<Law>);
+
 /// Two copies of the rigid sample in a box rebuilt at its walls, drained at `rate` \[1/s\]
 /// under the lateral stress P0 with a checked step of 0.9 times its limit: one to step as a
 /// `Boundary`, one to step as a dem-core external body.
-fn box_pair(rate: f64) -> ((World<Law>, RigidBox<Law>), (World<Law>, RigidBox<Law>)) {
+fn box_pair(rate: f64) -> (BoxedSample, BoxedSample) {
     let p = rigid();
     let pos = p.boundary.wall_positions();
     let mut cfg = *p.boundary.config();

@@ -1013,11 +1013,16 @@ impl<L: SurfaceLaw> FlexibleMembrane<L> {
     /// The stable step of each part (safety factor included) with a given pair-stiffness
     /// cache; `elements`: the membrane's element limit without the safety factor, when the
     /// caller has it already (the element pass run ahead by `prepare_step`).
+    ///
+    /// `nodes`: whether to compute the membrane nodes' limit (infinite otherwise): the
+    /// step itself skips it under [`NodeMassScaling::ToGrainStep`], where it does not bind
+    /// and the node rows are built once, for the masses, in `advance`.
     fn limits_with(
         &self,
         world: &World<L>,
         cache: &PairStiffness,
         elements: Option<f64>,
+        nodes: bool,
     ) -> TimeStepLimits {
         let p = world.particles();
         let skin = world.skin();
@@ -1062,10 +1067,12 @@ impl<L: SurfaceLaw> FlexibleMembrane<L> {
             }
             let mem = m.body.membrane();
             elements_dt = elements.unwrap_or_else(|| mem.critical_time_step().dt);
-            let row = self.node_rows(m);
-            let masses = mem.node_masses();
-            for (m_i, k_i) in masses.iter().zip(&row) {
-                nodes_dt = nodes_dt.min((m_i / k_i).sqrt());
+            if nodes {
+                let row = self.node_rows(m);
+                let masses = mem.node_masses();
+                for (m_i, k_i) in masses.iter().zip(&row) {
+                    nodes_dt = nodes_dt.min((m_i / k_i).sqrt());
+                }
             }
         }
         let mut grains_dt = f64::INFINITY;
@@ -1151,11 +1158,11 @@ impl<L: SurfaceLaw> FlexibleMembrane<L> {
     /// rebuilt its list since the last step.
     pub fn time_step_limits(&self, world: &World<L>) -> TimeStepLimits {
         if self.kcache.is_current(world) && self.kcache.kt.len() == world.particles().len() {
-            self.limits_with(world, &self.kcache, None)
+            self.limits_with(world, &self.kcache, None, true)
         } else {
             let mut cache = PairStiffness::default();
             cache.refresh(world);
-            self.limits_with(world, &cache, None)
+            self.limits_with(world, &cache, None, true)
         }
     }
 }
@@ -1241,7 +1248,8 @@ impl<L: SurfaceLaw> Boundary<L> for FlexibleMembrane<L> {
             .membrane
             .as_mut()
             .map(|m| m.body.membrane_mut().prepare_step().dt);
-        let limits = self.limits_with(world, &self.kcache, elements);
+        let nodes = self.cfg.node_mass_scaling == NodeMassScaling::Fixed;
+        let limits = self.limits_with(world, &self.kcache, elements, nodes);
         apply_time_step(world, self.cfg.time_step, self.limit_of(&limits), event)?;
         world.compute_forces()?;
         // After a neighbour-list rebuild, at the positions it was built from.

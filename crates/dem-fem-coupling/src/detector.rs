@@ -29,7 +29,7 @@ pub struct MeshContactDetector<H> {
     tracker: PatchTracker<H>,
 }
 
-impl<H: Clone + Default> MeshContactDetector<H> {
+impl<H: Clone + Default + Send + Sync> MeshContactDetector<H> {
     /// A detector with no contacts yet.
     ///
     /// # Errors

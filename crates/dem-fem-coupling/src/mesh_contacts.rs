@@ -360,8 +360,9 @@ fn group_reports(
         !flags[k - 1]
     });
     // Deepest first; ties broken by key then triangle, so the outcome is a
-    // function of the set of reports only.
-    reports.sort_by(|a, b| {
+    // function of the set of reports only (a triangle reports once, so the
+    // order is total and an unstable sort gives it).
+    reports.sort_unstable_by(|a, b| {
         b.contact
             .overlap
             .total_cmp(&a.contact.overlap)
@@ -405,7 +406,8 @@ fn group_reports(
             },
         ));
     }
-    out[start..].sort_by(|a, b| a.1.key.cmp(&b.1.key).then(a.1.triangle.cmp(&b.1.triangle)));
+    out[start..]
+        .sort_unstable_by(|a, b| a.1.key.cmp(&b.1.key).then(a.1.triangle.cmp(&b.1.triangle)));
 }
 
 /// Contacts of all spheres with the mesh, using the broad phase's candidate
@@ -560,7 +562,7 @@ pub struct PatchTracker<H> {
     patches: Vec<ContactPatch<H>>,
 }
 
-impl<H: Clone + Default> PatchTracker<H> {
+impl<H: Clone + Default + Send + Sync> PatchTracker<H> {
     /// An empty tracker.
     pub fn new() -> Self {
         Self {
@@ -583,6 +585,10 @@ impl<H: Clone + Default> PatchTracker<H> {
     /// by sphere), carrying each old patch's history to the new contact it
     /// matches. `triangles` is the mesh connectivity (node indices).
     ///
+    /// Spheres are matched in parallel (each sphere's patches depend on its own
+    /// old and new contacts only) and concatenated in sphere order: the same
+    /// result for any number of threads.
+    ///
     /// # Errors
     /// [`CouplingError::TriangleIndexOutOfRange`] if a contact's owner triangle
     /// is not in `triangles`; [`CouplingError::InvalidConfig`] if `detected` is
@@ -592,15 +598,6 @@ impl<H: Clone + Default> PatchTracker<H> {
         triangles: &[[u32; 3]],
         detected: &[(u32, MeshContact)],
     ) -> Result<PatchUpdate, CouplingError> {
-        let tri = |t: u32| {
-            triangles
-                .get(t as usize)
-                .copied()
-                .ok_or(CouplingError::TriangleIndexOutOfRange {
-                    triangle: t,
-                    triangle_count: triangles.len(),
-                })
-        };
         for w in detected.windows(2) {
             if w[1].0 < w[0].0 {
                 return Err(CouplingError::InvalidConfig {
@@ -611,83 +608,185 @@ impl<H: Clone + Default> PatchTracker<H> {
             }
         }
         for (_, c) in detected {
-            tri(c.triangle)?;
-        }
-        let old = std::mem::take(&mut self.patches);
-        let mut summary = PatchUpdate::default();
-        let mut new_patches = Vec::with_capacity(detected.len());
-        let (mut i, mut j) = (0, 0);
-        // Work buffers reused from sphere to sphere (one allocation per step,
-        // not two per sphere in contact).
-        let mut pairs: Vec<(f64, usize, usize)> = Vec::new();
-        let mut old_used: Vec<bool> = Vec::new();
-        let mut new_from: Vec<Option<usize>> = Vec::new();
-        while i < old.len() || j < detected.len() {
-            let sphere = match (old.get(i), detected.get(j)) {
-                (Some(o), Some(d)) => o.sphere.min(d.0),
-                (Some(o), None) => o.sphere,
-                (None, Some(d)) => d.0,
-                (None, None) => break,
-            };
-            let i0 = i;
-            while i < old.len() && old[i].sphere == sphere {
-                i += 1;
-            }
-            let j0 = j;
-            while j < detected.len() && detected[j].0 == sphere {
-                j += 1;
-            }
-            let olds = &old[i0..i];
-            let news = &detected[j0..j];
-            pairs.clear();
-            for (a, o) in olds.iter().enumerate() {
-                let ot = tri(o.contact.triangle).ok();
-                for (b, (_, n)) in news.iter().enumerate() {
-                    let nt = tri(n.triangle)?;
-                    let adjacent =
-                        o.contact.key == n.key || ot.is_some_and(|ot| share_node(&ot, &nt));
-                    if adjacent {
-                        let d = (o.contact.contact.point - n.contact.point).norm();
-                        pairs.push((d, a, b));
-                    }
-                }
-            }
-            pairs.sort_by(|x, y| x.0.total_cmp(&y.0).then(x.1.cmp(&y.1)).then(x.2.cmp(&y.2)));
-            old_used.clear();
-            old_used.resize(olds.len(), false);
-            new_from.clear();
-            new_from.resize(news.len(), None);
-            for &(_, a, b) in &pairs {
-                if !old_used[a] && new_from[b].is_none() {
-                    old_used[a] = true;
-                    new_from[b] = Some(a);
-                }
-            }
-            for (b, (s, n)) in news.iter().enumerate() {
-                let history = match new_from[b] {
-                    Some(a) => {
-                        if olds[a].contact.key == n.key {
-                            summary.continued += 1;
-                        } else {
-                            summary.migrated += 1;
-                        }
-                        olds[a].history.clone()
-                    }
-                    None => {
-                        summary.created += 1;
-                        H::default()
-                    }
-                };
-                new_patches.push(ContactPatch {
-                    sphere: *s,
-                    contact: *n,
-                    history,
+            if c.triangle as usize >= triangles.len() {
+                return Err(CouplingError::TriangleIndexOutOfRange {
+                    triangle: c.triangle,
+                    triangle_count: triangles.len(),
                 });
             }
-            summary.broken += old_used.iter().filter(|u| !**u).count();
+        }
+        let old = std::mem::take(&mut self.patches);
+        let groups = sphere_groups(&old, detected);
+        // Chunks of spheres in parallel, each with its own work buffers.
+        let parts: Vec<(Vec<ContactPatch<H>>, PatchUpdate)> = groups
+            .par_chunks(256)
+            .map(|chunk| {
+                let mut scratch = MatchScratch::default();
+                let mut out = Vec::new();
+                let mut summary = PatchUpdate::default();
+                for &(o, n) in chunk {
+                    let olds = &old[o.0..o.1];
+                    let news = &detected[n.0..n.1];
+                    match_sphere(triangles, olds, news, &mut scratch);
+                    for (b, (s, c)) in news.iter().enumerate() {
+                        let history = match scratch.new_from[b] {
+                            Some(a) => {
+                                if olds[a].contact.key == c.key {
+                                    summary.continued += 1;
+                                } else {
+                                    summary.migrated += 1;
+                                }
+                                olds[a].history.clone()
+                            }
+                            None => {
+                                summary.created += 1;
+                                H::default()
+                            }
+                        };
+                        out.push(ContactPatch {
+                            sphere: *s,
+                            contact: *c,
+                            history,
+                        });
+                    }
+                    summary.broken += scratch.old_used.iter().filter(|u| !**u).count();
+                }
+                (out, summary)
+            })
+            .collect();
+        let mut summary = PatchUpdate::default();
+        let mut new_patches = Vec::with_capacity(detected.len());
+        for (out, s) in parts {
+            new_patches.extend(out);
+            summary.created += s.created;
+            summary.continued += s.continued;
+            summary.migrated += s.migrated;
+            summary.broken += s.broken;
         }
         self.patches = new_patches;
         Ok(summary)
+    }
+}
+
+/// Per sphere present in `old` or `detected` (ascending sphere order), the index
+/// ranges `(start, end)` of its old patches and of its new contacts.
+type SphereGroup = ((usize, usize), (usize, usize));
+
+fn sphere_groups<H>(old: &[ContactPatch<H>], detected: &[(u32, MeshContact)]) -> Vec<SphereGroup> {
+    let mut groups = Vec::with_capacity(detected.len().max(old.len()));
+    let (mut i, mut j) = (0, 0);
+    loop {
+        let sphere = match (old.get(i), detected.get(j)) {
+            (Some(o), Some(d)) => o.sphere.min(d.0),
+            (Some(o), None) => o.sphere,
+            (None, Some(d)) => d.0,
+            (None, None) => break,
+        };
+        let i0 = i;
+        while i < old.len() && old[i].sphere == sphere {
+            i += 1;
+        }
+        let j0 = j;
+        while j < detected.len() && detected[j].0 == sphere {
+            j += 1;
+        }
+        groups.push(((i0, i), (j0, j)));
+    }
+    groups
+}
+
+/// Work buffers of [`match_sphere`], reused from sphere to sphere.
+#[derive(Default)]
+struct MatchScratch {
+    pairs: Vec<(f64, usize, usize)>,
+    dist: Vec<f64>,
+    old_used: Vec<bool>,
+    /// Per new contact, the old patch it continues.
+    new_from: Vec<Option<usize>>,
+}
+
+/// Matches one sphere's new contacts to its old patches: candidate pairs are
+/// those on the same feature or on owner triangles sharing a node, taken
+/// nearest contact point first (ties by old, then new index), each patch and
+/// contact used once. Fills `s.new_from` and `s.old_used`.
+///
+/// Fast path, same result: when the new contacts are on the old features in the
+/// same order (the common case from one step to the next) and each same-feature
+/// pair is strictly nearer than every other pair in its row and column, the
+/// nearest-first greedy assigns exactly those pairs (the first off-diagonal pair
+/// it could take would be preceded by the diagonal pairs of its row and column,
+/// which use up its patch), so the sort is skipped.
+fn match_sphere<H>(
+    triangles: &[[u32; 3]],
+    olds: &[ContactPatch<H>],
+    news: &[(u32, MeshContact)],
+    s: &mut MatchScratch,
+) {
+    let m = olds.len();
+    s.old_used.clear();
+    s.old_used.resize(m, false);
+    s.new_from.clear();
+    s.new_from.resize(news.len(), None);
+    let d = |a: usize, b: usize| (olds[a].contact.contact.point - news[b].1.contact.point).norm();
+    if m == news.len()
+        && olds
+            .iter()
+            .zip(news)
+            .all(|(o, (_, n))| o.contact.key == n.key)
+    {
+        s.dist.clear();
+        for a in 0..m {
+            for b in 0..m {
+                s.dist.push(d(a, b));
+            }
+        }
+        let dist = &s.dist;
+        let diagonal = (0..m).all(|a| {
+            let daa = dist[a * m + a];
+            (0..m).all(|b| b == a || (daa < dist[a * m + b] && daa < dist[b * m + a]))
+        });
+        if diagonal {
+            for a in 0..m {
+                s.old_used[a] = true;
+                s.new_from[a] = Some(a);
+            }
+            return;
+        }
+    }
+    match_nearest_first(triangles, olds, news, s);
+}
+
+/// [`match_sphere`] without its fast path: every candidate pair sorted.
+fn match_nearest_first<H>(
+    triangles: &[[u32; 3]],
+    olds: &[ContactPatch<H>],
+    news: &[(u32, MeshContact)],
+    s: &mut MatchScratch,
+) {
+    s.old_used.clear();
+    s.old_used.resize(olds.len(), false);
+    s.new_from.clear();
+    s.new_from.resize(news.len(), None);
+    let d = |a: usize, b: usize| (olds[a].contact.contact.point - news[b].1.contact.point).norm();
+    s.pairs.clear();
+    for (a, o) in olds.iter().enumerate() {
+        let ot = triangles.get(o.contact.triangle as usize);
+        for (b, (_, n)) in news.iter().enumerate() {
+            let nt = &triangles[n.triangle as usize];
+            let adjacent = o.contact.key == n.key || ot.is_some_and(|ot| share_node(ot, nt));
+            if adjacent {
+                s.pairs.push((d(a, b), a, b));
+            }
+        }
+    }
+    // (distance, a, b) is unique per pair: an unstable sort gives the same order.
+    s.pairs
+        .sort_unstable_by(|x, y| x.0.total_cmp(&y.0).then(x.1.cmp(&y.1)).then(x.2.cmp(&y.2)));
+    for &(_, a, b) in &s.pairs {
+        if !s.old_used[a] && s.new_from[b].is_none() {
+            s.old_used[a] = true;
+            s.new_from[b] = Some(a);
+        }
     }
 }
 
@@ -1475,5 +1574,51 @@ mod tests {
             tracker.update(&tris, &[(1, m), (0, m)]),
             Err(CouplingError::InvalidConfig { .. })
         ));
+    }
+
+    proptest::proptest! {
+        #[test]
+        fn tracker_fast_path_matches_like_the_full_nearest_first_sort(
+            keys in proptest::collection::vec(0u32..6, 1..7),
+            points in proptest::collection::vec((-1.0f64..1.0, -1.0f64..1.0, -1.0f64..1.0), 7),
+            moves in proptest::collection::vec((-1.0f64..1.0, -1.0f64..1.0, -1.0f64..1.0), 7),
+            scale in proptest::prop_oneof![proptest::strategy::Just(1e-6), proptest::strategy::Just(0.3), proptest::strategy::Just(2.0)],
+        ) {
+            // Six triangles of a fan round node 0 (all adjacent), features on
+            // them; points far apart or close, moved a little or a lot.
+            let tris: Vec<[u32; 3]> = (0..6).map(|t| [0, t + 1, (t + 1) % 6 + 1]).collect();
+            let contact = |t: u32, p: (f64, f64, f64)| MeshContact {
+                key: FeatureKey::Face(t),
+                triangle: t,
+                contact: SphereTriangleContact {
+                    point: Vector3::new(p.0, p.1, p.2),
+                    normal: Vector3::z(),
+                    overlap: 1e-4,
+                    distance: 1e-3,
+                    feature: Feature::Face,
+                    barycentric: [1.0 / 3.0; 3],
+                },
+            };
+            let mut keys = keys;
+            keys.sort_unstable();
+            keys.dedup();
+            let olds: Vec<ContactPatch<u32>> = keys
+                .iter()
+                .zip(&points)
+                .map(|(&t, &p)| ContactPatch { sphere: 0, contact: contact(t, p), history: t })
+                .collect();
+            let news: Vec<(u32, MeshContact)> = keys
+                .iter()
+                .zip(points.iter().zip(&moves))
+                .map(|(&t, (p, m))| {
+                    (0, contact(t, (p.0 + scale * m.0, p.1 + scale * m.1, p.2 + scale * m.2)))
+                })
+                .collect();
+            let (mut fast, mut full) = (MatchScratch::default(), MatchScratch::default());
+            match_sphere(&tris, &olds, &news, &mut fast);
+            match_nearest_first(&tris, &olds, &news, &mut full);
+            proptest::prop_assert_eq!(&fast.new_from, &full.new_from);
+            proptest::prop_assert_eq!(&fast.old_used, &full.old_used);
+        }
     }
 }

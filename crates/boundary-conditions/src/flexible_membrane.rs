@@ -296,6 +296,8 @@ pub struct FlexibleMembrane<L> {
     /// Force of the membrane on each platen through its clamped ring, along the platen's
     /// outward normal \[N\] (compression positive), from the last membrane step.
     ring_force: [f64; 2],
+    /// The last step's platen (and rigid-wall) contacts; the membrane's are built from
+    /// its contact records by `boundary_contacts`.
     contacts: Vec<Contact>,
     lateral: LateralControl,
     axial: AxialControl,
@@ -899,19 +901,9 @@ impl<L: SurfaceLaw> FlexibleMembrane<L> {
             }
         }
         if let Some(m) = &mut self.membrane {
+            // Its contacts' records stay in the coupled membrane until the next step;
+            // `boundary_contacts` reads them from there when asked.
             m.body.compute_contacts(p, dt, sink).map_err(coupling_err)?;
-            for r in m.body.contacts().contacts() {
-                let i = r.sphere as usize;
-                if let Ok(k) = Contact::between(
-                    i,
-                    n + 2 + r.triangle as usize,
-                    r.centre,
-                    r.point,
-                    -r.force_on_sphere,
-                ) {
-                    self.contacts.push(k);
-                }
-            }
             stored += m.body.contacts().energy().stored_elastic;
         }
         self.energy.stored_elastic = stored;
@@ -1307,7 +1299,24 @@ impl<L: SurfaceLaw> Boundary<L> for FlexibleMembrane<L> {
     /// `j = n_particles + 0` bottom platen, `+ 1` top platen, `+ 2` the rigid wall (rigid
     /// phase) or `+ 2 + t` membrane triangle `t`.
     fn boundary_contacts(&self) -> Vec<Contact> {
-        self.contacts.clone()
+        let mut all = self.contacts.clone();
+        if let Some(m) = &self.membrane {
+            let n = self.n;
+            // A boundary saved before the membrane's contacts were read from its records
+            // holds them here too.
+            all.retain(|c| c.j < n + 2);
+            all.extend(m.body.contacts().contacts().iter().filter_map(|r| {
+                Contact::between(
+                    r.sphere as usize,
+                    n + 2 + r.triangle as usize,
+                    r.centre,
+                    r.point,
+                    -r.force_on_sphere,
+                )
+                .ok()
+            }));
+        }
+        all
     }
 
     fn energy(&self) -> BodyEnergy {

@@ -810,3 +810,35 @@ fn a_mass_scaled_membrane_holds_the_cell_pressure_quietly() {
         "{lateral} vs {lateral_fixed}"
     );
 }
+
+#[test]
+fn boundary_contacts_list_each_membrane_contact_once_with_its_force_on_the_membrane() {
+    // The membrane's share of `boundary_contacts` is built from the coupled membrane's
+    // records: one contact per record (body index n + 2 + triangle), force on the
+    // boundary = minus the force on the grain, after a save and load too (a boundary
+    // saved by an older version also held them in its own list).
+    let prep = prepared();
+    let b = &prep.boundary;
+    let n = prep.world.particles().len();
+    let records = b.coupled_membrane().unwrap().contacts().contacts();
+    assert!(records.len() > 50, "{} membrane contacts", records.len());
+    let check = |b: &FlexibleMembrane<Law>| {
+        let all = b.boundary_contacts();
+        let membrane: Vec<_> = all.iter().filter(|c| c.j >= n + 2).collect();
+        let platens = all.iter().filter(|c| c.j < n + 2).count();
+        assert!(platens > 10, "{platens} platen contacts");
+        assert_eq!(membrane.len(), records.len());
+        for (c, r) in membrane.iter().zip(records) {
+            assert_eq!((c.i, c.j), (r.sphere as usize, n + 2 + r.triangle as usize));
+            assert_eq!(c.force, -r.force_on_sphere);
+        }
+        // The grains' z balance of `platens_balance_...`, read from the contact list.
+        let fz: f64 = membrane.iter().map(|c| -c.force.z).sum();
+        assert!((fz - membrane_z_force_on_grains(b)).abs() <= 1e-9 * fz.abs());
+        all.len()
+    };
+    let count = check(b);
+    let json = serde_json::to_string(b).unwrap();
+    let loaded: FlexibleMembrane<Law> = serde_json::from_str(&json).unwrap();
+    assert_eq!(check(&loaded), count);
+}

@@ -12,6 +12,7 @@ use dem_core::{
     BodyEnergy, ContactHistory, Domain, ExternalBody, ForceSink, Particles, Vec3, World,
 };
 use granular_stats::Contact;
+use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 use std::marker::PhantomData;
 
@@ -119,6 +120,18 @@ pub struct RigidBox<L> {
     /// The particles the per-step wall loops visit (see [`WallCandidates`]).
     #[serde(skip)]
     candidates: WallCandidates,
+    /// Per wall, the last step's law calls (work buffers of `add_wall_forces`).
+    #[serde(skip)]
+    wall_hits: Vec<Vec<WallHit>>,
+}
+
+/// One particle's law call against one wall in a step: the energy the history lost, and
+/// the contact with its stored energy if there is one.
+#[derive(Debug, Clone)]
+struct WallHit {
+    particle: usize,
+    lost: f64,
+    contact: Option<(dem_core::law::SurfaceContact, f64)>,
 }
 
 fn sphere(p: &Particles, i: usize) -> SphereState {
@@ -192,6 +205,7 @@ impl<L: SurfaceLaw> RigidBox<L> {
             measured: false,
             kcache: PairStiffness::default(),
             candidates: WallCandidates::default(),
+            wall_hits: Vec::new(),
         };
         b.reset_reference_sizes();
         Ok(b)
@@ -349,50 +363,76 @@ impl<L: SurfaceLaw> RigidBox<L> {
         self.face_force = [0.0; WALLS];
         self.face_k = [0.0; WALLS];
         self.face_push = [0.0; WALLS];
+        // The law calls of the six walls in parallel (each wall owns its histories), then
+        // their forces and sums taken in wall and candidate order: the same bits for any
+        // number of threads.
+        let n = self.n;
+        self.wall_hits.resize(WALLS, Vec::new());
+        let (pos, vel, lists) = (&self.pos, &self.vel, &self.candidates.lists);
+        self.wall_hits
+            .par_iter_mut()
+            .zip(self.history.par_chunks_mut(n))
+            .enumerate()
+            .for_each(|(w, (hits, history))| {
+                hits.clear();
+                let law = if w >= BOTTOM { &laws[1] } else { &laws[0] };
+                let n_in = Self::inward(w);
+                let axis = w / 2;
+                let mut point = Vec3::zeros();
+                point[axis] = pos[w];
+                let mut v_wall = Vec3::zeros();
+                v_wall[axis] = vel[w];
+                for &i in &lists[w] {
+                    let i = i as usize;
+                    // Cheap rejection before the law call: most grains are far from any wall.
+                    let gap = (p.position[i][axis] - pos[w]) * n_in[axis];
+                    let h = &mut history[i];
+                    if gap >= p.radius[i] && h.is_fresh() {
+                        continue;
+                    }
+                    let (c, lost) = plane_contact(law, &sphere(p, i), point, n_in, v_wall, h, dt);
+                    let contact = c.map(|c| {
+                        let stored = dem_core::ContactLaw::stored_energy(
+                            law,
+                            p.radius[i],
+                            0.0,
+                            c.overlap,
+                            &history[i],
+                        );
+                        (c, stored)
+                    });
+                    hits.push(WallHit {
+                        particle: i,
+                        lost,
+                        contact,
+                    });
+                }
+            });
         let mut stored = 0.0;
-        for w in 0..WALLS {
+        for (w, hits) in self.wall_hits.iter().enumerate() {
             let law = if w >= BOTTOM { &laws[1] } else { &laws[0] };
             let n_in = Self::inward(w);
             let axis = w / 2;
-            let mut point = Vec3::zeros();
-            point[axis] = self.pos[w];
-            let mut v_wall = Vec3::zeros();
-            v_wall[axis] = self.vel[w];
-            for &i in &self.candidates.lists[w] {
-                let i = i as usize;
-                // Cheap rejection before the law call: most grains are far from any wall.
-                let gap = (p.position[i][axis] - self.pos[w]) * n_in[axis];
-                let h = &mut self.history[w * self.n + i];
-                if gap >= p.radius[i] && h.is_fresh() {
-                    continue;
-                }
-                let s = sphere(p, i);
-                let (c, lost) = plane_contact(law, &s, point, n_in, v_wall, h, dt);
-                self.energy.dissipated += lost;
-                if let Some(c) = c {
-                    sink.add(i, c.force, c.torque)?;
-                    self.face_force[w] += c.force.dot(&n_in);
-                    self.face_push[w] += c.force[axis];
-                    self.face_k[w] += dem_core::ContactLaw::stiffness(law, p.radius[i], 0.0).normal;
-                    self.energy.dissipated += c.output.friction_dissipation
-                        + c.output.rolling_dissipation
-                        + c.output.viscous_dissipation;
-                    stored += dem_core::ContactLaw::stored_energy(
-                        law,
-                        p.radius[i],
-                        0.0,
-                        c.overlap,
-                        &self.history[w * self.n + i],
-                    );
-                    self.contacts.push(WallContact {
-                        wall: w,
-                        particle: i,
-                        centre: p.position[i],
-                        point: c.point,
-                        force_on_particle: c.force,
-                        overlap: c.overlap,
-                    });
-                }
+            for hit in hits {
+                let i = hit.particle;
+                self.energy.dissipated += hit.lost;
+                let Some((c, e)) = &hit.contact else { continue };
+                sink.add(i, c.force, c.torque)?;
+                self.face_force[w] += c.force.dot(&n_in);
+                self.face_push[w] += c.force[axis];
+                self.face_k[w] += dem_core::ContactLaw::stiffness(law, p.radius[i], 0.0).normal;
+                self.energy.dissipated += c.output.friction_dissipation
+                    + c.output.rolling_dissipation
+                    + c.output.viscous_dissipation;
+                stored += e;
+                self.contacts.push(WallContact {
+                    wall: w,
+                    particle: i,
+                    centre: p.position[i],
+                    point: c.point,
+                    force_on_particle: c.force,
+                    overlap: c.overlap,
+                });
             }
         }
         self.energy.stored_elastic = stored;

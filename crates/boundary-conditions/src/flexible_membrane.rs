@@ -350,7 +350,8 @@ fn keep_out_of_platens<L: SurfaceLaw>(
     dt: f64,
 ) -> std::result::Result<(usize, [f64; 2]), cst_membrane::MembraneError> {
     let radius = m.ring_radius;
-    let inside = |x: &Vec3| x.xy().norm() < radius && (x.z < z[0] || x.z > z[1]);
+    // The elevation first: most nodes are between the platens, and it needs no root.
+    let inside = |x: &Vec3| (x.z < z[0] || x.z > z[1]) && x.xy().norm() < radius;
     let mem = m.body.membrane();
     let hits: Vec<usize> = (0..mem.n_nodes())
         .filter(|&i| !mem.is_prescribed(i) && inside(&mem.positions()[i]))

@@ -616,83 +616,96 @@ impl<H: Clone + Default + Send + Sync> PatchTracker<H> {
             }
         }
         let old = std::mem::take(&mut self.patches);
-        let groups = sphere_groups(&old, detected);
-        // Chunks of spheres in parallel, each with its own work buffers.
-        let parts: Vec<(Vec<ContactPatch<H>>, PatchUpdate)> = groups
-            .par_chunks(256)
-            .map(|chunk| {
+        // Chunks of about CHUNK new contacts, cut at sphere boundaries: chunk k holds
+        // the spheres in [bounds[k], bounds[k + 1]), old and new.
+        const CHUNK: usize = 512;
+        let mut bounds = vec![0u32];
+        let mut k = CHUNK;
+        while k < detected.len() {
+            let s = detected[k].0;
+            if s > *bounds.last().unwrap_or(&0) {
+                bounds.push(s);
+            }
+            k += CHUNK;
+        }
+        let start_new = |s: u32| detected.partition_point(|d| d.0 < s);
+        let start_old = |s: u32| old.partition_point(|p| p.sphere < s);
+        let ranges: Vec<((usize, usize), (usize, usize))> = (0..bounds.len())
+            .map(|k| match bounds.get(k + 1) {
+                Some(&e) => (
+                    (start_old(bounds[k]), start_old(e)),
+                    (start_new(bounds[k]), start_new(e)),
+                ),
+                None => (
+                    (start_old(bounds[k]), old.len()),
+                    (start_new(bounds[k]), detected.len()),
+                ),
+            })
+            .collect();
+        // Per new contact, the old patch (index into `old`) whose history it takes;
+        // each chunk fills its own stretch.
+        let mut from: Vec<Option<u32>> = vec![None; detected.len()];
+        let mut stretches = Vec::with_capacity(ranges.len());
+        let mut rest = &mut from[..];
+        for r in &ranges {
+            let (head, tail) = rest.split_at_mut(r.1 .1 - r.1 .0);
+            stretches.push(head);
+            rest = tail;
+        }
+        let summary = ranges
+            .par_iter()
+            .zip(stretches)
+            .map(|(&((o0, o1), (n0, n1)), from)| {
                 let mut scratch = MatchScratch::default();
-                let mut out = Vec::new();
                 let mut summary = PatchUpdate::default();
-                for &(o, n) in chunk {
-                    let olds = &old[o.0..o.1];
-                    let news = &detected[n.0..n.1];
+                let (old, new) = (&old[o0..o1], &detected[n0..n1]);
+                let (mut i, mut j) = (0, 0);
+                while i < old.len() || j < new.len() {
+                    let sphere = match (old.get(i), new.get(j)) {
+                        (Some(o), Some(d)) => o.sphere.min(d.0),
+                        (Some(o), None) => o.sphere,
+                        (None, Some(d)) => d.0,
+                        (None, None) => break,
+                    };
+                    let (i0, j0) = (i, j);
+                    while i < old.len() && old[i].sphere == sphere {
+                        i += 1;
+                    }
+                    while j < new.len() && new[j].0 == sphere {
+                        j += 1;
+                    }
+                    let (olds, news) = (&old[i0..i], &new[j0..j]);
                     match_sphere(triangles, olds, news, &mut scratch);
-                    for (b, (s, c)) in news.iter().enumerate() {
-                        let history = match scratch.new_from[b] {
-                            Some(a) => {
-                                if olds[a].contact.key == c.key {
-                                    summary.continued += 1;
-                                } else {
-                                    summary.migrated += 1;
-                                }
-                                olds[a].history.clone()
-                            }
-                            None => {
-                                summary.created += 1;
-                                H::default()
-                            }
-                        };
-                        out.push(ContactPatch {
-                            sphere: *s,
-                            contact: *c,
-                            history,
-                        });
+                    for (b, (_, c)) in news.iter().enumerate() {
+                        match scratch.new_from[b] {
+                            Some(a) if olds[a].contact.key == c.key => summary.continued += 1,
+                            Some(_) => summary.migrated += 1,
+                            None => summary.created += 1,
+                        }
+                        from[j0 + b] = scratch.new_from[b].map(|a| (o0 + i0 + a) as u32);
                     }
                     summary.broken += scratch.old_used.iter().filter(|u| !**u).count();
                 }
-                (out, summary)
+                summary
+            })
+            .reduce(PatchUpdate::default, |x, y| PatchUpdate {
+                created: x.created + y.created,
+                continued: x.continued + y.continued,
+                migrated: x.migrated + y.migrated,
+                broken: x.broken + y.broken,
+            });
+        // Written in place, in parallel (an indexed collect).
+        self.patches = detected
+            .par_iter()
+            .zip(&from)
+            .map(|((s, c), f)| ContactPatch {
+                sphere: *s,
+                contact: *c,
+                history: f.map_or_else(H::default, |a| old[a as usize].history.clone()),
             })
             .collect();
-        let mut summary = PatchUpdate::default();
-        let mut new_patches = Vec::with_capacity(detected.len());
-        for (out, s) in parts {
-            new_patches.extend(out);
-            summary.created += s.created;
-            summary.continued += s.continued;
-            summary.migrated += s.migrated;
-            summary.broken += s.broken;
-        }
-        self.patches = new_patches;
         Ok(summary)
     }
-}
-
-/// Per sphere present in `old` or `detected` (ascending sphere order), the index
-/// ranges `(start, end)` of its old patches and of its new contacts.
-type SphereGroup = ((usize, usize), (usize, usize));
-
-fn sphere_groups<H>(old: &[ContactPatch<H>], detected: &[(u32, MeshContact)]) -> Vec<SphereGroup> {
-    let mut groups = Vec::with_capacity(detected.len().max(old.len()));
-    let (mut i, mut j) = (0, 0);
-    loop {
-        let sphere = match (old.get(i), detected.get(j)) {
-            (Some(o), Some(d)) => o.sphere.min(d.0),
-            (Some(o), None) => o.sphere,
-            (None, Some(d)) => d.0,
-            (None, None) => break,
-        };
-        let i0 = i;
-        while i < old.len() && old[i].sphere == sphere {
-            i += 1;
-        }
-        let j0 = j;
-        while j < detected.len() && detected[j].0 == sphere {
-            j += 1;
-        }
-        groups.push(((i0, i), (j0, j)));
-    }
-    groups
 }
 
 /// Work buffers of [`match_sphere`], reused from sphere to sphere.
@@ -1356,6 +1369,125 @@ mod tests {
                 b.1.contact.normal.map(f64::to_bits)
             );
             assert_eq!(a.1.contact.overlap.to_bits(), b.1.contact.overlap.to_bits());
+        }
+    }
+
+    #[test]
+    fn tracker_in_chunks_on_any_thread_count_equals_matching_one_sphere_at_a_time() {
+        // 2,000 spheres on a wrinkled sheet (several 512-contact chunks), moved twice by
+        // up to 0.8 mm (patches continue, migrate, appear and break); the tracker's
+        // chunked parallel update, on 1 and 4 threads, against a plain loop that
+        // matches each sphere on its own with the full nearest-first sort.
+        let (mut nodes, tris) = flat_mesh(20, 20, 0.01, 0.25, 8);
+        let mut rng = ChaCha8Rng::seed_from_u64(5);
+        for v in &mut nodes {
+            v.z = rng.gen_range(-0.002..0.002);
+        }
+        let radii: Vec<f64> = (0..2000).map(|_| rng.gen_range(0.002..0.004)).collect();
+        let mut centres: Vec<Vector3<f64>> = (0..2000)
+            .map(|_| {
+                Vector3::new(
+                    rng.gen_range(0.0..0.2),
+                    rng.gen_range(0.0..0.2),
+                    rng.gen_range(-0.003..0.003),
+                )
+            })
+            .collect();
+        let cfg = PatchConfig::default();
+        let mut frames = Vec::new();
+        for _ in 0..3 {
+            let mut bp = GridBroadPhase::new(BroadPhaseConfig::default()).unwrap();
+            bp.update(&centres, &radii, &nodes, &tris).unwrap();
+            frames.push(mesh_contacts_all(&centres, &radii, &nodes, &tris, &bp, &cfg).unwrap());
+            for c in &mut centres {
+                for a in 0..3 {
+                    c[a] += rng.gen_range(-8e-4..8e-4);
+                }
+            }
+        }
+        assert!(frames[0].len() > 1500, "{} contacts", frames[0].len());
+        let reference = || {
+            let mut patches: Vec<ContactPatch<u32>> = Vec::new();
+            let mut summaries = Vec::new();
+            let mut next = 1u32;
+            for found in &frames {
+                let mut s = PatchUpdate::default();
+                let mut out = Vec::new();
+                let mut scratch = MatchScratch::default();
+                let spheres: std::collections::BTreeSet<u32> = patches
+                    .iter()
+                    .map(|p| p.sphere)
+                    .chain(found.iter().map(|f| f.0))
+                    .collect();
+                for sphere in spheres {
+                    let olds: Vec<_> = patches
+                        .iter()
+                        .filter(|p| p.sphere == sphere)
+                        .cloned()
+                        .collect();
+                    let news: Vec<_> = found.iter().filter(|f| f.0 == sphere).copied().collect();
+                    match_nearest_first(&tris, &olds, &news, &mut scratch);
+                    for (b, (_, c)) in news.iter().enumerate() {
+                        let history = match scratch.new_from[b] {
+                            Some(a) if olds[a].contact.key == c.key => {
+                                s.continued += 1;
+                                olds[a].history
+                            }
+                            Some(a) => {
+                                s.migrated += 1;
+                                olds[a].history
+                            }
+                            None => {
+                                s.created += 1;
+                                0
+                            }
+                        };
+                        out.push(ContactPatch {
+                            sphere,
+                            contact: *c,
+                            history,
+                        });
+                    }
+                    s.broken += scratch.old_used.iter().filter(|u| !**u).count();
+                }
+                // A distinct history per patch, so that a wrong carry shows.
+                for p in &mut out {
+                    p.history = p.history * 7 + next;
+                    next += 1;
+                }
+                patches = out;
+                summaries.push(s);
+            }
+            (patches, summaries)
+        };
+        let tracked = |threads: usize| {
+            let pool = rayon::ThreadPoolBuilder::new()
+                .num_threads(threads)
+                .build()
+                .unwrap();
+            pool.install(|| {
+                let mut t: PatchTracker<u32> = PatchTracker::new();
+                let mut summaries = Vec::new();
+                let mut next = 1u32;
+                for found in &frames {
+                    summaries.push(t.update(&tris, found).unwrap());
+                    for p in t.patches_mut() {
+                        p.history = p.history * 7 + next;
+                        next += 1;
+                    }
+                }
+                (t.patches().to_vec(), summaries)
+            })
+        };
+        let (want, want_s) = reference();
+        assert!(
+            want_s[1].migrated + want_s[1].broken + want_s[1].created > 20,
+            "{want_s:?}"
+        );
+        for threads in [1, 4] {
+            let (got, got_s) = tracked(threads);
+            assert_eq!(got_s, want_s, "{threads} threads");
+            assert_eq!(got, want, "{threads} threads");
         }
     }
 

@@ -743,14 +743,19 @@ fn with_node_mass_scaling_the_coupled_step_is_the_grains_limit() {
 /// rearrange in bursts, and one snapshot can fall in one), and the net radial force on the
 /// membrane's free nodes as a fraction of its radial pressure load \[-\] (what inertia and
 /// damping carry).
-fn hold(mode: NodeMassScaling, steps: usize) -> (Vec<f64>, f64, f64, f64) {
+/// Holds the prepared sample at the cell pressure for `steps` steps: kinetic energy
+/// every 500 steps \[J\], stored elastic energy \[J\], the Love–Weber lateral stress
+/// and the membrane's radial push on the grains per unit area (both \[Pa\], means over
+/// the second half), and the share of the pressure the free nodes' inertia and damping
+/// carry \[-\].
+fn hold(mode: NodeMassScaling, steps: usize) -> (Vec<f64>, f64, f64, f64, f64) {
     let prep = prepared();
     let mut world = prep.world.clone();
     let mut b = prep.boundary.clone();
     b.set_node_mass_scaling(mode).unwrap();
     b.set_axial_control(AxialControl::Stress { target: P0 })
         .unwrap();
-    let (mut kinetic, mut lateral) = (Vec::new(), Vec::new());
+    let (mut kinetic, mut lateral, mut pushed) = (Vec::new(), Vec::new(), Vec::new());
     for k in 0..steps {
         b.step(&mut world).unwrap();
         if k % 500 == 499 {
@@ -760,24 +765,26 @@ fn hold(mode: NodeMassScaling, steps: usize) -> (Vec<f64>, f64, f64, f64) {
             if k >= steps / 2 {
                 let sig = specimen_stress(&world, &b).unwrap();
                 lateral.push(0.5 * (sig[(0, 0)] + sig[(1, 1)]));
+                pushed.push(b.lateral_stress_on_grains());
             }
         }
     }
     let elastic = world.energy().elastic + b.energy().stored_elastic;
-    let mean = lateral.iter().sum::<f64>() / lateral.len() as f64;
+    let mean = |v: &[f64]| v.iter().sum::<f64>() / v.len() as f64;
+    let (lateral, pushed) = (mean(&lateral), mean(&pushed));
     let (pf, free) = membrane_balance(&b);
     eprintln!(
         "{mode:?}: radial pressure on the membrane {pf:.2} N, net on its free nodes {free:.3} N; on the grains {:.1} Pa",
         b.lateral_stress_on_grains()
     );
-    (kinetic, elastic, mean, free / pf)
+    (kinetic, elastic, lateral, pushed, free / pf)
 }
 
 #[test]
 fn a_mass_scaled_membrane_holds_the_cell_pressure_quietly() {
     let steps = 12_000;
-    let (ke, elastic, lateral, carried) = hold(NodeMassScaling::ToGrainStep, steps);
-    let (ke_fixed, _, lateral_fixed, _) = hold(NodeMassScaling::Fixed, steps);
+    let (ke, elastic, lateral, pushed, carried) = hold(NodeMassScaling::ToGrainStep, steps);
+    let (ke_fixed, _, lateral_fixed, pushed_fixed, _) = hold(NodeMassScaling::Fixed, steps);
     let max = |v: &[f64]| v.iter().copied().fold(0.0, f64::max);
     let half = ke.len() / 2;
     let (first, second) = (max(&ke[..half]), max(&ke[half..]));
@@ -795,10 +802,19 @@ fn a_mass_scaled_membrane_holds_the_cell_pressure_quietly() {
     // The scaled nodes' inertia and damping carry a small part of the pressure (measured
     // 0.20 %, fixed masses 0.12 %)...
     assert!(carried.abs() < 0.005, "{carried}");
-    // ...so the grains carry the cell pressure (Love–Weber of every contact over the Eq. 8
-    // volume): measured 1.18 % low, and 0.85 % low with fixed masses; the rest of the gap
-    // is the membrane's own hoop and its sag into the surface voids, which Eq. 8 counts as
-    // specimen volume (see the Love–Weber test above).
+    // ...so the membrane pushes the grains with the cell pressure: its radial force on
+    // them over its own radial area, within 1 % (mean of the second half: +0.73 %, +0.82 % with fixed
+    // masses; the excess is the hoop of the membrane draped over the surface grains)...
+    let pushed_rel = (pushed - P0).abs() / P0;
+    eprintln!(
+        "membrane on the grains: scaled {pushed:.1} Pa ({:.3} % off the cell pressure), fixed {pushed_fixed:.1} Pa",
+        100.0 * pushed_rel
+    );
+    assert!(pushed_rel < 0.01, "pushed {pushed} vs {P0}");
+    // ...and the grains carry it (Love–Weber of every contact over the Eq. 8 volume):
+    // measured 1.18 % low, 0.85 % low with fixed masses. Eq. 8 counts the membrane's sag
+    // into the surface voids as specimen volume, where no grain carries stress, so this
+    // measure reads low by that volume share (see the Love–Weber test above).
     let rel = (lateral - P0).abs() / P0;
     eprintln!(
         "Love–Weber lateral: scaled {lateral:.1} Pa ({:.3} % off the cell pressure), fixed {lateral_fixed:.1} Pa",

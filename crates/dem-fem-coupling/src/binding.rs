@@ -502,8 +502,10 @@ enum Side {
 }
 
 /// Per patch (sorted by sphere), its [`Side`]. The first crossing grain in patch order
-/// (wrong side, overlap >= half the radius) is the error.
-fn classify_sides<H>(
+/// (wrong side, overlap >= half the radius) is the error. Spheres are classified in
+/// parallel, in chunks cut at sphere boundaries; the first error of the first chunk that
+/// has one is the first in patch order.
+fn classify_sides<H: Sync>(
     patches: &[ContactPatch<H>],
     particles: &Particles,
     nodes: &[Vector3<f64>],
@@ -514,47 +516,77 @@ fn classify_sides<H>(
     if side == GrainSide::Either {
         return Ok(sides);
     }
-    let mut depth: Vec<Option<f64>> = Vec::new();
-    let mut a = 0;
-    while a < patches.len() {
-        let sphere = patches[a].sphere;
-        let b = a + patches[a..]
-            .iter()
-            .position(|p| p.sphere != sphere)
-            .unwrap_or(patches.len() - a);
-        let centre = &particles.position[sphere as usize];
-        let radius = particles.radius[sphere as usize];
-        depth.clear();
-        depth.extend(
-            patches[a..b]
-                .iter()
-                .map(|p| wrong_side_depth(p, centre, nodes, triangles, side)),
-        );
-        let deepest_right = patches[a..b]
-            .iter()
-            .zip(&depth)
-            .filter(|(_, d)| d.is_none())
-            .map(|(p, _)| p.contact.contact.overlap)
-            .fold(f64::NEG_INFINITY, f64::max);
-        for (k, d) in depth.iter().enumerate() {
-            let Some(d) = *d else { continue };
-            let p = &patches[a + k];
-            let overlap = p.contact.contact.overlap;
-            sides[a + k] = if overlap >= 0.5 * radius {
-                return Err(CouplingError::GrainPassedThrough {
-                    sphere,
-                    triangle: p.contact.triangle,
-                    depth: d,
-                });
-            } else if deepest_right >= overlap {
-                Side::Shielded
-            } else {
-                Side::Reversed
-            };
+    // Chunks of about CHUNK patches, each ending at a sphere boundary.
+    const CHUNK: usize = 1024;
+    let mut cuts = vec![0];
+    while let Some(&last) = cuts.last() {
+        if last >= patches.len() {
+            break;
         }
-        a = b;
+        let mut end = (last + CHUNK).min(patches.len());
+        while end < patches.len() && patches[end].sphere == patches[end - 1].sphere {
+            end += 1;
+        }
+        cuts.push(end);
     }
-    Ok(sides)
+    let mut stretches = Vec::with_capacity(cuts.len());
+    let mut rest = &mut sides[..];
+    for w in cuts.windows(2) {
+        let (head, tail) = rest.split_at_mut(w[1] - w[0]);
+        stretches.push((w[0], head));
+        rest = tail;
+    }
+    let errors: Vec<Option<CouplingError>> = stretches
+        .into_par_iter()
+        .map(|(start, sides)| {
+            let patches = &patches[start..start + sides.len()];
+            let mut depth: Vec<Option<f64>> = Vec::new();
+            let mut a = 0;
+            while a < patches.len() {
+                let sphere = patches[a].sphere;
+                let b = a + patches[a..]
+                    .iter()
+                    .position(|p| p.sphere != sphere)
+                    .unwrap_or(patches.len() - a);
+                let centre = &particles.position[sphere as usize];
+                let radius = particles.radius[sphere as usize];
+                depth.clear();
+                depth.extend(
+                    patches[a..b]
+                        .iter()
+                        .map(|p| wrong_side_depth(p, centre, nodes, triangles, side)),
+                );
+                let deepest_right = patches[a..b]
+                    .iter()
+                    .zip(&depth)
+                    .filter(|(_, d)| d.is_none())
+                    .map(|(p, _)| p.contact.contact.overlap)
+                    .fold(f64::NEG_INFINITY, f64::max);
+                for (k, d) in depth.iter().enumerate() {
+                    let Some(d) = *d else { continue };
+                    let p = &patches[a + k];
+                    let overlap = p.contact.contact.overlap;
+                    sides[a + k] = if overlap >= 0.5 * radius {
+                        return Some(CouplingError::GrainPassedThrough {
+                            sphere,
+                            triangle: p.contact.triangle,
+                            depth: d,
+                        });
+                    } else if deepest_right >= overlap {
+                        Side::Shielded
+                    } else {
+                        Side::Reversed
+                    };
+                }
+                a = b;
+            }
+            None
+        })
+        .collect();
+    match errors.into_iter().flatten().next() {
+        Some(e) => Err(e),
+        None => Ok(sides),
+    }
 }
 
 /// A [`Membrane`] with its grain contacts, as one dem-core [`ExternalBody`]:
@@ -984,6 +1016,81 @@ mod tests {
         let kn = surface_law(0.3).stiffness(0.003, 0.0).normal;
         assert!((fmax - kn * 1e-4).abs() <= 1e-9 * kn * 1e-4, "{fmax}");
         assert!((fmax - fmin) <= 1e-9 * fmax, "{fmin} {fmax} jump {jump}");
+    }
+
+    #[test]
+    fn sides_of_thousands_of_grains_are_classified_alike_on_any_thread_count() {
+        // 3,025 grains under a 0.4 m sheet (several chunks of the side classification),
+        // every 97th lightly on the wrong side (a turned-over triangle: force as usual);
+        // then two grains crossed, in different chunks: the error names the first in
+        // patch order, on 1 and 4 threads.
+        let (nodes, tris) = sheet(80, 0.005, 0.0);
+        let vel = vec![Vector3::zeros(); nodes.len()];
+        let centres = |crossed: &[usize]| -> Vec<Vector3<f64>> {
+            (0..3025)
+                .map(|k| {
+                    let (i, j) = (k % 55, k / 55);
+                    let z = if crossed.contains(&k) {
+                        5e-4
+                    } else if k % 97 == 0 {
+                        1.8e-3
+                    } else {
+                        -1.8e-3
+                    };
+                    Vector3::new(0.011 + 0.007 * i as f64, 0.011 + 0.007 * j as f64, z)
+                })
+                .collect()
+        };
+        let run = |threads: usize, crossed: &[usize]| {
+            let pool = rayon::ThreadPoolBuilder::new()
+                .num_threads(threads)
+                .build()
+                .unwrap();
+            pool.install(|| {
+                let mut mc = MembraneContacts::new(
+                    surface_law(0.3),
+                    CouplingConfig::default(),
+                    &tris,
+                    nodes.len(),
+                )
+                .unwrap();
+                let mut w = world(centres(crossed), 0.002);
+                w.compute_forces().unwrap();
+                let (p, _, _, mut sink) = w.force_sink();
+                let r = mc.compute(p, &nodes, &vel, 1e-6, &mut sink).map(|_| ());
+                let forces: Vec<[u64; 3]> = mc
+                    .contacts()
+                    .iter()
+                    .map(|c| c.force_on_sphere.map(f64::to_bits).into())
+                    .collect();
+                (r, mc.reversed_contacts(), forces)
+            })
+        };
+        let (r1, reversed1, f1) = run(1, &[]);
+        r1.unwrap();
+        assert_eq!(f1.len(), 3025);
+        // Of the 32 grains on the wrong side, those over a face (not an edge or vertex,
+        // which are not checked) are reversed contacts.
+        assert!((5..=32).contains(&reversed1), "{reversed1}");
+        let (r4, reversed4, f4) = run(4, &[]);
+        r4.unwrap();
+        assert_eq!((reversed4, &f4), (reversed1, &f1));
+        // Crossings are judged on face contacts: the first grains from 1,500 and from
+        // 2,800 on whose centre is well inside a face (its lower-right triangle).
+        let over_face = |k: &usize| {
+            let c = centres(&[])[*k];
+            let (fx, fy) = ((c.x / 0.005).fract(), (c.y / 0.005).fract());
+            fy > 0.1 && fx < 0.9 && fx - fy > 0.1
+        };
+        let first = (1500..3025).find(over_face).unwrap();
+        let second = (2800..3025).find(over_face).unwrap();
+        for threads in [1, 4] {
+            let (r, _, _) = run(threads, &[second, first]);
+            assert!(
+                matches!(r, Err(CouplingError::GrainPassedThrough { sphere, .. }) if sphere as usize == first),
+                "{threads} threads: {r:?} (first {first}, second {second})"
+            );
+        }
     }
 
     #[test]

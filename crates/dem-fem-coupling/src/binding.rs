@@ -1025,7 +1025,6 @@ mod tests {
         // then two grains crossed, in different chunks: the error names the first in
         // patch order, on 1 and 4 threads.
         let (nodes, tris) = sheet(80, 0.005, 0.0);
-        let vel = vec![Vector3::zeros(); nodes.len()];
         let centres = |crossed: &[usize]| -> Vec<Vector3<f64>> {
             (0..3025)
                 .map(|k| {
@@ -1047,17 +1046,7 @@ mod tests {
                 .build()
                 .unwrap();
             pool.install(|| {
-                let mut mc = MembraneContacts::new(
-                    surface_law(0.3),
-                    CouplingConfig::default(),
-                    &tris,
-                    nodes.len(),
-                )
-                .unwrap();
-                let mut w = world(centres(crossed), 0.002);
-                w.compute_forces().unwrap();
-                let (p, _, _, mut sink) = w.force_sink();
-                let r = mc.compute(p, &nodes, &vel, 1e-6, &mut sink).map(|_| ());
+                let (r, mc) = contacts_of_all(&nodes, &tris, centres(crossed));
                 let forces: Vec<[u64; 3]> = mc
                     .contacts()
                     .iter()
@@ -1143,6 +1132,18 @@ mod tests {
         Result<(), CouplingError>,
         MembraneContacts<RollingResistanceLinear>,
     ) {
+        contacts_of_all(nodes, tris, vec![centre])
+    }
+
+    /// One contact computation of grains of radius 2 mm at `centres` with a sheet at rest.
+    fn contacts_of_all(
+        nodes: &[Vector3<f64>],
+        tris: &[[usize; 3]],
+        centres: Vec<Vector3<f64>>,
+    ) -> (
+        Result<(), CouplingError>,
+        MembraneContacts<RollingResistanceLinear>,
+    ) {
         let vel = vec![Vector3::zeros(); nodes.len()];
         let mut mc = MembraneContacts::new(
             surface_law(0.3),
@@ -1151,7 +1152,7 @@ mod tests {
             nodes.len(),
         )
         .unwrap();
-        let mut w = world(vec![centre], 0.002);
+        let mut w = world(centres, 0.002);
         w.compute_forces().unwrap();
         let (p, _, _, mut sink) = w.force_sink();
         let r = mc.compute(p, nodes, &vel, 1e-6, &mut sink).map(|_| ());

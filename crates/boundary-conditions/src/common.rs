@@ -5,6 +5,7 @@ use crate::control::{AxialControl, ServoConfig, TimeStepPolicy};
 use crate::error::{BoundaryError, Result};
 use dem_core::{ContactLaw, Particles, World};
 use serde::{Deserialize, Deserializer, Serialize, Serializer};
+use std::borrow::Cow;
 
 /// Per-particle sums of the stiffnesses of listed pairs, as dem-core's own estimate counts
 /// them, refreshed when the neighbour list is rebuilt.
@@ -358,5 +359,15 @@ impl WallCandidates {
                 .iter()
                 .zip(walls)
                 .all(|(a, b)| (a - b).abs() <= 0.5 * skin)
+    }
+
+    /// The particles near any of `walls` when the lists are current, every particle
+    /// otherwise (in increasing index order either way).
+    pub fn near_any<L: ContactLaw>(&self, world: &World<L>, walls: &[f64]) -> Cow<'_, [u32]> {
+        if self.is_current(world, walls) {
+            Cow::Borrowed(&self.any)
+        } else {
+            Cow::Owned((0..world.particles().len() as u32).collect())
+        }
     }
 }

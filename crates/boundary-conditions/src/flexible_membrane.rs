@@ -1023,18 +1023,9 @@ impl<L: SurfaceLaw> FlexibleMembrane<L> {
         let mut k_extra = vec![0.0; p.len()];
         // Every particle within `r + skin` of a platen or the rigid wall is a candidate
         // (WallCandidates); the others add nothing here.
-        let all: Vec<u32>;
         let walls = self.wall_positions();
-        let near_walls: &[u32] = if self
-            .candidates
-            .is_current(world, &walls[..self.wall_count()])
-        {
-            &self.candidates.any
-        } else {
-            all = (0..p.len() as u32).collect();
-            &all
-        };
-        for &i in near_walls {
+        let near_walls = self.candidates.near_any(world, &walls[..self.wall_count()]);
+        for &i in near_walls.iter() {
             let i = i as usize;
             let k = &mut k_extra[i];
             let (x, r) = (p.position[i], p.radius[i]);

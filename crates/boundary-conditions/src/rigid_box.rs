@@ -314,14 +314,7 @@ impl<L: SurfaceLaw> RigidBox<L> {
         let mut dt = f64::INFINITY;
         // Every particle within `r + skin` of a wall is a candidate (WallCandidates); the
         // minimum does not depend on the order.
-        let all: Vec<u32>;
-        let near: &[u32] = if self.candidates.is_current(world, &self.pos) {
-            &self.candidates.any
-        } else {
-            all = (0..p.len() as u32).collect();
-            &all
-        };
-        for &i in near {
+        for &i in self.candidates.near_any(world, &self.pos).iter() {
             let i = i as usize;
             let (x, r) = (p.position[i], p.radius[i]);
             let mut kw = 0.0;

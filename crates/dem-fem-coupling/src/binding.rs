@@ -72,7 +72,9 @@ use serde::{Deserialize, Serialize};
 use crate::detector::{DetectorConfig, MeshContactDetector};
 use crate::error::CouplingError;
 use crate::kinematics::interpolate_velocity;
-use crate::mesh_contacts::{ContactPatch, FeatureKey, PatchUpdate};
+use crate::mesh_contacts::{
+    cuts_at_sphere_boundaries, split_at_cuts, ContactPatch, FeatureKey, PatchUpdate,
+};
 use crate::nodal_forces::nodal_forces_at_barycentric;
 use crate::stability::contact_time_step;
 
@@ -516,26 +518,12 @@ fn classify_sides<H: Sync>(
     if side == GrainSide::Either {
         return Ok(sides);
     }
-    // Chunks of about CHUNK patches, each ending at a sphere boundary.
-    const CHUNK: usize = 1024;
-    let mut cuts = vec![0];
-    while let Some(&last) = cuts.last() {
-        if last >= patches.len() {
-            break;
-        }
-        let mut end = (last + CHUNK).min(patches.len());
-        while end < patches.len() && patches[end].sphere == patches[end - 1].sphere {
-            end += 1;
-        }
-        cuts.push(end);
-    }
-    let mut stretches = Vec::with_capacity(cuts.len());
-    let mut rest = &mut sides[..];
-    for w in cuts.windows(2) {
-        let (head, tail) = rest.split_at_mut(w[1] - w[0]);
-        stretches.push((w[0], head));
-        rest = tail;
-    }
+    let cuts = cuts_at_sphere_boundaries(patches.len(), 1024, |i| patches[i].sphere);
+    let stretches: Vec<(usize, &mut [Side])> = cuts
+        .iter()
+        .copied()
+        .zip(split_at_cuts(&mut sides, &cuts))
+        .collect();
     let errors: Vec<Option<CouplingError>> = stretches
         .into_par_iter()
         .map(|(start, sides)| {

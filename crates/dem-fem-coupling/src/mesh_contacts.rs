@@ -616,42 +616,24 @@ impl<H: Clone + Default + Send + Sync> PatchTracker<H> {
             }
         }
         let old = std::mem::take(&mut self.patches);
-        // Chunks of about CHUNK new contacts, cut at sphere boundaries: chunk k holds
-        // the spheres in [bounds[k], bounds[k + 1]), old and new.
-        const CHUNK: usize = 512;
-        let mut bounds = vec![0u32];
-        let mut k = CHUNK;
-        while k < detected.len() {
-            let s = detected[k].0;
-            if s > *bounds.last().unwrap_or(&0) {
-                bounds.push(s);
-            }
-            k += CHUNK;
-        }
-        let start_new = |s: u32| detected.partition_point(|d| d.0 < s);
-        let start_old = |s: u32| old.partition_point(|p| p.sphere < s);
-        let ranges: Vec<((usize, usize), (usize, usize))> = (0..bounds.len())
-            .map(|k| match bounds.get(k + 1) {
-                Some(&e) => (
-                    (start_old(bounds[k]), start_old(e)),
-                    (start_new(bounds[k]), start_new(e)),
-                ),
-                None => (
-                    (start_old(bounds[k]), old.len()),
-                    (start_new(bounds[k]), detected.len()),
-                ),
-            })
+        // Chunks of about 512 new contacts, cut at sphere boundaries; chunk k holds the
+        // spheres from that of its first new contact to that of the next chunk's (the
+        // first chunk from sphere 0, the last to the end), old and new.
+        let cuts = cuts_at_sphere_boundaries(detected.len(), 512, |i| detected[i].0);
+        let start_old = |k: usize| match k {
+            0 => 0,
+            _ if cuts[k] == detected.len() => old.len(),
+            _ => old.partition_point(|p| p.sphere < detected[cuts[k]].0),
+        };
+        let ranges: Vec<((usize, usize), (usize, usize))> = cuts
+            .windows(2)
+            .enumerate()
+            .map(|(k, w)| ((start_old(k), start_old(k + 1)), (w[0], w[1])))
             .collect();
         // Per new contact, the old patch (index into `old`) whose history it takes;
         // each chunk fills its own stretch.
         let mut from: Vec<Option<u32>> = vec![None; detected.len()];
-        let mut stretches = Vec::with_capacity(ranges.len());
-        let mut rest = &mut from[..];
-        for r in &ranges {
-            let (head, tail) = rest.split_at_mut(r.1 .1 - r.1 .0);
-            stretches.push(head);
-            rest = tail;
-        }
+        let stretches = split_at_cuts(&mut from, &cuts);
         let summary = ranges
             .par_iter()
             .zip(stretches)
@@ -708,6 +690,44 @@ impl<H: Clone + Default + Send + Sync> PatchTracker<H> {
     }
 }
 
+/// Cuts `0..len` (items sorted by `sphere(i)`) into stretches of about `chunk` items,
+/// each ending at a change of sphere: `[0, c1, ..., len]` (just `[0, 0]` when empty), so
+/// that per-sphere work on the stretches can run in parallel.
+pub(crate) fn cuts_at_sphere_boundaries(
+    len: usize,
+    chunk: usize,
+    sphere: impl Fn(usize) -> u32,
+) -> Vec<usize> {
+    let mut cuts = vec![0];
+    loop {
+        let last = *cuts.last().unwrap_or(&0);
+        if last >= len {
+            break;
+        }
+        let mut end = (last + chunk).min(len);
+        while end < len && sphere(end) == sphere(end - 1) {
+            end += 1;
+        }
+        cuts.push(end);
+    }
+    if cuts.len() == 1 {
+        cuts.push(0);
+    }
+    cuts
+}
+
+/// `v` split into the stretches between consecutive `cuts` (which end at `v.len()`).
+pub(crate) fn split_at_cuts<'a, T>(v: &'a mut [T], cuts: &[usize]) -> Vec<&'a mut [T]> {
+    let mut stretches = Vec::with_capacity(cuts.len().saturating_sub(1));
+    let mut rest = v;
+    for w in cuts.windows(2) {
+        let (head, tail) = rest.split_at_mut(w[1] - w[0]);
+        stretches.push(head);
+        rest = tail;
+    }
+    stretches
+}
+
 /// Work buffers of [`match_sphere`], reused from sphere to sphere.
 #[derive(Default)]
 struct MatchScratch {
@@ -736,10 +756,6 @@ fn match_sphere<H>(
     s: &mut MatchScratch,
 ) {
     let m = olds.len();
-    s.old_used.clear();
-    s.old_used.resize(m, false);
-    s.new_from.clear();
-    s.new_from.resize(news.len(), None);
     let d = |a: usize, b: usize| (olds[a].contact.contact.point - news[b].1.contact.point).norm();
     if m == news.len()
         && olds
@@ -759,10 +775,10 @@ fn match_sphere<H>(
             (0..m).all(|b| b == a || (daa < dist[a * m + b] && daa < dist[b * m + a]))
         });
         if diagonal {
-            for a in 0..m {
-                s.old_used[a] = true;
-                s.new_from[a] = Some(a);
-            }
+            s.old_used.clear();
+            s.old_used.resize(m, true);
+            s.new_from.clear();
+            s.new_from.extend((0..m).map(Some));
             return;
         }
     }

@@ -517,6 +517,144 @@ impl<L: ContactLaw> World<L> {
         self.config = c;
         Ok(())
     }
+    /// Checks a world read from a file (a checkpoint, a saved sample) for consistency before
+    /// it is used: every particle array as long as the positions, radii and masses finite
+    /// and > 0, positions, velocities and spins finite, the step and time finite, the
+    /// contact list's indices in range and sorted as the engine keeps them, one history
+    /// and one reference position per entry. A world built through the API always passes;
+    /// a file edited or damaged by hand gives the error instead of an index panic later.
+    ///
+    /// Errors: [`Error::LengthMismatch`] naming the array, [`Error::IndexOutOfRange`] for
+    /// a pair index, [`Error::InvalidRadius`] / [`Error::InvalidMass`] /
+    /// [`Error::NonFiniteVector`] naming the particle, [`Error::InvalidParameter`] for the
+    /// step, time or contact-list tables.
+    pub fn validate(&self) -> Result<(), Error> {
+        let p = &self.particles;
+        let n = p.position.len();
+        let lens: [(&'static str, usize); 10] = [
+            ("id", p.id.len()),
+            ("velocity", p.velocity.len()),
+            ("angular_velocity", p.angular_velocity.len()),
+            ("force", p.force.len()),
+            ("torque", p.torque.len()),
+            ("radius", p.radius.len()),
+            ("mass", p.mass.len()),
+            ("inertia", p.inertia.len()),
+            ("fixed", p.fixed.len()),
+            ("prescribed_velocity", p.prescribed_velocity.len()),
+        ];
+        for (what, got) in lens {
+            if got != n {
+                return Err(Error::LengthMismatch {
+                    what,
+                    got,
+                    expected: n,
+                });
+            }
+        }
+        for i in 0..n {
+            let r = p.radius[i];
+            if !(r.is_finite() && r > 0.0) {
+                return Err(Error::InvalidRadius { index: i, value: r });
+            }
+            for m in [p.mass[i], p.inertia[i]] {
+                if !(m.is_finite() && m > 0.0) {
+                    return Err(Error::InvalidMass { index: i, value: m });
+                }
+            }
+            for (what, v) in [
+                ("position", p.position[i]),
+                ("velocity", p.velocity[i]),
+                ("angular velocity", p.angular_velocity[i]),
+            ] {
+                if !v.iter().all(|c| c.is_finite()) {
+                    return Err(Error::NonFiniteVector {
+                        index: i,
+                        what,
+                        value: [v.x, v.y, v.z],
+                    });
+                }
+            }
+        }
+        let bad = |name: &'static str, value: f64, reason: &'static str| {
+            Err(Error::InvalidParameter {
+                name,
+                value,
+                reason,
+            })
+        };
+        if !(self.dt.is_finite() && self.dt > 0.0) {
+            return bad("time step", self.dt, "a saved world's step must be finite and > 0 [s]");
+        }
+        if !self.time.is_finite() {
+            return bad("time", self.time, "must be finite [s]");
+        }
+        if !(self.skin.is_finite() && self.skin >= 0.0) {
+            return bad("skin", self.skin, "must be finite and >= 0 [m]");
+        }
+        check_config(&self.config)?;
+        let np = self.pairs.len();
+        for pr in &self.pairs {
+            for idx in [pr.i as usize, pr.j as usize] {
+                if idx >= n {
+                    return Err(Error::IndexOutOfRange { index: idx, len: n });
+                }
+            }
+        }
+        if self.pairs.windows(2).any(|w| w[0].i > w[1].i) {
+            return bad("pairs", np as f64, "the contact list must be sorted by its first index");
+        }
+        for (what, got, expected) in [
+            ("contact history", self.history.len(), np),
+            ("j_list", self.j_list.len(), np),
+            ("ext_force", self.ext_force.len(), n),
+            ("ext_torque", self.ext_torque.len(), n),
+        ] {
+            if got != expected {
+                return Err(Error::LengthMismatch {
+                    what,
+                    got,
+                    expected,
+                });
+            }
+        }
+        // Empty until the first neighbour-list build.
+        if !self.ref_position.is_empty() && self.ref_position.len() != n {
+            return Err(Error::LengthMismatch {
+                what: "ref_position",
+                got: self.ref_position.len(),
+                expected: n,
+            });
+        }
+        if !self.out.is_empty() && self.out.len() != np {
+            return Err(Error::LengthMismatch {
+                what: "pair forces",
+                got: self.out.len(),
+                expected: np,
+            });
+        }
+        for (what, start) in [("i_start", &self.i_start), ("j_start", &self.j_start)] {
+            if start.is_empty() && np == 0 {
+                continue;
+            }
+            let ok = start.len() == n + 1
+                && start.windows(2).all(|w| w[0] <= w[1])
+                && start.first() == Some(&0)
+                && start.last().map(|&e| e as usize) == Some(np);
+            if !ok {
+                return Err(Error::InvalidParameter {
+                    name: what,
+                    value: start.len() as f64,
+                    reason: "contact-list offsets must be n + 1 ascending entries from 0 to the pair count",
+                });
+            }
+        }
+        if self.j_list.iter().any(|&k| k as usize >= np) {
+            return bad("j_list", np as f64, "entries must index the contact list");
+        }
+        Ok(())
+    }
+
     /// The particles (positions at the current time, mid-step velocities).
     pub fn particles(&self) -> &Particles {
         &self.particles

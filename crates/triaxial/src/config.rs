@@ -468,8 +468,7 @@ pub fn prepare_or_reuse(
         sample,
     };
     let text = serde_json::to_string(&saved).map_err(|e| parse(e.to_string()))?;
-    std::fs::create_dir_all(dir).map_err(|e| crate::error::io_err(dir, e))?;
-    std::fs::write(&file, text).map_err(|e| crate::error::io_err(&file, e))?;
+    crate::files::write_atomic(&file, text.as_bytes())?;
     let note = format!("{}; saved to {}", saved.note, file.display());
     Ok((saved.sample, note))
 }

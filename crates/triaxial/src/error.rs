@@ -139,6 +139,46 @@ pub enum TriaxialError {
     /// Fix: see its message.
     #[error("undrained-biot: {0}")]
     Biot(#[from] undrained_biot::BiotError),
+    /// A test stopped by an error after it had started recording: the cause, and every
+    /// record made up to it (so a failure late in a long run keeps what it measured; the
+    /// examples write them to the CSV).
+    /// Fix: that of the cause ([`TriaxialError::root`]).
+    #[error("{source} (after {} records)", records.len())]
+    TestStopped {
+        /// What stopped the test.
+        source: Box<TriaxialError>,
+        /// The records made before it, in time order.
+        records: Vec<crate::Record>,
+    },
+    /// A checkpoint cannot continue the test it is asked to continue, or does not hold a
+    /// consistent state.
+    /// Fix: resume with the checkpoint the run wrote (and the same build of the library),
+    /// or start the test again.
+    #[error("checkpoint {path}: {reason}")]
+    Checkpoint {
+        /// The checkpoint file.
+        path: String,
+        /// What does not fit.
+        reason: String,
+    },
+}
+
+impl TriaxialError {
+    /// The cause: the error a [`TriaxialError::TestStopped`] wraps, else `self`.
+    pub fn root(&self) -> &TriaxialError {
+        match self {
+            TriaxialError::TestStopped { source, .. } => source.root(),
+            e => e,
+        }
+    }
+
+    /// The records a stopped test made before the error (empty for other errors).
+    pub fn records(&self) -> &[crate::Record] {
+        match self {
+            TriaxialError::TestStopped { records, .. } => records,
+            _ => &[],
+        }
+    }
 }
 
 /// Result alias of the crate.

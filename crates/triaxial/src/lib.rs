@@ -62,8 +62,11 @@
 //! # Ok::<(), triaxial::TriaxialError>(())
 //! ```
 
+pub mod checkpoint;
 pub mod config;
 mod error;
+mod files;
+pub use files::check_writable_dir;
 pub mod membrane;
 #[cfg(feature = "plots")]
 pub mod plot;
@@ -74,7 +77,9 @@ pub mod vtk;
 
 pub use error::{Result, TriaxialError};
 pub use progress::Progress;
-pub use record::{csv_header, read_csv, read_csv_file, to_csv, write_csv_file, Record, COLUMNS};
+pub use record::{
+    csv_header, csv_row, read_csv, read_csv_file, to_csv, write_csv_file, Record, COLUMNS,
+};
 pub mod sample;
 #[cfg(any(test, feature = "proptest"))]
 pub mod strategies;

@@ -261,6 +261,11 @@ pub enum StopReason {
     PorePressureRatio,
     /// The step budget of a cyclic test ran out.
     StepBudget,
+    /// The pore pressure of an undrained test reached the fluid's cavitation limit
+    /// (`PorePressureConfig::min_absolute_pressure`): the model does not follow a fluid past
+    /// it, so the test ends there, as a laboratory test would be reported (the records up to
+    /// it are the result). Raise the back pressure to go further.
+    Cavitation,
 }
 
 /// A particle snapshot as legacy VTK text.
@@ -360,6 +365,7 @@ impl TestResult {
     }
 }
 
+#[derive(Debug, Clone, Serialize, Deserialize)]
 enum Coupling {
     Drained,
     Biot {
@@ -369,8 +375,10 @@ enum Coupling {
     ConstantVolume,
 }
 
-/// Shared machinery of the protocols.
-struct Runner {
+/// Shared machinery of the protocols. Serde: a checkpoint holds it (every `f64` that can be
+/// infinite is written exactly, see [`exact`]).
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub(crate) struct Runner {
     sigma_c: f64,
     coupling: Coupling,
     rec: RecordConfig,
@@ -391,6 +399,7 @@ struct Runner {
     axial_servo: bool,
     last: Option<(f64, f64)>,
     since_fit: u64,
+    #[serde(with = "exact::result")]
     result: TestResult,
     clamped: u64,
 }
@@ -644,8 +653,14 @@ impl Runner {
         Ok(())
     }
 
-    /// After a step: strain fit, pore pressure.
-    fn after_step<L: SurfaceLaw>(&mut self, world: &World<L>, b: &dyn Boundary<L>) -> Result<()> {
+    /// After a step: strain fit, pore pressure. `Some(StopReason::Cavitation)` when the
+    /// pore pressure would fall below the cavitation limit (the update is refused, `u` keeps
+    /// its last value): the test ends there.
+    fn after_step<L: SurfaceLaw>(
+        &mut self,
+        world: &World<L>,
+        b: &dyn Boundary<L>,
+    ) -> Result<Option<StopReason>> {
         self.since_fit += 1;
         let fitted = if self.since_fit >= self.rec.fit_interval {
             let p = world.particles();
@@ -661,7 +676,7 @@ impl Runner {
             false
         };
         if matches!(self.coupling, Coupling::Drained) {
-            return Ok(());
+            return Ok(None);
         }
         let s = b.state();
         match &mut self.coupling {
@@ -675,21 +690,24 @@ impl Runner {
             Coupling::Biot { pore, source } => {
                 if let Some(pore) = pore {
                     let n = 1.0 - self.solids / s.volume;
-                    match source {
-                        VolumeSource::Boundary => {
-                            pore.update_to_strain(s.volumetric_strain, n)?;
-                        }
-                        VolumeSource::StrainFit => {
-                            if fitted {
-                                pore.update_to_strain(self.acc.volumetric_strain(), n)?;
+                    let eps_v = match source {
+                        VolumeSource::Boundary => Some(s.volumetric_strain),
+                        VolumeSource::StrainFit => fitted.then(|| self.acc.volumetric_strain()),
+                    };
+                    if let Some(eps_v) = eps_v {
+                        match pore.update_to_strain(eps_v, n) {
+                            Ok(_) => {}
+                            Err(undrained_biot::BiotError::Cavitation { .. }) => {
+                                return Ok(Some(StopReason::Cavitation))
                             }
+                            Err(e) => return Err(e.into()),
                         }
                     }
                     self.u = pore.excess_pressure();
                 }
             }
         }
-        Ok(())
+        Ok(None)
     }
 
     fn record<L: SurfaceLaw, B: Driven<L> + ?Sized>(
@@ -836,165 +854,307 @@ impl Runner {
         Ok(())
     }
 
-    fn finish(mut self, stop: StopReason) -> TestResult {
-        if self.result.records_above_inertia_cap > 0 {
-            self.result.warnings.push(format!(
+    fn finish(&self, stop: StopReason) -> TestResult {
+        let mut result = self.result.clone();
+        if result.records_above_inertia_cap > 0 {
+            result.warnings.push(format!(
                 "{} of {} records above the quasi-static cap I <= {:e} (max {:e})",
-                self.result.records_above_inertia_cap,
-                self.result.records.len(),
+                result.records_above_inertia_cap,
+                result.records.len(),
                 self.qs.max_inertia_number,
-                self.result.max_inertia_number
+                result.max_inertia_number
             ));
         }
         if self.clamped > 0 {
-            self.result.warnings.push(format!(
+            result.warnings.push(format!(
                 "lateral effective target clamped to 0 on {} steps (u >= sigma_c: liquefied)",
                 self.clamped
             ));
         }
-        self.result.stop = stop;
-        self.result
+        result.stop = stop;
+        result
     }
 }
 
 /// Drained or undrained monotonic compression of a consolidated sample (SPEC §4.9):
 /// the top platen moves at `axial_strain_rate` until `target_axial_strain`; the lateral
 /// boundary holds `sigma_c - u` (drained: `sigma_c`) or the volume. The boundary's strain
-/// reference is reset at the start.
+/// reference is reset at the start. An undrained test whose pore pressure reaches the
+/// cavitation limit ends there with [`StopReason::Cavitation`] (a result, not an error).
 ///
 /// The quasi-static check: the rate's inertia number at `p'_0` is checked before the run
 /// and each record's (from the measured axial rate and p') after; above the cap the policy
 /// decides (the boundary's own check is bypassed with `allow_dynamic`, this one replaces it).
 ///
-/// Deterministic: the same bits with any number of rayon threads (tested).
+/// Deterministic: the same bits with any number of rayon threads (tested). To stream the
+/// records to a CSV file as they are made and to checkpoint and resume the test, run it
+/// through [`crate::PreparedSample::run_monotonic_with`].
 ///
 /// Errors: invalid config ([`TriaxialError::InvalidParameter`]),
-/// [`TriaxialError::NotQuasiStatic`] under [`InertiaPolicy::Error`],
-/// [`TriaxialError::StepBudget`], [`TriaxialError::Unsupported`] for a constant-volume test on the membrane, and errors
-/// of the boundary, engine, measurements or pore-pressure model.
+/// [`TriaxialError::Unsupported`] for a constant-volume test on the membrane, before any
+/// step; once the test has recorded, any error ([`TriaxialError::NotQuasiStatic`] under
+/// [`InertiaPolicy::Error`], [`TriaxialError::StepBudget`], errors of the boundary, engine,
+/// measurements or pore-pressure model) comes as [`TriaxialError::TestStopped`] with the
+/// records made up to it ([`TriaxialError::root`] gives the cause).
 pub fn run_monotonic<L: SurfaceLaw>(
     world: &mut World<L>,
     boundary: &mut dyn Boundary<L>,
     cfg: &MonotonicConfig,
 ) -> Result<TestResult> {
-    monotonic(world, boundary, cfg)
+    monotonic(world, boundary, cfg, &mut NoObserver, None)
 }
 
-pub(crate) fn monotonic<L: SurfaceLaw, B: Driven<L> + Send + ?Sized>(
-    world: &mut World<L>,
-    drv: &mut B,
-    cfg: &MonotonicConfig,
-) -> Result<TestResult> {
-    dem_core::on_worker(|| monotonic_on_worker(world, drv, cfg))
+/// What a run reports as it goes, beyond its result: every record as it is made, and the
+/// moments between two steps (right after a record) where its state can be saved.
+pub(crate) trait Observer<L: SurfaceLaw, B: ?Sized>: Send {
+    /// A record was made (in time order; not called for the records a resumed state
+    /// already holds).
+    fn record(&mut self, r: &Record) -> Result<()>;
+    /// Between two steps, right after a record: `state` with `world` and `drv` is
+    /// everything the run needs to continue.
+    fn between(&mut self, world: &World<L>, drv: &B, state: StateRef<'_>) -> Result<()>;
 }
 
-fn monotonic_on_worker<L: SurfaceLaw, B: Driven<L> + ?Sized>(
-    world: &mut World<L>,
-    drv: &mut B,
-    cfg: &MonotonicConfig,
-) -> Result<TestResult> {
-    let rate = check(
-        "axial_strain_rate",
-        cfg.axial_strain_rate,
-        cfg.axial_strain_rate != 0.0,
-        "must be finite and != 0 [1/s]",
-    )?;
-    let target = check(
-        "target_axial_strain",
-        cfg.target_axial_strain,
-        cfg.target_axial_strain * rate > 0.0 && cfg.target_axial_strain.abs() < 1.0,
-        "must have the sign of the rate and |eps| < 1",
-    )?;
-    let name = drv.dyn_ref().name();
-    let mut run = Runner::new(
-        world,
-        drv.dyn_mut(),
-        cfg.cell_pressure,
-        &cfg.drainage,
-        cfg.records,
-        cfg.quasi_static,
-        name,
-    )?;
-    let i0 = granular_stats::inertia_number(rate, run.d_mean, run.rho, run.p0)?;
-    if i0 > cfg.quasi_static.max_inertia_number {
-        match cfg.quasi_static.policy {
-            InertiaPolicy::Error => {
-                return Err(TriaxialError::NotQuasiStatic {
-                    inertia_number: i0,
-                    cap: cfg.quasi_static.max_inertia_number,
-                    step: world.step_count(),
-                    axial_strain: 0.0,
-                })
-            }
-            InertiaPolicy::Warn => run.result.warnings.push(format!(
-                "rate {rate} 1/s gives I = {i0:e} at p'_0 = {} Pa, above the cap {:e}",
-                run.p0, cfg.quasi_static.max_inertia_number
-            )),
-            InertiaPolicy::LimitRate => {}
+/// The observer of the plain protocol functions: nothing to report.
+pub(crate) struct NoObserver;
+
+impl<L: SurfaceLaw, B: ?Sized> Observer<L, B> for NoObserver {
+    fn record(&mut self, _r: &Record) -> Result<()> {
+        Ok(())
+    }
+    fn between(&mut self, _w: &World<L>, _d: &B, _s: StateRef<'_>) -> Result<()> {
+        Ok(())
+    }
+}
+
+/// A running test's own state between two steps (with the world and the boundary, all a
+/// checkpoint needs): serde, every `f64` read back to the same bits.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub(crate) enum ProtocolState {
+    /// [`run_monotonic`]'s loop.
+    Monotonic(MonotonicState),
+    /// [`run_cyclic`]'s loop.
+    Cyclic(CyclicState),
+}
+
+impl ProtocolState {
+    /// The records made so far.
+    pub(crate) fn records(&self) -> &[Record] {
+        match self {
+            ProtocolState::Monotonic(s) => &s.run.result.records,
+            ProtocolState::Cyclic(s) => &s.run.result.records,
         }
     }
-    let mut limiter = RateLimiter::new(&run, rate, &cfg.quasi_static);
-    let mut current = limiter.rate_at(run.p0, world.step_count(), 0.0)?;
-    drv.dyn_mut().set_axial_control(AxialControl::StrainRate {
-        rate: current,
-        allow_dynamic: true,
-    })?;
-    let mut progress = if cfg.progress {
-        Progress::new(name, target, "eps_a", Duration::from_secs(2))
+}
+
+/// A borrowed [`ProtocolState`] (serialises to the same text).
+#[derive(Debug, Clone, Copy, Serialize)]
+pub(crate) enum StateRef<'a> {
+    /// See [`ProtocolState::Monotonic`].
+    Monotonic(&'a MonotonicState),
+    /// See [`ProtocolState::Cyclic`].
+    Cyclic(&'a CyclicState),
+}
+
+/// Wraps an error that stopped a test that had recorded, with its records.
+fn stopped(e: TriaxialError, run: &Runner) -> TriaxialError {
+    if run.result.records.is_empty() {
+        e
     } else {
-        Progress::silent()
-    };
-    let mut vtk_at: Vec<f64> = cfg.vtk_at.clone();
-    vtk_at.sort_by(f64::total_cmp);
-    let mut next_vtk = 0;
-    run.record(world, &*drv, 0.0)?;
-    let mut steps = 0u64;
-    let mut since = 0u64;
-    loop {
-        let eps = drv.dyn_ref().state().axial_strain;
-        while next_vtk < vtk_at.len() && eps.abs() >= vtk_at[next_vtk].abs() {
-            run.vtk(world, eps, drv)?;
-            next_vtk += 1;
+        TriaxialError::TestStopped {
+            source: Box::new(e),
+            records: run.result.records.clone(),
         }
-        if eps.abs() >= target.abs() {
-            if since > 0 {
-                run.record(world, &*drv, 0.0)?;
+    }
+}
+
+pub(crate) fn monotonic<L: SurfaceLaw, B: Driven<L> + Send + ?Sized, O: Observer<L, B>>(
+    world: &mut World<L>,
+    drv: &mut B,
+    cfg: &MonotonicConfig,
+    obs: &mut O,
+    resume: Option<MonotonicState>,
+) -> Result<TestResult> {
+    dem_core::on_worker(|| {
+        let mut state = match resume {
+            Some(s) => s,
+            None => MonotonicState::start(world, drv, cfg)?,
+        };
+        state
+            .drive(world, drv, cfg, obs)
+            .map_err(|e| stopped(e, &state.run))
+    })
+}
+
+/// [`run_monotonic`]'s loop state.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub(crate) struct MonotonicState {
+    run: Runner,
+    limiter: RateLimiter,
+    /// The axial strain rate the boundary runs at \[1/s\].
+    current: f64,
+    target: f64,
+    vtk_at: Vec<f64>,
+    next_vtk: usize,
+    steps: u64,
+    since: u64,
+}
+
+impl MonotonicState {
+    /// Checks `cfg`, resets the boundary's strain reference and sets its controls.
+    fn start<L: SurfaceLaw, B: Driven<L> + ?Sized>(
+        world: &World<L>,
+        drv: &mut B,
+        cfg: &MonotonicConfig,
+    ) -> Result<Self> {
+        let rate = check(
+            "axial_strain_rate",
+            cfg.axial_strain_rate,
+            cfg.axial_strain_rate != 0.0,
+            "must be finite and != 0 [1/s]",
+        )?;
+        let target = check(
+            "target_axial_strain",
+            cfg.target_axial_strain,
+            cfg.target_axial_strain * rate > 0.0 && cfg.target_axial_strain.abs() < 1.0,
+            "must have the sign of the rate and |eps| < 1",
+        )?;
+        let name = drv.dyn_ref().name();
+        let mut run = Runner::new(
+            world,
+            drv.dyn_mut(),
+            cfg.cell_pressure,
+            &cfg.drainage,
+            cfg.records,
+            cfg.quasi_static,
+            name,
+        )?;
+        let i0 = granular_stats::inertia_number(rate, run.d_mean, run.rho, run.p0)?;
+        if i0 > cfg.quasi_static.max_inertia_number {
+            match cfg.quasi_static.policy {
+                InertiaPolicy::Error => {
+                    return Err(TriaxialError::NotQuasiStatic {
+                        inertia_number: i0,
+                        cap: cfg.quasi_static.max_inertia_number,
+                        step: world.step_count(),
+                        axial_strain: 0.0,
+                    })
+                }
+                InertiaPolicy::Warn => run.result.warnings.push(format!(
+                    "rate {rate} 1/s gives I = {i0:e} at p'_0 = {} Pa, above the cap {:e}",
+                    run.p0, cfg.quasi_static.max_inertia_number
+                )),
+                InertiaPolicy::LimitRate => {}
             }
-            limiter.report(&mut run.result.warnings);
-            return Ok(run.finish(StopReason::TargetStrain));
         }
-        if steps >= cfg.max_steps {
-            return Err(TriaxialError::StepBudget {
-                max_steps: cfg.max_steps,
-                axial_strain: eps,
-            });
+        let mut limiter = RateLimiter::new(&run, rate, &cfg.quasi_static);
+        let current = limiter.rate_at(run.p0, world.step_count(), 0.0)?;
+        drv.dyn_mut().set_axial_control(AxialControl::StrainRate {
+            rate: current,
+            allow_dynamic: true,
+        })?;
+        let mut vtk_at: Vec<f64> = cfg.vtk_at.clone();
+        vtk_at.sort_by(f64::total_cmp);
+        Ok(Self {
+            run,
+            limiter,
+            current,
+            target,
+            vtk_at,
+            next_vtk: 0,
+            steps: 0,
+            since: 0,
+        })
+    }
+
+    /// Runs to the end from wherever the state is (the start, or a resumed checkpoint).
+    fn drive<L: SurfaceLaw, B: Driven<L> + ?Sized, O: Observer<L, B>>(
+        &mut self,
+        world: &mut World<L>,
+        drv: &mut B,
+        cfg: &MonotonicConfig,
+        obs: &mut O,
+    ) -> Result<TestResult> {
+        let target = self.target;
+        let mut progress = if cfg.progress {
+            Progress::new(&self.run.result.boundary, target, "eps_a", Duration::from_secs(2))
+        } else {
+            Progress::silent()
+        };
+        if self.run.result.records.is_empty() {
+            let r = self.run.record(world, &*drv, 0.0)?;
+            obs.record(&r)?;
         }
-        run.lateral(drv.dyn_mut())?;
-        drv.dyn_mut().step(world)?;
-        run.after_step(world, drv.dyn_ref())?;
-        steps += 1;
-        since += 1;
-        if since >= cfg.records.interval {
-            since = 0;
-            let r = run.record(world, &*drv, 0.0)?;
-            progress.update(r.eps_a);
-        }
-        if limiter.active {
-            let s = drv.dyn_ref().state();
-            let next = limiter.rate_at(s.mean_stress(), world.step_count(), s.axial_strain)?;
-            if next != current {
-                current = next;
-                drv.dyn_mut().set_axial_control(AxialControl::StrainRate {
-                    rate: current,
-                    allow_dynamic: true,
-                })?;
+        loop {
+            let eps = drv.dyn_ref().state().axial_strain;
+            while self.next_vtk < self.vtk_at.len()
+                && eps.abs() >= self.vtk_at[self.next_vtk].abs()
+            {
+                self.run.vtk(world, eps, drv)?;
+                self.next_vtk += 1;
+            }
+            if eps.abs() >= target.abs() {
+                return self.end(world, drv, obs, StopReason::TargetStrain);
+            }
+            if self.steps >= cfg.max_steps {
+                return Err(TriaxialError::StepBudget {
+                    max_steps: cfg.max_steps,
+                    axial_strain: eps,
+                });
+            }
+            self.run.lateral(drv.dyn_mut())?;
+            drv.dyn_mut().step(world)?;
+            let cavitation = self.run.after_step(world, drv.dyn_ref())?;
+            self.steps += 1;
+            self.since += 1;
+            if let Some(stop) = cavitation {
+                return self.end(world, drv, obs, stop);
+            }
+            if self.since >= cfg.records.interval {
+                self.since = 0;
+                let r = self.run.record(world, &*drv, 0.0)?;
+                obs.record(&r)?;
+                progress.update(r.eps_a);
+            }
+            if self.limiter.active {
+                let s = drv.dyn_ref().state();
+                let next =
+                    self.limiter
+                        .rate_at(s.mean_stress(), world.step_count(), s.axial_strain)?;
+                if next != self.current {
+                    self.current = next;
+                    drv.dyn_mut().set_axial_control(AxialControl::StrainRate {
+                        rate: self.current,
+                        allow_dynamic: true,
+                    })?;
+                }
+            }
+            if self.since == 0 {
+                obs.between(world, &*drv, StateRef::Monotonic(self))?;
             }
         }
+    }
+
+    /// The last record (unless one was just taken) and the result.
+    fn end<L: SurfaceLaw, B: Driven<L> + ?Sized, O: Observer<L, B>>(
+        &mut self,
+        world: &World<L>,
+        drv: &B,
+        obs: &mut O,
+        stop: StopReason,
+    ) -> Result<TestResult> {
+        if self.since > 0 {
+            let r = self.run.record(world, drv, 0.0)?;
+            obs.record(&r)?;
+        }
+        self.limiter.report(&mut self.run.result.warnings);
+        Ok(self.run.finish(stop))
     }
 }
 
 /// [`InertiaPolicy::LimitRate`]: the axial strain rate that keeps `I` at the cap for the
 /// current `p'` (the configured rate under any other policy).
+#[derive(Debug, Clone, Serialize, Deserialize)]
 struct RateLimiter {
     nominal: f64,
     /// `d_mean sqrt(rho)` \[m kg^0.5 m^-1.5\]: `I = |rate| scale / sqrt(p')`.
@@ -1057,8 +1217,9 @@ impl RateLimiter {
 /// follows the effective axial target `sigma_c + q(t) - u` with
 /// `q(t) = 2 CSR p'_0 sin(2 pi t/T)`, the lateral boundary as in [`run_monotonic`]. Stops
 /// at `max_cycles`, at the double-amplitude axial strain (peak to peak within the current
-/// or the previous cycle) or at `r_u = u/p'_0`, whichever comes first. An axial target below
-/// zero (extension beyond a liquefied state) is set to zero and counted in the warnings.
+/// or the previous cycle), at `r_u = u/p'_0` or at cavitation
+/// ([`StopReason::Cavitation`]), whichever comes first. An axial target below zero
+/// (extension beyond a liquefied state) is set to zero and counted in the warnings.
 ///
 /// Errors: as [`run_monotonic`] (a cyclic test ends with [`StopReason::StepBudget`]
 /// instead of an error when the budget runs out).
@@ -1067,136 +1228,281 @@ pub fn run_cyclic<L: SurfaceLaw>(
     boundary: &mut dyn Boundary<L>,
     cfg: &CyclicConfig,
 ) -> Result<TestResult> {
-    cyclic(world, boundary, cfg)
+    cyclic(world, boundary, cfg, &mut NoObserver, None)
 }
 
-pub(crate) fn cyclic<L: SurfaceLaw, B: Driven<L> + Send + ?Sized>(
+pub(crate) fn cyclic<L: SurfaceLaw, B: Driven<L> + Send + ?Sized, O: Observer<L, B>>(
     world: &mut World<L>,
     drv: &mut B,
     cfg: &CyclicConfig,
+    obs: &mut O,
+    resume: Option<CyclicState>,
 ) -> Result<TestResult> {
-    dem_core::on_worker(|| cyclic_on_worker(world, drv, cfg))
-}
-
-fn cyclic_on_worker<L: SurfaceLaw, B: Driven<L> + ?Sized>(
-    world: &mut World<L>,
-    drv: &mut B,
-    cfg: &CyclicConfig,
-) -> Result<TestResult> {
-    check("csr", cfg.csr, cfg.csr > 0.0, "must be > 0")?;
-    check("period", cfg.period, cfg.period > 0.0, "must be > 0 [s]")?;
-    check(
-        "max_cycles",
-        cfg.max_cycles,
-        cfg.max_cycles > 0.0,
-        "must be > 0",
-    )?;
-    check(
-        "max_double_amplitude",
-        cfg.max_double_amplitude,
-        cfg.max_double_amplitude > 0.0,
-        "must be > 0",
-    )?;
-    check(
-        "max_pore_pressure_ratio",
-        cfg.max_pore_pressure_ratio,
-        cfg.max_pore_pressure_ratio > 0.0,
-        "must be > 0",
-    )?;
-    if cfg.quasi_static.policy == InertiaPolicy::LimitRate {
-        return Err(TriaxialError::Unsupported {
-            what: "InertiaPolicy::LimitRate in a cyclic test (stress-controlled: the rate follows from the period)",
-            alternative: "InertiaPolicy::Warn or Error, and a longer period",
-        });
-    }
-    let name = drv.dyn_ref().name();
-    let mut run = Runner::new(
-        world,
-        drv.dyn_mut(),
-        cfg.cell_pressure,
-        &cfg.drainage,
-        cfg.records,
-        cfg.quasi_static,
-        name,
-    )?;
-    let q_amp = 2.0 * cfg.csr * run.p0;
-    run.axial_servo = true;
-    let mut progress = if cfg.progress {
-        Progress::new(name, cfg.max_cycles, "cycles", Duration::from_secs(2))
-    } else {
-        Progress::silent()
-    };
-    // Start from the consolidated stress of the top platen, the one the axial servo
-    // controls (AxialControl::Stress), so the first step does not jump. The bottom platen
-    // may differ from it (on the membrane by the membrane's share of the axial load and the
-    // wall friction); the recorded `q` is the mean of both platens.
-    let s_a0 = drv.dyn_ref().state().axial_stress_top;
-    let mut clamped_axial = 0u64;
-    let mut window = [(f64::INFINITY, f64::NEG_INFINITY); 2];
-    let mut cycle_index = 0u64;
-    run.record(world, &*drv, 0.0)?;
-    let mut steps = 0u64;
-    let mut since = 0u64;
-    let stop = loop {
-        let time = world.time() - run.t0;
-        let cycle = time / cfg.period;
-        let s = drv.dyn_ref().state();
-        let k = cycle.floor() as u64;
-        if k > cycle_index {
-            cycle_index = k;
-            window = [window[1], (f64::INFINITY, f64::NEG_INFINITY)];
-        }
-        let w = &mut window[1];
-        w.0 = w.0.min(s.axial_strain);
-        w.1 = w.1.max(s.axial_strain);
-        let da = window
-            .iter()
-            .map(|(lo, hi)| if hi >= lo { hi - lo } else { 0.0 })
-            .fold(0.0, f64::max);
-        let stop = if run.u / run.p0 >= cfg.max_pore_pressure_ratio {
-            Some(StopReason::PorePressureRatio)
-        } else if da >= cfg.max_double_amplitude {
-            Some(StopReason::DoubleAmplitude)
-        } else if cycle >= cfg.max_cycles {
-            Some(StopReason::Cycles)
-        } else if steps >= cfg.max_steps {
-            Some(StopReason::StepBudget)
-        } else {
-            None
+    dem_core::on_worker(|| {
+        let mut state = match resume {
+            Some(s) => s,
+            None => CyclicState::start(world, drv, cfg)?,
         };
-        if let Some(stop) = stop {
-            if since > 0 {
-                run.record(world, &*drv, cycle)?;
-            }
-            break stop;
+        state
+            .drive(world, drv, cfg, obs)
+            .map_err(|e| stopped(e, &state.run))
+    })
+}
+
+/// [`run_cyclic`]'s loop state.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub(crate) struct CyclicState {
+    run: Runner,
+    q_amp: f64,
+    s_a0: f64,
+    clamped_axial: u64,
+    /// Smallest and largest axial strain of the previous and the current cycle (infinite
+    /// before the first step of a cycle).
+    #[serde(with = "exact::pairs")]
+    window: [(f64, f64); 2],
+    cycle_index: u64,
+    steps: u64,
+    since: u64,
+}
+
+impl CyclicState {
+    /// Checks `cfg`, resets the boundary's strain reference and sets its controls.
+    fn start<L: SurfaceLaw, B: Driven<L> + ?Sized>(
+        world: &World<L>,
+        drv: &mut B,
+        cfg: &CyclicConfig,
+    ) -> Result<Self> {
+        check("csr", cfg.csr, cfg.csr > 0.0, "must be > 0")?;
+        check("period", cfg.period, cfg.period > 0.0, "must be > 0 [s]")?;
+        check(
+            "max_cycles",
+            cfg.max_cycles,
+            cfg.max_cycles > 0.0,
+            "must be > 0",
+        )?;
+        check(
+            "max_double_amplitude",
+            cfg.max_double_amplitude,
+            cfg.max_double_amplitude > 0.0,
+            "must be > 0",
+        )?;
+        check(
+            "max_pore_pressure_ratio",
+            cfg.max_pore_pressure_ratio,
+            cfg.max_pore_pressure_ratio > 0.0,
+            "must be > 0",
+        )?;
+        if cfg.quasi_static.policy == InertiaPolicy::LimitRate {
+            return Err(TriaxialError::Unsupported {
+                what: "InertiaPolicy::LimitRate in a cyclic test (stress-controlled: the rate follows from the period)",
+                alternative: "InertiaPolicy::Warn or Error, and a longer period",
+            });
         }
-        let q = q_amp * (2.0 * std::f64::consts::PI * cycle).sin();
-        // Effective axial target: total sigma_c + q minus u; the consolidated offset
-        // (s_a0 - sigma_c, zero after a perfect consolidation) is kept so q starts at 0.
-        let mut t = run.axial_target(drv.dyn_ref(), s_a0 + q)?;
-        if t < 0.0 {
-            t = 0.0;
-            clamped_axial += 1;
-        }
-        drv.dyn_mut()
-            .set_axial_control(AxialControl::Stress { target: t })?;
-        run.lateral(drv.dyn_mut())?;
-        drv.dyn_mut().step(world)?;
-        run.after_step(world, drv.dyn_ref())?;
-        steps += 1;
-        since += 1;
-        if since >= cfg.records.interval {
-            since = 0;
-            let c = (world.time() - run.t0) / cfg.period;
-            run.record(world, &*drv, c)?;
-            progress.update(c);
-        }
-    };
-    let mut result = run.finish(stop);
-    if clamped_axial > 0 {
-        result.warnings.push(format!(
-            "axial effective target clamped to 0 on {clamped_axial} steps (extension beyond liquefaction)"
-        ));
+        let name = drv.dyn_ref().name();
+        let mut run = Runner::new(
+            world,
+            drv.dyn_mut(),
+            cfg.cell_pressure,
+            &cfg.drainage,
+            cfg.records,
+            cfg.quasi_static,
+            name,
+        )?;
+        let q_amp = 2.0 * cfg.csr * run.p0;
+        run.axial_servo = true;
+        // Start from the consolidated stress of the top platen, the one the axial servo
+        // controls (AxialControl::Stress), so the first step does not jump. The bottom
+        // platen may differ from it (on the membrane by the membrane's share of the axial
+        // load and the wall friction); the recorded `q` is the mean of both platens.
+        let s_a0 = drv.dyn_ref().state().axial_stress_top;
+        Ok(Self {
+            run,
+            q_amp,
+            s_a0,
+            clamped_axial: 0,
+            window: [(f64::INFINITY, f64::NEG_INFINITY); 2],
+            cycle_index: 0,
+            steps: 0,
+            since: 0,
+        })
     }
-    Ok(result)
+
+    /// Runs to a stop from wherever the state is (the start, or a resumed checkpoint).
+    fn drive<L: SurfaceLaw, B: Driven<L> + ?Sized, O: Observer<L, B>>(
+        &mut self,
+        world: &mut World<L>,
+        drv: &mut B,
+        cfg: &CyclicConfig,
+        obs: &mut O,
+    ) -> Result<TestResult> {
+        let mut progress = if cfg.progress {
+            Progress::new(
+                &self.run.result.boundary,
+                cfg.max_cycles,
+                "cycles",
+                Duration::from_secs(2),
+            )
+        } else {
+            Progress::silent()
+        };
+        if self.run.result.records.is_empty() {
+            let r = self.run.record(world, &*drv, 0.0)?;
+            obs.record(&r)?;
+        }
+        let stop = loop {
+            let time = world.time() - self.run.t0;
+            let cycle = time / cfg.period;
+            let s = drv.dyn_ref().state();
+            let k = cycle.floor() as u64;
+            if k > self.cycle_index {
+                self.cycle_index = k;
+                self.window = [self.window[1], (f64::INFINITY, f64::NEG_INFINITY)];
+            }
+            let w = &mut self.window[1];
+            w.0 = w.0.min(s.axial_strain);
+            w.1 = w.1.max(s.axial_strain);
+            let da = self
+                .window
+                .iter()
+                .map(|(lo, hi)| if hi >= lo { hi - lo } else { 0.0 })
+                .fold(0.0, f64::max);
+            let stop = if self.run.u / self.run.p0 >= cfg.max_pore_pressure_ratio {
+                Some(StopReason::PorePressureRatio)
+            } else if da >= cfg.max_double_amplitude {
+                Some(StopReason::DoubleAmplitude)
+            } else if cycle >= cfg.max_cycles {
+                Some(StopReason::Cycles)
+            } else if self.steps >= cfg.max_steps {
+                Some(StopReason::StepBudget)
+            } else {
+                None
+            };
+            if let Some(stop) = stop {
+                break stop;
+            }
+            let q = self.q_amp * (2.0 * std::f64::consts::PI * cycle).sin();
+            // Effective axial target: total sigma_c + q minus u; the consolidated offset
+            // (s_a0 - sigma_c, zero after a perfect consolidation) is kept so q starts at 0.
+            let mut t = self.run.axial_target(drv.dyn_ref(), self.s_a0 + q)?;
+            if t < 0.0 {
+                t = 0.0;
+                self.clamped_axial += 1;
+            }
+            drv.dyn_mut()
+                .set_axial_control(AxialControl::Stress { target: t })?;
+            self.run.lateral(drv.dyn_mut())?;
+            drv.dyn_mut().step(world)?;
+            let cavitation = self.run.after_step(world, drv.dyn_ref())?;
+            self.steps += 1;
+            self.since += 1;
+            if let Some(stop) = cavitation {
+                break stop;
+            }
+            if self.since >= cfg.records.interval {
+                self.since = 0;
+                let c = (world.time() - self.run.t0) / cfg.period;
+                let r = self.run.record(world, &*drv, c)?;
+                obs.record(&r)?;
+                progress.update(c);
+                obs.between(world, &*drv, StateRef::Cyclic(self))?;
+            }
+        };
+        if self.since > 0 {
+            let c = (world.time() - self.run.t0) / cfg.period;
+            let r = self.run.record(world, &*drv, c)?;
+            obs.record(&r)?;
+        }
+        let mut result = self.run.finish(stop);
+        if self.clamped_axial > 0 {
+            result.warnings.push(format!(
+                "axial effective target clamped to 0 on {} steps (extension beyond liquefaction)",
+                self.clamped_axial
+            ));
+        }
+        Ok(result)
+    }
+}
+
+/// Serde forms that read every `f64` back to the same bits, infinities and NaN included
+/// (JSON numbers cannot hold them): such values are written as Rust's `{:?}` text.
+mod exact {
+    use super::*;
+    use serde::{Deserializer, Serializer};
+
+    fn text(x: f64) -> String {
+        format!("{x:?}")
+    }
+    fn parse<E: serde::de::Error>(s: &str) -> std::result::Result<f64, E> {
+        s.parse::<f64>()
+            .map_err(|_| E::custom(format!("`{s}` is not a number")))
+    }
+
+    /// `[(f64, f64); 2]` as text.
+    pub(super) mod pairs {
+        use super::*;
+        pub(crate) fn serialize<S: Serializer>(
+            w: &[(f64, f64); 2],
+            s: S,
+        ) -> std::result::Result<S::Ok, S::Error> {
+            let t: Vec<[String; 2]> = w.iter().map(|(a, b)| [text(*a), text(*b)]).collect();
+            t.serialize(s)
+        }
+        pub(crate) fn deserialize<'de, D: Deserializer<'de>>(
+            d: D,
+        ) -> std::result::Result<[(f64, f64); 2], D::Error> {
+            let t: [[String; 2]; 2] = Deserialize::deserialize(d)?;
+            Ok([
+                (parse(&t[0][0])?, parse(&t[0][1])?),
+                (parse(&t[1][0])?, parse(&t[1][1])?),
+            ])
+        }
+    }
+
+    /// A [`TestResult`] with its records as CSV text (exact, `inf` and `NaN` included:
+    /// [`crate::read_csv`]) and its largest inertia number as text.
+    pub(super) mod result {
+        use super::*;
+
+        #[derive(Serialize, Deserialize)]
+        struct Form {
+            boundary: String,
+            records_csv: String,
+            stop: StopReason,
+            max_inertia_number: String,
+            records_above_inertia_cap: usize,
+            warnings: Vec<String>,
+            vtk: Vec<VtkSnapshot>,
+        }
+
+        pub(crate) fn serialize<S: Serializer>(
+            r: &TestResult,
+            s: S,
+        ) -> std::result::Result<S::Ok, S::Error> {
+            Form {
+                boundary: r.boundary.clone(),
+                records_csv: crate::to_csv(&r.records, &[]),
+                stop: r.stop,
+                max_inertia_number: text(r.max_inertia_number),
+                records_above_inertia_cap: r.records_above_inertia_cap,
+                warnings: r.warnings.clone(),
+                vtk: r.vtk.clone(),
+            }
+            .serialize(s)
+        }
+        pub(crate) fn deserialize<'de, D: Deserializer<'de>>(
+            d: D,
+        ) -> std::result::Result<TestResult, D::Error> {
+            let f = Form::deserialize(d)?;
+            Ok(TestResult {
+                boundary: f.boundary,
+                records: crate::read_csv(&f.records_csv)
+                    .map_err(|e| serde::de::Error::custom(format!("records: {e}")))?,
+                stop: f.stop,
+                max_inertia_number: parse(&f.max_inertia_number)?,
+                records_above_inertia_cap: f.records_above_inertia_cap,
+                warnings: f.warnings,
+                vtk: f.vtk,
+            })
+        }
+    }
 }

@@ -167,13 +167,20 @@ pub fn to_csv(records: &[Record], comments: &[String]) -> String {
     s.push_str(&csv_header());
     s.push('\n');
     for r in records {
-        // Writing into a String cannot fail.
-        let _ = write!(s, "{}", r.step);
-        for v in r.values() {
-            let _ = write!(s, ",{v:?}");
-        }
-        s.push('\n');
+        s.push_str(&csv_row(r));
     }
+    s
+}
+
+/// One record as a CSV line of [`to_csv`], newline included (exact: `{:?}` floats).
+pub fn csv_row(r: &Record) -> String {
+    let mut s = String::new();
+    // Writing into a String cannot fail.
+    let _ = write!(s, "{}", r.step);
+    for v in r.values() {
+        let _ = write!(s, ",{v:?}");
+    }
+    s.push('\n');
     s
 }
 
@@ -225,16 +232,12 @@ pub fn read_csv(text: &str) -> Result<Vec<Record>> {
     Ok(out)
 }
 
-/// Writes `records` to `path` as CSV (creating parent folders).
+/// Writes `records` to `path` as CSV (creating parent folders; a temporary file renamed into
+/// place, so the file is never left half written).
 ///
 /// Errors: [`TriaxialError::Io`].
 pub fn write_csv_file(path: &Path, records: &[Record], comments: &[String]) -> Result<()> {
-    if let Some(dir) = path.parent() {
-        if !dir.as_os_str().is_empty() {
-            std::fs::create_dir_all(dir).map_err(|e| io_err(dir, e))?;
-        }
-    }
-    std::fs::write(path, to_csv(records, comments)).map_err(|e| io_err(path, e))
+    crate::files::write_atomic(path, to_csv(records, comments).as_bytes())
 }
 
 /// Reads a CSV file written by [`write_csv_file`].

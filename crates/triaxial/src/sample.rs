@@ -634,6 +634,20 @@ pub struct PreparedSample {
     pub report: PreparationReport,
 }
 
+/// The world and boundary of a file (sample or checkpoint) checked before use.
+pub(crate) fn validate_state(world: &World<Law>, boundary: &SampleBoundary) -> Result<()> {
+    world.validate()?;
+    let n = world.particles().len();
+    if let Some(c) = boundary.as_dyn().boundary_contacts().iter().find(|c| c.i >= n) {
+        return Err(TriaxialError::InvalidParameter {
+            name: "boundary contact grain index",
+            value: c.i as f64,
+            reason: "must name one of the world's grains (the file is inconsistent)",
+        });
+    }
+    Ok(())
+}
+
 /// Total grain volume \[m^3\].
 pub fn solid_volume(p: &Particles) -> f64 {
     p.radius
@@ -1043,22 +1057,32 @@ impl PreparedSample {
             line: 0,
             reason: e.to_string(),
         })?;
-        if let Some(dir) = path.parent() {
-            if !dir.as_os_str().is_empty() {
-                std::fs::create_dir_all(dir).map_err(|e| io_err(dir, e))?;
-            }
-        }
-        std::fs::write(path, text).map_err(|e| io_err(path, e))
+        crate::files::write_atomic(path, text.as_bytes())
     }
 
-    /// Loads a sample saved by [`PreparedSample::save`]. Errors: [`TriaxialError::Io`],
-    /// [`TriaxialError::Parse`] (with serde's line).
+    /// Loads a sample saved by [`PreparedSample::save`] and checks it
+    /// ([`PreparedSample::validate`]). Errors: [`TriaxialError::Io`],
+    /// [`TriaxialError::Parse`] (with serde's line), the errors of
+    /// [`PreparedSample::validate`].
     pub fn load(path: &Path) -> Result<Self> {
         let text = std::fs::read_to_string(path).map_err(|e| io_err(path, e))?;
-        serde_json::from_str(&text).map_err(|e| TriaxialError::Parse {
+        let s: Self = serde_json::from_str(&text).map_err(|e| TriaxialError::Parse {
             line: e.line(),
             reason: e.to_string(),
-        })
+        })?;
+        s.validate()?;
+        Ok(s)
+    }
+
+    /// Checks the consistency of a sample read from a file: the world
+    /// ([`dem_core::World::validate`]: array lengths, pair indices, finite state), the
+    /// spec, and the boundary's contacts naming existing grains.
+    ///
+    /// Errors: [`TriaxialError::Engine`] for the world, [`TriaxialError::InvalidParameter`]
+    /// for the spec or a boundary contact's grain index.
+    pub fn validate(&self) -> Result<()> {
+        self.spec.validate()?;
+        validate_state(&self.world, &self.boundary)
     }
 }
 
@@ -1247,14 +1271,14 @@ impl PreparedSample {
     pub fn run_monotonic(&self, cfg: &crate::MonotonicConfig) -> Result<crate::TestResult> {
         let mut world = self.world.clone();
         let mut b = self.boundary.clone();
-        crate::protocol::monotonic(&mut world, &mut b, cfg)
+        crate::protocol::monotonic(&mut world, &mut b, cfg, &mut crate::protocol::NoObserver, None)
     }
 
     /// Runs [`crate::run_cyclic`] on a copy of this sample.
     pub fn run_cyclic(&self, cfg: &crate::CyclicConfig) -> Result<crate::TestResult> {
         let mut world = self.world.clone();
         let mut b = self.boundary.clone();
-        crate::protocol::cyclic(&mut world, &mut b, cfg)
+        crate::protocol::cyclic(&mut world, &mut b, cfg, &mut crate::protocol::NoObserver, None)
     }
 }
 

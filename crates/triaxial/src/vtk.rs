@@ -7,7 +7,7 @@
 //! magnitude to see shear bands (paper Fig. 6). Numbers are written with shortest
 //! round-trip formatting, so [`parse_polydata`] reads back the same values.
 
-use crate::error::{io_err, Result, TriaxialError};
+use crate::error::{Result, TriaxialError};
 use std::fmt::Write as _;
 use std::path::Path;
 
@@ -183,14 +183,10 @@ pub fn mesh_vtk(
     )
 }
 
-/// Writes VTK text to `path` (creating parent folders). Errors: [`TriaxialError::Io`].
+/// Writes VTK text to `path` (creating parent folders; a temporary file renamed into place).
+/// Errors: [`TriaxialError::Io`].
 pub fn write_file(path: &Path, text: &str) -> Result<()> {
-    if let Some(dir) = path.parent() {
-        if !dir.as_os_str().is_empty() {
-            std::fs::create_dir_all(dir).map_err(|e| io_err(dir, e))?;
-        }
-    }
-    std::fs::write(path, text).map_err(|e| io_err(path, e))
+    crate::files::write_atomic(path, text.as_bytes())
 }
 
 /// Parses the legacy ASCII POLYDATA subset that [`write_polydata`] writes (POINTS,

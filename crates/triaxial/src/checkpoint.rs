@@ -167,6 +167,7 @@ impl RunOptions {
 pub struct Checkpoint {
     format: u32,
     label: String,
+    csv_comments: Vec<String>,
     plan: TestPlan,
     spec: SampleSpec,
     report: PreparationReport,
@@ -183,6 +184,7 @@ const FORMAT: u32 = 1;
 struct CheckpointRef<'a> {
     format: u32,
     label: &'a str,
+    csv_comments: &'a [String],
     plan: &'a TestPlan,
     spec: &'a SampleSpec,
     report: &'a PreparationReport,
@@ -222,6 +224,11 @@ impl Checkpoint {
         &self.label
     }
 
+    /// The CSV comments of the run that wrote it ([`RunOptions::csv_comments`]).
+    pub fn csv_comments(&self) -> &[String] {
+        &self.csv_comments
+    }
+
     /// The test and its configuration.
     pub fn plan(&self) -> &TestPlan {
         &self.plan
@@ -255,7 +262,6 @@ impl Checkpoint {
     pub fn resume(self, opts: &RunOptions) -> Result<TestResult> {
         opts.validate()?;
         let Checkpoint {
-            label: _,
             plan,
             spec,
             report,
@@ -339,6 +345,7 @@ struct SampleRef<'a> {
 struct Sink<'a> {
     ctx: Context<'a>,
     label: &'a str,
+    csv_comments: &'a [String],
     csv: Option<(PathBuf, std::io::BufWriter<std::fs::File>)>,
     checkpoint: Option<&'a CheckpointConfig>,
     records_since: u64,
@@ -368,6 +375,7 @@ impl<'a> Sink<'a> {
         Ok(Self {
             ctx,
             label: &opts.label,
+            csv_comments: &opts.csv_comments,
             csv,
             checkpoint: opts.checkpoint.as_ref(),
             records_since: 0,
@@ -431,6 +439,7 @@ impl Observer<Law, SampleBoundary> for Sink<'_> {
         let cp = CheckpointRef {
             format: FORMAT,
             label: self.label,
+            csv_comments: self.csv_comments,
             plan: self.ctx.plan,
             spec: self.ctx.spec,
             report: self.ctx.report,

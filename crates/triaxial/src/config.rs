@@ -65,6 +65,18 @@ pub struct DrainedCompareConfig {
     pub samples: Option<String>,
     /// Membrane settings (FlexibleMembrane only).
     pub membrane: MembraneSettings,
+    /// Write a checkpoint of the running test every this many minutes of wall time
+    /// \[min\] (default 10; 0: none), beside its CSV as `<test>.checkpoint.json`
+    /// ([`crate::checkpoint`]); removed when the test ends.
+    pub checkpoint_minutes: f64,
+    /// Continue a killed run from this checkpoint (`--resume out/.../NAME.checkpoint.json`):
+    /// give the same options as the killed run. Its tests before the checkpoint's are read
+    /// back from their CSV files, the checkpoint's test continues to the same bits, the
+    /// rest run as usual.
+    pub resume: Option<String>,
+    /// Accept the nearest reachable void ratio when the target is out of the preparation's
+    /// reach (default false: an error that gives the reachable range).
+    pub nearest: bool,
 }
 
 impl Default for DrainedCompareConfig {
@@ -82,6 +94,9 @@ impl Default for DrainedCompareConfig {
             porosity_measure: PorosityMeasure::MeasurementSphere,
             samples: None,
             membrane: MembraneSettings::default(),
+            checkpoint_minutes: 10.0,
+            resume: None,
+            nearest: false,
         }
     }
 }
@@ -167,6 +182,18 @@ pub struct UndrainedMonotonicConfig {
     pub samples: Option<String>,
     /// Membrane settings.
     pub membrane: MembraneSettings,
+    /// Write a checkpoint of the running test every this many minutes of wall time
+    /// \[min\] (default 10; 0: none), beside its CSV as `<test>.checkpoint.json`
+    /// ([`crate::checkpoint`]); removed when the test ends.
+    pub checkpoint_minutes: f64,
+    /// Continue a killed run from this checkpoint (`--resume out/.../NAME.checkpoint.json`):
+    /// give the same options as the killed run. Its tests before the checkpoint's are read
+    /// back from their CSV files, the checkpoint's test continues to the same bits, the
+    /// rest run as usual.
+    pub resume: Option<String>,
+    /// Accept the nearest reachable void ratio when the target is out of the preparation's
+    /// reach (default false: an error that gives the reachable range).
+    pub nearest: bool,
 }
 
 impl Default for UndrainedMonotonicConfig {
@@ -189,6 +216,9 @@ impl Default for UndrainedMonotonicConfig {
             limit_rate: false,
             samples: None,
             membrane: MembraneSettings::default(),
+            checkpoint_minutes: 10.0,
+            resume: None,
+            nearest: false,
         }
     }
 }
@@ -236,6 +266,18 @@ pub struct UndrainedCyclicConfig {
     pub samples: Option<String>,
     /// Membrane settings.
     pub membrane: MembraneSettings,
+    /// Write a checkpoint of the running test every this many minutes of wall time
+    /// \[min\] (default 10; 0: none), beside its CSV as `<test>.checkpoint.json`
+    /// ([`crate::checkpoint`]); removed when the test ends.
+    pub checkpoint_minutes: f64,
+    /// Continue a killed run from this checkpoint (`--resume out/.../NAME.checkpoint.json`):
+    /// give the same options as the killed run. Its tests before the checkpoint's are read
+    /// back from their CSV files, the checkpoint's test continues to the same bits, the
+    /// rest run as usual.
+    pub resume: Option<String>,
+    /// Accept the nearest reachable void ratio when the target is out of the preparation's
+    /// reach (default false: an error that gives the reachable range).
+    pub nearest: bool,
 }
 
 impl Default for UndrainedCyclicConfig {
@@ -257,6 +299,9 @@ impl Default for UndrainedCyclicConfig {
             period: 0.05,
             samples: None,
             membrane: MembraneSettings::default(),
+            checkpoint_minutes: 10.0,
+            resume: None,
+            nearest: false,
         }
     }
 }
@@ -328,6 +373,7 @@ pub fn prepare_closest(
     mu_high: f64,
     max_trials: usize,
     progress: bool,
+    nearest: bool,
 ) -> Result<(PreparedSample, String)> {
     let start = std::time::Instant::now();
     let mut k = 0;
@@ -348,6 +394,9 @@ pub fn prepare_closest(
         ..OnePassConfig::new(target, tolerance, mu_low, mu_high)
     };
     let (s, search) = prepare_one_pass_reporting(spec, &cfg, on_level)?;
+    if !search.converged && !nearest {
+        return Err(unreachable(target, &search, mu_low, mu_high));
+    }
     let note = format!(
         "e0 {:.3} (target {target}, prep friction {:.3}, one pass: {} friction levels{})",
         search.reached,
@@ -364,6 +413,23 @@ pub fn prepare_closest(
     Ok((s, note))
 }
 
+/// The error of a target the one pass could not reach: the void ratios it reached.
+fn unreachable(
+    target: f64,
+    search: &crate::VoidRatioSearch,
+    mu_low: f64,
+    mu_high: f64,
+) -> TriaxialError {
+    let e = search.trials.iter().map(|t| t.void_ratio);
+    TriaxialError::VoidRatioUnreachable {
+        target,
+        e_low: e.clone().fold(search.reached, f64::min),
+        e_high: e.fold(search.reached, f64::max),
+        mu_low,
+        mu_high,
+    }
+}
+
 /// A sample saved by [`prepare_or_reuse`]: the spec and search it was asked for (before the
 /// search chose the preparation friction), the note of what was reached, the sample.
 #[derive(Serialize, Deserialize)]
@@ -375,6 +441,10 @@ struct SavedSample {
     search: [f64; 4],
     max_trials: usize,
     note: String,
+    /// Whether the target was met within the tolerance (absent in files written before:
+    /// read from the note).
+    #[serde(default)]
+    converged: Option<bool>,
     sample: PreparedSample,
 }
 
@@ -412,11 +482,12 @@ pub fn prepare_or_reuse(
     mu_high: f64,
     max_trials: usize,
     progress: bool,
+    nearest: bool,
     dir: Option<&Path>,
 ) -> Result<(PreparedSample, String)> {
     let Some(dir) = dir else {
         return prepare_closest(
-            spec, target, tolerance, mu_low, mu_high, max_trials, progress,
+            spec, target, tolerance, mu_low, mu_high, max_trials, progress, nearest,
         );
     };
     let search = [target, tolerance, mu_low, mu_high];
@@ -453,22 +524,48 @@ pub fn prepare_or_reuse(
                 file.display()
             )));
         }
+        let converged = saved
+            .converged
+            .unwrap_or_else(|| !saved.note.contains(", not within "));
+        if !converged && !nearest {
+            return Err(TriaxialError::VoidRatioUnreachable {
+                target,
+                e_low: saved.sample.report.void_ratio,
+                e_high: saved.sample.report.void_ratio,
+                mu_low,
+                mu_high,
+            });
+        }
+        saved.sample.validate()?;
         let note = format!("{}; loaded from {}", saved.note, file.display());
         return Ok((saved.sample, note));
     }
+    // Prepared with `nearest`, so that a sample out of reach is saved (and, without
+    // `nearest`, reported as unreachable now and on the next run without preparing again).
     let (sample, note) = prepare_closest(
-        spec, target, tolerance, mu_low, mu_high, max_trials, progress,
+        spec, target, tolerance, mu_low, mu_high, max_trials, progress, true,
     )?;
+    let converged = !note.contains(", not within ");
     let saved = SavedSample {
         method: PREPARATION_METHOD.to_string(),
         spec: spec.clone(),
         search,
         max_trials,
         note,
+        converged: Some(converged),
         sample,
     };
     let text = serde_json::to_string(&saved).map_err(|e| parse(e.to_string()))?;
     crate::files::write_atomic(&file, text.as_bytes())?;
+    if !converged && !nearest {
+        return Err(TriaxialError::VoidRatioUnreachable {
+            target,
+            e_low: saved.sample.report.void_ratio,
+            e_high: saved.sample.report.void_ratio,
+            mu_low,
+            mu_high,
+        });
+    }
     let note = format!("{}; saved to {}", saved.note, file.display());
     Ok((saved.sample, note))
 }
@@ -511,7 +608,7 @@ pub fn to_toml<C: Serialize>(cfg: &C) -> Result<String> {
 ///
 /// Errors: [`TriaxialError::Cli`] naming the option for an unknown key, a missing or
 /// unparsable value; errors of [`load`] for the `--config` file.
-pub fn from_args<C: Serialize + DeserializeOwned + Default>(
+pub fn from_args<C: Serialize + DeserializeOwned + Default + ExampleConfig>(
     args: &[String],
     usage: &str,
 ) -> Result<Cli<C>> {
@@ -523,24 +620,42 @@ pub fn from_args<C: Serialize + DeserializeOwned + Default>(
         let defaults = to_toml(&C::default())?;
         return Ok(Cli::Help(format!(
             "{usage}\n\noptions: --config FILE.toml, then --KEY VALUE for any key below \
-             (dashes or underscores; dotted for tables; lists comma separated; booleans are flags)\n\n\
+             or --KEY=VALUE (dashes or underscores; dotted for tables; lists comma separated; \
+             booleans are flags, `--flag false` switches one off; several --config files apply in order)\n\n\
              defaults:\n{defaults}"
         )));
     }
-    let mut base: C = C::default();
-    if let Some(k) = args.iter().position(|a| a == "--config") {
-        let file = args
-            .get(k + 1)
-            .ok_or_else(|| cli("--config", "needs a file name".into()))?;
-        base = load(Path::new(file))?;
-    }
-    let mut table = toml::Value::try_from(&base).map_err(|e| cli("(defaults)", e.to_string()))?;
+    // Split `--key=value` into two arguments.
+    let args: Vec<String> = args
+        .iter()
+        .flat_map(|a| match (a.starts_with("--"), a.split_once('=')) {
+            (true, Some((k, v))) => vec![k.to_string(), v.to_string()],
+            _ => vec![a.clone()],
+        })
+        .collect();
+    let mut table =
+        toml::Value::try_from(C::default()).map_err(|e| cli("(defaults)", e.to_string()))?;
     let mut k = 0;
     while k < args.len() {
         let opt = &args[k];
         k += 1;
         if opt == "--config" {
+            // Files apply in order, each over what came before it.
+            let file = args
+                .get(k)
+                .ok_or_else(|| cli("--config", "needs a file name".into()))?;
             k += 1;
+            let text =
+                std::fs::read_to_string(file).map_err(|e| crate::error::io_err(Path::new(file), e))?;
+            let over: toml::Value = toml::from_str(&text).map_err(|e| TriaxialError::Parse {
+                line: 0,
+                reason: format!("{file}: {e}"),
+            })?;
+            merge(&mut table, over);
+            // Check the file's keys and types now, so the error names the file.
+            let _: C = table.clone().try_into().map_err(|e: toml::de::Error| {
+                cli("--config", format!("{file}: {e}"))
+            })?;
             continue;
         }
         let Some(key) = opt.strip_prefix("--") else {
@@ -549,7 +664,18 @@ pub fn from_args<C: Serialize + DeserializeOwned + Default>(
         let path: Vec<String> = key.split('.').map(|p| p.replace('-', "_")).collect();
         let current = lookup(&table, &path);
         let value = match current {
-            Some(toml::Value::Boolean(_)) => toml::Value::Boolean(true),
+            Some(toml::Value::Boolean(_)) => match args.get(k).map(|v| v.as_str()) {
+                // A flag, or a flag with an explicit value (`--paper-scale false`).
+                Some("true") => {
+                    k += 1;
+                    toml::Value::Boolean(true)
+                }
+                Some("false") => {
+                    k += 1;
+                    toml::Value::Boolean(false)
+                }
+                _ => toml::Value::Boolean(true),
+            },
             _ => {
                 let text = args
                     .get(k)
@@ -560,10 +686,28 @@ pub fn from_args<C: Serialize + DeserializeOwned + Default>(
         };
         set(&mut table, &path, value).map_err(|r| cli(opt, r))?;
     }
-    let cfg = table
+    let cfg: C = table
         .try_into()
         .map_err(|e: toml::de::Error| cli("(options)", e.to_string()))?;
+    cfg.validate()?;
     Ok(Cli::Run(cfg))
+}
+
+/// `over`'s keys written into `base`, tables merged key by key.
+fn merge(base: &mut toml::Value, over: toml::Value) {
+    match (base, over) {
+        (toml::Value::Table(b), toml::Value::Table(o)) => {
+            for (k, v) in o {
+                match b.get_mut(&k) {
+                    Some(bv) if bv.is_table() && v.is_table() => merge(bv, v),
+                    _ => {
+                        b.insert(k, v);
+                    }
+                }
+            }
+        }
+        (b, o) => *b = o,
+    }
 }
 
 fn lookup<'a>(v: &'a toml::Value, path: &[String]) -> Option<&'a toml::Value> {
@@ -632,4 +776,357 @@ fn typed(current: Option<&toml::Value>, text: &str) -> std::result::Result<toml:
             }
         }
     })
+}
+
+/// A configuration an example can check whole before any work ([`from_args`] calls it):
+/// every number in its range, every folder writable, the size within the machine's memory.
+pub trait ExampleConfig {
+    /// Checks everything a run of this configuration will use.
+    ///
+    /// Errors: [`TriaxialError::InvalidParameter`] naming the key and its range,
+    /// [`TriaxialError::Io`] naming a folder that cannot be written.
+    fn validate(&self) -> Result<()>;
+}
+
+fn positive(name: &'static str, v: f64, reason: &'static str) -> Result<()> {
+    crate::error::check(name, v, v > 0.0, reason).map(|_| ())
+}
+
+/// The keys every example shares: the output folder (non-empty, writable), the strain,
+/// inertia number, target void ratio and cell pressure, the checkpoint interval and the
+/// sample folder (writable).
+fn validate_common(
+    out: &str,
+    strain: Option<f64>,
+    inertia: Option<f64>,
+    e0: f64,
+    cell_pressure: f64,
+    checkpoint_minutes: f64,
+    samples: Option<&str>,
+) -> Result<()> {
+    if out.trim().is_empty() {
+        return Err(TriaxialError::Cli {
+            option: "--out".into(),
+            reason: "is empty: name the output folder (e.g. --out out/run1)".into(),
+        });
+    }
+    if let Some(e) = strain {
+        crate::error::check("strain", e, e > 0.0 && e < 1.0, "must be in (0, 1) [-]")?;
+    }
+    if let Some(i) = inertia {
+        crate::error::check(
+            "inertia",
+            i,
+            i > 0.0 && i <= 1.0,
+            "must be in (0, 1] [-] (1e-4: the paper's quasi-static cap)",
+        )?;
+    }
+    crate::error::check("e0", e0, e0 > 0.0 && e0 < 10.0, "must be in (0, 10) [-]")?;
+    positive("cell_pressure", cell_pressure, "must be > 0 [Pa]")?;
+    crate::error::check(
+        "checkpoint_minutes",
+        checkpoint_minutes,
+        checkpoint_minutes >= 0.0,
+        "must be >= 0 [min] (0: no checkpoints)",
+    )?;
+    crate::check_writable_dir(Path::new(out))?;
+    if let Some(dir) = samples {
+        if dir.trim().is_empty() {
+            return Err(TriaxialError::Cli {
+                option: "--samples".into(),
+                reason: "is empty: name the folder of prepared samples".into(),
+            });
+        }
+        crate::check_writable_dir(Path::new(dir))?;
+    }
+    Ok(())
+}
+
+/// The memory the machine has free \[bytes\] (Linux `MemAvailable`), `None` elsewhere.
+fn available_memory() -> Option<f64> {
+    let text = std::fs::read_to_string("/proc/meminfo").ok()?;
+    let line = text.lines().find(|l| l.starts_with("MemAvailable:"))?;
+    let kb: f64 = line.split_whitespace().nth(1)?.parse().ok()?;
+    Some(kb * 1024.0)
+}
+
+/// The spec checked, and its [`SampleSpec::memory_estimate`] against the machine's free
+/// memory.
+fn validate_spec(spec: &SampleSpec) -> Result<()> {
+    spec.validate()?;
+    let need = spec.memory_estimate()?;
+    if let Some(free) = available_memory() {
+        if need > 0.8 * free {
+            return Err(TriaxialError::InvalidParameter {
+                name: "n / membrane.edge_diameters / membrane.row_diameters",
+                value: need,
+                reason: "the sample would need about this many bytes, more than 80 % of the memory free on this machine: fewer grains or a coarser membrane mesh",
+            });
+        }
+    }
+    Ok(())
+}
+
+fn validate_fluid_moduli(moduli: &[f64], back_pressure: f64) -> Result<()> {
+    if moduli.is_empty() {
+        return Err(TriaxialError::Cli {
+            option: "--fluid-moduli".into(),
+            reason: "is empty: give at least one K_f [Pa], e.g. 8e8,2e9".into(),
+        });
+    }
+    for &k in moduli {
+        crate::error::check(
+            "fluid_moduli",
+            k,
+            k > 0.0,
+            "each K_f must be > 0 [Pa] (K_f = 0 would be the drained test: run drained_compare)",
+        )?;
+    }
+    crate::error::check(
+        "back_pressure",
+        back_pressure,
+        back_pressure >= 0.0,
+        "must be >= 0 [Pa, gauge]",
+    )
+    .map(|_| ())
+}
+
+impl ExampleConfig for DrainedCompareConfig {
+    fn validate(&self) -> Result<()> {
+        validate_common(
+            &self.out,
+            Some(self.strain),
+            Some(self.inertia),
+            self.e0,
+            self.cell_pressure,
+            self.checkpoint_minutes,
+            self.samples.as_deref(),
+        )?;
+        if self.boundaries.is_empty() {
+            return Err(TriaxialError::Cli {
+                option: "--boundaries".into(),
+                reason: "is empty: name at least one of RigidBox, PeriodicCell, FlexibleMembrane"
+                    .into(),
+            });
+        }
+        for &kind in &self.boundaries {
+            validate_spec(&self.spec(kind))?;
+        }
+        Ok(())
+    }
+}
+
+impl ExampleConfig for UndrainedMonotonicConfig {
+    fn validate(&self) -> Result<()> {
+        validate_common(
+            &self.out,
+            Some(self.strain),
+            Some(self.inertia),
+            self.e0,
+            self.cell_pressure,
+            self.checkpoint_minutes,
+            self.samples.as_deref(),
+        )?;
+        validate_fluid_moduli(&self.fluid_moduli, self.back_pressure)?;
+        let mut spec = undrained_spec(
+            self.boundary,
+            self.paper_scale,
+            self.n,
+            self.e0,
+            self.cell_pressure,
+            self.seed,
+            self.membrane,
+        );
+        spec.preparation_rolling_friction = self.preparation_rolling_friction;
+        validate_spec(&spec)
+    }
+}
+
+impl ExampleConfig for UndrainedCyclicConfig {
+    fn validate(&self) -> Result<()> {
+        validate_common(
+            &self.out,
+            None,
+            None,
+            self.e0,
+            self.cell_pressure,
+            self.checkpoint_minutes,
+            self.samples.as_deref(),
+        )?;
+        validate_fluid_moduli(&self.fluid_moduli, self.back_pressure)?;
+        positive("csr", self.csr, "must be > 0 [-]")?;
+        positive("cycles", self.cycles, "must be > 0 [-]")?;
+        positive("period", self.period, "must be > 0 [s]")?;
+        let mut spec = undrained_spec(
+            self.boundary,
+            self.paper_scale,
+            self.n,
+            self.e0,
+            self.cell_pressure,
+            self.seed,
+            self.membrane,
+        );
+        spec.preparation_rolling_friction = self.preparation_rolling_friction;
+        validate_spec(&spec)
+    }
+}
+
+/// Where one test of an example stands in a run that may resume a killed one.
+pub enum TestStatus {
+    /// Finished before the checkpoint's test: its records, read back from its CSV.
+    Done(Vec<crate::Record>),
+    /// The checkpoint's test: continue it with [`ExampleTests::resume`].
+    Resume,
+    /// Not run yet: run it with [`ExampleTests::run`].
+    Fresh,
+}
+
+/// The tests of one example run, in order, each writing `<out>/<name>.csv` as it goes and a
+/// checkpoint `<out>/<name>.checkpoint.json` every `checkpoint_minutes`; with `resume`, the
+/// tests before the checkpoint's are read back, the checkpoint's continues.
+pub struct ExampleTests {
+    out: std::path::PathBuf,
+    names: Vec<String>,
+    checkpoint_minutes: f64,
+    resume: Option<crate::checkpoint::Checkpoint>,
+    resume_at: usize,
+}
+
+impl ExampleTests {
+    /// The tests `names` (in the order the example runs them) writing into `out`; `resume`:
+    /// the checkpoint to continue (loaded and checked now, so a bad file fails before any
+    /// work).
+    ///
+    /// Errors: [`TriaxialError::Io`] for an output folder that cannot be written; those of
+    /// [`crate::checkpoint::Checkpoint::load`]; [`TriaxialError::Checkpoint`] when the
+    /// checkpoint belongs to none of `names` (another example or other options).
+    pub fn new(
+        out: &Path,
+        names: Vec<String>,
+        checkpoint_minutes: f64,
+        resume: Option<&str>,
+    ) -> Result<Self> {
+        crate::check_writable_dir(out)?;
+        let (resume, resume_at) = match resume {
+            None => (None, 0),
+            Some(file) => {
+                let cp = crate::checkpoint::Checkpoint::load(Path::new(file))?;
+                let at = names.iter().position(|n| n == cp.label()).ok_or_else(|| {
+                    TriaxialError::Checkpoint {
+                        path: file.to_string(),
+                        reason: format!(
+                            "its test `{}` is none of this run's tests {names:?}: resume with the options of the run that wrote it",
+                            cp.label()
+                        ),
+                    }
+                })?;
+                (Some(cp), at)
+            }
+        };
+        Ok(Self {
+            out: out.to_path_buf(),
+            names,
+            checkpoint_minutes,
+            resume,
+            resume_at,
+        })
+    }
+
+    /// The CSV file of test `name`.
+    pub fn csv(&self, name: &str) -> std::path::PathBuf {
+        self.out.join(format!("{name}.csv"))
+    }
+
+    /// Where test `name` stands. Errors: [`TriaxialError::Io`] / [`TriaxialError::Parse`]
+    /// for the CSV of a test that should have finished before the checkpoint and cannot be
+    /// read, or was not finished (no `stop:` line).
+    pub fn status(&self, name: &str) -> Result<TestStatus> {
+        let Some(cp) = &self.resume else {
+            return Ok(TestStatus::Fresh);
+        };
+        let k = self.names.iter().position(|n| n == name).unwrap_or(usize::MAX);
+        if name == cp.label() {
+            return Ok(TestStatus::Resume);
+        }
+        if k < self.resume_at {
+            let path = self.csv(name);
+            let text =
+                std::fs::read_to_string(&path).map_err(|e| crate::error::io_err(&path, e))?;
+            if !text.lines().any(|l| l.starts_with("# stop: ")) {
+                return Err(TriaxialError::Parse {
+                    line: 0,
+                    reason: format!(
+                        "{}: this test did not finish before the checkpoint's: run again without --resume",
+                        path.display()
+                    ),
+                });
+            }
+            return crate::read_csv(&text).map(TestStatus::Done);
+        }
+        Ok(TestStatus::Fresh)
+    }
+
+    fn options(&self, name: &str, comments: Vec<String>) -> crate::checkpoint::RunOptions {
+        crate::checkpoint::RunOptions {
+            csv: Some(self.csv(name)),
+            csv_comments: comments,
+            checkpoint: (self.checkpoint_minutes > 0.0).then(|| {
+                crate::checkpoint::CheckpointConfig::every_minutes(
+                    self.out.join(format!("{name}.checkpoint.json")),
+                    self.checkpoint_minutes,
+                )
+            }),
+            label: name.to_string(),
+            final_sample: None,
+        }
+    }
+
+    /// Runs test `name` on `sample`, streaming its CSV and writing checkpoints; the CSV
+    /// header gets `comments`. Errors: those of [`PreparedSample::run_with`].
+    pub fn run(
+        &self,
+        name: &str,
+        sample: &PreparedSample,
+        plan: &crate::checkpoint::TestPlan,
+        comments: Vec<String>,
+    ) -> Result<crate::TestResult> {
+        sample.run_with(plan, &self.options(name, comments))
+    }
+
+    /// Continues the checkpoint's test (named `name`), with the CSV comments of the run
+    /// that wrote it. Errors: [`TriaxialError::Checkpoint`] when there is none to resume
+    /// (or it was resumed already); those of [`crate::checkpoint::Checkpoint::resume`].
+    pub fn resume(&mut self, name: &str) -> Result<crate::TestResult> {
+        let cp = self.resume.take().ok_or_else(|| TriaxialError::Checkpoint {
+            path: String::new(),
+            reason: format!("no checkpoint to resume test {name}"),
+        })?;
+        let opts = self.options(name, cp.csv_comments().to_vec());
+        // Later tests run as usual.
+        self.resume_at = 0;
+        cp.resume(&opts)
+    }
+
+    /// The spec and preparation report of the checkpoint being resumed.
+    pub fn resumed_sample(&self) -> Option<(&SampleSpec, &crate::PreparationReport)> {
+        self.resume.as_ref().map(|c| (c.spec(), c.report()))
+    }
+}
+
+/// Makes a closed stdout end the example quietly (exit 0) instead of a panic: `--help |
+/// head` and a table piped into `head` stop the program as a C tool's would.
+pub fn exit_quietly_on_closed_stdout() {
+    let default = std::panic::take_hook();
+    std::panic::set_hook(Box::new(move |info| {
+        let msg = info
+            .payload()
+            .downcast_ref::<String>()
+            .map(String::as_str)
+            .or_else(|| info.payload().downcast_ref::<&str>().copied())
+            .unwrap_or("");
+        if msg.contains("failed printing to stdout") {
+            std::process::exit(0);
+        }
+        default(info);
+    }));
 }

@@ -350,6 +350,31 @@ impl SampleSpec {
         }
     }
 
+    /// A rough upper estimate of the memory a run of this sample needs \[bytes\]: 4 kB per
+    /// grain (state, neighbour list, contact histories) and, on the membrane, 1 kB per
+    /// triangle of the mesh its `edge_diameters` and `row_diameters` give (the mean
+    /// diameter estimated from the shape, the grain count and a solid fraction of 0.6).
+    /// The examples compare it with the machine's available memory before any work, so a
+    /// size that cannot fit fails in a second instead of aborting on an allocation.
+    ///
+    /// Errors: those of [`SampleSpec::grading`].
+    pub fn memory_estimate(&self) -> Result<f64> {
+        let n = match self.sizing {
+            Sizing::Count { n } => n,
+            _ => self.grading()?.1,
+        } as f64;
+        let mut bytes = 4096.0 * n;
+        if let (BoundaryKind::FlexibleMembrane, SpecimenShape::Cylinder { diameter, height }) =
+            (self.boundary, self.shape)
+        {
+            let d = (6.0 * 0.6 * self.shape.volume() / (std::f64::consts::PI * n)).cbrt();
+            let around = std::f64::consts::PI * diameter / (self.membrane.edge_diameters * d);
+            let rows = height / (self.membrane.row_diameters * d);
+            bytes += 1024.0 * 2.0 * around.max(1.0) * rows.max(1.0);
+        }
+        Ok(bytes)
+    }
+
     /// The scaled PSD and the number of grains.
     ///
     /// Errors: [`TriaxialError::Stats`] for a bad grading or size range,

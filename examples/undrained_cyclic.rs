@@ -14,8 +14,9 @@
 //! number). Back pressure 300 kPa is an ASSUMPTION (see undrained_monotonic).
 
 use std::path::PathBuf;
-use triaxial::config::{self, Cli, UndrainedCyclicConfig};
-use triaxial::{write_csv_file, CyclicConfig, Drainage, Fluid, Record};
+use triaxial::checkpoint::TestPlan;
+use triaxial::config::{self, Cli, ExampleTests, TestStatus, UndrainedCyclicConfig};
+use triaxial::{CyclicConfig, Drainage, Fluid, PreparedSample, Record, SampleSpec};
 use undrained_biot::PorePressureConfig;
 
 const USAGE: &str = "undrained_cyclic: undrained cyclic triaxial test (paper Fig. 10-11)";
@@ -25,7 +26,41 @@ fn fail(what: &str, e: impl std::fmt::Display) -> ! {
     std::process::exit(1)
 }
 
+/// The file name of the test at fluid modulus `kf` \[Pa\].
+fn case_name(kf: f64) -> String {
+    format!("kf_{kf:e}").replace('.', "_")
+}
+
+/// The sample of every test, with the note of its preparation.
+fn prepare(cfg: &UndrainedCyclicConfig, spec: &SampleSpec) -> (PreparedSample, String) {
+    let samples = cfg.samples.as_ref().map(PathBuf::from);
+    let (s, note) = config::prepare_or_reuse(
+        spec,
+        cfg.e0,
+        0.01,
+        0.1,
+        1.0,
+        6,
+        true,
+        cfg.nearest,
+        samples.as_deref(),
+    )
+    .unwrap_or_else(|e| fail("preparation failed", e));
+    println!(
+        "{:?}: prepared {} grains: {note}",
+        cfg.boundary, s.report.n_particles
+    );
+    if let Some(pi) = s
+        .membrane_penetration_number()
+        .unwrap_or_else(|e| fail("grading", e))
+    {
+        println!("membrane penetration number p d50 / (E t) = {pi:.2} (laboratory, Toyoura in 0.3 mm latex at 400 kPa: 0.19)");
+    }
+    (s, note)
+}
+
 fn main() {
+    config::exit_quietly_on_closed_stdout();
     let args: Vec<String> = std::env::args().skip(1).collect();
     let cfg: UndrainedCyclicConfig = match config::from_args(&args, USAGE) {
         Ok(Cli::Run(c)) => c,
@@ -50,36 +85,56 @@ fn main() {
         cfg.membrane,
     );
     spec.preparation_rolling_friction = cfg.preparation_rolling_friction;
-    let samples = cfg.samples.as_ref().map(std::path::PathBuf::from);
-    let (s, note) =
-        config::prepare_or_reuse(&spec, cfg.e0, 0.01, 0.1, 1.0, 6, true, samples.as_deref())
-            .unwrap_or_else(|e| fail("preparation failed", e));
-    println!(
-        "{:?}: prepared {} grains: {note}",
-        cfg.boundary, s.report.n_particles
-    );
-    if let Some(pi) = s
-        .membrane_penetration_number()
-        .unwrap_or_else(|e| fail("grading", e))
-    {
-        println!("membrane penetration number p d50 / (E t) = {pi:.2} (laboratory, Toyoura in 0.3 mm latex at 400 kPa: 0.19)");
-    }
+    let names: Vec<String> = cfg.fluid_moduli.iter().map(|&kf| case_name(kf)).collect();
+    let mut tests = ExampleTests::new(&out, names, cfg.checkpoint_minutes, cfg.resume.as_deref())
+        .unwrap_or_else(|e| {
+            eprintln!("error: {e}");
+            std::process::exit(2)
+        });
+    // Prepared when a test needs it (not when every test is read back or resumed).
+    let mut sample: Option<(PreparedSample, String)> = None;
     let mut runs: Vec<(String, Vec<Record>)> = Vec::new();
     for &kf in &cfg.fluid_moduli {
-        let name = format!("kf_{kf:e}").replace('.', "_");
-        let drainage = Drainage::Biot {
-            fluid: Fluid::Constant { bulk_modulus: kf },
-            config: PorePressureConfig {
-                back_pressure: cfg.back_pressure,
-                ..Default::default()
-            },
-            source: cfg.volume_source,
+        let name = case_name(kf);
+        let status = tests
+            .status(&name)
+            .unwrap_or_else(|e| fail(&format!("{name}: --resume"), e));
+        let r = match status {
+            TestStatus::Done(records) => {
+                println!(
+                    "{name}: finished before the checkpoint; {} records read back",
+                    records.len()
+                );
+                runs.push((name, records));
+                continue;
+            }
+            TestStatus::Resume => {
+                println!("{name}: resuming from {}", cfg.resume.as_deref().unwrap_or(""));
+                tests.resume(&name).unwrap_or_else(|e| fail(&name, e))
+            }
+            TestStatus::Fresh => {
+                let (s, note) = sample.get_or_insert_with(|| prepare(&cfg, &spec));
+                let drainage = Drainage::Biot {
+                    fluid: Fluid::Constant { bulk_modulus: kf },
+                    config: PorePressureConfig {
+                        back_pressure: cfg.back_pressure,
+                        ..Default::default()
+                    },
+                    source: cfg.volume_source,
+                };
+                let mut cc = CyclicConfig::new(sigma_c, cfg.csr, cfg.period, cfg.cycles, drainage);
+                cc.progress = true;
+                cc.records.interval = 500;
+                cc.quasi_static.max_inertia_number = 1e-3;
+                let comments = vec![format!(
+                    "undrained_cyclic {name} in {:?}, CSR {}, period {} s, back pressure {} Pa, {note}",
+                    cfg.boundary, cfg.csr, cfg.period, cfg.back_pressure
+                )];
+                tests
+                    .run(&name, s, &TestPlan::Cyclic(cc), comments)
+                    .unwrap_or_else(|e| fail(&name, e))
+            }
         };
-        let mut cc = CyclicConfig::new(sigma_c, cfg.csr, cfg.period, cfg.cycles, drainage);
-        cc.progress = true;
-        cc.records.interval = 500;
-        cc.quasi_static.max_inertia_number = 1e-3;
-        let r = s.run_cyclic(&cc).unwrap_or_else(|e| fail(&name, e));
         let last = r.records.last().expect("records");
         println!(
             "{name}: stopped by {:?} after {:.2} cycles: r_u = {:.3}, p' = {:.1} kPa, eps_a = {:.3} %, q_top {:.1} / q_bottom {:.1} kPa, max I {:.1e}",
@@ -95,13 +150,7 @@ fn main() {
         for w in &r.warnings {
             println!("{name}: warning: {w}");
         }
-        let csv = out.join(format!("{name}.csv"));
-        let note = vec![format!(
-            "undrained_cyclic {name} in {:?}, CSR {}, period {} s, back pressure {} Pa, {note}",
-            cfg.boundary, cfg.csr, cfg.period, cfg.back_pressure
-        )];
-        write_csv_file(&csv, &r.records, &note).unwrap_or_else(|e| fail("csv", e));
-        println!("{name}: CSV written to {}", csv.display());
+        println!("{name}: CSV written to {}", tests.csv(&name).display());
         runs.push((name, r.records));
     }
     let used = out.join("config.toml");

@@ -15,9 +15,13 @@
 //! rigid box and the periodic cell (a membrane cannot hold a volume). Back pressure 300 kPa
 //! is an ASSUMPTION (the paper gives none; a dilating sample would cavitate without it).
 
+use boundary_conditions::BoundaryKind;
 use std::path::PathBuf;
-use triaxial::config::{self, Cli, UndrainedMonotonicConfig};
-use triaxial::{write_csv_file, Drainage, Fluid, InertiaPolicy, MonotonicConfig, Record};
+use triaxial::checkpoint::TestPlan;
+use triaxial::config::{self, Cli, ExampleTests, TestStatus, UndrainedMonotonicConfig};
+use triaxial::{
+    Drainage, Fluid, InertiaPolicy, MonotonicConfig, PreparedSample, Record, SampleSpec,
+};
 use undrained_biot::PorePressureConfig;
 
 const USAGE: &str =
@@ -28,7 +32,36 @@ fn fail(what: &str, e: impl std::fmt::Display) -> ! {
     std::process::exit(1)
 }
 
+/// The sample of every test, with the note of its preparation.
+fn prepare(cfg: &UndrainedMonotonicConfig, spec: &SampleSpec) -> (PreparedSample, String) {
+    let samples = cfg.samples.as_ref().map(PathBuf::from);
+    let (s, note) = config::prepare_or_reuse(
+        spec,
+        cfg.e0,
+        0.01,
+        0.1,
+        1.0,
+        6,
+        true,
+        cfg.nearest,
+        samples.as_deref(),
+    )
+    .unwrap_or_else(|e| fail("preparation failed", e));
+    println!(
+        "{:?}: prepared {} grains: {note}",
+        cfg.boundary, s.report.n_particles
+    );
+    if let Some(pi) = s
+        .membrane_penetration_number()
+        .unwrap_or_else(|e| fail("grading", e))
+    {
+        println!("membrane penetration number p d50 / (E t) = {pi:.2} (laboratory, Toyoura in 0.3 mm latex at 400 kPa: 0.19)");
+    }
+    (s, note)
+}
+
 fn main() {
+    config::exit_quietly_on_closed_stdout();
     let args: Vec<String> = std::env::args().skip(1).collect();
     let cfg: UndrainedMonotonicConfig = match config::from_args(&args, USAGE) {
         Ok(Cli::Run(c)) => c,
@@ -53,23 +86,6 @@ fn main() {
         cfg.membrane,
     );
     spec.preparation_rolling_friction = cfg.preparation_rolling_friction;
-    let samples = cfg.samples.as_ref().map(std::path::PathBuf::from);
-    let (s, note) =
-        config::prepare_or_reuse(&spec, cfg.e0, 0.01, 0.1, 1.0, 6, true, samples.as_deref())
-            .unwrap_or_else(|e| fail("preparation failed", e));
-    println!(
-        "{:?}: prepared {} grains: {note}",
-        cfg.boundary, s.report.n_particles
-    );
-    if let Some(pi) = s
-        .membrane_penetration_number()
-        .unwrap_or_else(|e| fail("grading", e))
-    {
-        println!("membrane penetration number p d50 / (E t) = {pi:.2} (laboratory, Toyoura in 0.3 mm latex at 400 kPa: 0.19)");
-    }
-    let p = s.world.particles();
-    let d = p.radius.iter().map(|r| 2.0 * r).sum::<f64>() / p.len() as f64;
-    let rate = cfg.inertia / (d * (spec.grain_density / sigma_c).sqrt());
     let mut cases: Vec<(String, Drainage)> = cfg
         .fluid_moduli
         .iter()
@@ -87,34 +103,66 @@ fn main() {
             )
         })
         .collect();
-    let membrane = s.boundary.membrane().is_some();
-    if cfg.constant_volume && !membrane {
+    if cfg.constant_volume && cfg.boundary != BoundaryKind::FlexibleMembrane {
         cases.push(("constant_volume".into(), Drainage::ConstantVolume));
     }
+    let names: Vec<String> = cases.iter().map(|(n, _)| n.clone()).collect();
+    let mut tests = ExampleTests::new(&out, names, cfg.checkpoint_minutes, cfg.resume.as_deref())
+        .unwrap_or_else(|e| {
+            eprintln!("error: {e}");
+            std::process::exit(2)
+        });
+    // Prepared when a test needs it (not when every test is read back or resumed).
+    let mut sample: Option<(PreparedSample, String)> = None;
     let mut runs: Vec<(String, Vec<Record>)> = Vec::new();
     let mut table = Vec::new();
     for (name, drainage) in cases {
-        let mut mc = MonotonicConfig::drained(sigma_c, rate, cfg.strain);
-        mc.drainage = drainage;
-        mc.progress = true;
-        mc.records.interval = 1000;
-        if cfg.limit_rate {
-            mc.quasi_static.max_inertia_number = cfg.inertia;
-            mc.quasi_static.policy = InertiaPolicy::LimitRate;
-        } else {
-            mc.quasi_static.max_inertia_number = 1.5 * cfg.inertia;
-        }
-        mc.vtk_at = vec![0.5 * cfg.strain, cfg.strain];
-        let r = s.run_monotonic(&mc).unwrap_or_else(|e| fail(&name, e));
+        let status = tests
+            .status(&name)
+            .unwrap_or_else(|e| fail(&format!("{name}: --resume"), e));
+        let r = match status {
+            TestStatus::Done(records) => {
+                println!(
+                    "{name}: finished before the checkpoint; {} records read back",
+                    records.len()
+                );
+                let imax = records.iter().map(|x| x.inertia).fold(0.0, f64::max);
+                table.push((name.clone(), "(read back)".to_string(), *records.last().expect("records"), imax));
+                runs.push((name, records));
+                continue;
+            }
+            TestStatus::Resume => {
+                println!("{name}: resuming from {}", cfg.resume.as_deref().unwrap_or(""));
+                tests.resume(&name).unwrap_or_else(|e| fail(&name, e))
+            }
+            TestStatus::Fresh => {
+                let (s, note) = sample.get_or_insert_with(|| prepare(&cfg, &spec));
+                let p = s.world.particles();
+                let d = p.radius.iter().map(|r| 2.0 * r).sum::<f64>() / p.len() as f64;
+                let rate = cfg.inertia / (d * (spec.grain_density / sigma_c).sqrt());
+                let mut mc = MonotonicConfig::drained(sigma_c, rate, cfg.strain);
+                mc.drainage = drainage;
+                mc.progress = true;
+                mc.records.interval = 1000;
+                if cfg.limit_rate {
+                    mc.quasi_static.max_inertia_number = cfg.inertia;
+                    mc.quasi_static.policy = InertiaPolicy::LimitRate;
+                } else {
+                    mc.quasi_static.max_inertia_number = 1.5 * cfg.inertia;
+                }
+                mc.vtk_at = vec![0.5 * cfg.strain, cfg.strain];
+                let comments = vec![format!(
+                    "undrained_monotonic {name} in {:?}, sigma_c {sigma_c} Pa, back pressure {} Pa, volume source {:?}, {note}",
+                    cfg.boundary, cfg.back_pressure, cfg.volume_source
+                )];
+                tests
+                    .run(&name, s, &TestPlan::Monotonic(mc), comments)
+                    .unwrap_or_else(|e| fail(&name, e))
+            }
+        };
         for w in &r.warnings {
             println!("{name}: warning: {w}");
         }
-        let csv = out.join(format!("{name}.csv"));
-        let note = vec![format!(
-            "undrained_monotonic {name} in {:?}, sigma_c {sigma_c} Pa, back pressure {} Pa, volume source {:?}, {note}",
-            cfg.boundary, cfg.back_pressure, cfg.volume_source
-        )];
-        write_csv_file(&csv, &r.records, &note).unwrap_or_else(|e| fail("csv", e));
         for (k, snap) in r.vtk.iter().enumerate() {
             let path = out.join(format!("{name}_{k}.vtk"));
             triaxial::vtk::write_file(&path, &snap.text).unwrap_or_else(|e| fail("vtk", e));
@@ -123,9 +171,14 @@ fn main() {
                 triaxial::vtk::write_file(&path, m).unwrap_or_else(|e| fail("vtk", e));
             }
         }
-        println!("{name}: CSV written to {}", csv.display());
+        println!(
+            "{name}: stop {:?}; CSV written to {}",
+            r.stop,
+            tests.csv(&name).display()
+        );
         table.push((
             name.clone(),
+            format!("{:?}", r.stop),
             *r.records.last().expect("records"),
             r.max_inertia_number,
         ));
@@ -133,8 +186,9 @@ fn main() {
     }
     println!();
     println!(
-        "{:<16} {:>9} {:>10} {:>10} {:>10} {:>9} {:>9} {:>9} {:>9}",
+        "{:<16} {:<14} {:>9} {:>10} {:>10} {:>10} {:>9} {:>9} {:>9} {:>9}",
         "case",
+        "stop",
         "q kPa",
         "q_top kPa",
         "q_bot kPa",
@@ -144,10 +198,11 @@ fn main() {
         "eps_yy %",
         "max I"
     );
-    for (name, last, imax) in &table {
+    for (name, stop, last, imax) in &table {
         println!(
-            "{:<16} {:>9.1} {:>10.1} {:>10.1} {:>10.1} {:>9.1} {:>9.3} {:>9.3} {:>9.1e}",
+            "{:<16} {:<14} {:>9.1} {:>10.1} {:>10.1} {:>10.1} {:>9.1} {:>9.3} {:>9.3} {:>9.1e}",
             name,
+            stop,
             last.q / 1e3,
             last.q_top / 1e3,
             last.q_bottom / 1e3,
@@ -158,7 +213,7 @@ fn main() {
             imax
         );
     }
-    println!("(at the end of each test; eps_xx, eps_yy from the particle strain fit, compression positive)");
+    println!("(at the end of each test; stop: TargetStrain, or Cavitation when the pore pressure reached the cavitation limit, where the test ends as a laboratory test would (raise --back-pressure to go further); eps_xx, eps_yy from the particle strain fit, compression positive)");
     let used = out.join("config.toml");
     let text = config::to_toml(&cfg).unwrap_or_else(|e| fail("config", e));
     triaxial::vtk::write_file(&used, &text).unwrap_or_else(|e| fail("config", e));

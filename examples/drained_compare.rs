@@ -53,10 +53,7 @@ fn file_name(kind: BoundaryKind) -> &'static str {
 fn n_grains(cfg: &DrainedCompareConfig, kind: BoundaryKind) -> usize {
     match cfg.spec(kind).sizing {
         triaxial::Sizing::Count { n } => n,
-        _ => cfg
-            .spec(kind)
-            .grading()
-            .map_or(0, |(_, n)| n),
+        _ => cfg.spec(kind).grading().map_or(0, |(_, n)| n),
     }
 }
 
@@ -133,7 +130,11 @@ fn main() {
     let out = PathBuf::from(&cfg.out);
     let sigma_c = cfg.cell_pressure;
     let n = cfg.spec(BoundaryKind::RigidBox).sizing;
-    let names: Vec<String> = cfg.boundaries.iter().map(|&k| file_name(k).into()).collect();
+    let names: Vec<String> = cfg
+        .boundaries
+        .iter()
+        .map(|&k| file_name(k).into())
+        .collect();
     let mut tests = ExampleTests::new(&out, names, cfg.checkpoint_minutes, cfg.resume.as_deref())
         .unwrap_or_else(|e| {
             eprintln!("error: {e}");
@@ -179,7 +180,10 @@ fn main() {
                 let (_, report) = tests.resumed_sample().expect("a checkpoint to resume");
                 let e_volume = report.boundary_porosity / (1.0 - report.boundary_porosity);
                 let e0 = [report.void_ratio, e_volume];
-                println!("{kind:?}: resuming from {}", cfg.resume.as_deref().unwrap_or(""));
+                println!(
+                    "{kind:?}: resuming from {}",
+                    cfg.resume.as_deref().unwrap_or("")
+                );
                 let t = Instant::now();
                 let r = tests
                     .resume(name)
@@ -246,7 +250,12 @@ fn main() {
                     .run(name, &s, &TestPlan::Monotonic(mc), comments)
                     .unwrap_or_else(|e| fail(&format!("{kind:?}: test failed"), e));
                 let e_volume = s.report.boundary_porosity / (1.0 - s.report.boundary_porosity);
-                (r, [s.report.void_ratio, e_volume], prepare_s, t.elapsed().as_secs_f64())
+                (
+                    r,
+                    [s.report.void_ratio, e_volume],
+                    prepare_s,
+                    t.elapsed().as_secs_f64(),
+                )
             }
         };
         println!(

@@ -109,7 +109,10 @@ fn main() {
                 continue;
             }
             TestStatus::Resume => {
-                println!("{name}: resuming from {}", cfg.resume.as_deref().unwrap_or(""));
+                println!(
+                    "{name}: resuming from {}",
+                    cfg.resume.as_deref().unwrap_or("")
+                );
                 tests.resume(&name).unwrap_or_else(|e| fail(&name, e))
             }
             TestStatus::Fresh => {

@@ -127,12 +127,20 @@ fn main() {
                     records.len()
                 );
                 let imax = records.iter().map(|x| x.inertia).fold(0.0, f64::max);
-                table.push((name.clone(), "(read back)".to_string(), *records.last().expect("records"), imax));
+                table.push((
+                    name.clone(),
+                    "(read back)".to_string(),
+                    *records.last().expect("records"),
+                    imax,
+                ));
                 runs.push((name, records));
                 continue;
             }
             TestStatus::Resume => {
-                println!("{name}: resuming from {}", cfg.resume.as_deref().unwrap_or(""));
+                println!(
+                    "{name}: resuming from {}",
+                    cfg.resume.as_deref().unwrap_or("")
+                );
                 tests.resume(&name).unwrap_or_else(|e| fail(&name, e))
             }
             TestStatus::Fresh => {

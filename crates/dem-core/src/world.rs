@@ -584,7 +584,11 @@ impl<L: ContactLaw> World<L> {
             })
         };
         if !(self.dt.is_finite() && self.dt > 0.0) {
-            return bad("time step", self.dt, "a saved world's step must be finite and > 0 [s]");
+            return bad(
+                "time step",
+                self.dt,
+                "a saved world's step must be finite and > 0 [s]",
+            );
         }
         if !self.time.is_finite() {
             return bad("time", self.time, "must be finite [s]");
@@ -602,7 +606,11 @@ impl<L: ContactLaw> World<L> {
             }
         }
         if self.pairs.windows(2).any(|w| w[0].i > w[1].i) {
-            return bad("pairs", np as f64, "the contact list must be sorted by its first index");
+            return bad(
+                "pairs",
+                np as f64,
+                "the contact list must be sorted by its first index",
+            );
         }
         for (what, got, expected) in [
             ("contact history", self.history.len(), np),

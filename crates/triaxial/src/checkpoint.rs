@@ -464,7 +464,11 @@ impl PreparedSample {
     ///
     /// Errors: those of [`crate::run_monotonic`]; [`TriaxialError::Io`] for an output that
     /// cannot be written (checked before the first step).
-    pub fn run_monotonic_with(&self, cfg: &MonotonicConfig, opts: &RunOptions) -> Result<TestResult> {
+    pub fn run_monotonic_with(
+        &self,
+        cfg: &MonotonicConfig,
+        opts: &RunOptions,
+    ) -> Result<TestResult> {
         self.run_with(&TestPlan::Monotonic(cfg.clone()), opts)
     }
 

@@ -645,17 +645,18 @@ pub fn from_args<C: Serialize + DeserializeOwned + Default + ExampleConfig>(
                 .get(k)
                 .ok_or_else(|| cli("--config", "needs a file name".into()))?;
             k += 1;
-            let text =
-                std::fs::read_to_string(file).map_err(|e| crate::error::io_err(Path::new(file), e))?;
+            let text = std::fs::read_to_string(file)
+                .map_err(|e| crate::error::io_err(Path::new(file), e))?;
             let over: toml::Value = toml::from_str(&text).map_err(|e| TriaxialError::Parse {
                 line: 0,
                 reason: format!("{file}: {e}"),
             })?;
             merge(&mut table, over);
             // Check the file's keys and types now, so the error names the file.
-            let _: C = table.clone().try_into().map_err(|e: toml::de::Error| {
-                cli("--config", format!("{file}: {e}"))
-            })?;
+            let _: C = table
+                .clone()
+                .try_into()
+                .map_err(|e: toml::de::Error| cli("--config", format!("{file}: {e}")))?;
             continue;
         }
         let Some(key) = opt.strip_prefix("--") else {
@@ -1044,7 +1045,11 @@ impl ExampleTests {
         let Some(cp) = &self.resume else {
             return Ok(TestStatus::Fresh);
         };
-        let k = self.names.iter().position(|n| n == name).unwrap_or(usize::MAX);
+        let k = self
+            .names
+            .iter()
+            .position(|n| n == name)
+            .unwrap_or(usize::MAX);
         if name == cp.label() {
             return Ok(TestStatus::Resume);
         }
@@ -1097,10 +1102,13 @@ impl ExampleTests {
     /// that wrote it. Errors: [`TriaxialError::Checkpoint`] when there is none to resume
     /// (or it was resumed already); those of [`crate::checkpoint::Checkpoint::resume`].
     pub fn resume(&mut self, name: &str) -> Result<crate::TestResult> {
-        let cp = self.resume.take().ok_or_else(|| TriaxialError::Checkpoint {
-            path: String::new(),
-            reason: format!("no checkpoint to resume test {name}"),
-        })?;
+        let cp = self
+            .resume
+            .take()
+            .ok_or_else(|| TriaxialError::Checkpoint {
+                path: String::new(),
+                reason: format!("no checkpoint to resume test {name}"),
+            })?;
         let opts = self.options(name, cp.csv_comments().to_vec());
         // Later tests run as usual.
         self.resume_at = 0;

@@ -1077,7 +1077,12 @@ impl MonotonicState {
     ) -> Result<TestResult> {
         let target = self.target;
         let mut progress = if cfg.progress {
-            Progress::new(&self.run.result.boundary, target, "eps_a", Duration::from_secs(2))
+            Progress::new(
+                &self.run.result.boundary,
+                target,
+                "eps_a",
+                Duration::from_secs(2),
+            )
         } else {
             Progress::silent()
         };
@@ -1087,8 +1092,7 @@ impl MonotonicState {
         }
         loop {
             let eps = drv.dyn_ref().state().axial_strain;
-            while self.next_vtk < self.vtk_at.len()
-                && eps.abs() >= self.vtk_at[self.next_vtk].abs()
+            while self.next_vtk < self.vtk_at.len() && eps.abs() >= self.vtk_at[self.next_vtk].abs()
             {
                 self.run.vtk(world, eps, drv)?;
                 self.next_vtk += 1;

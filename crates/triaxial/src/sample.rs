@@ -663,7 +663,12 @@ pub struct PreparedSample {
 pub(crate) fn validate_state(world: &World<Law>, boundary: &SampleBoundary) -> Result<()> {
     world.validate()?;
     let n = world.particles().len();
-    if let Some(c) = boundary.as_dyn().boundary_contacts().iter().find(|c| c.i >= n) {
+    if let Some(c) = boundary
+        .as_dyn()
+        .boundary_contacts()
+        .iter()
+        .find(|c| c.i >= n)
+    {
         return Err(TriaxialError::InvalidParameter {
             name: "boundary contact grain index",
             value: c.i as f64,
@@ -1296,14 +1301,26 @@ impl PreparedSample {
     pub fn run_monotonic(&self, cfg: &crate::MonotonicConfig) -> Result<crate::TestResult> {
         let mut world = self.world.clone();
         let mut b = self.boundary.clone();
-        crate::protocol::monotonic(&mut world, &mut b, cfg, &mut crate::protocol::NoObserver, None)
+        crate::protocol::monotonic(
+            &mut world,
+            &mut b,
+            cfg,
+            &mut crate::protocol::NoObserver,
+            None,
+        )
     }
 
     /// Runs [`crate::run_cyclic`] on a copy of this sample.
     pub fn run_cyclic(&self, cfg: &crate::CyclicConfig) -> Result<crate::TestResult> {
         let mut world = self.world.clone();
         let mut b = self.boundary.clone();
-        crate::protocol::cyclic(&mut world, &mut b, cfg, &mut crate::protocol::NoObserver, None)
+        crate::protocol::cyclic(
+            &mut world,
+            &mut b,
+            cfg,
+            &mut crate::protocol::NoObserver,
+            None,
+        )
     }
 }
 

@@ -31,9 +31,12 @@ fn each_shipped_config_file_parses_and_equals_the_built_in_default() {
 #[test]
 fn options_override_the_file_in_order_and_unknown_or_bad_options_are_errors_naming_them() {
     let file = shipped("undrained_monotonic.toml");
+    let out = temp_out("override");
     let a = args(&[
         "--config",
         file.to_str().unwrap(),
+        "--out",
+        &out,
         "--n",
         "300",
         "--paper-scale",
@@ -54,6 +57,7 @@ fn options_override_the_file_in_order_and_unknown_or_bad_options_are_errors_nami
         panic!("not a run")
     };
     let mut expect = UndrainedMonotonicConfig {
+        out: out.clone(),
         n: Some(300),
         paper_scale: true,
         fluid_moduli: vec![1e9, 3e9],
@@ -178,5 +182,138 @@ fn a_saved_sample_is_reused_only_for_the_same_spec_and_target_and_shears_to_the_
         Err(e) => panic!("expected a parse error, got {e}"),
         Ok(_) => panic!("another spec's sample was accepted"),
     }
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+fn temp_out(name: &str) -> String {
+    std::env::temp_dir()
+        .join(format!("triaxial-config-{name}-{}", std::process::id()))
+        .display()
+        .to_string()
+}
+
+#[test]
+fn every_bad_value_fails_before_any_work_naming_its_key_and_range() {
+    let out = temp_out("bad");
+    let run = |a: &[&str]| {
+        let mut v = args(&["--out", &out]);
+        v.extend(args(a));
+        v
+    };
+    let param = |e: TriaxialError| match e {
+        TriaxialError::InvalidParameter { name, reason, .. } => (name, reason),
+        e => panic!("expected InvalidParameter, got {e}"),
+    };
+    let mono = |a: &[&str]| from_args::<UndrainedMonotonicConfig>(&run(a), "u").unwrap_err();
+    let cyc = |a: &[&str]| from_args::<UndrainedCyclicConfig>(&run(a), "c").unwrap_err();
+    let dc = |a: &[&str]| from_args::<DrainedCompareConfig>(&run(a), "d").unwrap_err();
+    assert_eq!(param(dc(&["--strain", "-0.005"])).0, "strain");
+    assert_eq!(param(dc(&["--inertia", "0"])).0, "inertia");
+    assert_eq!(param(dc(&["--e0", "-1"])).0, "e0");
+    assert_eq!(param(dc(&["--cell-pressure", "0"])).0, "cell_pressure");
+    assert_eq!(param(dc(&["--n", "5"])).0, "sizing.n");
+    let (name, reason) = param(mono(&["--fluid-moduli", "8e8,0"]));
+    assert!(
+        name == "fluid_moduli" && reason.contains("drained"),
+        "{reason}"
+    );
+    assert_eq!(param(mono(&["--fluid-moduli", "-8e8"])).0, "fluid_moduli");
+    assert_eq!(param(mono(&["--back-pressure", "-2e5"])).0, "back_pressure");
+    assert_eq!(param(cyc(&["--csr", "0"])).0, "csr");
+    assert_eq!(param(cyc(&["--period", "0"])).0, "period");
+    assert_eq!(param(cyc(&["--cycles", "-1"])).0, "cycles");
+    assert_eq!(
+        param(cyc(&["--checkpoint-minutes", "-1"])).0,
+        "checkpoint_minutes"
+    );
+    // Sizes that cannot fit in memory, before any allocation.
+    let (name, _) = param(dc(&["--n", "1000000000"]));
+    assert!(name.starts_with("n /"), "{name}");
+    let (name, _) = param(mono(&["--membrane.edge-diameters", "1e-7"]));
+    assert!(name.starts_with("n /"), "{name}");
+    // Folders that cannot be written, and empty names.
+    for key in ["--out", "--samples"] {
+        match dc(&[key, "/proc/x"]) {
+            TriaxialError::Io { path, .. } => assert!(path.starts_with("/proc"), "{path}"),
+            e => panic!("{key}: expected Io, got {e}"),
+        }
+        match dc(&[key, ""]) {
+            TriaxialError::Cli { option, .. } => assert_eq!(option, key),
+            e => panic!("{key}: expected Cli, got {e}"),
+        }
+    }
+    let _ = std::fs::remove_dir_all(&out);
+}
+
+#[test]
+fn config_files_apply_in_order_flags_take_false_and_key_equals_value_works() {
+    let out = temp_out("order");
+    let dir = std::path::PathBuf::from(&out);
+    std::fs::create_dir_all(&dir).unwrap();
+    let (a, b) = (dir.join("a.toml"), dir.join("b.toml"));
+    std::fs::write(&a, "n = 300\nstrain = 0.02\npaper_scale = true\n").unwrap();
+    std::fs::write(&b, "strain = 0.03\n[membrane]\nedge_diameters = 0.75\n").unwrap();
+    let Cli::Run(c) = from_args::<DrainedCompareConfig>(
+        &args(&[
+            &format!("--out={out}"),
+            "--config",
+            a.to_str().unwrap(),
+            "--seed=7",
+            "--config",
+            b.to_str().unwrap(),
+            "--paper-scale",
+            "false",
+            "--nearest",
+        ]),
+        "d",
+    )
+    .unwrap() else {
+        panic!("not a run")
+    };
+    let mut expect = DrainedCompareConfig {
+        out: out.clone(),
+        n: Some(300),
+        strain: 0.03,
+        paper_scale: false,
+        seed: 7,
+        nearest: true,
+        ..Default::default()
+    };
+    expect.membrane.edge_diameters = 0.75;
+    assert_eq!(c, expect);
+    // A later file overrides an earlier option too: options and files apply in order.
+    let Cli::Run(c) = from_args::<DrainedCompareConfig>(
+        &args(&[
+            "--out",
+            &out,
+            "--strain",
+            "0.01",
+            "--config",
+            b.to_str().unwrap(),
+        ]),
+        "d",
+    )
+    .unwrap() else {
+        panic!("not a run")
+    };
+    assert_eq!(c.strain, 0.03);
+    // A bad key in the second file names the file.
+    std::fs::write(&b, "strian = 0.03\n").unwrap();
+    let e = from_args::<DrainedCompareConfig>(
+        &args(&[
+            "--out",
+            &out,
+            "--config",
+            a.to_str().unwrap(),
+            "--config",
+            b.to_str().unwrap(),
+        ]),
+        "d",
+    )
+    .unwrap_err();
+    assert!(
+        e.to_string().contains("b.toml") && e.to_string().contains("strian"),
+        "{e}"
+    );
     let _ = std::fs::remove_dir_all(&dir);
 }

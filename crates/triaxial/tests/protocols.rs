@@ -599,3 +599,77 @@ fn biot_cyclic_builds_pore_pressure_until_a_stop_fires() {
         );
     }
 }
+
+#[test]
+fn an_undrained_test_reaching_cavitation_stops_there_with_its_records_as_the_result() {
+    // A dense sample (compacted frictionless) dilates once sheared; with a stiff fluid at
+    // atmospheric pressure (no back pressure) u = (K_f/n) eps_v then falls below -101 kPa
+    // within a few 1e-5 of volumetric strain.
+    let mut dense = spec(BoundaryKind::PeriodicCell, 300);
+    dense.preparation_friction = 0.0;
+    dense.shear_law.mu_r = 0.1;
+    let s = &prepare(&dense).unwrap();
+    let mut c = drained(s, 0.03);
+    c.drainage = biot(2e9);
+    let r = s.run_monotonic(&c).unwrap();
+    let last = r.records.last().unwrap();
+    println!(
+        "cavitation at eps_a {} after {} records: u {} Pa",
+        last.eps_a,
+        r.records.len(),
+        last.u
+    );
+    assert_eq!(r.stop, StopReason::Cavitation);
+    assert!(
+        last.eps_a < 0.03,
+        "stopped before the target: {}",
+        last.eps_a
+    );
+    // The refused update leaves the last admissible pressure: above the limit (0 Pa
+    // absolute), and within one step's increment of it.
+    let absolute = PorePressureConfig::default().atmospheric_pressure + last.u;
+    assert!(absolute > 0.0, "absolute pore pressure {absolute} Pa");
+    assert!(last.u < -0.5 * PorePressureConfig::default().atmospheric_pressure);
+    // The records are those of the same test with a back pressure up to the stop.
+    let mut bp = c.clone();
+    bp.drainage = Drainage::Biot {
+        fluid: Fluid::Constant { bulk_modulus: 2e9 },
+        config: PorePressureConfig {
+            back_pressure: 1e9,
+            ..PorePressureConfig::default()
+        },
+        source: VolumeSource::Boundary,
+    };
+    bp.target_axial_strain = last.eps_a;
+    let far = s.run_monotonic(&bp).unwrap();
+    for (a, b) in r.records.iter().zip(&far.records).take(r.records.len() - 1) {
+        assert_eq!(a.values(), b.values(), "record at step {}", a.step);
+    }
+}
+
+#[test]
+fn an_error_after_the_first_record_carries_every_record_made_before_it() {
+    let s = rigid();
+    let mut c = drained(s, 0.01);
+    c.max_steps = 1000;
+    let e = s.run_monotonic(&c).unwrap_err();
+    assert!(
+        matches!(
+            e.root(),
+            TriaxialError::StepBudget {
+                max_steps: 1000,
+                ..
+            }
+        ),
+        "{e}"
+    );
+    // The start and one record every 200 steps.
+    assert_eq!(e.records().len(), 6, "{e}");
+    let full = s.run_monotonic(&drained(s, 0.01)).unwrap();
+    assert_eq!(e.records(), &full.records[..6]);
+    // An error before any step stays bare.
+    let mut bad = drained(s, 0.01);
+    bad.cell_pressure = -1.0;
+    let e = s.run_monotonic(&bad).unwrap_err();
+    assert!(e.records().is_empty() && std::ptr::eq(e.root(), &e));
+}

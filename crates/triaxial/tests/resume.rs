@@ -156,7 +156,10 @@ fn assert_kill_and_resume_is_bitwise(name: &str, sample: &PreparedSample, plan: 
             child.try_wait().unwrap().is_none(),
             "{name}: the child ended before writing a checkpoint"
         );
-        assert!(t.elapsed() < Duration::from_secs(120), "{name}: no checkpoint");
+        assert!(
+            t.elapsed() < Duration::from_secs(120),
+            "{name}: no checkpoint"
+        );
         std::thread::sleep(Duration::from_millis(2));
     }
     child.kill().unwrap(); // SIGKILL
@@ -201,7 +204,10 @@ fn assert_kill_and_resume_is_bitwise(name: &str, sample: &PreparedSample, plan: 
         std::fs::read(&whole_final).unwrap(),
         "{name}: the final states differ"
     );
-    assert!(!checkpoint.exists(), "{name}: checkpoint left after the end");
+    assert!(
+        !checkpoint.exists(),
+        "{name}: checkpoint left after the end"
+    );
     std::fs::remove_dir_all(&dir).unwrap();
 }
 

@@ -754,7 +754,10 @@ impl<L: SurfaceLaw> FlexibleMembrane<L> {
     }
 
     fn platen_area(&self) -> f64 {
-        PI * self.radius().powi(2)
+        {
+            let r = self.radius();
+            PI * (r * r)
+        }
     }
 
     fn volume(&self) -> f64 {

@@ -65,7 +65,8 @@ impl CloudSpec {
 /// `E\[r^3\]` for `r` uniform in `[a, b]` \[m^3\].
 fn mean_cube(a: f64, b: f64) -> f64 {
     if b > a {
-        (b.powi(4) - a.powi(4)) / (4.0 * (b - a))
+        let (b2, a2) = (b * b, a * a);
+        (b2 * b2 - a2 * a2) / (4.0 * (b - a))
     } else {
         a * a * a
     }

@@ -62,7 +62,8 @@ impl MembraneMaterial {
 
     /// Dilatational (plate) wave speed `c = sqrt(E / (rho (1 - nu^2)))` \[m/s\].
     pub fn wave_speed(&self) -> f64 {
-        (self.young_modulus / (self.density * (1.0 - self.poisson_ratio.powi(2)))).sqrt()
+        (self.young_modulus / (self.density * (1.0 - self.poisson_ratio * self.poisson_ratio)))
+            .sqrt()
     }
 
     /// Plane-stress second Piola–Kirchhoff stress \[Pa\] (tension positive, internal

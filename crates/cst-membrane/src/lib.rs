@@ -137,6 +137,7 @@ pub mod mesh;
 pub mod strategies;
 
 #[cfg(test)]
+#[allow(clippy::disallowed_methods)] // tolerances only, not results
 mod tests;
 
 pub use element::{

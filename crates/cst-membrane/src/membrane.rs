@@ -504,7 +504,10 @@ impl Membrane {
             .map(|(r, t)| HotElement {
                 dm_inv: r.dm_inv,
                 area_t: r.area * mat.thickness,
-                inv_base_dt2: linear_critical_step(r, mat).powi(-2),
+                inv_base_dt2: {
+                    let dt = linear_critical_step(r, mat);
+                    1.0 / (dt * dt)
+                },
                 nodes: t.map(|i| i as u32),
             })
             .collect();

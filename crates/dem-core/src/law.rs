@@ -106,7 +106,8 @@ pub trait ContactLaw: Send + Sync {
     /// a contact opens and its history is dropped.
     fn stored_energy(&self, r1: f64, r2: f64, overlap: f64, history: &ContactHistory) -> f64 {
         let k = self.stiffness(r1, r2);
-        let mut e = 0.5 * k.normal * overlap.max(0.0).powi(2);
+        let o = overlap.max(0.0);
+        let mut e = 0.5 * k.normal * (o * o);
         if k.tangential > 0.0 {
             e += history.shear_force.norm_squared() / (2.0 * k.tangential);
         }

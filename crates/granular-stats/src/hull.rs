@@ -55,7 +55,7 @@ pub fn convex_hull_volume(points: &[Vector3<f64>]) -> Result<f64> {
     let volume = six_v.abs() / 6.0;
     let extent = points.iter().map(|x| (x - c).norm()).fold(0.0, f64::max);
     // Coplanar input can come back as a flat, closed hull of zero volume.
-    if volume <= 1e-12 * extent.powi(3) {
+    if volume <= 1e-12 * (extent * extent * extent) {
         return Err(StatsError::DegenerateHull {
             points: points.len(),
             reason: format!("volume {volume:e} m^3 for an extent of {extent:e} m"),
@@ -65,6 +65,7 @@ pub fn convex_hull_volume(points: &[Vector3<f64>]) -> Result<f64> {
 }
 
 #[cfg(test)]
+#[allow(clippy::disallowed_methods)] // tolerances only, not results
 mod tests {
     use super::*;
     use proptest::prelude::*;

@@ -243,6 +243,7 @@ pub fn relative_density(e: f64, e_max: f64, e_min: f64) -> Result<f64> {
 }
 
 #[cfg(test)]
+#[allow(clippy::disallowed_methods)] // tolerances only, not results
 mod tests {
     use super::*;
     use approx::assert_relative_eq;

@@ -476,7 +476,7 @@ struct NumberSampler<'a> {
 impl<'a> NumberSampler<'a> {
     fn new(psd: &'a Psd) -> Self {
         let d_ref = psd.d_max();
-        let inv3: Vec<f64> = psd.diameters.iter().map(|d| (d_ref / d).powi(3)).collect();
+        let inv3: Vec<f64> = psd.diameters.iter().map(|d| cube(d_ref / d)).collect();
         let m = psd.diameters.len();
         let mut w = vec![0.0; m];
         w[0] = psd.passing[0] / 100.0 * inv3[0];
@@ -504,7 +504,7 @@ impl<'a> NumberSampler<'a> {
     /// Number mean of d^3, m^3: the number weights sum to E_mass[(d_ref/d)^3]
     /// (mass fractions sum to 1), and E_number[d^3] = 1 / E_mass[d^-3].
     fn mean_cube(&self) -> f64 {
-        self.psd.d_max().powi(3) / self.total
+        cube(self.psd.d_max()) / self.total
     }
 
     /// Diameter (m) at number quantile `u` in [0, 1).
@@ -532,7 +532,7 @@ impl<'a> NumberSampler<'a> {
             return 1.0;
         }
         let k = ds.partition_point(|&x| x <= d);
-        let x = (self.psd.d_max() / d).powi(3);
+        let x = cube(self.psd.d_max() / d);
         let t = (self.inv3[k - 1] - x) / (self.inv3[k - 1] - self.inv3[k]);
         self.cum[k - 1] + t * (self.cum[k] - self.cum[k - 1])
     }
@@ -588,6 +588,15 @@ pub fn mean_diameter(radii: &[f64]) -> Result<f64> {
     }
     check_radii(radii)?;
     Ok(2.0 * radii.iter().sum::<f64>() / radii.len() as f64)
+}
+
+/// `x^3` by multiplication: `powi` is folded at compile time to the correctly rounded power
+/// when its argument is a constant, and evaluated by repeated multiplication otherwise, so
+/// its bits would depend on the build profile (docs/performance.md, "Same bits in every
+/// build profile").
+#[inline]
+fn cube(x: f64) -> f64 {
+    x * x * x
 }
 
 #[cfg(test)]

@@ -351,6 +351,7 @@ impl StrainAccumulator {
 }
 
 #[cfg(test)]
+#[allow(clippy::disallowed_methods)] // tolerances only, not results
 mod tests {
     use super::*;
     use crate::strategies::{affine_velocity_field, point_cloud};

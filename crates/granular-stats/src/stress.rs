@@ -136,6 +136,7 @@ impl StressInvariants {
 }
 
 #[cfg(test)]
+#[allow(clippy::disallowed_methods)] // tolerances only, not results
 mod tests {
     use super::*;
     use approx::assert_relative_eq;

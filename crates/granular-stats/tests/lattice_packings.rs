@@ -4,6 +4,8 @@
 //! solid fraction pi / (3 sqrt 2), and Love–Weber p = 4 sqrt(2) f / a^2 for
 //! a normal force f on every contact of a cell of edge a.
 
+#![allow(clippy::disallowed_methods)] // powi in expected values and tolerances, not in results
+
 use std::collections::HashMap;
 
 use granular_stats::{

@@ -44,9 +44,17 @@ enum Mutation {
     /// A particle array loses entries at its end.
     ShortArray { array: usize, lose: usize },
     /// A contact-list entry names a grain that does not exist.
-    PairOutOfRange { pair: usize, second: bool, beyond: u64 },
+    PairOutOfRange {
+        pair: usize,
+        second: bool,
+        beyond: u64,
+    },
     /// A radius or mass not finite and > 0.
-    BadScalar { mass: bool, particle: usize, value: f64 },
+    BadScalar {
+        mass: bool,
+        particle: usize,
+        value: f64,
+    },
     /// A contact-list offset table loses entries.
     ShortOffsets { j: bool, lose: usize },
     /// A table of one entry per pair loses its last.
@@ -58,10 +66,23 @@ enum Mutation {
 fn mutation() -> impl Strategy<Value = Mutation> {
     prop_oneof![
         (0..ARRAYS.len(), 1usize..5).prop_map(|(array, lose)| Mutation::ShortArray { array, lose }),
-        (any::<usize>(), any::<bool>(), 0u64..1_000_000)
-            .prop_map(|(pair, second, beyond)| Mutation::PairOutOfRange { pair, second, beyond }),
-        (any::<bool>(), any::<usize>(), prop_oneof![Just(0.0), Just(-1e-3), -1e3..0.0f64])
-            .prop_map(|(mass, particle, value)| Mutation::BadScalar { mass, particle, value }),
+        (any::<usize>(), any::<bool>(), 0u64..1_000_000).prop_map(|(pair, second, beyond)| {
+            Mutation::PairOutOfRange {
+                pair,
+                second,
+                beyond,
+            }
+        }),
+        (
+            any::<bool>(),
+            any::<usize>(),
+            prop_oneof![Just(0.0), Just(-1e-3), -1e3..0.0f64]
+        )
+            .prop_map(|(mass, particle, value)| Mutation::BadScalar {
+                mass,
+                particle,
+                value
+            }),
         (any::<bool>(), 1usize..5).prop_map(|(j, lose)| Mutation::ShortOffsets { j, lose }),
         any::<bool>().prop_map(|history| Mutation::ShortPairTable { history }),
         (0.0..0.999f64).prop_map(|fraction| Mutation::Truncated { fraction }),
@@ -99,7 +120,9 @@ fn apply(text: &str, n: usize, m: &Mutation) -> String {
             a[particle % n] = Value::from(value);
         }
         Mutation::ShortOffsets { j, lose } => {
-            let a = w[if j { "j_start" } else { "i_start" }].as_array_mut().unwrap();
+            let a = w[if j { "j_start" } else { "i_start" }]
+                .as_array_mut()
+                .unwrap();
             a.truncate(a.len().saturating_sub(lose));
         }
         Mutation::ShortPairTable { history } => {

@@ -4,6 +4,8 @@
 //! shorter runs (2 threads, K_f = 0, a reloaded sample) are compared with the start of
 //! the reference, so the binary pays for one drained run to 0.6 % instead of four.
 
+#![allow(clippy::disallowed_methods)] // powi in expected values and tolerances, not in results
+
 use boundary_conditions::BoundaryKind;
 use std::sync::OnceLock;
 use triaxial::*;

@@ -1,6 +1,8 @@
 //! Fluid laws: limits, published formulas, and consistency of the closed-form
 //! compression with the tangent modulus.
 
+#![allow(clippy::disallowed_methods)] // powi in expected values and tolerances, not in results
+
 use undrained_biot::{
     ConstantModulus, FluidModulus, QuasiSaturated, QuasiSaturatedConfig, Result,
     HENRY_AIR_WATER_20C, STANDARD_ATMOSPHERE, WATER_BULK_MODULUS,

@@ -140,7 +140,7 @@ pub enum BoundaryError {
     /// with the 0.3 mm latex, 3 mm consolidated cleanly); untested alternatives are a
     /// smaller time step (`WorldConfig::safety_factor`) or more membrane damping. See
     /// docs/user-guide.md, "Membrane penetration and the membrane's thickness".
-    #[error("membrane volume {volume} m^3 is not finite and > 0 at step {step} (reference {reference} m^3): the membrane has folded through itself")]
+    #[error("membrane volume {volume} m^3 is not finite and > 0 at step {step} (reference {reference} m^3): the membrane has folded through itself; use a stiffer or thicker membrane (larger E t; the loose 400-grain sample that collapsed in 0.3 mm latex consolidated in 3 mm), or a smaller time step")]
     MembraneCollapsed {
         /// Enclosed volume \[m^3\] at the failing step.
         volume: f64,

@@ -167,9 +167,10 @@ pub enum MembraneError {
     },
 
     /// The explicit integration blew up: a node got a non-finite state or a speed above
-    /// the divergence bound. The state is left at the last good step. Fix: reduce the
-    /// step, increase damping, or check the loads.
-    #[error("integration diverged at step {step}: node {node} has speed {speed} m/s (bound {bound} m/s)")]
+    /// the divergence bound. The state is left at the last good step. Fix: the membrane is
+    /// too soft for its load or the step too large: a stiffer or thicker membrane (larger
+    /// `E t`), more damping, or a smaller step; check the loads.
+    #[error("integration diverged at step {step}: node {node} has speed {speed} m/s (bound {bound} m/s); the membrane is too soft for its load or the step too large: use a stiffer or thicker membrane (larger E t), more damping or a smaller time step")]
     Diverged {
         /// Step counter at which it happened.
         step: u64,

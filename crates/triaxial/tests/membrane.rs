@@ -369,3 +369,16 @@ fn cyclic_on_the_membrane_follows_the_amplitude_and_the_pore_pressure_stop_fires
     assert!(last.r_u >= 0.3);
     assert!((last.s_r - (P0 - last.u)).abs() < 0.01 * P0);
 }
+
+#[test]
+fn a_membrane_too_soft_for_the_cell_pressure_fails_with_the_remedy_in_the_message() {
+    // 1e4 Pa latex under 100 kPa: the membrane stage diverges at once.
+    let mut s = spec_n(3, 150);
+    s.membrane.membrane.material.young_modulus = 1e4;
+    let e = prepare(&s).unwrap_err().to_string();
+    eprintln!("{e}");
+    assert!(
+        e.contains("stiffer or thicker membrane") && e.contains("smaller time step"),
+        "{e}"
+    );
+}

@@ -197,7 +197,7 @@ fn main() {
                 let (s, note) = config::prepare_or_reuse(
                     &spec,
                     cfg.e0,
-                    0.01,
+                    cfg.preparation.e0_tolerance,
                     0.02,
                     0.5,
                     6,

@@ -37,7 +37,7 @@ fn prepare(cfg: &UndrainedCyclicConfig, spec: &SampleSpec) -> (PreparedSample, S
     let (s, note) = config::prepare_or_reuse(
         spec,
         cfg.e0,
-        0.01,
+        cfg.preparation.e0_tolerance,
         0.1,
         1.0,
         6,
@@ -75,16 +75,7 @@ fn main() {
     };
     let out = PathBuf::from(&cfg.out);
     let sigma_c = cfg.cell_pressure;
-    let mut spec = config::undrained_spec(
-        cfg.boundary,
-        cfg.paper_scale,
-        cfg.n,
-        cfg.e0,
-        sigma_c,
-        cfg.seed,
-        cfg.membrane,
-    );
-    spec.preparation_rolling_friction = cfg.preparation_rolling_friction;
+    let spec = cfg.spec();
     let names: Vec<String> = cfg.fluid_moduli.iter().map(|&kf| case_name(kf)).collect();
     let mut tests = ExampleTests::new(&out, names, cfg.checkpoint_minutes, cfg.resume.as_deref())
         .unwrap_or_else(|e| {

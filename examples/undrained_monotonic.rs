@@ -38,7 +38,7 @@ fn prepare(cfg: &UndrainedMonotonicConfig, spec: &SampleSpec) -> (PreparedSample
     let (s, note) = config::prepare_or_reuse(
         spec,
         cfg.e0,
-        0.01,
+        cfg.preparation.e0_tolerance,
         0.1,
         1.0,
         6,
@@ -76,16 +76,7 @@ fn main() {
     };
     let out = PathBuf::from(&cfg.out);
     let sigma_c = cfg.cell_pressure;
-    let mut spec = config::undrained_spec(
-        cfg.boundary,
-        cfg.paper_scale,
-        cfg.n,
-        cfg.e0,
-        sigma_c,
-        cfg.seed,
-        cfg.membrane,
-    );
-    spec.preparation_rolling_friction = cfg.preparation_rolling_friction;
+    let spec = cfg.spec();
     let mut cases: Vec<(String, Drainage)> = cfg
         .fluid_moduli
         .iter()

@@ -54,7 +54,7 @@ pub fn build_pairs(
             for k in 0..3 {
                 if w[k] < 2.0 * reach {
                     return Err(Error::InvalidCell {
-                        reason: "cell width below 2 (2 r_max + skin)",
+                        reason: "cell width below 2 (2 r_max + skin), the minimum-image limit: use more grains (smaller ones for the same cell), a narrower grading or a smaller skin",
                         value: w[k],
                     });
                 }

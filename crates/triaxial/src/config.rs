@@ -22,6 +22,61 @@ use serde::de::DeserializeOwned;
 use serde::{Deserialize, Serialize};
 use std::path::Path;
 
+/// The preparation settings every example exposes (`--preparation.max-steps 2000000`).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct PreparationSettings {
+    /// Tolerance on the target void ratio \[-\] (default 0.01).
+    pub e0_tolerance: f64,
+    /// Step budget of each consolidation stage ([`SampleSpec::max_steps`], default
+    /// 400 000). Low confining stresses need more: the compaction's dynamic stress
+    /// (`rho v^2` of grains thrown by the closing faces) is a larger share of a small target.
+    pub max_steps: u64,
+    /// Relative tolerance on every boundary stress at the end of consolidation
+    /// ([`SampleSpec::stress_tolerance`], default 0.01).
+    pub stress_tolerance: f64,
+    /// Bound on the unbalanced force ratio at the end of consolidation
+    /// ([`SampleSpec::unbalanced_tolerance`], default 0.01).
+    pub unbalanced_tolerance: f64,
+}
+
+impl Default for PreparationSettings {
+    fn default() -> Self {
+        Self {
+            e0_tolerance: 0.01,
+            max_steps: 400_000,
+            stress_tolerance: 0.01,
+            unbalanced_tolerance: 0.01,
+        }
+    }
+}
+
+impl PreparationSettings {
+    /// Writes the budget and tolerances into `spec`.
+    pub fn apply(&self, spec: &mut SampleSpec) {
+        spec.max_steps = self.max_steps;
+        spec.stress_tolerance = self.stress_tolerance;
+        spec.unbalanced_tolerance = self.unbalanced_tolerance;
+    }
+
+    fn validate(&self) -> Result<()> {
+        crate::error::check(
+            "preparation.e0_tolerance",
+            self.e0_tolerance,
+            self.e0_tolerance > 0.0 && self.e0_tolerance < 0.5,
+            "must be in (0, 0.5) [-]",
+        )?;
+        if self.max_steps < 1000 {
+            return Err(TriaxialError::InvalidParameter {
+                name: "preparation.max_steps",
+                value: self.max_steps as f64,
+                reason: "must be >= 1000 steps",
+            });
+        }
+        Ok(())
+    }
+}
+
 /// `examples/drained_compare.rs`: the paper's Section 3.2 comparison.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
@@ -65,6 +120,8 @@ pub struct DrainedCompareConfig {
     pub samples: Option<String>,
     /// Membrane settings (FlexibleMembrane only).
     pub membrane: MembraneSettings,
+    /// Preparation budget and tolerances.
+    pub preparation: PreparationSettings,
     /// Write a checkpoint of the running test every this many minutes of wall time
     /// \[min\] (default 10; 0: none), beside its CSV as `<test>.checkpoint.json`
     /// ([`crate::checkpoint`]); removed when the test ends.
@@ -94,6 +151,7 @@ impl Default for DrainedCompareConfig {
             porosity_measure: PorosityMeasure::MeasurementSphere,
             samples: None,
             membrane: MembraneSettings::default(),
+            preparation: PreparationSettings::default(),
             checkpoint_minutes: 10.0,
             resume: None,
             nearest: false,
@@ -128,6 +186,7 @@ impl DrainedCompareConfig {
         s.seed = self.seed;
         s.membrane = self.membrane;
         s.porosity_measure = self.porosity_measure;
+        self.preparation.apply(&mut s);
         s
     }
 }
@@ -182,6 +241,8 @@ pub struct UndrainedMonotonicConfig {
     pub samples: Option<String>,
     /// Membrane settings.
     pub membrane: MembraneSettings,
+    /// Preparation budget and tolerances.
+    pub preparation: PreparationSettings,
     /// Write a checkpoint of the running test every this many minutes of wall time
     /// \[min\] (default 10; 0: none), beside its CSV as `<test>.checkpoint.json`
     /// ([`crate::checkpoint`]); removed when the test ends.
@@ -194,6 +255,25 @@ pub struct UndrainedMonotonicConfig {
     /// Accept the nearest reachable void ratio when the target is out of the preparation's
     /// reach (default false: an error that gives the reachable range).
     pub nearest: bool,
+}
+
+impl UndrainedMonotonicConfig {
+    /// The sample spec of this run ([`undrained_spec`] with the preparation rolling
+    /// friction and the preparation settings).
+    pub fn spec(&self) -> SampleSpec {
+        let mut spec = undrained_spec(
+            self.boundary,
+            self.paper_scale,
+            self.n,
+            self.e0,
+            self.cell_pressure,
+            self.seed,
+            self.membrane,
+        );
+        spec.preparation_rolling_friction = self.preparation_rolling_friction;
+        self.preparation.apply(&mut spec);
+        spec
+    }
 }
 
 impl Default for UndrainedMonotonicConfig {
@@ -216,6 +296,7 @@ impl Default for UndrainedMonotonicConfig {
             limit_rate: false,
             samples: None,
             membrane: MembraneSettings::default(),
+            preparation: PreparationSettings::default(),
             checkpoint_minutes: 10.0,
             resume: None,
             nearest: false,
@@ -266,6 +347,8 @@ pub struct UndrainedCyclicConfig {
     pub samples: Option<String>,
     /// Membrane settings.
     pub membrane: MembraneSettings,
+    /// Preparation budget and tolerances.
+    pub preparation: PreparationSettings,
     /// Write a checkpoint of the running test every this many minutes of wall time
     /// \[min\] (default 10; 0: none), beside its CSV as `<test>.checkpoint.json`
     /// ([`crate::checkpoint`]); removed when the test ends.
@@ -278,6 +361,25 @@ pub struct UndrainedCyclicConfig {
     /// Accept the nearest reachable void ratio when the target is out of the preparation's
     /// reach (default false: an error that gives the reachable range).
     pub nearest: bool,
+}
+
+impl UndrainedCyclicConfig {
+    /// The sample spec of this run ([`undrained_spec`] with the preparation rolling
+    /// friction and the preparation settings).
+    pub fn spec(&self) -> SampleSpec {
+        let mut spec = undrained_spec(
+            self.boundary,
+            self.paper_scale,
+            self.n,
+            self.e0,
+            self.cell_pressure,
+            self.seed,
+            self.membrane,
+        );
+        spec.preparation_rolling_friction = self.preparation_rolling_friction;
+        self.preparation.apply(&mut spec);
+        spec
+    }
 }
 
 impl Default for UndrainedCyclicConfig {
@@ -299,6 +401,7 @@ impl Default for UndrainedCyclicConfig {
             period: 0.05,
             samples: None,
             membrane: MembraneSettings::default(),
+            preparation: PreparationSettings::default(),
             checkpoint_minutes: 10.0,
             resume: None,
             nearest: false,
@@ -854,7 +957,7 @@ fn available_memory() -> Option<f64> {
 /// The spec checked, and its [`SampleSpec::memory_estimate`] against the machine's free
 /// memory.
 fn validate_spec(spec: &SampleSpec) -> Result<()> {
-    spec.validate()?;
+    // Memory first: the spec's own checks draw its radii.
     let need = spec.memory_estimate()?;
     if let Some(free) = available_memory() {
         if need > 0.8 * free {
@@ -865,7 +968,7 @@ fn validate_spec(spec: &SampleSpec) -> Result<()> {
             });
         }
     }
-    Ok(())
+    spec.validate()
 }
 
 fn validate_fluid_moduli(moduli: &[f64], back_pressure: f64) -> Result<()> {
@@ -910,6 +1013,7 @@ impl ExampleConfig for DrainedCompareConfig {
                     .into(),
             });
         }
+        self.preparation.validate()?;
         for &kind in &self.boundaries {
             validate_spec(&self.spec(kind))?;
         }
@@ -929,17 +1033,8 @@ impl ExampleConfig for UndrainedMonotonicConfig {
             self.samples.as_deref(),
         )?;
         validate_fluid_moduli(&self.fluid_moduli, self.back_pressure)?;
-        let mut spec = undrained_spec(
-            self.boundary,
-            self.paper_scale,
-            self.n,
-            self.e0,
-            self.cell_pressure,
-            self.seed,
-            self.membrane,
-        );
-        spec.preparation_rolling_friction = self.preparation_rolling_friction;
-        validate_spec(&spec)
+        self.preparation.validate()?;
+        validate_spec(&self.spec())
     }
 }
 
@@ -958,17 +1053,8 @@ impl ExampleConfig for UndrainedCyclicConfig {
         positive("csr", self.csr, "must be > 0 [-]")?;
         positive("cycles", self.cycles, "must be > 0 [-]")?;
         positive("period", self.period, "must be > 0 [s]")?;
-        let mut spec = undrained_spec(
-            self.boundary,
-            self.paper_scale,
-            self.n,
-            self.e0,
-            self.cell_pressure,
-            self.seed,
-            self.membrane,
-        );
-        spec.preparation_rolling_friction = self.preparation_rolling_friction;
-        validate_spec(&spec)
+        self.preparation.validate()?;
+        validate_spec(&self.spec())
     }
 }
 

@@ -84,11 +84,11 @@ pub mod sample;
 #[cfg(any(test, feature = "proptest"))]
 pub mod strategies;
 pub use sample::{
-    generate_cloud, porosity_in_measurement_sphere, prepare, prepare_one_pass,
-    prepare_one_pass_reporting, prepare_to_void_ratio, prepare_to_void_ratio_reporting,
-    specimen_measurement_sphere, Cloud, FrictionTrial, OnePassConfig, PorosityMeasure,
-    PreparationReport, PreparedSample, PsdChoice, SampleBoundary, SampleSpec, Sizing,
-    SpecimenShape, VoidRatioSearch,
+    generate_cloud, porosity_in_measurement_sphere, preparation_speed_cap, prepare,
+    prepare_one_pass, prepare_one_pass_reporting, prepare_to_void_ratio,
+    prepare_to_void_ratio_reporting, specimen_measurement_sphere, Cloud, FrictionTrial,
+    OnePassConfig, PorosityMeasure, PreparationReport, PreparedSample, PsdChoice, SampleBoundary,
+    SampleSpec, Sizing, SpecimenShape, VoidRatioSearch,
 };
 pub mod protocol;
 pub use protocol::{

@@ -202,7 +202,8 @@ pub struct SampleSpec {
     pub world: WorldConfig,
     /// Boundary servo settings (default: boundary-conditions' defaults with the speed caps
     /// raised to 2 m/s, so the faces close the loose cloud quickly; shearing servo speeds
-    /// stay far below the caps).
+    /// stay far below the caps). Below 100 kPa [`SampleSpec::new`] lowers the caps to
+    /// `2 m/s sqrt(p / 100 kPa)`, see [`preparation_speed_cap`].
     pub servo: ServoConfig,
     /// Relative tolerance on every boundary stress at the end of consolidation \[-\]
     /// (default 0.01). The first (preparation-friction) stage stops at five times this
@@ -251,8 +252,8 @@ impl SampleSpec {
                 ..Default::default()
             },
             servo: ServoConfig {
-                max_lateral_speed: 2.0,
-                max_platen_speed: 2.0,
+                max_lateral_speed: preparation_speed_cap(confining_stress),
+                max_platen_speed: preparation_speed_cap(confining_stress),
                 ..Default::default()
             },
             stress_tolerance: 0.01,
@@ -327,6 +328,30 @@ impl SampleSpec {
                     name: "sizing.n",
                     value: n as f64,
                     reason: "need at least 10 grains",
+                });
+            }
+        }
+        if let (
+            BoundaryKind::PeriodicCell,
+            SpecimenShape::Box {
+                width_x,
+                width_y,
+                height,
+            },
+        ) = (self.boundary, self.shape)
+        {
+            // The engine's minimum-image limit, checked on the grains this spec draws.
+            let (psd, n) = self.grading()?;
+            let radii = psd.generate_radii(n, self.seed)?;
+            let r_max = radii.iter().copied().fold(0.0, f64::max);
+            let r_min = radii.iter().copied().fold(f64::INFINITY, f64::min);
+            let skin = self.world.skin.unwrap_or(0.5 * r_min);
+            let width = width_x.min(width_y).min(height);
+            if width < 2.0 * (2.0 * r_max + skin) {
+                return Err(TriaxialError::InvalidParameter {
+                    name: "shape (periodic cell width)",
+                    value: width,
+                    reason: "below 2 (2 r_max + skin), the periodic cell's minimum-image limit: use more grains (smaller ones for the same cell), a narrower grading or a smaller world.skin",
                 });
             }
         }
@@ -657,6 +682,17 @@ pub struct PreparedSample {
     pub boundary: SampleBoundary,
     /// What preparation reached.
     pub report: PreparationReport,
+}
+
+/// The servo speed cap \[m/s\] of a preparation at `confining_stress` \[Pa\]:
+/// `2 m/s min(1, sqrt(p / 100 kPa))`. Grains thrown by a face closing at speed `v` carry a
+/// dynamic stress of order `rho v^2` (10.6 kPa at 2 m/s in quartz): a tenth of 100 kPa, but
+/// as large as a 10 kPa target, where the periodic cell's servo then never settled
+/// (measured on 250 grains: stresses 11–21 kPa, unbalanced ratio 0.14 after 400,000 steps;
+/// with the scaled cap, 0.63 m/s, it settles in 118,000). At 100 kPa and above the cap is
+/// 2 m/s exactly, as before.
+pub fn preparation_speed_cap(confining_stress: f64) -> f64 {
+    2.0 * (confining_stress / 100e3).sqrt().min(1.0)
 }
 
 /// The world and boundary of a file (sample or checkpoint) checked before use.

@@ -673,3 +673,55 @@ fn an_error_after_the_first_record_carries_every_record_made_before_it() {
     let e = s.run_monotonic(&bad).unwrap_err();
     assert!(e.records().is_empty() && std::ptr::eq(e.root(), &e));
 }
+
+#[test]
+fn consolidation_at_10_kpa_and_at_10_mpa_reaches_the_target_stress_on_the_box_and_the_cell() {
+    for kind in [BoundaryKind::RigidBox, BoundaryKind::PeriodicCell] {
+        for p in [10e3, 10e6] {
+            let base = spec(kind, 250);
+            // As `SampleSpec::new` makes it at this stress (the servo caps scale below
+            // 100 kPa), with the test's material.
+            let s = SampleSpec {
+                confining_stress: p,
+                servo: SampleSpec::new(kind, base.shape, 250, p).servo,
+                ..base
+            };
+            let t = std::time::Instant::now();
+            let r = prepare(&s);
+            match &r {
+                Ok(x) => println!(
+                    "{kind:?} at {p} Pa: e {:.3}, {} + {} steps, {:.1} s, stresses {:?}",
+                    x.report.void_ratio,
+                    x.report.compaction_steps,
+                    x.report.consolidation_steps,
+                    t.elapsed().as_secs_f64(),
+                    x.report.stresses
+                ),
+                Err(e) => println!("{kind:?} at {p} Pa: {e}"),
+            }
+            let x = r.unwrap();
+            for v in x.report.stresses {
+                assert!(((v - p) / p).abs() < 0.01, "{kind:?}: {v} Pa vs {p} Pa");
+            }
+            assert!(x.report.unbalanced < 0.01);
+        }
+    }
+}
+
+#[test]
+fn a_periodic_cell_too_narrow_for_its_grains_is_refused_before_any_work_with_the_remedy() {
+    let s = spec(BoundaryKind::PeriodicCell, 20);
+    match prepare(&s) {
+        Err(TriaxialError::InvalidParameter { name, reason, .. }) => {
+            assert_eq!(name, "shape (periodic cell width)");
+            assert!(
+                reason.contains("more grains") && reason.contains("skin"),
+                "{reason}"
+            );
+        }
+        Err(e) => panic!("expected the width check, got {e}"),
+        Ok(_) => panic!("a cell narrower than the minimum image was prepared"),
+    }
+    // The suite's own periodic sample passes it.
+    assert!(spec(BoundaryKind::PeriodicCell, 300).validate().is_ok());
+}

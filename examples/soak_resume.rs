@@ -5,13 +5,14 @@
 //! other.
 //!
 //! ```text
-//! cargo run --release --example soak_resume                       # 400-grain membrane, 6 kills
+//! cargo run --release --example soak_resume                       # 400-grain membrane to 1 %, up to 6 kills
 //! cargo run --release --example soak_resume -- --kills 10 --strain 0.01 --leg-seconds 20
 //! ```
 //!
-//! Prints one line per leg (`leg=<k> records=<n> peak_rss_mb=<f> rss_first_mb=<f>
-//! rss_last_mb=<f>`) and a verdict; exits 1 if the CSV differs or the last leg's peak
-//! memory exceeds the first's by more than 10 %. Linux only (it reads /proc).
+//! Prints one line per leg (`leg=<k> records=<n> peak_rss_mb=<f> rss_last_mb=<f>`), the
+//! uninterrupted run's peak memory (also a child process) and a verdict; exits 1 if the CSV
+//! differs or a leg's peak memory exceeds the uninterrupted run's by more than 10 %. Linux
+//! only (it reads /proc).
 
 use boundary_conditions::BoundaryKind;
 use std::path::{Path, PathBuf};
@@ -36,12 +37,17 @@ fn arg<T: std::str::FromStr>(args: &[String], key: &str, default: T) -> T {
     }
 }
 
-fn options(dir: &Path, csv: &str, checkpoint: bool) -> RunOptions {
+/// The run's outputs: the CSV `<name>.csv` and a checkpoint `<name>.checkpoint.json` every
+/// 5 records (the uninterrupted run writes its own too, so the memory of the two compares
+/// like with like).
+fn options(dir: &Path, name: &str) -> RunOptions {
     RunOptions {
-        csv: Some(dir.join(csv)),
+        csv: Some(dir.join(format!("{name}.csv"))),
         csv_comments: vec!["soak_resume".into()],
-        checkpoint: checkpoint
-            .then(|| CheckpointConfig::every_records(dir.join("soak.checkpoint.json"), 5)),
+        checkpoint: Some(CheckpointConfig::every_records(
+            dir.join(format!("{name}.checkpoint.json")),
+            5,
+        )),
         label: "soak".into(),
         final_sample: None,
     }
@@ -58,9 +64,9 @@ fn rss_mb(pid: u32) -> Option<(f64, f64)> {
     Some((field("VmRSS:")?, field("VmHWM:")?))
 }
 
-fn child(dir: &Path, resume: bool) {
-    let opts = options(dir, "soak.csv", true);
-    let r = if resume {
+fn child(dir: &Path, mode: &str) {
+    let opts = options(dir, if mode == "--whole" { "whole" } else { "soak" });
+    let r = if mode == "--resume" {
         Checkpoint::load(&dir.join("soak.checkpoint.json")).and_then(|cp| cp.resume(&opts))
     } else {
         let s =
@@ -78,12 +84,16 @@ fn main() {
     let args: Vec<String> = std::env::args().skip(1).collect();
     let dir = PathBuf::from(arg(&args, "--out", "out/soak_resume".to_string()));
     if args.iter().any(|a| a == "--child") {
-        child(&dir, args.iter().any(|a| a == "--resume"));
+        let mode = ["--fresh", "--resume", "--whole"]
+            .into_iter()
+            .find(|m| args.iter().any(|a| a == m))
+            .unwrap_or_else(|| fail("--child", "needs --fresh, --resume or --whole"));
+        child(&dir, mode);
         return;
     }
     let kills: usize = arg(&args, "--kills", 6);
-    let leg = Duration::from_secs_f64(arg(&args, "--leg-seconds", 8.0));
-    let strain: f64 = arg(&args, "--strain", 0.004);
+    let leg = Duration::from_secs_f64(arg(&args, "--leg-seconds", 10.0));
+    let strain: f64 = arg(&args, "--strain", 0.01);
     let n: usize = arg(&args, "--n", 400);
     triaxial::check_writable_dir(&dir).unwrap_or_else(|e| fail("--out", e));
 
@@ -116,70 +126,102 @@ fn main() {
     let _ = std::fs::remove_file(dir.join("soak.checkpoint.json"));
 
     let exe = std::env::current_exe().unwrap_or_else(|e| fail("exe", e));
-    let mut peaks = Vec::new();
-    let mut finished = false;
     let t = Instant::now();
+    let mut legs = Vec::new();
     for k in 0..=kills {
-        let resume = dir.join("soak.checkpoint.json").exists();
-        let mut cmd = std::process::Command::new(&exe);
-        cmd.args(["--child", "--out"]).arg(&dir);
-        if resume {
-            cmd.arg("--resume");
-        }
-        let mut c = cmd.spawn().unwrap_or_else(|e| fail("spawn", e));
-        let start = Instant::now();
-        let (mut first, mut last, mut peak) = (None, 0.0, 0.0);
+        let mode = if dir.join("soak.checkpoint.json").exists() {
+            "--resume"
+        } else {
+            "--fresh"
+        };
         // The last leg runs to the end.
-        while k == kills || start.elapsed() < leg {
-            if c.try_wait().unwrap_or_else(|e| fail("wait", e)).is_some() {
-                finished = true;
-                break;
-            }
-            if let Some((rss, hwm)) = rss_mb(c.id()) {
-                first.get_or_insert(rss);
-                last = rss;
-                peak = hwm;
-            }
-            std::thread::sleep(Duration::from_millis(200));
-        }
-        if !finished {
-            c.kill().unwrap_or_else(|e| fail("kill", e));
-        }
-        let _ = c.wait();
-        let records = std::fs::read_to_string(dir.join("soak.csv"))
-            .ok()
-            .and_then(|t| triaxial::read_csv(&t).ok())
-            .map_or(0, |r| r.len());
+        let l = run_leg(&exe, &dir, mode, (k < kills).then_some(leg));
         println!(
-            "leg={k} records={records} peak_rss_mb={peak:.1} rss_first_mb={:.1} rss_last_mb={last:.1}{}",
-            first.unwrap_or(0.0),
-            if finished { " (finished)" } else { " (killed)" }
+            "leg={k} records={} peak_rss_mb={:.1} rss_last_mb={:.1} ({})",
+            l.records,
+            l.peak,
+            l.last,
+            if l.finished { "finished" } else { "killed" }
         );
-        peaks.push(peak);
-        if finished {
+        let done = l.finished;
+        legs.push(l);
+        if done {
             break;
         }
     }
     let soak_s = t.elapsed().as_secs_f64();
-    if !finished {
+    if !legs.last().is_some_and(|l| l.finished) {
         fail("soak", "the test did not finish in its last leg");
     }
     let t = Instant::now();
-    s.run_with(&plan, &options(&dir, "whole.csv", false))
-        .unwrap_or_else(|e| fail("uninterrupted run", e));
+    let whole = run_leg(&exe, &dir, "--whole", None);
     println!(
-        "soak {soak_s:.0} s in {} legs; uninterrupted run {:.0} s",
-        peaks.len(),
-        t.elapsed().as_secs_f64()
+        "soak {soak_s:.0} s in {} legs; uninterrupted run {:.0} s, peak_rss_mb={:.1}",
+        legs.len(),
+        t.elapsed().as_secs_f64(),
+        whole.peak
     );
     let same =
         std::fs::read(dir.join("soak.csv")).ok() == std::fs::read(dir.join("whole.csv")).ok();
-    let growth = peaks.last().copied().unwrap_or(0.0) / peaks[0].max(1e-9) - 1.0;
+    let peak = legs.iter().map(|l| l.peak).fold(0.0, f64::max);
+    let growth = peak / whole.peak.max(1e-9) - 1.0;
     println!(
-        "csv_identical={same} peak_rss_growth={:+.1}% (last leg against the first)",
+        "csv_identical={same} peak_rss_against_uninterrupted={:+.1}% (largest leg peak against the uninterrupted run's)",
         100.0 * growth
     );
     if !same || growth > 0.10 {
         std::process::exit(1);
+    }
+}
+
+/// One child process: its memory and how it ended.
+struct Leg {
+    records: usize,
+    /// Peak resident memory \[MB\].
+    peak: f64,
+    /// Resident memory at the last sample \[MB\].
+    last: f64,
+    finished: bool,
+}
+
+/// Runs the child in `mode` (`--fresh`, `--resume` or `--whole`), sampling its memory every
+/// 200 ms, killed (SIGKILL) after `limit` if it has not finished.
+fn run_leg(exe: &Path, dir: &Path, mode: &str, limit: Option<Duration>) -> Leg {
+    let mut c = std::process::Command::new(exe)
+        .args(["--child", mode, "--out"])
+        .arg(dir)
+        .spawn()
+        .unwrap_or_else(|e| fail("spawn", e));
+    let start = Instant::now();
+    let (mut last, mut peak, mut finished) = (0.0, 0.0, false);
+    while limit.is_none_or(|l| start.elapsed() < l) {
+        if c.try_wait().unwrap_or_else(|e| fail("wait", e)).is_some() {
+            finished = true;
+            break;
+        }
+        if let Some((rss, hwm)) = rss_mb(c.id()) {
+            last = rss;
+            peak = f64::max(peak, hwm);
+        }
+        std::thread::sleep(Duration::from_millis(200));
+    }
+    if !finished {
+        c.kill().unwrap_or_else(|e| fail("kill", e));
+    }
+    let _ = c.wait();
+    let csv = if mode == "--whole" {
+        "whole.csv"
+    } else {
+        "soak.csv"
+    };
+    let records = std::fs::read_to_string(dir.join(csv))
+        .ok()
+        .and_then(|t| triaxial::read_csv(&t).ok())
+        .map_or(0, |r| r.len());
+    Leg {
+        records,
+        peak,
+        last,
+        finished,
     }
 }

@@ -16,7 +16,7 @@
 use std::path::PathBuf;
 use triaxial::checkpoint::TestPlan;
 use triaxial::config::{self, Cli, ExampleTests, TestStatus, UndrainedCyclicConfig};
-use triaxial::{CyclicConfig, Drainage, Fluid, PreparedSample, Record, SampleSpec};
+use triaxial::{CyclicConfig, Drainage, Fluid, PreparedSample, Record};
 use undrained_biot::PorePressureConfig;
 
 const USAGE: &str = "undrained_cyclic: undrained cyclic triaxial test (paper Fig. 10-11)";
@@ -29,34 +29,6 @@ fn fail(what: &str, e: impl std::fmt::Display) -> ! {
 /// The file name of the test at fluid modulus `kf` \[Pa\].
 fn case_name(kf: f64) -> String {
     format!("kf_{kf:e}").replace('.', "_")
-}
-
-/// The sample of every test, with the note of its preparation.
-fn prepare(cfg: &UndrainedCyclicConfig, spec: &SampleSpec) -> (PreparedSample, String) {
-    let samples = cfg.samples.as_ref().map(PathBuf::from);
-    let (s, note) = config::prepare_or_reuse(
-        spec,
-        cfg.e0,
-        cfg.preparation.e0_tolerance,
-        0.1,
-        1.0,
-        6,
-        true,
-        cfg.nearest,
-        samples.as_deref(),
-    )
-    .unwrap_or_else(|e| fail("preparation failed", e));
-    println!(
-        "{:?}: prepared {} grains: {note}",
-        cfg.boundary, s.report.n_particles
-    );
-    if let Some(pi) = s
-        .membrane_penetration_number()
-        .unwrap_or_else(|e| fail("grading", e))
-    {
-        println!("membrane penetration number p d50 / (E t) = {pi:.2} (laboratory, Toyoura in 0.3 mm latex at 400 kPa: 0.19)");
-    }
-    (s, note)
 }
 
 fn main() {
@@ -107,7 +79,16 @@ fn main() {
                 tests.resume(&name).unwrap_or_else(|e| fail(&name, e))
             }
             TestStatus::Fresh => {
-                let (s, note) = sample.get_or_insert_with(|| prepare(&cfg, &spec));
+                let (s, note) = sample.get_or_insert_with(|| {
+                    config::prepare_undrained_sample(
+                        &spec,
+                        cfg.e0,
+                        cfg.preparation.e0_tolerance,
+                        cfg.nearest,
+                        cfg.samples.as_deref(),
+                    )
+                    .unwrap_or_else(|e| fail("preparation failed", e))
+                });
                 let drainage = Drainage::Biot {
                     fluid: Fluid::Constant { bulk_modulus: kf },
                     config: PorePressureConfig {

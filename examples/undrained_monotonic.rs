@@ -19,9 +19,7 @@ use boundary_conditions::BoundaryKind;
 use std::path::PathBuf;
 use triaxial::checkpoint::TestPlan;
 use triaxial::config::{self, Cli, ExampleTests, TestStatus, UndrainedMonotonicConfig};
-use triaxial::{
-    Drainage, Fluid, InertiaPolicy, MonotonicConfig, PreparedSample, Record, SampleSpec,
-};
+use triaxial::{Drainage, Fluid, InertiaPolicy, MonotonicConfig, PreparedSample, Record};
 use undrained_biot::PorePressureConfig;
 
 const USAGE: &str =
@@ -30,34 +28,6 @@ const USAGE: &str =
 fn fail(what: &str, e: impl std::fmt::Display) -> ! {
     eprintln!("{what}: {e}");
     std::process::exit(1)
-}
-
-/// The sample of every test, with the note of its preparation.
-fn prepare(cfg: &UndrainedMonotonicConfig, spec: &SampleSpec) -> (PreparedSample, String) {
-    let samples = cfg.samples.as_ref().map(PathBuf::from);
-    let (s, note) = config::prepare_or_reuse(
-        spec,
-        cfg.e0,
-        cfg.preparation.e0_tolerance,
-        0.1,
-        1.0,
-        6,
-        true,
-        cfg.nearest,
-        samples.as_deref(),
-    )
-    .unwrap_or_else(|e| fail("preparation failed", e));
-    println!(
-        "{:?}: prepared {} grains: {note}",
-        cfg.boundary, s.report.n_particles
-    );
-    if let Some(pi) = s
-        .membrane_penetration_number()
-        .unwrap_or_else(|e| fail("grading", e))
-    {
-        println!("membrane penetration number p d50 / (E t) = {pi:.2} (laboratory, Toyoura in 0.3 mm latex at 400 kPa: 0.19)");
-    }
-    (s, note)
 }
 
 fn main() {
@@ -135,7 +105,16 @@ fn main() {
                 tests.resume(&name).unwrap_or_else(|e| fail(&name, e))
             }
             TestStatus::Fresh => {
-                let (s, note) = sample.get_or_insert_with(|| prepare(&cfg, &spec));
+                let (s, note) = sample.get_or_insert_with(|| {
+                    config::prepare_undrained_sample(
+                        &spec,
+                        cfg.e0,
+                        cfg.preparation.e0_tolerance,
+                        cfg.nearest,
+                        cfg.samples.as_deref(),
+                    )
+                    .unwrap_or_else(|e| fail("preparation failed", e))
+                });
                 let p = s.world.particles();
                 let d = p.radius.iter().map(|r| 2.0 * r).sum::<f64>() / p.len() as f64;
                 let rate = cfg.inertia / (d * (spec.grain_density / sigma_c).sqrt());

@@ -673,6 +673,40 @@ pub fn prepare_or_reuse(
     Ok((saved.sample, note))
 }
 
+/// The undrained examples' preparation: [`prepare_or_reuse`] of `spec` to `e0` within
+/// `tolerance`, preparation friction searched in \[0.1, 1\] (6 trials), every level
+/// printed on stderr; then prints what was reached and, on the membrane, the membrane
+/// penetration number. Returns the sample and the note of its preparation.
+///
+/// Errors: those of [`prepare_or_reuse`] and [`PreparedSample::membrane_penetration_number`].
+pub fn prepare_undrained_sample(
+    spec: &SampleSpec,
+    e0: f64,
+    tolerance: f64,
+    nearest: bool,
+    samples: Option<&str>,
+) -> Result<(PreparedSample, String)> {
+    let (s, note) = prepare_or_reuse(
+        spec,
+        e0,
+        tolerance,
+        0.1,
+        1.0,
+        6,
+        true,
+        nearest,
+        samples.map(Path::new),
+    )?;
+    println!(
+        "{:?}: prepared {} grains: {note}",
+        spec.boundary, s.report.n_particles
+    );
+    if let Some(pi) = s.membrane_penetration_number()? {
+        println!("membrane penetration number p d50 / (E t) = {pi:.2} (laboratory, Toyoura in 0.3 mm latex at 400 kPa: 0.19)");
+    }
+    Ok((s, note))
+}
+
 /// What [`from_args`] found.
 #[derive(Debug, Clone, PartialEq)]
 pub enum Cli<C> {

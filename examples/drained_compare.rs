@@ -31,15 +31,10 @@ use boundary_conditions::BoundaryKind;
 use std::path::PathBuf;
 use std::time::Instant;
 use triaxial::checkpoint::TestPlan;
-use triaxial::config::{self, Cli, DrainedCompareConfig, ExampleTests, TestStatus};
+use triaxial::config::{self, fail, Cli, DrainedCompareConfig, ExampleTests, TestStatus};
 use triaxial::{MonotonicConfig, PorosityMeasure, StopReason, TestResult};
 
 const USAGE: &str = "drained_compare: drained triaxial compression in RigidBox, PeriodicCell and FlexibleMembrane (paper Section 3.2)";
-
-fn fail(what: &str, e: impl std::fmt::Display) -> ! {
-    eprintln!("{what}: {e}");
-    std::process::exit(1)
-}
 
 fn file_name(kind: BoundaryKind) -> &'static str {
     match kind {

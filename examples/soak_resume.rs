@@ -18,13 +18,8 @@ use boundary_conditions::BoundaryKind;
 use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
 use triaxial::checkpoint::{Checkpoint, CheckpointConfig, RunOptions, TestPlan};
-use triaxial::config::DrainedCompareConfig;
+use triaxial::config::{fail, DrainedCompareConfig};
 use triaxial::{MonotonicConfig, PreparedSample};
-
-fn fail(what: &str, e: impl std::fmt::Display) -> ! {
-    eprintln!("{what}: {e}");
-    std::process::exit(1)
-}
 
 /// The value of `--key` in `args`, parsed, or `default`.
 fn arg<T: std::str::FromStr>(args: &[String], key: &str, default: T) -> T {

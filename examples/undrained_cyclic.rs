@@ -15,16 +15,11 @@
 
 use std::path::PathBuf;
 use triaxial::checkpoint::TestPlan;
-use triaxial::config::{self, Cli, ExampleTests, TestStatus, UndrainedCyclicConfig};
+use triaxial::config::{self, fail, Cli, ExampleTests, TestStatus, UndrainedCyclicConfig};
 use triaxial::{CyclicConfig, Drainage, Fluid, PreparedSample, Record};
 use undrained_biot::PorePressureConfig;
 
 const USAGE: &str = "undrained_cyclic: undrained cyclic triaxial test (paper Fig. 10-11)";
-
-fn fail(what: &str, e: impl std::fmt::Display) -> ! {
-    eprintln!("{what}: {e}");
-    std::process::exit(1)
-}
 
 /// The file name of the test at fluid modulus `kf` \[Pa\].
 fn case_name(kf: f64) -> String {

@@ -18,17 +18,12 @@
 use boundary_conditions::BoundaryKind;
 use std::path::PathBuf;
 use triaxial::checkpoint::TestPlan;
-use triaxial::config::{self, Cli, ExampleTests, TestStatus, UndrainedMonotonicConfig};
+use triaxial::config::{self, fail, Cli, ExampleTests, TestStatus, UndrainedMonotonicConfig};
 use triaxial::{Drainage, Fluid, InertiaPolicy, MonotonicConfig, PreparedSample, Record};
 use undrained_biot::PorePressureConfig;
 
 const USAGE: &str =
     "undrained_monotonic: undrained triaxial compression, K_f = 8e8 and 2e9 Pa (paper Fig. 7-9)";
-
-fn fail(what: &str, e: impl std::fmt::Display) -> ! {
-    eprintln!("{what}: {e}");
-    std::process::exit(1)
-}
 
 fn main() {
     config::exit_quietly_on_closed_stdout();

@@ -2,7 +2,7 @@
 
 use crate::control::{AxialControl, LateralControl};
 use crate::error::Result;
-use dem_core::{BodyEnergy, ContactLaw, LinearSpring, RollingResistanceLinear, World};
+use dem_core::{BodyEnergy, ContactLaw, World};
 use granular_stats::Contact;
 use serde::{Deserialize, Serialize};
 
@@ -61,35 +61,6 @@ impl BoundaryState {
     /// Mean stress `p = (s_a + 2 s_r)/3` \[Pa\].
     pub fn mean_stress(&self) -> f64 {
         (self.axial_stress() + 2.0 * self.lateral_stress_mean()) / 3.0
-    }
-}
-
-/// A contact law that can be turned into the law of a particle–surface contact: the same
-/// stiffness definition with `R2 = 0` (SPEC §4.1), a given sliding friction, and no
-/// rolling resistance (paper 3.1: none against walls, platens or the membrane).
-pub trait SurfaceLaw: ContactLaw + Clone {
-    /// The law for a surface with sliding friction `mu` \[-\] (0 = frictionless) and no
-    /// rolling resistance.
-    fn surface_law(&self, mu: f64) -> Self;
-}
-
-impl SurfaceLaw for RollingResistanceLinear {
-    fn surface_law(&self, mu: f64) -> Self {
-        Self {
-            mu,
-            mu_r: 0.0,
-            ..*self
-        }
-    }
-}
-
-impl SurfaceLaw for LinearSpring {
-    fn surface_law(&self, mu: f64) -> Self {
-        Self {
-            mu,
-            mu_r: 0.0,
-            ..*self
-        }
     }
 }
 

@@ -231,7 +231,8 @@ pub(crate) fn servo_speed(
     }
 }
 
-/// Applies the time-step policy: `limit` is the combined stable step \[s\].
+/// Applies the time-step policy: `limit` is the combined stable step \[s\]. A step set
+/// with [`World::force_time_step`] is the caller's word and is kept under every policy.
 pub(crate) fn apply_time_step<L: ContactLaw>(
     world: &mut World<L>,
     policy: TimeStepPolicy,
@@ -239,6 +240,9 @@ pub(crate) fn apply_time_step<L: ContactLaw>(
     event: bool,
 ) -> Result<()> {
     let dt = world.time_step();
+    if world.time_step_is_forced() {
+        return Ok(());
+    }
     match policy {
         TimeStepPolicy::Auto => {
             if limit.is_finite() && (dt > limit || (event && dt != limit)) {

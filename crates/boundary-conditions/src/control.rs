@@ -153,6 +153,10 @@ impl ServoConfig {
 }
 
 /// How the world's time step is kept below the boundary's limit.
+///
+/// Either policy leaves a step set with [`dem_core::World::force_time_step`] alone: a
+/// forced step (e.g. another code's step, to reproduce its run) is neither lowered nor
+/// refused by any boundary. [`dem_core::World::set_time_step`] ends the forcing.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
 pub enum TimeStepPolicy {
     /// Before each step, if the neighbour list was rebuilt or a wall contact appeared,

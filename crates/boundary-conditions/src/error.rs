@@ -151,12 +151,22 @@ pub enum BoundaryError {
     },
     /// An error from the DEM engine.
     /// Fix: see the engine's message.
-    #[error("dem-core: {0}")]
+    #[error(transparent)]
     Engine(#[from] dem_core::Error),
     /// An error from a measurement.
     /// Fix: see the message (usually no contacts yet, or a non-finite state).
-    #[error("granular-stats: {0}")]
+    #[error(transparent)]
     Stats(#[from] granular_stats::StatsError),
+    /// An error of the membrane itself (mesh, material, a diverged element).
+    /// Fix: see the membrane's message.
+    #[cfg(feature = "membrane")]
+    #[error(transparent)]
+    Membrane(#[from] cst_membrane::MembraneError),
+    /// An error of the grain–membrane contacts.
+    /// Fix: see the coupling's message.
+    #[cfg(feature = "membrane")]
+    #[error(transparent)]
+    Coupling(#[from] dem_fem_coupling::CouplingError),
 }
 
 /// Result alias of the crate.

@@ -66,7 +66,7 @@
 //! Toyoura sand (d50 0.2 mm) has `p d50 / (E t)` ~ 0.05; to keep that ratio with scaled-up
 //! grains, scale the membrane thickness (or E) with the grain size.
 
-use crate::boundary::{Boundary, BoundaryKind, BoundaryState, SurfaceLaw};
+use crate::boundary::{Boundary, BoundaryKind, BoundaryState};
 use crate::common::{
     apply_time_step, check_axial, check_particle_count, sample_scales, servo_speed, PairStiffness,
     WallCandidates,
@@ -75,6 +75,7 @@ use crate::control::{AxialControl, LateralControl, ServoConfig, TimeStepPolicy};
 use crate::error::{check_param, BoundaryError, Result};
 use cst_membrane::{cylinder, ClosingCaps, CylinderSpec, Membrane, MembraneConfig};
 use dem_core::law::{plane_contact, SphereState};
+use dem_core::ContactLaw;
 use dem_core::{BodyEnergy, ContactHistory, Domain, ForceSink, Particles, Vec3, World};
 use dem_fem_coupling::binding::{CoupledMembrane, CouplingConfig, GrainSide};
 use dem_fem_coupling::detector::DetectorConfig;
@@ -343,7 +344,7 @@ pub struct FlexibleMembrane<L> {
 /// (N, along the platen's outward normal, compression positive). Returns the number of nodes
 /// put back and those forces. Nodes never inside a platen are not touched, so a run whose
 /// membrane stays clear of the platens is bitwise unchanged.
-fn keep_out_of_platens<L: SurfaceLaw>(
+fn keep_out_of_platens<L: ContactLaw>(
     m: &mut MembranePart<L>,
     z: [f64; 2],
     v_top: f64,
@@ -408,11 +409,7 @@ fn sphere(p: &Particles, i: usize) -> SphereState {
     }
 }
 
-fn coupling_err(e: dem_fem_coupling::CouplingError) -> BoundaryError {
-    BoundaryError::Engine(dem_core::Error::Body(format!("membrane coupling: {e}")))
-}
-
-impl<L: SurfaceLaw> FlexibleMembrane<L> {
+impl<L: ContactLaw> FlexibleMembrane<L> {
     /// Rigid-cylinder phase around the particles of `world` (for isotropic compaction;
     /// then [`install_membrane`](Self::install_membrane)). Controls start as `Fixed`.
     ///
@@ -496,9 +493,6 @@ impl<L: SurfaceLaw> FlexibleMembrane<L> {
             (0.0..=1.0).contains(&damping_ratio),
             "must be in [0, 1]",
         )?;
-        let mem_err = |e: cst_membrane::MembraneError| {
-            BoundaryError::Engine(dem_core::Error::Body(format!("cst-membrane: {e}")))
-        };
         let mut spec = CylinderSpec::square_cells(
             cfg.radius,
             cfg.z_top - cfg.z_bottom,
@@ -508,12 +502,12 @@ impl<L: SurfaceLaw> FlexibleMembrane<L> {
         if let Some(na) = cfg.n_axial {
             spec.n_axial = na;
         }
-        let tube = cylinder(&spec).map_err(mem_err)?;
+        let tube = cylinder(&spec)?;
         let unit = MembraneConfig {
             mass_scale: 1.0,
             ..cfg.membrane
         };
-        let m = Membrane::new(tube.mesh, unit).map_err(mem_err)?;
+        let m = Membrane::new(tube.mesh, unit)?;
         let ring: std::collections::BTreeSet<usize> = tube
             .bottom_ring
             .iter()
@@ -582,25 +576,17 @@ impl<L: SurfaceLaw> FlexibleMembrane<L> {
         if let Some(na) = self.cfg.n_axial {
             spec.n_axial = na;
         }
-        let mem_err = |e: cst_membrane::MembraneError| {
-            BoundaryError::Engine(dem_core::Error::Body(format!("cst-membrane: {e}")))
-        };
-        let tube = cylinder(&spec).map_err(mem_err)?;
-        let mut m = Membrane::new(tube.mesh, self.cfg.membrane).map_err(mem_err)?;
-        let caps = m
-            .closing_caps(vec![tube.bottom_ring.clone(), tube.top_ring.clone()])
-            .map_err(mem_err)?;
-        m.prescribe_velocity(&tube.bottom_ring, Vec3::zeros())
-            .map_err(mem_err)?;
-        m.prescribe_velocity(&tube.top_ring, Vec3::new(0.0, 0.0, self.v_top))
-            .map_err(mem_err)?;
+        let tube = cylinder(&spec)?;
+        let mut m = Membrane::new(tube.mesh, self.cfg.membrane)?;
+        let caps = m.closing_caps(vec![tube.bottom_ring.clone(), tube.top_ring.clone()])?;
+        m.prescribe_velocity(&tube.bottom_ring, Vec3::zeros())?;
+        m.prescribe_velocity(&tube.top_ring, Vec3::new(0.0, 0.0, self.v_top))?;
         if let LateralControl::Stress { target } = self.lateral {
-            m.set_pressure(target).map_err(mem_err)?;
+            m.set_pressure(target)?;
         }
         let law = self.wall_law.surface_law(self.cfg.membrane_friction);
-        let mut body = CoupledMembrane::new(m, law, self.cfg.coupling).map_err(coupling_err)?;
-        body.set_local_damping(self.cfg.membrane_local_damping)
-            .map_err(coupling_err)?;
+        let mut body = CoupledMembrane::new(m, law, self.cfg.coupling)?;
+        body.set_local_damping(self.cfg.membrane_local_damping)?;
         self.membrane = Some(MembranePart {
             body,
             caps,
@@ -626,12 +612,7 @@ impl<L: SurfaceLaw> FlexibleMembrane<L> {
         self.cfg.node_mass_scaling = mode;
         if mode == NodeMassScaling::Fixed {
             if let Some(m) = &mut self.membrane {
-                m.body
-                    .membrane_mut()
-                    .set_node_mass_floor(&[])
-                    .map_err(|e| {
-                        BoundaryError::Engine(dem_core::Error::Body(format!("cst-membrane: {e}")))
-                    })?;
+                m.body.membrane_mut().set_node_mass_floor(&[])?;
             }
         }
         Ok(())
@@ -907,7 +888,7 @@ impl<L: SurfaceLaw> FlexibleMembrane<L> {
         if let Some(m) = &mut self.membrane {
             // Its contacts' records stay in the coupled membrane until the next step;
             // `boundary_contacts` reads them from there when asked.
-            m.body.compute_contacts(p, dt, sink).map_err(coupling_err)?;
+            m.body.compute_contacts(p, dt, sink)?;
             stored += m.body.contacts().energy().stored_elastic;
         }
         self.energy.stored_elastic = stored;
@@ -975,21 +956,14 @@ impl<L: SurfaceLaw> FlexibleMembrane<L> {
             self.energy.work_input += self.face_push[w] * (self.z[w] - before[w]);
         }
         if let Some(m) = &mut self.membrane {
-            let mem_err = |e: cst_membrane::MembraneError| {
-                BoundaryError::Engine(dem_core::Error::Body(format!("cst-membrane: {e}")))
-            };
             if let Some(floor) = &floor {
-                m.body
-                    .membrane_mut()
-                    .set_node_mass_floor(floor)
-                    .map_err(mem_err)?;
+                m.body.membrane_mut().set_node_mass_floor(floor)?;
             }
             let v = Vec3::new(0.0, 0.0, self.v_top);
             let mm = m.body.membrane_mut();
-            mm.prescribe_velocity(&m.top_ring, v).map_err(mem_err)?;
-            mm.prescribe_velocity(&m.bottom_ring, Vec3::zeros())
-                .map_err(mem_err)?;
-            m.body.step_membrane(dt).map_err(coupling_err)?;
+            mm.prescribe_velocity(&m.top_ring, v)?;
+            mm.prescribe_velocity(&m.bottom_ring, Vec3::zeros())?;
+            m.body.step_membrane(dt)?;
             // cst-membrane: minus the net nodal force of a prescribed node is what its
             // support supplies, so the net force is what the membrane puts on the platen.
             let f = m.body.membrane().nodal_forces();
@@ -997,7 +971,7 @@ impl<L: SurfaceLaw> FlexibleMembrane<L> {
                 -m.bottom_ring.iter().map(|&i| f[i].z).sum::<f64>(),
                 m.top_ring.iter().map(|&i| f[i].z).sum::<f64>(),
             ];
-            let (count, push) = keep_out_of_platens(m, self.z, self.v_top, dt).map_err(mem_err)?;
+            let (count, push) = keep_out_of_platens(m, self.z, self.v_top, dt)?;
             self.membrane_on_platens = count;
             self.ring_force[0] += push[0];
             self.ring_force[1] += push[1];
@@ -1154,7 +1128,7 @@ impl<L: SurfaceLaw> FlexibleMembrane<L> {
     }
 }
 
-impl<L: SurfaceLaw> Boundary<L> for FlexibleMembrane<L> {
+impl<L: ContactLaw> Boundary<L> for FlexibleMembrane<L> {
     fn kind(&self) -> BoundaryKind {
         BoundaryKind::FlexibleMembrane
     }
@@ -1178,9 +1152,7 @@ impl<L: SurfaceLaw> Boundary<L> for FlexibleMembrane<L> {
         }
         match (control, &mut self.membrane) {
             (LateralControl::Stress { target }, Some(m)) => {
-                m.body.membrane_mut().set_pressure(target).map_err(|e| {
-                    BoundaryError::Engine(dem_core::Error::Body(format!("cst-membrane: {e}")))
-                })?;
+                m.body.membrane_mut().set_pressure(target)?;
             }
             (LateralControl::Stress { .. }, None) | (LateralControl::Fixed, None) => {}
             (LateralControl::Fixed, Some(_)) => {

@@ -1,21 +1,23 @@
 //! # boundary-conditions
 //!
 //! The one trait through which a triaxial test drives the boundary of its specimen,
-//! [`Boundary`], and its first two implementations (SPEC §4.8):
+//! [`Boundary`], and its three implementations (SPEC §4.8):
 //!
 //! - [`RigidBox`]: six planar walls; four frictionless lateral walls servo-controlled to
 //!   the confining stress (or moved to keep the volume), a fixed bottom platen and a top
 //!   platen driven by strain rate or a stress servo.
 //! - [`PeriodicBoundary`]: dem-core's periodic cell deformed homogeneously by a diagonal
 //!   velocity gradient, with the Love–Weber stress of the contacts servo-controlled.
-//!
-//! The third boundary, `FlexibleMembrane` (a CST membrane between two platens, issue 6),
-//! will join behind the same trait once `cst-membrane` and `dem-fem-coupling` are wired in;
-//! those two crates are deliberately not dependencies yet.
+//! - `FlexibleMembrane` (feature `membrane`, on by default): a CST membrane
+//!   (`cst-membrane`) between two rigid platens, loaded by the cell pressure as a follower
+//!   load and by the grains through `dem-fem-coupling`'s contacts. A rigid-wall or
+//!   periodic-cell user can build without it (`default-features = false`) and then does
+//!   not compile the membrane crates.
 //!
 //! Place in the workspace: uses `dem-core` (the [`dem_core::World`], its force sink for
-//! wall forces, its periodic cell) and `granular-stats` (Love–Weber stress, inertia
-//! number); `triaxial` builds its protocols on [`Boundary`].
+//! wall forces, its periodic cell), `granular-stats` (Love–Weber stress, inertia
+//! number) and, for the membrane, `cst-membrane` and `dem-fem-coupling`; `triaxial`
+//! builds its protocols on [`Boundary`].
 //!
 //! # Conventions
 //! - SI units (m, s, N, Pa, J).
@@ -72,6 +74,7 @@ mod common;
 mod control;
 mod driver;
 mod error;
+#[cfg(feature = "membrane")]
 mod flexible_membrane;
 mod periodic;
 mod rigid_box;
@@ -79,13 +82,14 @@ mod rigid_box;
 pub mod strategies;
 pub mod testing;
 
-pub use boundary::{Boundary, BoundaryKind, BoundaryState, SurfaceLaw};
+pub use boundary::{Boundary, BoundaryKind, BoundaryState};
 pub use control::{AxialControl, LateralControl, ServoConfig, TimeStepPolicy};
 pub use driver::{
     compact_isotropic, particle_contacts, specimen_stress, unbalanced_force_ratio,
     CompactionConfig, CompactionReport,
 };
 pub use error::{BoundaryError, Result};
+#[cfg(feature = "membrane")]
 pub use flexible_membrane::{
     FlexibleMembrane, FlexibleMembraneConfig, NodeMassScaling, TimeStepLimits,
 };

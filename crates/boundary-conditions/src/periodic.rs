@@ -1,11 +1,12 @@
 //! The periodic cell of dem-core, deformed homogeneously by a servo on its lengths.
 
-use crate::boundary::{Boundary, BoundaryKind, BoundaryState, SurfaceLaw};
+use crate::boundary::{Boundary, BoundaryKind, BoundaryState};
 use crate::common::{
     apply_time_step, check_axial, check_particle_count, sample_scales, servo_speed,
 };
 use crate::control::{AxialControl, LateralControl, ServoConfig, TimeStepPolicy};
 use crate::error::{BoundaryError, Result};
+use dem_core::ContactLaw;
 use dem_core::{BodyEnergy, Domain, Mat3, Vec3, World};
 use granular_stats::Contact;
 use serde::{Deserialize, Serialize};
@@ -103,7 +104,7 @@ fn diag(l: [f64; 3]) -> Mat3 {
     Mat3::from_diagonal(&Vec3::new(l[0], l[1], l[2]))
 }
 
-impl<L: SurfaceLaw> PeriodicBoundary<L> {
+impl<L: ContactLaw> PeriodicBoundary<L> {
     /// Builds the boundary on the periodic cell of `world`. Controls start as `Fixed` and
     /// the cell's velocity gradient is taken as the current one (it must be diagonal).
     ///
@@ -388,7 +389,7 @@ impl<L: SurfaceLaw> PeriodicBoundary<L> {
     }
 }
 
-impl<L: SurfaceLaw> Boundary<L> for PeriodicBoundary<L> {
+impl<L: ContactLaw> Boundary<L> for PeriodicBoundary<L> {
     fn kind(&self) -> BoundaryKind {
         BoundaryKind::PeriodicCell
     }

@@ -1,6 +1,6 @@
 //! Six planar rigid walls: four frictionless lateral walls servo-controlled, two platens.
 
-use crate::boundary::{Boundary, BoundaryKind, BoundaryState, SurfaceLaw};
+use crate::boundary::{Boundary, BoundaryKind, BoundaryState};
 use crate::common::{
     apply_time_step, check_axial, check_particle_count, sample_scales, servo_speed, PairStiffness,
     WallCandidates,
@@ -8,6 +8,7 @@ use crate::common::{
 use crate::control::{AxialControl, LateralControl, ServoConfig, TimeStepPolicy};
 use crate::error::{check_param, BoundaryError, Result};
 use dem_core::law::{plane_contact, SphereState};
+use dem_core::ContactLaw;
 use dem_core::{
     BodyEnergy, ContactHistory, Domain, ExternalBody, ForceSink, Particles, Vec3, World,
 };
@@ -77,7 +78,7 @@ pub struct WallContact {
 /// can slip past an edge.
 ///
 /// Wall–particle contacts use the world's law with `R2 = 0`, the face's friction and no
-/// rolling resistance ([`SurfaceLaw`]), with a [`ContactHistory`] per (wall, particle).
+/// rolling resistance ([`dem_core::ContactLaw::surface_law`]), with a [`ContactHistory`] per (wall, particle).
 /// Walls are kinematic (PFC/YADE style): their velocity comes from the servo, their mass
 /// plays no role. The stress on a face is the normal force of the grains on it over the
 /// current face area (compression positive).
@@ -144,8 +145,30 @@ fn sphere(p: &Particles, i: usize) -> SphereState {
     }
 }
 
-impl<L: SurfaceLaw> RigidBox<L> {
+impl<L: ContactLaw> RigidBox<L> {
+    /// The walls' energy account \[J\]: the elastic energy stored in the wall contacts, what
+    /// friction and damping at the walls dissipated so far, and the work of the moving walls
+    /// on the grains. The same value as
+    /// [`Boundary::energy`] and [`ExternalBody::energy`]; this inherent method is what
+    /// `boxed.energy()` calls when both traits are in scope.
+    pub fn energy(&self) -> BodyEnergy {
+        self.energy
+    }
+
+    /// The largest stable time step \[s\] of the particles with the wall contacts, safety
+    /// factor included: [`Boundary::stable_time_step`], as an inherent method so that
+    /// `boxed.stable_time_step(&world)` is not ambiguous with [`ExternalBody`] in scope
+    /// (whose own `stable_time_step` reports no limit: on that path the caller keeps the
+    /// step below this one).
+    pub fn stable_time_step(&self, world: &World<L>) -> f64 {
+        <Self as Boundary<L>>::stable_time_step(self, world)
+    }
+
     /// Builds the box around the particles of `world`. Controls start as `Fixed`.
+    ///
+    /// The box measures the wall forces of the particles as they stand (normal forces, the
+    /// contact histories being fresh), so [`Boundary::state`] reports the stresses of a
+    /// packing that is already under load before the first step.
     ///
     /// Errors: [`BoundaryError::ZeroSize`] for `hi <= lo` on an axis or non-finite corners,
     /// [`BoundaryError::InvalidParameter`] for a bad friction or servo setting,
@@ -208,7 +231,30 @@ impl<L: SurfaceLaw> RigidBox<L> {
             wall_hits: Vec::new(),
         };
         b.reset_reference_sizes();
+        b.measure_walls(world)?;
         Ok(b)
+    }
+
+    /// The wall forces of the particles as they stand, so that a box built around a packing
+    /// that is already under load (consolidated by another code, read from a file) reports
+    /// its stresses before its first step and a test can start from it. The histories are
+    /// fresh, so these are the normal forces only; nothing else is kept (histories, energy,
+    /// candidates and the servo's reference stay as a new box has them), and the first step
+    /// computes the forces again from the same state.
+    fn measure_walls(&mut self, world: &World<L>) -> Result<()> {
+        let n = self.n;
+        let (history, energy) = (self.history.clone(), self.energy);
+        let mut force = vec![Vec3::zeros(); n];
+        let mut torque = vec![Vec3::zeros(); n];
+        let mut sink = ForceSink::new(&mut force, &mut torque)?;
+        self.candidates.list_all(WALLS, n);
+        let r = self.add_wall_forces(world.particles(), world.law(), world.time_step(), &mut sink);
+        self.candidates = WallCandidates::default();
+        self.history = history;
+        self.energy = energy;
+        self.measured = false;
+        r?;
+        Ok(())
     }
 
     fn reset_reference_sizes(&mut self) {
@@ -565,7 +611,7 @@ impl<L: SurfaceLaw> RigidBox<L> {
     }
 }
 
-impl<L: SurfaceLaw> Boundary<L> for RigidBox<L> {
+impl<L: ContactLaw> Boundary<L> for RigidBox<L> {
     fn kind(&self) -> BoundaryKind {
         BoundaryKind::RigidBox
     }
@@ -681,7 +727,7 @@ impl<L: SurfaceLaw> Boundary<L> for RigidBox<L> {
 /// wall motion in `after_integration`. The time-step policy is not applied on this path
 /// (call [`Boundary::stable_time_step`] yourself); a grain outside the box is reported as
 /// [`dem_core::Error::Body`].
-impl<L: SurfaceLaw> ExternalBody<L> for RigidBox<L> {
+impl<L: ContactLaw> ExternalBody<L> for RigidBox<L> {
     fn add_forces(
         &mut self,
         particles: &Particles,

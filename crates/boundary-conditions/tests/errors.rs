@@ -169,7 +169,8 @@ fn bad_servo_and_friction_settings_are_rejected() {
 }
 
 #[test]
-fn a_time_step_above_the_wall_limit_is_an_error_under_the_check_policy() {
+fn a_time_step_above_the_wall_limit_is_an_error_under_check_lowered_under_auto_and_kept_when_forced(
+) {
     // One sphere touching the bottom platen. With mu_r = 0 the wall (K = E pi r, half the
     // stiffness of a same-size pair) raises both the translational and the rotational
     // stiffness by 1.5x over dem-core's one assumed contact, so the limit drops by sqrt(1.5).
@@ -191,7 +192,7 @@ fn a_time_step_above_the_wall_limit_is_an_error_under_the_check_policy() {
         (ratio - 1.5f64.sqrt().recip()).abs() < 1e-12,
         "ratio {ratio}"
     );
-    w.force_time_step(limit * 1.01).unwrap();
+    w.set_time_step(limit * 1.01).unwrap();
     match b.step(&mut w) {
         Err(BoundaryError::UnstableTimeStep {
             requested,
@@ -206,6 +207,13 @@ fn a_time_step_above_the_wall_limit_is_an_error_under_the_check_policy() {
     let mut b2 = RigidBox::new(&w, RigidBoxConfig::new(lo, hi)).unwrap();
     b2.step(&mut w).unwrap();
     assert!((w.time_step() - limit).abs() < 1e-12 * limit);
+    // A forced step is the caller's word: kept by both policies, step after step.
+    let forced = limit * 1.01;
+    w.force_time_step(forced).unwrap();
+    b.step(&mut w).unwrap();
+    b2.step(&mut w).unwrap();
+    assert_eq!(w.time_step(), forced);
+    assert!(w.time_step_is_forced());
 }
 
 #[test]

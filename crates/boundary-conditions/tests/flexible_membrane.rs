@@ -3,6 +3,7 @@
 //! One shared preparation per test binary (OnceLock): a contact-free cloud compacted to
 //! 100 kPa inside the rigid cylinder, the membrane installed at the consolidated radius,
 //! and the sample consolidated again under the membrane's cell pressure.
+#![cfg(feature = "membrane")]
 
 use boundary_conditions::testing::{self, CloudSpec};
 use boundary_conditions::{

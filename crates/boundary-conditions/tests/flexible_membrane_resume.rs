@@ -5,6 +5,7 @@
 //! rigid cylinder, then the membrane goes on and the platens start moving at once): what is
 //! checked is the resume, not the physics, and it is checked at the hardest time, with the
 //! membrane still settling onto the grains, its contacts frictional and sliding.
+#![cfg(feature = "membrane")]
 
 use boundary_conditions::testing::{self, CloudSpec};
 use boundary_conditions::{

@@ -1,4 +1,5 @@
-//! Reading packings in LAMMPS dump format (`ITEM: ATOMS id radius x y z`).
+//! Reading packings: LAMMPS dump format (`ITEM: ATOMS id radius x y z`) and plain
+//! `x y z r` text, one sphere per line (what most codes can write and most papers ship).
 
 use crate::{Error, Vec3};
 use serde::{Deserialize, Serialize};
@@ -123,6 +124,78 @@ pub fn read_lammps_dump(path: &std::path::Path) -> Result<Packing, Error> {
         reason: e.to_string(),
     })?;
     parse_lammps_dump(&text, &path.display().to_string())
+}
+
+/// Parses plain packing text: one sphere per line as four numbers `x y z r` (centre and
+/// radius, in the file's length unit: metres for a [`crate::World`]), separated by spaces,
+/// tabs or commas. Blank lines and lines starting with `#` or `//` are skipped. Ids are the
+/// sphere's order from 1; the box is the spheres' bounding box (centres plus and minus their
+/// radii), not periodic. `path` is only used in error messages.
+///
+/// Errors: [`Error::Io`] naming the line for a line that is not four finite numbers, a
+/// radius that is not > 0, or a text without spheres.
+pub fn parse_xyzr(text: &str, path: &str) -> Result<Packing, Error> {
+    let err = |line: usize, reason: String| Error::Io {
+        path: path.to_string(),
+        reason: format!("line {}: {}", line + 1, reason),
+    };
+    let mut p = Packing {
+        id: Vec::new(),
+        radius: Vec::new(),
+        position: Vec::new(),
+        box_lo: Vec3::repeat(f64::INFINITY),
+        box_hi: Vec3::repeat(f64::NEG_INFINITY),
+        periodic: [false; 3],
+    };
+    for (k, line) in text.lines().enumerate() {
+        let l = line.trim();
+        if l.is_empty() || l.starts_with('#') || l.starts_with("//") {
+            continue;
+        }
+        let f: Vec<&str> = l
+            .split(|c: char| c.is_whitespace() || c == ',')
+            .filter(|s| !s.is_empty())
+            .collect();
+        if f.len() != 4 {
+            return Err(err(
+                k,
+                format!("expected 4 numbers 'x y z r', found {} fields", f.len()),
+            ));
+        }
+        let mut v = [0.0; 4];
+        for (a, s) in f.iter().enumerate() {
+            v[a] = s
+                .parse::<f64>()
+                .ok()
+                .filter(|x| x.is_finite())
+                .ok_or_else(|| err(k, format!("field {} ('{s}') is not a finite number", a + 1)))?;
+        }
+        if v[3] <= 0.0 {
+            return Err(err(k, format!("radius {} must be > 0", v[3])));
+        }
+        let x = Vec3::new(v[0], v[1], v[2]);
+        p.box_lo = p.box_lo.inf(&x.add_scalar(-v[3]));
+        p.box_hi = p.box_hi.sup(&x.add_scalar(v[3]));
+        p.id.push(p.id.len() as u64 + 1);
+        p.radius.push(v[3]);
+        p.position.push(x);
+    }
+    if p.id.is_empty() {
+        return Err(err(
+            text.lines().count().saturating_sub(1),
+            "no sphere lines 'x y z r'".to_string(),
+        ));
+    }
+    Ok(p)
+}
+
+/// Reads a plain `x y z r` packing file ([`parse_xyzr`]). Errors: [`Error::Io`].
+pub fn read_xyzr(path: &std::path::Path) -> Result<Packing, Error> {
+    let text = std::fs::read_to_string(path).map_err(|e| Error::Io {
+        path: path.display().to_string(),
+        reason: e.to_string(),
+    })?;
+    parse_xyzr(&text, &path.display().to_string())
 }
 
 impl Packing {

@@ -95,7 +95,8 @@ pub enum Error {
         step: u64,
     },
     /// A packing file could not be read or parsed.
-    /// Fix: check the path and that the file is a LAMMPS dump with `id radius x y z`.
+    /// Fix: check the path and that the file is a LAMMPS dump with `id radius x y z`
+    /// columns, or plain `x y z r` lines for [`crate::dump::read_xyzr`].
     #[error("packing file {path}: {reason}")]
     Io {
         /// The file path.

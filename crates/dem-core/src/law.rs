@@ -9,6 +9,76 @@
 //! - The returned force and rolling moment act on body 1; body 2 receives the opposite
 //!   force and moment (action = reaction). The stored shear force and rolling moment in
 //!   [`ContactHistory`] are those acting on body 1.
+//!
+//! # A law of your own
+//! Implement [`ContactLaw`]; the engine is generic over it. The pieces an incremental
+//! law needs are public: [`objective_history`] carries the stored vectors onto the current
+//! contact plane, [`spring_with_cap`] is the elastic-plastic (Coulomb) spring update with
+//! its dissipation, [`rolling_radius`] the effective rolling radius, and
+//! [`ContactGeometry::is_surface`] tells a wall or membrane contact from a grain pair.
+//!
+//! ```
+//! use dem_core::law::{
+//!     objective_history, spring_with_cap, ContactGeometry, ContactHistory, ContactLaw,
+//!     ContactOutput, Stiffness,
+//! };
+//! use dem_core::Error;
+//!
+//! /// Constant normal and tangential stiffness, Coulomb friction, no damping.
+//! #[derive(Clone)]
+//! struct Frictional {
+//!     k: f64,
+//!     mu: f64,
+//! }
+//!
+//! impl ContactLaw for Frictional {
+//!     fn contact(&self, g: &ContactGeometry, h: &mut ContactHistory) -> ContactOutput {
+//!         let fn_mag = self.k * g.overlap;
+//!         objective_history(h, g, false);
+//!         let vt = g.rel_velocity - g.rel_velocity.dot(&g.normal) * g.normal;
+//!         let trial = h.shear_force - self.k * g.dt * vt;
+//!         let (fs, lost, _slid) = spring_with_cap(h.shear_force, trial, self.k, self.mu * fn_mag);
+//!         h.shear_force = fs;
+//!         ContactOutput {
+//!             force: fs - fn_mag * g.normal,
+//!             normal_force: fn_mag,
+//!             friction_dissipation: lost,
+//!             ..Default::default()
+//!         }
+//!     }
+//!     fn surface_law(&self, mu: f64) -> Self {
+//!         Frictional { mu, ..*self }
+//!     }
+//!     fn stiffness(&self, _r1: f64, _r2: f64) -> Stiffness {
+//!         Stiffness { normal: self.k, tangential: self.k, rolling: 0.0 }
+//!     }
+//!     fn validate(&self) -> Result<(), Error> {
+//!         if self.k > 0.0 && self.mu >= 0.0 {
+//!             Ok(())
+//!         } else {
+//!             Err(Error::InvalidParameter { name: "k / mu", value: self.k, reason: "k > 0, mu >= 0" })
+//!         }
+//!     }
+//! }
+//!
+//! // Two unit spheres pressed 1 um together and sheared: the shear force stops at mu N.
+//! let law = Frictional { k: 1e6, mu: 0.5 };
+//! let mut h = ContactHistory::default();
+//! let g = ContactGeometry {
+//!     normal: dem_core::Vec3::z(),
+//!     overlap: 1e-6,
+//!     rel_velocity: dem_core::Vec3::new(1.0, 0.0, 0.0),
+//!     rel_rotation: dem_core::Vec3::zeros(),
+//!     mean_spin_normal: 0.0,
+//!     r1: 1.0,
+//!     r2: 1.0,
+//!     m_eff: 1.0,
+//!     dt: 1e-3,
+//! };
+//! let out = law.contact(&g, &mut h);
+//! assert!((out.force.x + 0.5).abs() < 1e-12, "capped at mu N = 0.5 N");
+//! assert!(!g.is_surface());
+//! ```
 
 use crate::{Error, Vec3};
 use serde::{Deserialize, Serialize};
@@ -59,6 +129,16 @@ pub struct ContactGeometry {
     pub dt: f64,
 }
 
+impl ContactGeometry {
+    /// `true` for a contact with a surface (wall, platen, membrane facet: `r2 == 0`),
+    /// `false` for a grain pair. A law that treats surfaces apart (no rolling resistance,
+    /// `R_m = R1`) asks this rather than comparing `r2` itself.
+    #[inline(always)]
+    pub fn is_surface(&self) -> bool {
+        self.r2 == 0.0
+    }
+}
+
 /// What a law returns for one contact and one step.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
 pub struct ContactOutput {
@@ -93,10 +173,16 @@ pub struct Stiffness {
 ///
 /// The engine is generic over the law (monomorphised), so `contact` is inlined into the
 /// force kernel.
-pub trait ContactLaw: Send + Sync {
+pub trait ContactLaw: Send + Sync + Clone {
     /// Force and moment on body 1 for one step; updates `history` (already known to be
     /// this pair's). Called only for `geom.overlap > 0`.
     fn contact(&self, geom: &ContactGeometry, history: &mut ContactHistory) -> ContactOutput;
+
+    /// The law of a grain against a surface (rigid wall, platen, membrane facet) with
+    /// sliding friction `mu` \[-\] (0 = frictionless): the same stiffness definition with
+    /// `R2 = 0` and no rolling resistance (the paper, section 3.1: none against walls,
+    /// platens or the membrane). Boundaries build their surfaces' laws with it.
+    fn surface_law(&self, mu: f64) -> Self;
 
     /// Stiffnesses for radii `r1`, `r2` \[m\] (`r2 = 0`: wall/shell).
     fn stiffness(&self, r1: f64, r2: f64) -> Stiffness;
@@ -138,7 +224,7 @@ pub fn rolling_radius(r1: f64, r2: f64) -> f64 {
 /// normal up to O(a^2) per step, without storing the old normal; restoring the magnitude
 /// means rigid rotations, however large in total, neither create nor destroy force.
 #[inline(always)]
-fn rotate_tangential(v: Vec3, n: &Vec3, spin: f64) -> Vec3 {
+pub fn rotate_tangential(v: Vec3, n: &Vec3, spin: f64) -> Vec3 {
     let mag2 = v.norm_squared();
     if mag2 == 0.0 {
         return v;
@@ -163,7 +249,7 @@ fn rotate_tangential(v: Vec3, n: &Vec3, spin: f64) -> Vec3 {
 /// steady sliding, and equals the elastic energy released when the cap shrinks (falling
 /// normal force), so the energy balance closes to second order in the step.
 #[inline(always)]
-fn spring_with_cap(old: Vec3, trial: Vec3, k: f64, cap: f64) -> (Vec3, f64, bool) {
+pub fn spring_with_cap(old: Vec3, trial: Vec3, k: f64, cap: f64) -> (Vec3, f64, bool) {
     let t2 = trial.norm_squared();
     if t2 > cap * cap {
         let t = t2.sqrt();
@@ -179,10 +265,11 @@ fn spring_with_cap(old: Vec3, trial: Vec3, k: f64, cap: f64) -> (Vec3, f64, bool
     }
 }
 
-/// Brings a history from the previous step onto the current contact frame.
-/// `rolling` = also carry the rolling moment.
+/// Brings a history from the previous step onto the current contact frame
+/// ([`rotate_tangential`] of its shear force, and of its rolling moment when `rolling`).
+/// The first thing an incremental law does with the history it is handed.
 #[inline(always)]
-fn objective_history(h: &mut ContactHistory, g: &ContactGeometry, rolling: bool) {
+pub fn objective_history(h: &mut ContactHistory, g: &ContactGeometry, rolling: bool) {
     h.shear_force = rotate_tangential(h.shear_force, &g.normal, g.mean_spin_normal);
     if rolling {
         h.rolling_moment = rotate_tangential(h.rolling_moment, &g.normal, g.mean_spin_normal);
@@ -272,6 +359,14 @@ fn check(name: &'static str, v: f64, positive: bool) -> Result<(), Error> {
 }
 
 impl ContactLaw for RollingResistanceLinear {
+    fn surface_law(&self, mu: f64) -> Self {
+        Self {
+            mu,
+            mu_r: 0.0,
+            ..*self
+        }
+    }
+
     #[inline(always)]
     fn contact(&self, g: &ContactGeometry, h: &mut ContactHistory) -> ContactOutput {
         let rolling = self.mu_r > 0.0;
@@ -377,6 +472,14 @@ impl LinearSpring {
 }
 
 impl ContactLaw for LinearSpring {
+    fn surface_law(&self, mu: f64) -> Self {
+        Self {
+            mu,
+            mu_r: 0.0,
+            ..*self
+        }
+    }
+
     #[inline(always)]
     fn contact(&self, g: &ContactGeometry, h: &mut ContactHistory) -> ContactOutput {
         let rolling = self.mu_r > 0.0;
@@ -488,7 +591,7 @@ pub struct SurfaceContact {
 /// Returns `(Some(contact), 0)` when touching. When not touching (overlap <= 0) it
 /// returns `(None, lost)` and resets `history`; `lost` \[J\] is the elastic energy of the
 /// dropped history, which the caller books as dissipated.
-pub fn surface_contact<L: ContactLaw + ?Sized>(
+pub fn surface_contact<L: ContactLaw>(
     law: &L,
     sphere: &SphereState,
     closest: Vec3,
@@ -542,7 +645,7 @@ pub fn surface_contact<L: ContactLaw + ?Sized>(
 /// Contact of a sphere with an infinite plane through `plane_point` with unit normal
 /// `plane_normal` pointing to the side where the sphere should be. Works for any depth
 /// (the centre may be behind the plane). See [`surface_contact`] for the rest.
-pub fn plane_contact<L: ContactLaw + ?Sized>(
+pub fn plane_contact<L: ContactLaw>(
     law: &L,
     sphere: &SphereState,
     plane_point: Vec3,

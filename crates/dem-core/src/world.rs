@@ -149,7 +149,23 @@ pub struct ForceSink<'a> {
     torque: &'a mut [Vec3],
 }
 
-impl ForceSink<'_> {
+impl<'a> ForceSink<'a> {
+    /// A sink into caller-owned arrays (one force \[N\] and one moment \[N m\] per
+    /// particle), e.g. to measure what a body would apply without stepping a world.
+    /// [`World::force_sink`] gives the world's own.
+    ///
+    /// Errors: [`Error::LengthMismatch`] when the two arrays differ in length.
+    pub fn new(force: &'a mut [Vec3], torque: &'a mut [Vec3]) -> Result<Self, Error> {
+        if force.len() != torque.len() {
+            return Err(Error::LengthMismatch {
+                what: "ForceSink torque",
+                expected: force.len(),
+                got: torque.len(),
+            });
+        }
+        Ok(Self { force, torque })
+    }
+
     /// Adds force `f` \[N\] and moment `t` \[N m\] (about the centre) to particle `i`.
     ///
     /// Errors: [`Error::IndexOutOfRange`], [`Error::NonFiniteVector`].

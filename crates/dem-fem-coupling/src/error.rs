@@ -149,7 +149,7 @@ pub enum CouplingError {
     },
     /// dem-core refused a force (index out of range, non-finite force).
     /// Fix: see the message; usually a diverged state upstream.
-    #[error("dem-core: {0}")]
+    #[error("engine refused a force: {0}")]
     Engine(String),
     /// Two parallel input slices have different lengths.
     /// Fix: pass one entry per sphere (or node) in each slice.

@@ -482,6 +482,10 @@ impl PreparedSample {
     /// ([`PreparedSample::run_monotonic_with`], [`PreparedSample::run_cyclic_with`]).
     pub fn run_with(&self, plan: &TestPlan, opts: &RunOptions) -> Result<TestResult> {
         opts.validate()?;
+        match plan {
+            TestPlan::Monotonic(c) => self.check_cell_pressure(c.cell_pressure, c.other_cell_pressure)?,
+            TestPlan::Cyclic(c) => self.check_cell_pressure(c.cell_pressure, c.other_cell_pressure)?,
+        }
         let mut world = self.world.clone();
         let mut b = self.boundary.clone();
         let ctx = Context {

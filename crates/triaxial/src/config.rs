@@ -1241,6 +1241,15 @@ impl ExampleTests {
     }
 }
 
+/// Prints `what: <the error and its causes>` ([`crate::error_chain`]) to stderr and ends the
+/// program with exit status 1: how the examples stop on an error. Takes any error, or a
+/// plain message.
+pub fn fail(what: &str, e: impl Into<Box<dyn std::error::Error>>) -> ! {
+    let e: Box<dyn std::error::Error> = e.into();
+    eprintln!("{what}: {}", crate::error_chain(&*e));
+    std::process::exit(1)
+}
+
 /// Makes a closed stdout end the example quietly (exit 0) instead of a panic: `--help |
 /// head` and a table piped into `head` stop the program as a C tool's would.
 pub fn exit_quietly_on_closed_stdout() {

@@ -96,12 +96,27 @@ pub enum TriaxialError {
         /// Axial strain reached \[-\].
         axial_strain: f64,
     },
+    /// The test's cell pressure is not the stress the sample was consolidated to, and the
+    /// test did not ask for that (a sample consolidated at 400 kPa and sheared at 200 kPa
+    /// is over-consolidated, not the test its spec describes).
+    /// Fix: set the test's `cell_pressure` to the sample's `confining_stress`, or set the
+    /// test's `other_cell_pressure = true` if the change is meant.
+    #[error("cell pressure {test} Pa differs from the sample's consolidation stress {consolidation} Pa; set other_cell_pressure = true if that is meant")]
+    CellPressureMismatch {
+        /// The test's cell pressure \[Pa\].
+        test: f64,
+        /// The sample's consolidation stress \[Pa\].
+        consolidation: f64,
+    },
     /// A file could not be read or written.
     /// Fix: check the path and permissions (the message carries the OS error).
     #[error("i/o error on {path}: {message}")]
     Io {
         /// The path.
         path: String,
+        /// The kind of the OS error (`Other` for an error that did not come from the OS),
+        /// so that a caller can tell e.g. `NotFound` from `PermissionDenied`.
+        kind: std::io::ErrorKind,
         /// The OS error text.
         message: String,
     },
@@ -125,25 +140,26 @@ pub enum TriaxialError {
     },
     /// An error of the boundary.
     /// Fix: see its message.
-    #[error("boundary-conditions: {0}")]
+    #[error(transparent)]
     Boundary(#[from] boundary_conditions::BoundaryError),
     /// An error of the DEM engine.
     /// Fix: see its message.
-    #[error("dem-core: {0}")]
+    #[error(transparent)]
     Engine(#[from] dem_core::Error),
     /// An error of a measurement.
     /// Fix: see its message (usually no contacts yet, or a non-finite state).
-    #[error("granular-stats: {0}")]
+    #[error(transparent)]
     Stats(#[from] granular_stats::StatsError),
     /// An error of the pore-pressure model.
     /// Fix: see its message.
-    #[error("undrained-biot: {0}")]
+    #[error(transparent)]
     Biot(#[from] undrained_biot::BiotError),
     /// A test stopped by an error after it had started recording: the cause, and every
     /// record made up to it (so a failure late in a long run keeps what it measured; the
     /// examples write them to the CSV).
-    /// Fix: that of the cause ([`TriaxialError::root`]).
-    #[error("{source} (after {} records)", records.len())]
+    /// Fix: that of the cause ([`TriaxialError::root`], also its
+    /// [`std::error::Error::source`]; [`error_chain`] prints both).
+    #[error("test stopped after {} records", records.len())]
     TestStopped {
         /// What stopped the test.
         source: Box<TriaxialError>,
@@ -181,6 +197,20 @@ impl TriaxialError {
     }
 }
 
+/// An error and its causes on one line, `outer: cause: root cause`, following
+/// [`std::error::Error::source`]: what the examples print. Each error's own message names
+/// only what it adds, so nothing is printed twice.
+pub fn error_chain(e: &(dyn std::error::Error + 'static)) -> String {
+    let mut s = e.to_string();
+    let mut cause = e.source();
+    while let Some(c) = cause {
+        s.push_str(": ");
+        s.push_str(&c.to_string());
+        cause = c.source();
+    }
+    s
+}
+
 /// Result alias of the crate.
 pub type Result<T> = std::result::Result<T, TriaxialError>;
 
@@ -200,6 +230,7 @@ pub(crate) fn check(name: &'static str, value: f64, ok: bool, reason: &'static s
 pub(crate) fn io_err(path: &std::path::Path, e: std::io::Error) -> TriaxialError {
     TriaxialError::Io {
         path: path.display().to_string(),
+        kind: e.kind(),
         message: e.to_string(),
     }
 }

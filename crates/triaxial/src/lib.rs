@@ -75,7 +75,7 @@ pub mod progress;
 pub mod record;
 pub mod vtk;
 
-pub use error::{Result, TriaxialError};
+pub use error::{error_chain, Result, TriaxialError};
 pub use progress::Progress;
 pub use record::{
     csv_header, csv_row, read_csv, read_csv_file, to_csv, write_csv_file, Record, COLUMNS,

@@ -23,6 +23,7 @@ pub struct Series {
 fn plot_err(path: &Path, e: impl std::fmt::Display) -> TriaxialError {
     TriaxialError::Io {
         path: path.display().to_string(),
+        kind: std::io::ErrorKind::Other,
         message: format!("plotting: {e}"),
     }
 }

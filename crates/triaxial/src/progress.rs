@@ -6,11 +6,14 @@ use std::time::{Duration, Instant};
 /// Rate-limited progress reporter.
 ///
 /// The estimate of the time left is linear in the progress measure: `elapsed * (target -
-/// reached) / reached`, which is what a strain-controlled test at constant rate follows.
+/// reached) / (reached - from)`, which is what a strain-controlled test at constant rate
+/// follows; `from` is where this process started (0, or the strain of a resumed
+/// checkpoint, see [`Progress::starting_from`]).
 #[derive(Debug, Clone)]
 pub struct Progress {
     label: String,
     target: f64,
+    from: f64,
     unit: &'static str,
     start: Instant,
     last: Option<Instant>,
@@ -26,12 +29,20 @@ impl Progress {
         Self {
             label: label.to_string(),
             target,
+            from: 0.0,
             unit,
             start: Instant::now(),
             last: None,
             interval,
             enabled: true,
         }
+    }
+
+    /// The same reporter for a run that resumes at `reached` (a checkpoint's strain or
+    /// cycle count): the time left is estimated from the progress made since, not from 0.
+    pub fn starting_from(mut self, reached: f64) -> Self {
+        self.from = reached;
+        self
     }
 
     /// A reporter that never prints (for tests and library use).
@@ -49,8 +60,13 @@ impl Progress {
             0.0
         };
         let secs = elapsed.as_secs_f64();
-        let left = if frac > 0.0 && frac.is_finite() {
-            let t = secs * (1.0 - frac).max(0.0) / frac;
+        let done = if self.target != 0.0 {
+            ((reached - self.from) / self.target).abs()
+        } else {
+            0.0
+        };
+        let left = if done > 0.0 && done.is_finite() {
+            let t = secs * (1.0 - frac).max(0.0) / done;
             format!("~{} left", format_duration(t))
         } else {
             "time left unknown".to_string()
@@ -115,6 +131,16 @@ mod tests {
         assert!(m.contains("30.0 s elapsed"), "{m}");
         assert!(m.contains("~1:30 left"), "{m}");
         assert!(p.message(0.0, Duration::from_secs(3)).contains("unknown"));
+    }
+
+    #[test]
+    fn a_resumed_run_estimates_the_time_left_from_the_progress_since_it_resumed() {
+        // Resumed at 60 %, at 70 % after 10 s: 30 % left at 10 % per 10 s.
+        let p = Progress::new("drained", 0.15, "eps_a", Duration::from_secs(1)).starting_from(0.09);
+        let m = p.message(0.105, Duration::from_secs(10));
+        assert!(m.contains("70.0 %"), "{m}");
+        assert!(m.contains("~30.0 s left"), "{m}");
+        assert!(p.message(0.09, Duration::from_secs(3)).contains("unknown"));
     }
 
     #[test]

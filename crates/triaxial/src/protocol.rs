@@ -26,8 +26,9 @@ use crate::error::{check, Result, TriaxialError};
 use crate::progress::Progress;
 use crate::record::Record;
 use boundary_conditions::{
-    particle_contacts, AxialControl, Boundary, BoundaryKind, LateralControl, SurfaceLaw,
+    particle_contacts, AxialControl, Boundary, BoundaryKind, LateralControl,
 };
+use dem_core::ContactLaw;
 use dem_core::{Domain, Vec3, World};
 use granular_stats::{
     coordination_number, mechanical_coordination, Axis, Fabric, RattlerConfig, StrainAccumulator,
@@ -176,6 +177,13 @@ pub struct MonotonicConfig {
     pub vtk_at: Vec<f64>,
     /// Print a progress line on stderr (every 2 s).
     pub progress: bool,
+    /// Allow a `cell_pressure` other than the consolidation stress of the sample
+    /// ([`crate::SampleSpec::confining_stress`]): off by default, and then
+    /// [`crate::PreparedSample`]'s runners refuse such a test
+    /// ([`TriaxialError::CellPressureMismatch`]). On, the test starts by loading or
+    /// unloading the sample to its cell pressure (e.g. an over-consolidated sample).
+    #[serde(default)]
+    pub other_cell_pressure: bool,
 }
 
 impl MonotonicConfig {
@@ -191,6 +199,7 @@ impl MonotonicConfig {
             max_steps: 10_000_000,
             vtk_at: Vec::new(),
             progress: false,
+            other_cell_pressure: false,
         }
     }
 }
@@ -221,6 +230,10 @@ pub struct CyclicConfig {
     pub max_steps: u64,
     /// Print a progress line on stderr (every 2 s).
     pub progress: bool,
+    /// Allow a `cell_pressure` other than the sample's consolidation stress (see
+    /// [`MonotonicConfig::other_cell_pressure`]).
+    #[serde(default)]
+    pub other_cell_pressure: bool,
 }
 
 impl CyclicConfig {
@@ -244,6 +257,7 @@ impl CyclicConfig {
             quasi_static: QuasiStatic::default(),
             max_steps: 10_000_000,
             progress: false,
+            other_cell_pressure: false,
         }
     }
 }
@@ -288,7 +302,7 @@ pub struct VtkSnapshot {
 
 /// What a protocol needs of a boundary beyond [`Boundary`]: the membrane mesh for VTK
 /// snapshots, when there is one.
-pub(crate) trait Driven<L: SurfaceLaw> {
+pub(crate) trait Driven<L: ContactLaw> {
     fn dyn_mut(&mut self) -> &mut dyn Boundary<L>;
     fn dyn_ref(&self) -> &dyn Boundary<L>;
     /// Legacy VTK text of the membrane mesh, `None` without a membrane.
@@ -298,7 +312,7 @@ pub(crate) trait Driven<L: SurfaceLaw> {
     fn sphere_void_ratio(&self, world: &World<L>) -> Result<f64>;
 }
 
-impl<L: SurfaceLaw> Driven<L> for dyn Boundary<L> + '_ {
+impl<L: ContactLaw> Driven<L> for dyn Boundary<L> + '_ {
     fn dyn_mut(&mut self) -> &mut dyn Boundary<L> {
         self
     }
@@ -406,7 +420,7 @@ pub(crate) struct Runner {
 
 /// Volume of the convex hull of the grain centres \[m^3\] on an open domain, `None` in a
 /// periodic cell.
-fn centre_hull_volume<L: SurfaceLaw>(world: &World<L>) -> Result<Option<f64>> {
+fn centre_hull_volume<L: ContactLaw>(world: &World<L>) -> Result<Option<f64>> {
     match world.domain() {
         Domain::Open => Ok(Some(granular_stats::convex_hull_volume(
             &world.particles().position,
@@ -418,7 +432,7 @@ fn centre_hull_volume<L: SurfaceLaw>(world: &World<L>) -> Result<Option<f64>> {
 /// Servo compliances `[lateral, axial]` \[1/Pa\]: volumetric strain per unit effective-stress
 /// correction of the lateral servo (both directions) and of the axial (top platen) servo,
 /// from the contact stiffness the boundary's servo uses.
-fn servo_compliance<L: SurfaceLaw>(world: &World<L>, b: &dyn Boundary<L>) -> [f64; 2] {
+fn servo_compliance<L: ContactLaw>(world: &World<L>, b: &dyn Boundary<L>) -> [f64; 2] {
     let p = world.particles();
     let law = world.law();
     let s = b.state();
@@ -498,7 +512,7 @@ fn mean_scales(world: &World<impl dem_core::ContactLaw>) -> (f64, f64, f64) {
 }
 
 impl Runner {
-    fn new<L: SurfaceLaw>(
+    fn new<L: ContactLaw>(
         world: &World<L>,
         b: &mut dyn Boundary<L>,
         sigma_c: f64,
@@ -616,7 +630,7 @@ impl Runner {
 
     /// Effective axial target for a total axial target `total` \[Pa\] under the same
     /// stiffness-aware rule as the lateral one.
-    fn axial_target<L: SurfaceLaw>(&self, b: &dyn Boundary<L>, total: f64) -> Result<f64> {
+    fn axial_target<L: ContactLaw>(&self, b: &dyn Boundary<L>, total: f64) -> Result<f64> {
         let base = total - self.u;
         if let Coupling::Biot {
             pore: Some(pore), ..
@@ -633,7 +647,7 @@ impl Runner {
     }
 
     /// Lateral control for the next step.
-    fn lateral<L: SurfaceLaw>(&mut self, b: &mut dyn Boundary<L>) -> Result<()> {
+    fn lateral<L: ContactLaw>(&mut self, b: &mut dyn Boundary<L>) -> Result<()> {
         if let Coupling::Biot {
             pore: Some(pore), ..
         } = &self.coupling
@@ -656,7 +670,7 @@ impl Runner {
     /// After a step: strain fit, pore pressure. `Some(StopReason::Cavitation)` when the
     /// pore pressure would fall below the cavitation limit (the update is refused, `u` keeps
     /// its last value): the test ends there.
-    fn after_step<L: SurfaceLaw>(
+    fn after_step<L: ContactLaw>(
         &mut self,
         world: &World<L>,
         b: &dyn Boundary<L>,
@@ -710,7 +724,7 @@ impl Runner {
         Ok(None)
     }
 
-    fn record<L: SurfaceLaw, B: Driven<L> + ?Sized>(
+    fn record<L: ContactLaw, B: Driven<L> + ?Sized>(
         &mut self,
         world: &World<L>,
         drv: &B,
@@ -817,7 +831,7 @@ impl Runner {
         Ok(r)
     }
 
-    fn vtk<L: SurfaceLaw, B: Driven<L> + ?Sized>(
+    fn vtk<L: ContactLaw, B: Driven<L> + ?Sized>(
         &mut self,
         world: &World<L>,
         eps_a: f64,
@@ -896,7 +910,7 @@ impl Runner {
 /// [`InertiaPolicy::Error`], [`TriaxialError::StepBudget`], errors of the boundary, engine,
 /// measurements or pore-pressure model) comes as [`TriaxialError::TestStopped`] with the
 /// records made up to it ([`TriaxialError::root`] gives the cause).
-pub fn run_monotonic<L: SurfaceLaw>(
+pub fn run_monotonic<L: ContactLaw>(
     world: &mut World<L>,
     boundary: &mut dyn Boundary<L>,
     cfg: &MonotonicConfig,
@@ -906,7 +920,7 @@ pub fn run_monotonic<L: SurfaceLaw>(
 
 /// What a run reports as it goes, beyond its result: every record as it is made, and the
 /// moments between two steps (right after a record) where its state can be saved.
-pub(crate) trait Observer<L: SurfaceLaw, B: ?Sized>: Send {
+pub(crate) trait Observer<L: ContactLaw, B: ?Sized>: Send {
     /// A record was made (in time order; not called for the records a resumed state
     /// already holds).
     fn record(&mut self, r: &Record) -> Result<()>;
@@ -918,7 +932,7 @@ pub(crate) trait Observer<L: SurfaceLaw, B: ?Sized>: Send {
 /// The observer of the plain protocol functions: nothing to report.
 pub(crate) struct NoObserver;
 
-impl<L: SurfaceLaw, B: ?Sized> Observer<L, B> for NoObserver {
+impl<L: ContactLaw, B: ?Sized> Observer<L, B> for NoObserver {
     fn record(&mut self, _r: &Record) -> Result<()> {
         Ok(())
     }
@@ -968,7 +982,7 @@ fn stopped(e: TriaxialError, run: &Runner) -> TriaxialError {
     }
 }
 
-pub(crate) fn monotonic<L: SurfaceLaw, B: Driven<L> + Send + ?Sized, O: Observer<L, B>>(
+pub(crate) fn monotonic<L: ContactLaw, B: Driven<L> + Send + ?Sized, O: Observer<L, B>>(
     world: &mut World<L>,
     drv: &mut B,
     cfg: &MonotonicConfig,
@@ -1002,7 +1016,7 @@ pub(crate) struct MonotonicState {
 
 impl MonotonicState {
     /// Checks `cfg`, resets the boundary's strain reference and sets its controls.
-    fn start<L: SurfaceLaw, B: Driven<L> + ?Sized>(
+    fn start<L: ContactLaw, B: Driven<L> + ?Sized>(
         world: &World<L>,
         drv: &mut B,
         cfg: &MonotonicConfig,
@@ -1068,7 +1082,7 @@ impl MonotonicState {
     }
 
     /// Runs to the end from wherever the state is (the start, or a resumed checkpoint).
-    fn drive<L: SurfaceLaw, B: Driven<L> + ?Sized, O: Observer<L, B>>(
+    fn drive<L: ContactLaw, B: Driven<L> + ?Sized, O: Observer<L, B>>(
         &mut self,
         world: &mut World<L>,
         drv: &mut B,
@@ -1083,6 +1097,7 @@ impl MonotonicState {
                 "eps_a",
                 Duration::from_secs(2),
             )
+            .starting_from(drv.dyn_ref().state().axial_strain)
         } else {
             Progress::silent()
         };
@@ -1140,7 +1155,7 @@ impl MonotonicState {
     }
 
     /// The last record (unless one was just taken) and the result.
-    fn end<L: SurfaceLaw, B: Driven<L> + ?Sized, O: Observer<L, B>>(
+    fn end<L: ContactLaw, B: Driven<L> + ?Sized, O: Observer<L, B>>(
         &mut self,
         world: &World<L>,
         drv: &B,
@@ -1227,7 +1242,7 @@ impl RateLimiter {
 ///
 /// Errors: as [`run_monotonic`] (a cyclic test ends with [`StopReason::StepBudget`]
 /// instead of an error when the budget runs out).
-pub fn run_cyclic<L: SurfaceLaw>(
+pub fn run_cyclic<L: ContactLaw>(
     world: &mut World<L>,
     boundary: &mut dyn Boundary<L>,
     cfg: &CyclicConfig,
@@ -1235,7 +1250,7 @@ pub fn run_cyclic<L: SurfaceLaw>(
     cyclic(world, boundary, cfg, &mut NoObserver, None)
 }
 
-pub(crate) fn cyclic<L: SurfaceLaw, B: Driven<L> + Send + ?Sized, O: Observer<L, B>>(
+pub(crate) fn cyclic<L: ContactLaw, B: Driven<L> + Send + ?Sized, O: Observer<L, B>>(
     world: &mut World<L>,
     drv: &mut B,
     cfg: &CyclicConfig,
@@ -1271,7 +1286,7 @@ pub(crate) struct CyclicState {
 
 impl CyclicState {
     /// Checks `cfg`, resets the boundary's strain reference and sets its controls.
-    fn start<L: SurfaceLaw, B: Driven<L> + ?Sized>(
+    fn start<L: ContactLaw, B: Driven<L> + ?Sized>(
         world: &World<L>,
         drv: &mut B,
         cfg: &CyclicConfig,
@@ -1332,7 +1347,7 @@ impl CyclicState {
     }
 
     /// Runs to a stop from wherever the state is (the start, or a resumed checkpoint).
-    fn drive<L: SurfaceLaw, B: Driven<L> + ?Sized, O: Observer<L, B>>(
+    fn drive<L: ContactLaw, B: Driven<L> + ?Sized, O: Observer<L, B>>(
         &mut self,
         world: &mut World<L>,
         drv: &mut B,
@@ -1346,6 +1361,7 @@ impl CyclicState {
                 "cycles",
                 Duration::from_secs(2),
             )
+            .starting_from((world.time() - self.run.t0) / cfg.period)
         } else {
             Progress::silent()
         };

@@ -1332,9 +1332,29 @@ impl PreparedSample {
         ))
     }
 
+    /// Refuses a test whose cell pressure is not this sample's consolidation stress, unless
+    /// the test asks for it (`other_cell_pressure`). A cell pressure that is not a valid
+    /// number is left to the protocol's own check.
+    pub(crate) fn check_cell_pressure(&self, cell_pressure: f64, other: bool) -> Result<()> {
+        let c = self.spec.confining_stress;
+        let valid = cell_pressure.is_finite() && cell_pressure > 0.0;
+        if valid && !other && (cell_pressure - c).abs() > 1e-9 * c {
+            return Err(TriaxialError::CellPressureMismatch {
+                test: cell_pressure,
+                consolidation: c,
+            });
+        }
+        Ok(())
+    }
+
     /// Runs [`crate::run_monotonic`] on a copy of this sample (the sample is unchanged, so
     /// one packing serves several tests).
+    ///
+    /// Errors: those of [`crate::run_monotonic`], and
+    /// [`TriaxialError::CellPressureMismatch`] for a cell pressure other than the
+    /// sample's consolidation stress unless `cfg.other_cell_pressure`.
     pub fn run_monotonic(&self, cfg: &crate::MonotonicConfig) -> Result<crate::TestResult> {
+        self.check_cell_pressure(cfg.cell_pressure, cfg.other_cell_pressure)?;
         let mut world = self.world.clone();
         let mut b = self.boundary.clone();
         crate::protocol::monotonic(
@@ -1346,8 +1366,11 @@ impl PreparedSample {
         )
     }
 
-    /// Runs [`crate::run_cyclic`] on a copy of this sample.
+    /// Runs [`crate::run_cyclic`] on a copy of this sample. Errors: those of
+    /// [`crate::run_cyclic`], and [`TriaxialError::CellPressureMismatch`] as
+    /// [`PreparedSample::run_monotonic`].
     pub fn run_cyclic(&self, cfg: &crate::CyclicConfig) -> Result<crate::TestResult> {
+        self.check_cell_pressure(cfg.cell_pressure, cfg.other_cell_pressure)?;
         let mut world = self.world.clone();
         let mut b = self.boundary.clone();
         crate::protocol::cyclic(

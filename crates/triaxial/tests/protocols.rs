@@ -665,6 +665,13 @@ fn an_error_after_the_first_record_carries_every_record_made_before_it() {
     );
     // The start and one record every 200 steps.
     assert_eq!(e.records().len(), 6, "{e}");
+    // The message names what the wrapper adds, the cause comes as its source: printed as a
+    // chain, each part once.
+    assert_eq!(e.to_string(), "test stopped after 6 records");
+    let chain = error_chain(&e);
+    let cause = e.root().to_string();
+    assert_eq!(chain, format!("test stopped after 6 records: {cause}"));
+    assert_eq!(chain.matches("step budget").count(), 1, "{chain}");
     let full = s.run_monotonic(&drained(s, 0.01)).unwrap();
     assert_eq!(e.records(), &full.records[..6]);
     // An error before any step stays bare.
@@ -724,4 +731,30 @@ fn a_periodic_cell_too_narrow_for_its_grains_is_refused_before_any_work_with_the
     }
     // The suite's own periodic sample passes it.
     assert!(spec(BoundaryKind::PeriodicCell, 300).validate().is_ok());
+}
+
+#[test]
+fn a_test_at_another_cell_pressure_than_the_consolidation_is_refused_unless_asked_for() {
+    let s = rigid();
+    let mut c = drained(s, 0.0005);
+    c.cell_pressure = 0.5 * P0;
+    match s.run_monotonic(&c) {
+        Err(TriaxialError::CellPressureMismatch {
+            test,
+            consolidation,
+        }) => assert_eq!((test, consolidation), (0.5 * P0, P0)),
+        other => panic!("expected CellPressureMismatch, got {other:?}"),
+    }
+    let mut cyc = CyclicConfig::new(2.0 * P0, 0.1, 0.01, 1.0, Drainage::Drained);
+    cyc.records.interval = 200;
+    assert!(matches!(
+        s.run_cyclic(&cyc),
+        Err(TriaxialError::CellPressureMismatch { .. })
+    ));
+    // Asked for: the box unloads the sample to half its consolidation stress, and the
+    // lateral stress the test records follows the new cell pressure.
+    c.other_cell_pressure = true;
+    let r = s.run_monotonic(&c).expect("runs at 50 kPa");
+    let last = r.records.last().unwrap();
+    assert!((last.s_r / (0.5 * P0) - 1.0).abs() < 0.05, "s_r {}", last.s_r);
 }

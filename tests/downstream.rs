@@ -1,0 +1,264 @@
+//! Written as a downstream user writes code: the public API only, the way someone who
+//! reproduces another DEM code's published drained test uses the crates. Their packing
+//! comes from a plain `x y z r` file, their time step is the other code's, their contact
+//! law is their own. Each test is one thing such a user met and needs to work.
+
+use std::sync::OnceLock;
+
+use boundary_conditions::{Boundary, BoundaryKind, RigidBox, RigidBoxConfig, TimeStepPolicy};
+use dem_core::dump::parse_xyzr;
+use dem_core::law::{
+    objective_history, spring_with_cap, ContactGeometry, ContactHistory, ContactLaw, ContactOutput,
+    Stiffness,
+};
+use dem_core::{
+    Domain, ExternalBody, Particles, RollingResistanceLinear, Vec3, World, WorldConfig,
+};
+use triaxial::{
+    prepare, run_monotonic, MonotonicConfig, SampleBoundary, SampleSpec, SpecimenShape,
+};
+
+const P0: f64 = 100e3;
+const DENSITY: f64 = 2650.0;
+
+/// A small packing consolidated to `P0` in a rigid box, written out as another code would
+/// write it: `x y z r` lines, plus the box corners and the law it was made with.
+struct Exported {
+    text: String,
+    lo: Vec3,
+    hi: Vec3,
+    law: RollingResistanceLinear,
+    stresses: [f64; 4],
+}
+
+fn exported() -> &'static Exported {
+    static S: OnceLock<Exported> = OnceLock::new();
+    S.get_or_init(|| {
+        let shape = SpecimenShape::Box {
+            width_x: 0.03,
+            width_y: 0.03,
+            height: 0.045,
+        };
+        let mut spec = SampleSpec::new(BoundaryKind::RigidBox, shape, 150, P0);
+        spec.preparation_friction = 0.3;
+        spec.shear_law.mu_r = 0.0;
+        spec.seed = 11;
+        let s = prepare(&spec).expect("prepared");
+        let SampleBoundary::RigidBox(b) = &s.boundary else {
+            panic!("a rigid-box sample")
+        };
+        let w = b.wall_positions();
+        let p = s.world.particles();
+        let mut text = String::from("# x y z r [m], consolidated to 100 kPa\n");
+        for i in 0..p.len() {
+            let x = p.position[i];
+            text += &format!("{} {} {} {}\n", x.x, x.y, x.z, p.radius[i]);
+        }
+        Exported {
+            text,
+            lo: Vec3::new(w[0], w[2], w[4]),
+            hi: Vec3::new(w[1], w[3], w[5]),
+            law: spec.shear_law,
+            stresses: s.report.stresses,
+        }
+    })
+}
+
+/// The user's world: the packing file read into a fresh world (no histories, no forces).
+fn world_from_file<L: ContactLaw>(law: L) -> World<L> {
+    let pk = parse_xyzr(&exported().text, "packing.txt").expect("reads");
+    let p = Particles::new(pk.position, pk.radius, DENSITY).expect("particles");
+    World::new(p, Domain::Open, law, WorldConfig::default()).expect("world")
+}
+
+/// A rate whose inertia number at `P0` is `i` for these grains.
+fn rate_for(world: &World<impl ContactLaw>, i: f64) -> f64 {
+    let p = world.particles();
+    let d = p.radius.iter().map(|r| 2.0 * r).sum::<f64>() / p.len() as f64;
+    i / (d * (DENSITY / P0).sqrt())
+}
+
+fn short_drained(world: &World<impl ContactLaw>) -> MonotonicConfig {
+    let mut c = MonotonicConfig::drained(P0, rate_for(world, 1e-3), 0.002);
+    c.records.interval = 100;
+    c.quasi_static.max_inertia_number = 2e-3;
+    c
+}
+
+#[test]
+fn a_box_built_around_a_packing_read_from_a_file_reports_its_stress_and_a_test_starts_from_it() {
+    let e = exported();
+    let mut world = world_from_file(e.law);
+    let mut b = RigidBox::new(&world, RigidBoxConfig::new(e.lo, e.hi)).expect("box");
+    // Before any step: the walls carry the packing's normal forces, as at the end of its
+    // consolidation (the tangential wall forces do not enter a wall's normal stress).
+    let s = b.state();
+    let measured = [
+        s.lateral_stress[0],
+        s.lateral_stress[1],
+        s.axial_stress_top,
+        s.axial_stress_bottom,
+    ];
+    for (m, c) in measured.iter().zip(e.stresses) {
+        assert!(
+            (m / c - 1.0).abs() < 0.02,
+            "fresh box {m} Pa, consolidated {c} Pa"
+        );
+    }
+    let cfg = short_drained(&world);
+    let r = run_monotonic(&mut world, &mut b, &cfg).expect("runs");
+    let first = &r.records[0];
+    assert!(
+        (first.p_eff / P0 - 1.0).abs() < 0.02,
+        "p'_0 {}",
+        first.p_eff
+    );
+    let last = r.records.last().unwrap();
+    assert!(
+        last.eps_a >= 0.002 && last.q > 0.1 * P0,
+        "q {} at {}",
+        last.q,
+        last.eps_a
+    );
+}
+
+#[test]
+fn a_forced_time_step_is_kept_through_a_whole_test() {
+    let e = exported();
+    let mut world = world_from_file(e.law);
+    let mut b = RigidBox::new(&world, RigidBoxConfig::new(e.lo, e.hi)).expect("box");
+    // The other code's step: 0.6 of our estimate (not a value the box would pick).
+    let forced = 0.6 * b.stable_time_step(&world);
+    world.force_time_step(forced).unwrap();
+    let cfg = short_drained(&world);
+    let r = run_monotonic(&mut world, &mut b, &cfg).expect("runs");
+    assert_eq!(world.time_step(), forced);
+    assert!(world.time_step_is_forced());
+    // Every step was that step: the clock is the step count times it.
+    let t = world.step_count() as f64 * forced;
+    assert!(
+        (world.time() - t).abs() < 1e-9 * t,
+        "{} vs {t}",
+        world.time()
+    );
+    assert!(r.records.len() > 2);
+    // Under the Check policy a forced step is not refused either.
+    let mut cfg = RigidBoxConfig::new(e.lo, e.hi);
+    cfg.time_step = TimeStepPolicy::Check;
+    let mut world = world_from_file(e.law);
+    let mut b = RigidBox::new(&world, cfg).expect("box");
+    world
+        .force_time_step(1.2 * b.stable_time_step(&world))
+        .unwrap();
+    assert!(b.step(&mut world).is_ok());
+}
+
+/// The user's own law: constant stiffness, Coulomb friction, no damping, no rolling.
+#[derive(Clone)]
+struct Elastic {
+    k: f64,
+    mu: f64,
+}
+
+impl ContactLaw for Elastic {
+    fn contact(&self, g: &ContactGeometry, h: &mut ContactHistory) -> ContactOutput {
+        let fn_mag = self.k * g.overlap;
+        objective_history(h, g, false);
+        let vt = g.rel_velocity - g.rel_velocity.dot(&g.normal) * g.normal;
+        let (fs, lost, _) = spring_with_cap(
+            h.shear_force,
+            h.shear_force - self.k * g.dt * vt,
+            self.k,
+            self.mu * fn_mag,
+        );
+        h.shear_force = fs;
+        ContactOutput {
+            force: fs - fn_mag * g.normal,
+            normal_force: fn_mag,
+            friction_dissipation: lost,
+            ..Default::default()
+        }
+    }
+    fn surface_law(&self, mu: f64) -> Self {
+        Self { mu, ..*self }
+    }
+    fn stiffness(&self, _r1: f64, _r2: f64) -> Stiffness {
+        Stiffness {
+            normal: self.k,
+            tangential: self.k,
+            rolling: 0.0,
+        }
+    }
+    fn validate(&self) -> Result<(), dem_core::Error> {
+        Ok(())
+    }
+}
+
+#[test]
+fn a_custom_law_bounces_a_grain_off_a_wall_of_the_box_without_losing_energy() {
+    // One grain flying head-on at the top platen, no damping anywhere: an elastic law
+    // gives it back its speed, reversed; the box's energy account sees no loss.
+    let r = 1e-3;
+    let v0 = 0.05;
+    let p = Particles::new(vec![Vec3::new(0.005, 0.005, 0.005)], vec![r], DENSITY).unwrap();
+    let cfg = WorldConfig {
+        local_damping: 0.0,
+        ..WorldConfig::default()
+    };
+    let mut world = World::new(p, Domain::Open, Elastic { k: 1e4, mu: 0.3 }, cfg).unwrap();
+    world.particles_mut().velocity[0] = Vec3::new(0.0, 0.0, v0);
+    let mut b = RigidBox::new(
+        &world,
+        RigidBoxConfig::new(Vec3::zeros(), Vec3::repeat(0.01)),
+    )
+    .expect("box");
+    // A step well below the limit: the leapfrog's error in a contact that starts and ends
+    // between two steps is first order in the step (1 % at the limit itself).
+    world
+        .force_time_step(0.02 * b.stable_time_step(&world))
+        .unwrap();
+    let mut touched = false;
+    for _ in 0..2_000_000 {
+        b.step(&mut world).unwrap();
+        touched |= !b.wall_contacts().is_empty();
+        if touched && b.wall_contacts().is_empty() && world.particles().velocity[0].z < 0.0 {
+            break;
+        }
+    }
+    assert!(touched, "the grain reached the platen");
+    let v = world.particles().velocity[0];
+    assert!((v.z / -v0 - 1.0).abs() < 1e-3, "rebound {v:?}");
+    assert!(v.x.abs() + v.y.abs() < 1e-12 * v0);
+    // `energy()` on the box is not ambiguous with both traits in scope, and one account.
+    let e = b.energy();
+    assert_eq!(e, Boundary::energy(&b));
+    assert_eq!(e, ExternalBody::energy(&b));
+    assert!(e.dissipated.abs() < 1e-12, "dissipated {e:?}");
+}
+
+#[test]
+fn a_plain_packing_file_reads_back_to_the_bits_written_and_bad_lines_are_named() {
+    let e = exported();
+    let pk = parse_xyzr(&e.text, "packing.txt").unwrap();
+    assert_eq!(pk.id.len(), 150);
+    assert_eq!(pk.id[0], 1);
+    // Commas and tabs are separators too; the values are the same bits.
+    let csv = e.text.replace(' ', ",\t");
+    assert_eq!(parse_xyzr(&csv, "packing.csv").unwrap(), pk);
+    // The box encloses every sphere, and the spheres lie in the box they were made in.
+    for (x, r) in pk.position.iter().zip(&pk.radius) {
+        for a in 0..3 {
+            assert!(x[a] - r >= pk.box_lo[a] && x[a] + r <= pk.box_hi[a]);
+            assert!(x[a] >= e.lo[a] && x[a] <= e.hi[a]);
+        }
+    }
+    for (text, needle) in [
+        ("0 0 0 1\n1 2 3\n", "line 2"),
+        ("# c\n0 0 0 -1\n", "radius -1"),
+        ("0 0 NaN 1\n", "field 3"),
+        ("# nothing\n", "no sphere"),
+    ] {
+        let m = parse_xyzr(text, "p.txt").unwrap_err().to_string();
+        assert!(m.contains(needle) && m.contains("p.txt"), "{m}");
+    }
+}

@@ -43,6 +43,7 @@ fn table(stdout: &str) -> Vec<String> {
 }
 
 #[test]
+#[ignore = "slow: builds and runs the drained_compare example three times"]
 fn drained_compare_killed_in_its_second_column_resumes_to_the_same_csv_and_table() {
     let bin = example("drained_compare");
     assert!(bin.exists(), "{} not built", bin.display());

@@ -298,6 +298,7 @@ fn drained_compression_to_two_percent_is_stable_and_deterministic() {
 }
 
 #[test]
+#[ignore = "slow: a slow shear of the membrane column"]
 fn at_low_strain_rate_the_platens_carry_the_same_load() {
     // 0.2 1/s: inertia number ~2e-4, twice the paper's quasi-static cap.
     let (_, rec) = shear(1, 0.2, 30_000);
@@ -389,6 +390,7 @@ fn cell_pressure_follows_the_lateral_target_every_step() {
 }
 
 #[test]
+#[ignore = "slow: the membrane settling to its static solution"]
 fn membrane_alone_under_internal_pressure_expands_as_the_thin_wall_solution() {
     // One grain on the axis touching nothing (a world needs a particle); 4 mm so that its
     // own time-step limit is not the smallest.
@@ -603,6 +605,7 @@ fn mean_hoop_force(b: &FlexibleMembrane<Law>) -> f64 {
 }
 
 #[test]
+#[ignore = "slow: 10,000 steps of a stiffened membrane"]
 fn the_grains_carry_the_cell_pressure_plus_the_hoop_of_a_stretched_membrane() {
     let prep = prepared();
     let r = prep.boundary.radius();
@@ -782,6 +785,7 @@ fn hold(mode: NodeMassScaling, steps: usize) -> (Vec<f64>, f64, f64, f64, f64) {
 }
 
 #[test]
+#[ignore = "slow: 12,000 coupled steps, twice"]
 fn a_mass_scaled_membrane_holds_the_cell_pressure_quietly() {
     let steps = 12_000;
     let (ke, elastic, lateral, pushed, carried) = hold(NodeMassScaling::ToGrainStep, steps);

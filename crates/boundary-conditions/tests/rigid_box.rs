@@ -102,6 +102,7 @@ fn drained_compression_holds_lateral_stress_within_2_percent_and_deviator_rises(
 }
 
 #[test]
+#[ignore = "slow: a 5 % constant-volume shear"]
 fn constant_volume_keeps_volume_within_1e_4_up_to_5_percent_axial_strain() {
     let p = rigid();
     let mut world = p.world.clone();

@@ -119,11 +119,14 @@ pub fn parse_lammps_dump(text: &str, path: &str) -> Result<Packing, Error> {
 
 /// Reads a dump file. Errors: [`Error::Io`] (unreadable file or see [`parse_lammps_dump`]).
 pub fn read_lammps_dump(path: &std::path::Path) -> Result<Packing, Error> {
-    let text = std::fs::read_to_string(path).map_err(|e| Error::Io {
+    parse_lammps_dump(&read_text(path)?, &path.display().to_string())
+}
+
+fn read_text(path: &std::path::Path) -> Result<String, Error> {
+    std::fs::read_to_string(path).map_err(|e| Error::Io {
         path: path.display().to_string(),
         reason: e.to_string(),
-    })?;
-    parse_lammps_dump(&text, &path.display().to_string())
+    })
 }
 
 /// Parses plain packing text: one sphere per line as four numbers `x y z r` (centre and
@@ -191,11 +194,7 @@ pub fn parse_xyzr(text: &str, path: &str) -> Result<Packing, Error> {
 
 /// Reads a plain `x y z r` packing file ([`parse_xyzr`]). Errors: [`Error::Io`].
 pub fn read_xyzr(path: &std::path::Path) -> Result<Packing, Error> {
-    let text = std::fs::read_to_string(path).map_err(|e| Error::Io {
-        path: path.display().to_string(),
-        reason: e.to_string(),
-    })?;
-    parse_xyzr(&text, &path.display().to_string())
+    parse_xyzr(&read_text(path)?, &path.display().to_string())
 }
 
 impl Packing {

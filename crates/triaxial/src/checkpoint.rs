@@ -483,8 +483,12 @@ impl PreparedSample {
     pub fn run_with(&self, plan: &TestPlan, opts: &RunOptions) -> Result<TestResult> {
         opts.validate()?;
         match plan {
-            TestPlan::Monotonic(c) => self.check_cell_pressure(c.cell_pressure, c.other_cell_pressure)?,
-            TestPlan::Cyclic(c) => self.check_cell_pressure(c.cell_pressure, c.other_cell_pressure)?,
+            TestPlan::Monotonic(c) => {
+                self.check_cell_pressure(c.cell_pressure, c.other_cell_pressure)?
+            }
+            TestPlan::Cyclic(c) => {
+                self.check_cell_pressure(c.cell_pressure, c.other_cell_pressure)?
+            }
         }
         let mut world = self.world.clone();
         let mut b = self.boundary.clone();

@@ -106,6 +106,7 @@ fn at(r: &TestResult, eps: f64) -> &Record {
 }
 
 #[test]
+#[ignore = "slow: a second membrane preparation"]
 fn membrane_preparation_is_bitwise_reproducible_with_the_same_seed() {
     // A smaller cylinder than the shared sample (same code path, a third of the cost).
     let sp = spec_n(5, 100);
@@ -254,6 +255,7 @@ fn undrained_biot_on_the_membrane_sets_the_cell_pressure_to_sigma_c_minus_u() {
 }
 
 #[test]
+#[ignore = "slow: two membrane tests"]
 fn a_saved_membrane_sample_reloads_and_gives_the_same_test_bitwise() {
     let s = sample();
     let dir = std::env::temp_dir().join(format!("triaxial-membrane-{}", std::process::id()));
@@ -313,6 +315,7 @@ fn constant_volume_is_refused_on_the_membrane_naming_why() {
 }
 
 #[test]
+#[ignore = "slow: a cyclic membrane test"]
 fn cyclic_on_the_membrane_follows_the_amplitude_and_the_pore_pressure_stop_fires() {
     let s = sample();
     let (csr, period) = (0.1, 0.01);

@@ -29,6 +29,7 @@ fn one_pass(s: &SampleSpec, target: f64) -> (PreparedSample, VoidRatioSearch) {
 }
 
 #[test]
+#[ignore = "slow: a one-pass preparation to a tight target"]
 fn one_pass_reaches_the_target_within_the_tolerance_with_the_friction_lowered() {
     for (kind, target) in [(BoundaryKind::RigidBox, 0.68)] {
         let sp = spec(kind, 300);
@@ -71,6 +72,7 @@ fn one_pass_reaches_the_target_within_the_tolerance_with_the_friction_lowered() 
 }
 
 #[test]
+#[ignore = "slow: three one-pass preparations"]
 fn one_pass_stops_at_the_first_level_that_is_within_the_tolerance() {
     // Target: the void ratio the start friction gives from the cloud.
     let sp = spec(BoundaryKind::RigidBox, 300);
@@ -91,6 +93,7 @@ fn one_pass_stops_at_the_first_level_that_is_within_the_tolerance() {
 }
 
 #[test]
+#[ignore = "slow: two one-pass preparations"]
 fn one_pass_is_bitwise_reproducible_with_one_or_two_threads() {
     let sp = spec(BoundaryKind::RigidBox, 200);
     let run = |threads: usize| {

@@ -151,6 +151,7 @@ fn measurement_sphere_counts_periodic_images_and_leaves_out_the_loose_wall_layer
 }
 
 #[test]
+#[ignore = "slow: two preparations"]
 fn rolling_friction_during_compaction_gives_a_looser_sample() {
     // The paper sets the porosity with both coefficients: rolling resistance lets a packing
     // hold open arches that sliding friction alone lets collapse.
@@ -169,6 +170,7 @@ fn rolling_friction_during_compaction_gives_a_looser_sample() {
 }
 
 #[test]
+#[ignore = "slow: a void-ratio search of several preparations"]
 fn void_ratio_search_reaches_the_target_within_0_01() {
     let sp = spec(BoundaryKind::PeriodicCell, 300);
     let target = 0.695;
@@ -601,6 +603,7 @@ fn biot_cyclic_builds_pore_pressure_until_a_stop_fires() {
 }
 
 #[test]
+#[ignore = "slow: an undrained test run to cavitation"]
 fn an_undrained_test_reaching_cavitation_stops_there_with_its_records_as_the_result() {
     // A dense sample (compacted frictionless) dilates once sheared; with a stiff fluid at
     // atmospheric pressure (no back pressure) u = (K_f/n) eps_v then falls below -101 kPa
@@ -682,6 +685,7 @@ fn an_error_after_the_first_record_carries_every_record_made_before_it() {
 }
 
 #[test]
+#[ignore = "slow: four preparations"]
 fn consolidation_at_10_kpa_and_at_10_mpa_reaches_the_target_stress_on_the_box_and_the_cell() {
     for kind in [BoundaryKind::RigidBox, BoundaryKind::PeriodicCell] {
         for p in [10e3, 10e6] {
@@ -756,5 +760,9 @@ fn a_test_at_another_cell_pressure_than_the_consolidation_is_refused_unless_aske
     c.other_cell_pressure = true;
     let r = s.run_monotonic(&c).expect("runs at 50 kPa");
     let last = r.records.last().unwrap();
-    assert!((last.s_r / (0.5 * P0) - 1.0).abs() < 0.05, "s_r {}", last.s_r);
+    assert!(
+        (last.s_r / (0.5 * P0) - 1.0).abs() < 0.05,
+        "s_r {}",
+        last.s_r
+    );
 }

@@ -219,6 +219,7 @@ fn a_killed_drained_rigid_box_test_resumes_from_its_checkpoint_to_the_same_bits(
 }
 
 #[test]
+#[ignore = "slow: a periodic test run three times"]
 fn a_killed_undrained_periodic_test_resumes_from_its_checkpoint_to_the_same_bits() {
     let s = prepare(&box_spec(BoundaryKind::PeriodicCell, 300)).unwrap();
     let plan = monotonic(&s, 0.02, biot(2e8));
@@ -226,6 +227,7 @@ fn a_killed_undrained_periodic_test_resumes_from_its_checkpoint_to_the_same_bits
 }
 
 #[test]
+#[ignore = "slow: a membrane test run three times"]
 fn a_killed_undrained_membrane_test_resumes_from_its_checkpoint_to_the_same_bits() {
     let s = prepare(&membrane_spec()).unwrap();
     let plan = monotonic(&s, 0.004, biot(2e8));

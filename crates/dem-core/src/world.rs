@@ -194,6 +194,63 @@ impl<'a> ForceSink<'a> {
 /// particles. It reads particle state, adds forces through the sink, may keep its own
 /// [`ContactHistory`] per (element, particle), and uses the world's law with `R2 = 0`
 /// (see [`crate::law::surface_contact`]).
+///
+/// A floor of your own, stepped with [`World::step_with`]: a grain set on it settles,
+/// carrying its weight.
+/// ```
+/// use dem_core::law::{plane_contact, ContactHistory, SphereState};
+/// use dem_core::{
+///     Domain, Error, ExternalBody, ForceSink, Particles, RollingResistanceLinear, Vec3,
+///     World, WorldConfig,
+/// };
+///
+/// struct Floor {
+///     history: Vec<ContactHistory>,
+///     push: f64, // vertical force of the floor on the grains [N]
+/// }
+///
+/// impl ExternalBody<RollingResistanceLinear> for Floor {
+///     fn add_forces(
+///         &mut self,
+///         p: &Particles,
+///         law: &RollingResistanceLinear,
+///         dt: f64,
+///         sink: &mut ForceSink<'_>,
+///     ) -> Result<(), Error> {
+///         use dem_core::ContactLaw;
+///         let law = law.surface_law(0.5);
+///         self.push = 0.0;
+///         for i in 0..p.len() {
+///             let s = SphereState {
+///                 position: p.position[i],
+///                 velocity: p.velocity[i],
+///                 angular_velocity: p.angular_velocity[i],
+///                 radius: p.radius[i],
+///                 mass: p.mass[i],
+///             };
+///             let (c, _lost) =
+///                 plane_contact(&law, &s, Vec3::zeros(), Vec3::z(), Vec3::zeros(), &mut self.history[i], dt);
+///             if let Some(c) = c {
+///                 sink.add(i, c.force, c.torque)?;
+///                 self.push += c.force.z;
+///             }
+///         }
+///         Ok(())
+///     }
+/// }
+///
+/// let r = 1e-3;
+/// let p = Particles::new(vec![Vec3::new(0.0, 0.0, r)], vec![r], 2650.0)?;
+/// let cfg = WorldConfig { gravity: Vec3::new(0.0, 0.0, -9.81), ..WorldConfig::default() };
+/// let mut w = World::new(p, Domain::Open, RollingResistanceLinear::default(), cfg)?;
+/// let mut floor = Floor { history: vec![ContactHistory::default()], push: 0.0 };
+/// for _ in 0..20_000 {
+///     w.step_with(&mut [&mut floor])?;
+/// }
+/// let weight = w.particles().mass[0] * 9.81;
+/// assert!((floor.push / weight - 1.0).abs() < 1e-3, "{} N vs {weight} N", floor.push);
+/// # Ok::<(), Error>(())
+/// ```
 pub trait ExternalBody<L: ContactLaw> {
     /// Adds this step's forces on the particles. `particles` holds positions at time `t`
     /// and mid-step velocities.

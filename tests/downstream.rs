@@ -262,3 +262,89 @@ fn a_plain_packing_file_reads_back_to_the_bits_written_and_bad_lines_are_named()
         assert!(m.contains(needle) && m.contains("p.txt"), "{m}");
     }
 }
+
+/// A boundary of one's own: the rigid box with a step counter, delegating everything else.
+/// (A new boundary is one file like this one plus, if it is a new kind, an enum variant.)
+struct CountingBox<L: ContactLaw> {
+    inner: RigidBox<L>,
+    steps: u64,
+}
+
+impl<L: ContactLaw> Boundary<L> for CountingBox<L> {
+    fn kind(&self) -> BoundaryKind {
+        self.inner.kind()
+    }
+    fn name(&self) -> &'static str {
+        "CountingBox"
+    }
+    fn set_lateral_control(
+        &mut self,
+        c: boundary_conditions::LateralControl,
+    ) -> boundary_conditions::Result<()> {
+        self.inner.set_lateral_control(c)
+    }
+    fn set_axial_control(
+        &mut self,
+        c: boundary_conditions::AxialControl,
+    ) -> boundary_conditions::Result<()> {
+        self.inner.set_axial_control(c)
+    }
+    fn lateral_control(&self) -> boundary_conditions::LateralControl {
+        self.inner.lateral_control()
+    }
+    fn axial_control(&self) -> boundary_conditions::AxialControl {
+        self.inner.axial_control()
+    }
+    fn step(&mut self, world: &mut World<L>) -> boundary_conditions::Result<()> {
+        self.steps += 1;
+        self.inner.step(world)
+    }
+    fn state(&self) -> boundary_conditions::BoundaryState {
+        self.inner.state()
+    }
+    fn reset_reference(&mut self) {
+        self.inner.reset_reference()
+    }
+    fn stable_time_step(&self, world: &World<L>) -> f64 {
+        self.inner.stable_time_step(world)
+    }
+    fn boundary_contacts(&self) -> Vec<granular_stats::Contact> {
+        self.inner.boundary_contacts()
+    }
+    fn energy(&self) -> dem_core::BodyEnergy {
+        self.inner.energy()
+    }
+    fn specimen_extent(&self, world: &World<L>) -> Option<(Vec3, f64)> {
+        Boundary::specimen_extent(&self.inner, world)
+    }
+    fn servo_compliance(&self, world: &World<L>) -> [f64; 2] {
+        Boundary::servo_compliance(&self.inner, world)
+    }
+}
+
+#[test]
+fn a_boundary_of_ones_own_is_driven_by_the_protocol_to_the_same_bits_and_every_column() {
+    let e = exported();
+    let cfg = {
+        let w = world_from_file(e.law);
+        short_drained(&w)
+    };
+    let mut w1 = world_from_file(e.law);
+    let mut plain = RigidBox::new(&w1, RigidBoxConfig::new(e.lo, e.hi)).unwrap();
+    let r1 = run_monotonic(&mut w1, &mut plain, &cfg).unwrap();
+    let mut w2 = world_from_file(e.law);
+    let mut own = CountingBox {
+        inner: RigidBox::new(&w2, RigidBoxConfig::new(e.lo, e.hi)).unwrap(),
+        steps: 0,
+    };
+    let r2 = run_monotonic(&mut w2, &mut own, &cfg).unwrap();
+    assert_eq!(r2.boundary, "CountingBox");
+    assert_eq!(own.steps, w2.step_count());
+    // The protocol asks the boundary, never its type: the same records, bit for bit,
+    // every column measured (the void ratio in the measurement sphere included).
+    assert_eq!(r1.records, r2.records);
+    assert!(r2
+        .records
+        .iter()
+        .all(|r| r.values().iter().all(|v| v.is_finite())));
+}

@@ -2,7 +2,7 @@
 
 use crate::control::{AxialControl, LateralControl};
 use crate::error::Result;
-use dem_core::{BodyEnergy, ContactLaw, World};
+use dem_core::{BodyEnergy, ContactLaw, Vec3, World};
 use granular_stats::Contact;
 use serde::{Deserialize, Serialize};
 
@@ -62,6 +62,18 @@ impl BoundaryState {
     pub fn mean_stress(&self) -> f64 {
         (self.axial_stress() + 2.0 * self.lateral_stress_mean()) / 3.0
     }
+}
+
+/// A boundary's surface mesh as plain data (the membrane's triangles), for output such as
+/// VTK files; see [`Boundary::surface_mesh`].
+#[derive(Debug, Clone, PartialEq)]
+pub struct SurfaceMesh {
+    /// Node positions \[m\].
+    pub positions: Vec<Vec3>,
+    /// Node displacements from the stress-free reference \[m\].
+    pub displacement: Vec<Vec3>,
+    /// Triangles as indices into `positions`.
+    pub triangles: Vec<[usize; 3]>,
 }
 
 /// The specimen boundary of a triaxial test (SPEC §4.8). Object-safe: a test holds a
@@ -149,4 +161,30 @@ pub trait Boundary<L: ContactLaw>: Send {
     /// Energy of the boundary \[J\]: elastic energy in its contacts, cumulative dissipation
     /// in them, cumulative work done by the boundary's motion on the specimen.
     fn energy(&self) -> BodyEnergy;
+
+    /// Where the specimen is: its centre \[m\] and its smallest width \[m\], from which the
+    /// paper's measurement sphere (95 % of the width, about the centre) is built. Rigid box:
+    /// wall to wall; periodic cell: the smallest distance between opposite cell faces;
+    /// membrane: the diameter of the deformed membrane, half-way between the platens.
+    /// `None` (the default) for a boundary that does not say: a test then records NaN for
+    /// the void ratio in the sphere.
+    fn specimen_extent(&self, _world: &World<L>) -> Option<(Vec3, f64)> {
+        None
+    }
+
+    /// Servo compliances `[lateral, axial]` \[1/Pa\]: the volumetric strain per unit
+    /// correction of the effective stress by the lateral servo (both lateral directions) and
+    /// by the axial servo, from the contact stiffness the servos act through. The
+    /// undrained protocol uses them to split a volume change between the fluid and the
+    /// servos' lag. Zero (the default) for a boundary without servos, or one whose lateral
+    /// load is applied as given (the membrane's cell pressure).
+    fn servo_compliance(&self, _world: &World<L>) -> [f64; 2] {
+        [0.0; 2]
+    }
+
+    /// The boundary's surface mesh, when it has one (the membrane, once installed); `None`
+    /// (the default) otherwise. Built on demand: call it at output times, not every step.
+    fn surface_mesh(&self) -> Option<SurfaceMesh> {
+        None
+    }
 }

@@ -66,7 +66,7 @@
 //! Toyoura sand (d50 0.2 mm) has `p d50 / (E t)` ~ 0.05; to keep that ratio with scaled-up
 //! grains, scale the membrane thickness (or E) with the grain size.
 
-use crate::boundary::{Boundary, BoundaryKind, BoundaryState};
+use crate::boundary::{Boundary, BoundaryKind, BoundaryState, SurfaceMesh};
 use crate::common::{
     apply_time_step, check_axial, check_particle_count, sample_scales, servo_speed, PairStiffness,
     WallCandidates,
@@ -1293,5 +1293,46 @@ impl<L: ContactLaw> Boundary<L> for FlexibleMembrane<L> {
             e.dissipated += m.body.contacts().energy().dissipated;
         }
         e
+    }
+
+    fn specimen_extent(&self, _world: &World<L>) -> Option<(Vec3, f64)> {
+        let [zb, zt] = self.platens();
+        Some((
+            Vec3::new(0.0, 0.0, 0.5 * (zb + zt)),
+            self.state().lateral_size[0],
+        ))
+    }
+
+    /// The cell pressure is a load on the membrane, not a servo: the lateral target is
+    /// applied as given, so the lateral compliance is 0. The top platen is a stress servo
+    /// in cyclic tests: `dz = dsigma A / k`, `d eps_v = dz / H`.
+    fn servo_compliance(&self, world: &World<L>) -> [f64; 2] {
+        let p = world.particles();
+        let law = world.law();
+        let s = self.state();
+        let n = p.len();
+        let k: f64 = self
+            .boundary_contacts()
+            .iter()
+            .filter(|c| c.j == n + 1)
+            .map(|c| law.stiffness(p.radius[c.i], 0.0).normal)
+            .sum();
+        let area = s.volume / s.height;
+        let ax = if k > 0.0 { area / (k * s.height) } else { 0.0 };
+        [0.0, ax]
+    }
+
+    fn surface_mesh(&self) -> Option<SurfaceMesh> {
+        let m = self.membrane()?;
+        Some(SurfaceMesh {
+            positions: m.positions().to_vec(),
+            displacement: m
+                .positions()
+                .iter()
+                .zip(m.reference_positions())
+                .map(|(x, x0)| x - x0)
+                .collect(),
+            triangles: m.triangles().to_vec(),
+        })
     }
 }

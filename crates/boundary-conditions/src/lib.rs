@@ -82,7 +82,7 @@ mod rigid_box;
 pub mod strategies;
 pub mod testing;
 
-pub use boundary::{Boundary, BoundaryKind, BoundaryState};
+pub use boundary::{Boundary, BoundaryKind, BoundaryState, SurfaceMesh};
 pub use control::{AxialControl, LateralControl, ServoConfig, TimeStepPolicy};
 pub use driver::{
     compact_isotropic, particle_contacts, specimen_stress, unbalanced_force_ratio,

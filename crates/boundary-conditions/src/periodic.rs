@@ -501,4 +501,29 @@ impl<L: ContactLaw> Boundary<L> for PeriodicBoundary<L> {
     fn energy(&self) -> BodyEnergy {
         self.energy
     }
+
+    fn specimen_extent(&self, world: &World<L>) -> Option<(Vec3, f64)> {
+        match world.domain() {
+            Domain::Periodic(c) => Some((c.origin() + 0.5 * c.h().column_sum(), c.widths().min())),
+            Domain::Open => None,
+        }
+    }
+
+    /// The cell's servo strains the whole packing: per axis `V / k_a`, with `k_a` the sum of
+    /// the contact normal stiffnesses projected twice on the axis (`k n_a^2 l_a^2`).
+    fn servo_compliance(&self, world: &World<L>) -> [f64; 2] {
+        let p = world.particles();
+        let law = world.law();
+        let v = self.state().volume;
+        let mut k = [0.0; 3];
+        for c in world.contacts() {
+            let kn = law.stiffness(p.radius[c.i], p.radius[c.j]).normal;
+            for (a, ka) in k.iter_mut().enumerate() {
+                let nl = c.normal[a] * c.branch[a];
+                *ka += kn * nl * nl;
+            }
+        }
+        let c = k.map(|ka| if ka > 0.0 { v / ka } else { 0.0 });
+        [c[0] + c[1], c[2]]
+    }
 }

@@ -720,6 +720,46 @@ impl<L: ContactLaw> Boundary<L> for RigidBox<L> {
     fn energy(&self) -> BodyEnergy {
         self.energy
     }
+
+    fn specimen_extent(&self, _world: &World<L>) -> Option<(Vec3, f64)> {
+        let w = self.pos;
+        let lo = Vec3::new(w[0], w[2], w[4]);
+        let hi = Vec3::new(w[1], w[3], w[5]);
+        Some((0.5 * (lo + hi), (hi - lo).min()))
+    }
+
+    /// Each lateral pair of walls moves by `dsigma A / k` per unit stress correction (`k` the
+    /// normal stiffness of its contacts, averaged over the pair), the top platen alone by
+    /// `dsigma A_top / k_top`; divided by the specimen's size these are strains.
+    fn servo_compliance(&self, world: &World<L>) -> [f64; 2] {
+        let p = world.particles();
+        let law = world.law();
+        let s = self.snapshot();
+        let mut k = [0.0; WALLS];
+        for c in &self.contacts {
+            k[c.wall] += law.stiffness(p.radius[c.particle], 0.0).normal;
+        }
+        let (wx, wy, h) = (s.lateral_size[0], s.lateral_size[1], s.height);
+        let area = [wy * h, wx * h];
+        let width = [wx, wy];
+        let lat = (0..2)
+            .map(|a| {
+                let ka = 0.5 * (k[2 * a] + k[2 * a + 1]);
+                if ka > 0.0 {
+                    2.0 * area[a] / (ka * width[a])
+                } else {
+                    0.0
+                }
+            })
+            .sum();
+        // Only the top platen moves.
+        let ax = if k[TOP] > 0.0 {
+            wx * wy / (k[TOP] * h)
+        } else {
+            0.0
+        };
+        [lat, ax]
+    }
 }
 
 /// The walls as a plain dem-core external body, for a caller that steps the world itself

@@ -291,66 +291,37 @@ pub struct VtkSnapshot {
     pub step: u64,
     /// The file's text ([`crate::vtk::particles_vtk`]).
     pub text: String,
-    /// FlexibleMembrane samples run through [`crate::PreparedSample`]: the membrane mesh at
+    /// A boundary with a surface mesh ([`Boundary::surface_mesh`]: the membrane): the mesh at
     /// the same instant as legacy VTK text ([`crate::vtk::mesh_vtk`]: node positions \[m\],
     /// triangles, nodal `displacement` from the membrane's stress-free reference \[m\]).
-    /// `None` for the other boundaries (and for a membrane driven through the
-    /// `dyn Boundary` functions, which cannot see the mesh).
+    /// `None` for the other boundaries.
     #[serde(default)]
     pub membrane: Option<String>,
 }
 
-/// What a protocol needs of a boundary beyond [`Boundary`]: the membrane mesh for VTK
-/// snapshots, when there is one.
-pub(crate) trait Driven<L: ContactLaw> {
-    fn dyn_mut(&mut self) -> &mut dyn Boundary<L>;
-    fn dyn_ref(&self) -> &dyn Boundary<L>;
-    /// Legacy VTK text of the membrane mesh, `None` without a membrane.
-    fn membrane_vtk(&self, title: &str) -> Result<Option<String>>;
-    /// Void ratio in the specimen's 95 % measurement sphere \[-\], NaN when the boundary
-    /// does not say where its specimen is (a bare `dyn Boundary`).
-    fn sphere_void_ratio(&self, world: &World<L>) -> Result<f64>;
+/// Legacy VTK text of `b`'s surface mesh ([`Boundary::surface_mesh`]), `None` without one.
+fn surface_mesh_vtk<L: ContactLaw, B: Boundary<L> + ?Sized>(
+    b: &B,
+    title: &str,
+) -> Result<Option<String>> {
+    let Some(m) = b.surface_mesh() else {
+        return Ok(None);
+    };
+    let arr = |v: &[Vec3]| v.iter().map(|x| [x.x, x.y, x.z]).collect::<Vec<_>>();
+    let (nodes, disp) = (arr(&m.positions), arr(&m.displacement));
+    crate::vtk::mesh_vtk(title, &nodes, &m.triangles, &[("displacement", &disp)]).map(Some)
 }
 
-impl<L: ContactLaw> Driven<L> for dyn Boundary<L> + '_ {
-    fn dyn_mut(&mut self) -> &mut dyn Boundary<L> {
-        self
+/// Void ratio in the specimen's 95 % measurement sphere \[-\], NaN when the boundary does
+/// not say where its specimen is ([`Boundary::specimen_extent`]).
+fn sphere_void_ratio<L: ContactLaw, B: Boundary<L> + ?Sized>(
+    world: &World<L>,
+    b: &B,
+) -> Result<f64> {
+    if b.specimen_extent(world).is_none() {
+        return Ok(f64::NAN);
     }
-    fn dyn_ref(&self) -> &dyn Boundary<L> {
-        self
-    }
-    fn membrane_vtk(&self, _title: &str) -> Result<Option<String>> {
-        Ok(None)
-    }
-    fn sphere_void_ratio(&self, _world: &World<L>) -> Result<f64> {
-        Ok(f64::NAN)
-    }
-}
-
-impl Driven<crate::sample::Law> for crate::SampleBoundary {
-    fn dyn_mut(&mut self) -> &mut dyn Boundary<crate::sample::Law> {
-        self.as_dyn_mut()
-    }
-    fn dyn_ref(&self) -> &dyn Boundary<crate::sample::Law> {
-        self.as_dyn()
-    }
-    fn membrane_vtk(&self, title: &str) -> Result<Option<String>> {
-        let Some(m) = self.membrane().and_then(|b| b.membrane()) else {
-            return Ok(None);
-        };
-        let arr = |v: &[Vec3]| v.iter().map(|x| [x.x, x.y, x.z]).collect::<Vec<_>>();
-        let nodes = arr(m.positions());
-        let disp: Vec<[f64; 3]> = m
-            .positions()
-            .iter()
-            .zip(m.reference_positions())
-            .map(|(x, x0)| [x.x - x0.x, x.y - x0.y, x.z - x0.z])
-            .collect();
-        crate::vtk::mesh_vtk(title, &nodes, m.triangles(), &[("displacement", &disp)]).map(Some)
-    }
-    fn sphere_void_ratio(&self, world: &World<crate::sample::Law>) -> Result<f64> {
-        Ok(crate::sample::porosity_in_measurement_sphere(world, self)?.void_ratio)
-    }
+    Ok(crate::sample::porosity_in_measurement_sphere(world, b)?.void_ratio)
 }
 
 /// What a protocol returns.
@@ -429,75 +400,6 @@ fn centre_hull_volume<L: ContactLaw>(world: &World<L>) -> Result<Option<f64>> {
     }
 }
 
-/// Servo compliances `[lateral, axial]` \[1/Pa\]: volumetric strain per unit effective-stress
-/// correction of the lateral servo (both directions) and of the axial (top platen) servo,
-/// from the contact stiffness the boundary's servo uses.
-fn servo_compliance<L: ContactLaw>(world: &World<L>, b: &dyn Boundary<L>) -> [f64; 2] {
-    let p = world.particles();
-    let law = world.law();
-    let s = b.state();
-    match b.kind() {
-        BoundaryKind::RigidBox => {
-            let n = p.len();
-            let mut k = [0.0; 6];
-            for c in b.boundary_contacts() {
-                let w = c.j - n;
-                if w < 6 {
-                    k[w] += law.stiffness(p.radius[c.i], 0.0).normal;
-                }
-            }
-            let (wx, wy, h) = (s.lateral_size[0], s.lateral_size[1], s.height);
-            let area = [wy * h, wx * h];
-            let width = [wx, wy];
-            let lat = (0..2)
-                .map(|a| {
-                    let ka = 0.5 * (k[2 * a] + k[2 * a + 1]);
-                    if ka > 0.0 {
-                        2.0 * area[a] / (ka * width[a])
-                    } else {
-                        0.0
-                    }
-                })
-                .sum();
-            // Only the top platen (wall 5) moves.
-            let ax = if k[5] > 0.0 {
-                wx * wy / (k[5] * h)
-            } else {
-                0.0
-            };
-            [lat, ax]
-        }
-        BoundaryKind::FlexibleMembrane => {
-            // The cell pressure is a load on the membrane, not a servo: the lateral target
-            // is applied as given, whatever the fluid. The top platen (j = n + 1) is a
-            // stress servo in cyclic tests: dz = dsigma A / k, d eps_v = dz / H.
-            let n = p.len();
-            let k: f64 = b
-                .boundary_contacts()
-                .iter()
-                .filter(|c| c.j == n + 1)
-                .map(|c| law.stiffness(p.radius[c.i], 0.0).normal)
-                .sum();
-            let area = s.volume / s.height;
-            let ax = if k > 0.0 { area / (k * s.height) } else { 0.0 };
-            [0.0, ax]
-        }
-        _ => {
-            let v = s.volume;
-            let mut k = [0.0; 3];
-            for c in world.contacts() {
-                let kn = law.stiffness(p.radius[c.i], p.radius[c.j]).normal;
-                for (a, ka) in k.iter_mut().enumerate() {
-                    let nl = c.normal[a] * c.branch[a];
-                    *ka += kn * nl * nl;
-                }
-            }
-            let c = k.map(|ka| if ka > 0.0 { v / ka } else { 0.0 });
-            [c[0] + c[1], c[2]]
-        }
-    }
-}
-
 fn mean_scales(world: &World<impl dem_core::ContactLaw>) -> (f64, f64, f64) {
     let p = world.particles();
     let n = p.len().max(1) as f64;
@@ -512,9 +414,9 @@ fn mean_scales(world: &World<impl dem_core::ContactLaw>) -> (f64, f64, f64) {
 }
 
 impl Runner {
-    fn new<L: ContactLaw>(
+    fn new<L: ContactLaw, B: Boundary<L> + ?Sized>(
         world: &World<L>,
-        b: &mut dyn Boundary<L>,
+        b: &mut B,
         sigma_c: f64,
         drainage: &Drainage,
         rec: RecordConfig,
@@ -610,7 +512,7 @@ impl Runner {
             },
             clamped: 0,
         };
-        r.compliance = servo_compliance(world, b);
+        r.compliance = b.servo_compliance(world);
         match r.coupling {
             Coupling::ConstantVolume => b.set_lateral_control(LateralControl::ConstantVolume)?,
             _ => b.set_lateral_control(LateralControl::Stress { target: sigma_c })?,
@@ -630,7 +532,11 @@ impl Runner {
 
     /// Effective axial target for a total axial target `total` \[Pa\] under the same
     /// stiffness-aware rule as the lateral one.
-    fn axial_target<L: ContactLaw>(&self, b: &dyn Boundary<L>, total: f64) -> Result<f64> {
+    fn axial_target<L: ContactLaw, B: Boundary<L> + ?Sized>(
+        &self,
+        b: &B,
+        total: f64,
+    ) -> Result<f64> {
         let base = total - self.u;
         if let Coupling::Biot {
             pore: Some(pore), ..
@@ -647,7 +553,7 @@ impl Runner {
     }
 
     /// Lateral control for the next step.
-    fn lateral<L: ContactLaw>(&mut self, b: &mut dyn Boundary<L>) -> Result<()> {
+    fn lateral<L: ContactLaw, B: Boundary<L> + ?Sized>(&mut self, b: &mut B) -> Result<()> {
         if let Coupling::Biot {
             pore: Some(pore), ..
         } = &self.coupling
@@ -670,10 +576,10 @@ impl Runner {
     /// After a step: strain fit, pore pressure. `Some(StopReason::Cavitation)` when the
     /// pore pressure would fall below the cavitation limit (the update is refused, `u` keeps
     /// its last value): the test ends there.
-    fn after_step<L: ContactLaw>(
+    fn after_step<L: ContactLaw, B: Boundary<L> + ?Sized>(
         &mut self,
         world: &World<L>,
-        b: &dyn Boundary<L>,
+        b: &B,
     ) -> Result<Option<StopReason>> {
         self.since_fit += 1;
         let fitted = if self.since_fit >= self.rec.fit_interval {
@@ -683,7 +589,7 @@ impl Runner {
                 .add_particles(&p.position, &p.velocity, dt, &StrainFitConfig::default())?;
             self.since_fit = 0;
             if matches!(self.coupling, Coupling::Biot { pore: Some(_), .. }) {
-                self.compliance = servo_compliance(world, b);
+                self.compliance = b.servo_compliance(world);
             }
             true
         } else {
@@ -724,13 +630,13 @@ impl Runner {
         Ok(None)
     }
 
-    fn record<L: ContactLaw, B: Driven<L> + ?Sized>(
+    fn record<L: ContactLaw, B: Boundary<L> + ?Sized>(
         &mut self,
         world: &World<L>,
         drv: &B,
         cycle: f64,
     ) -> Result<Record> {
-        let b = drv.dyn_ref();
+        let b = drv;
         let s = b.state();
         let p = world.particles();
         let n = p.len();
@@ -805,7 +711,7 @@ impl Runner {
             r_u: self.u / self.p0,
             porosity,
             void_ratio: porosity / (1.0 - porosity),
-            void_ratio_sphere: drv.sphere_void_ratio(world)?,
+            void_ratio_sphere: sphere_void_ratio(world, drv)?,
             z,
             z_mech,
             fabric_a,
@@ -831,7 +737,7 @@ impl Runner {
         Ok(r)
     }
 
-    fn vtk<L: ContactLaw, B: Driven<L> + ?Sized>(
+    fn vtk<L: ContactLaw, B: Boundary<L> + ?Sized>(
         &mut self,
         world: &World<L>,
         eps_a: f64,
@@ -858,7 +764,7 @@ impl Runner {
             world.step_count()
         );
         let text = crate::vtk::particles_vtk(&title, &pos, &p.radius, &vel, &disp)?;
-        let membrane = drv.membrane_vtk(&format!("{title} membrane"))?;
+        let membrane = surface_mesh_vtk(drv, &format!("{title} membrane"))?;
         self.result.vtk.push(VtkSnapshot {
             axial_strain: eps_a,
             step: world.step_count(),
@@ -982,7 +888,7 @@ fn stopped(e: TriaxialError, run: &Runner) -> TriaxialError {
     }
 }
 
-pub(crate) fn monotonic<L: ContactLaw, B: Driven<L> + Send + ?Sized, O: Observer<L, B>>(
+pub(crate) fn monotonic<L: ContactLaw, B: Boundary<L> + ?Sized, O: Observer<L, B>>(
     world: &mut World<L>,
     drv: &mut B,
     cfg: &MonotonicConfig,
@@ -1016,7 +922,7 @@ pub(crate) struct MonotonicState {
 
 impl MonotonicState {
     /// Checks `cfg`, resets the boundary's strain reference and sets its controls.
-    fn start<L: ContactLaw, B: Driven<L> + ?Sized>(
+    fn start<L: ContactLaw, B: Boundary<L> + ?Sized>(
         world: &World<L>,
         drv: &mut B,
         cfg: &MonotonicConfig,
@@ -1033,10 +939,10 @@ impl MonotonicState {
             cfg.target_axial_strain * rate > 0.0 && cfg.target_axial_strain.abs() < 1.0,
             "must have the sign of the rate and |eps| < 1",
         )?;
-        let name = drv.dyn_ref().name();
+        let name = drv.name();
         let mut run = Runner::new(
             world,
-            drv.dyn_mut(),
+            &mut *drv,
             cfg.cell_pressure,
             &cfg.drainage,
             cfg.records,
@@ -1063,7 +969,7 @@ impl MonotonicState {
         }
         let mut limiter = RateLimiter::new(&run, rate, &cfg.quasi_static);
         let current = limiter.rate_at(run.p0, world.step_count(), 0.0)?;
-        drv.dyn_mut().set_axial_control(AxialControl::StrainRate {
+        drv.set_axial_control(AxialControl::StrainRate {
             rate: current,
             allow_dynamic: true,
         })?;
@@ -1082,7 +988,7 @@ impl MonotonicState {
     }
 
     /// Runs to the end from wherever the state is (the start, or a resumed checkpoint).
-    fn drive<L: ContactLaw, B: Driven<L> + ?Sized, O: Observer<L, B>>(
+    fn drive<L: ContactLaw, B: Boundary<L> + ?Sized, O: Observer<L, B>>(
         &mut self,
         world: &mut World<L>,
         drv: &mut B,
@@ -1097,7 +1003,7 @@ impl MonotonicState {
                 "eps_a",
                 Duration::from_secs(2),
             )
-            .starting_from(drv.dyn_ref().state().axial_strain)
+            .starting_from(drv.state().axial_strain)
         } else {
             Progress::silent()
         };
@@ -1106,7 +1012,7 @@ impl MonotonicState {
             obs.record(&r)?;
         }
         loop {
-            let eps = drv.dyn_ref().state().axial_strain;
+            let eps = drv.state().axial_strain;
             while self.next_vtk < self.vtk_at.len() && eps.abs() >= self.vtk_at[self.next_vtk].abs()
             {
                 self.run.vtk(world, eps, drv)?;
@@ -1121,9 +1027,9 @@ impl MonotonicState {
                     axial_strain: eps,
                 });
             }
-            self.run.lateral(drv.dyn_mut())?;
-            drv.dyn_mut().step(world)?;
-            let cavitation = self.run.after_step(world, drv.dyn_ref())?;
+            self.run.lateral(&mut *drv)?;
+            drv.step(world)?;
+            let cavitation = self.run.after_step(world, &*drv)?;
             self.steps += 1;
             self.since += 1;
             if let Some(stop) = cavitation {
@@ -1136,13 +1042,13 @@ impl MonotonicState {
                 progress.update(r.eps_a);
             }
             if self.limiter.active {
-                let s = drv.dyn_ref().state();
+                let s = drv.state();
                 let next =
                     self.limiter
                         .rate_at(s.mean_stress(), world.step_count(), s.axial_strain)?;
                 if next != self.current {
                     self.current = next;
-                    drv.dyn_mut().set_axial_control(AxialControl::StrainRate {
+                    drv.set_axial_control(AxialControl::StrainRate {
                         rate: self.current,
                         allow_dynamic: true,
                     })?;
@@ -1155,7 +1061,7 @@ impl MonotonicState {
     }
 
     /// The last record (unless one was just taken) and the result.
-    fn end<L: ContactLaw, B: Driven<L> + ?Sized, O: Observer<L, B>>(
+    fn end<L: ContactLaw, B: Boundary<L> + ?Sized, O: Observer<L, B>>(
         &mut self,
         world: &World<L>,
         drv: &B,
@@ -1250,7 +1156,7 @@ pub fn run_cyclic<L: ContactLaw>(
     cyclic(world, boundary, cfg, &mut NoObserver, None)
 }
 
-pub(crate) fn cyclic<L: ContactLaw, B: Driven<L> + Send + ?Sized, O: Observer<L, B>>(
+pub(crate) fn cyclic<L: ContactLaw, B: Boundary<L> + ?Sized, O: Observer<L, B>>(
     world: &mut World<L>,
     drv: &mut B,
     cfg: &CyclicConfig,
@@ -1286,7 +1192,7 @@ pub(crate) struct CyclicState {
 
 impl CyclicState {
     /// Checks `cfg`, resets the boundary's strain reference and sets its controls.
-    fn start<L: ContactLaw, B: Driven<L> + ?Sized>(
+    fn start<L: ContactLaw, B: Boundary<L> + ?Sized>(
         world: &World<L>,
         drv: &mut B,
         cfg: &CyclicConfig,
@@ -1317,10 +1223,10 @@ impl CyclicState {
                 alternative: "InertiaPolicy::Warn or Error, and a longer period",
             });
         }
-        let name = drv.dyn_ref().name();
+        let name = drv.name();
         let mut run = Runner::new(
             world,
-            drv.dyn_mut(),
+            &mut *drv,
             cfg.cell_pressure,
             &cfg.drainage,
             cfg.records,
@@ -1333,7 +1239,7 @@ impl CyclicState {
         // controls (AxialControl::Stress), so the first step does not jump. The bottom
         // platen may differ from it (on the membrane by the membrane's share of the axial
         // load and the wall friction); the recorded `q` is the mean of both platens.
-        let s_a0 = drv.dyn_ref().state().axial_stress_top;
+        let s_a0 = drv.state().axial_stress_top;
         Ok(Self {
             run,
             q_amp,
@@ -1347,7 +1253,7 @@ impl CyclicState {
     }
 
     /// Runs to a stop from wherever the state is (the start, or a resumed checkpoint).
-    fn drive<L: ContactLaw, B: Driven<L> + ?Sized, O: Observer<L, B>>(
+    fn drive<L: ContactLaw, B: Boundary<L> + ?Sized, O: Observer<L, B>>(
         &mut self,
         world: &mut World<L>,
         drv: &mut B,
@@ -1372,7 +1278,7 @@ impl CyclicState {
         let stop = loop {
             let time = world.time() - self.run.t0;
             let cycle = time / cfg.period;
-            let s = drv.dyn_ref().state();
+            let s = drv.state();
             let k = cycle.floor() as u64;
             if k > self.cycle_index {
                 self.cycle_index = k;
@@ -1403,16 +1309,15 @@ impl CyclicState {
             let q = self.q_amp * (2.0 * std::f64::consts::PI * cycle).sin();
             // Effective axial target: total sigma_c + q minus u; the consolidated offset
             // (s_a0 - sigma_c, zero after a perfect consolidation) is kept so q starts at 0.
-            let mut t = self.run.axial_target(drv.dyn_ref(), self.s_a0 + q)?;
+            let mut t = self.run.axial_target(&*drv, self.s_a0 + q)?;
             if t < 0.0 {
                 t = 0.0;
                 self.clamped_axial += 1;
             }
-            drv.dyn_mut()
-                .set_axial_control(AxialControl::Stress { target: t })?;
-            self.run.lateral(drv.dyn_mut())?;
-            drv.dyn_mut().step(world)?;
-            let cavitation = self.run.after_step(world, drv.dyn_ref())?;
+            drv.set_axial_control(AxialControl::Stress { target: t })?;
+            self.run.lateral(&mut *drv)?;
+            drv.step(world)?;
+            let cavitation = self.run.after_step(world, &*drv)?;
             self.steps += 1;
             self.since += 1;
             if let Some(stop) = cavitation {

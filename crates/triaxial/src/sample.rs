@@ -10,6 +10,7 @@ use boundary_conditions::{
     compact_isotropic, Boundary, BoundaryKind, CompactionConfig, FlexibleMembrane,
     PeriodicBoundary, PeriodicConfig, RigidBox, RigidBoxConfig, ServoConfig,
 };
+use dem_core::ContactLaw;
 use dem_core::{
     Domain, Particles, PeriodicCell, RollingResistanceLinear, Vec3, World, WorldConfig,
 };
@@ -634,6 +635,69 @@ impl SampleBoundary {
     }
 }
 
+/// The enum is itself a boundary: every method goes to the boundary it holds, so the
+/// protocols drive a prepared sample's boundary (and can save it in a checkpoint) with no
+/// knowledge of which one it is.
+impl Boundary<Law> for SampleBoundary {
+    fn kind(&self) -> BoundaryKind {
+        self.as_dyn().kind()
+    }
+    fn name(&self) -> &'static str {
+        self.as_dyn().name()
+    }
+    fn set_lateral_control(
+        &mut self,
+        control: boundary_conditions::LateralControl,
+    ) -> boundary_conditions::Result<()> {
+        self.as_dyn_mut().set_lateral_control(control)
+    }
+    fn set_axial_control(
+        &mut self,
+        control: boundary_conditions::AxialControl,
+    ) -> boundary_conditions::Result<()> {
+        self.as_dyn_mut().set_axial_control(control)
+    }
+    fn lateral_control(&self) -> boundary_conditions::LateralControl {
+        self.as_dyn().lateral_control()
+    }
+    fn axial_control(&self) -> boundary_conditions::AxialControl {
+        self.as_dyn().axial_control()
+    }
+    fn set_isotropic_target(&mut self, target: f64) -> boundary_conditions::Result<()> {
+        self.as_dyn_mut().set_isotropic_target(target)
+    }
+    fn step(&mut self, world: &mut World<Law>) -> boundary_conditions::Result<()> {
+        self.as_dyn_mut().step(world)
+    }
+    fn state(&self) -> boundary_conditions::BoundaryState {
+        self.as_dyn().state()
+    }
+    fn lateral_stress_on_grains(&self) -> f64 {
+        self.as_dyn().lateral_stress_on_grains()
+    }
+    fn reset_reference(&mut self) {
+        self.as_dyn_mut().reset_reference()
+    }
+    fn stable_time_step(&self, world: &World<Law>) -> f64 {
+        self.as_dyn().stable_time_step(world)
+    }
+    fn boundary_contacts(&self) -> Vec<granular_stats::Contact> {
+        self.as_dyn().boundary_contacts()
+    }
+    fn energy(&self) -> dem_core::BodyEnergy {
+        self.as_dyn().energy()
+    }
+    fn specimen_extent(&self, world: &World<Law>) -> Option<(Vec3, f64)> {
+        self.as_dyn().specimen_extent(world)
+    }
+    fn servo_compliance(&self, world: &World<Law>) -> [f64; 2] {
+        self.as_dyn().servo_compliance(world)
+    }
+    fn surface_mesh(&self) -> Option<boundary_conditions::SurfaceMesh> {
+        self.as_dyn().surface_mesh()
+    }
+}
+
 /// What preparation reached.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct PreparationReport {
@@ -735,32 +799,15 @@ pub fn boundary_porosity(p: &Particles, volume: f64) -> f64 {
 /// axis half-way between the platens).
 ///
 /// Errors: [`TriaxialError::Stats`] for a degenerate specimen (a non-positive width).
-pub fn specimen_measurement_sphere(
-    world: &World<Law>,
-    boundary: &SampleBoundary,
+pub fn specimen_measurement_sphere<L: ContactLaw, B: Boundary<L> + ?Sized>(
+    world: &World<L>,
+    boundary: &B,
 ) -> Result<MeasurementSphere> {
-    let (centre, width) = match boundary {
-        SampleBoundary::RigidBox(b) => {
-            let w = b.wall_positions();
-            let lo = Vec3::new(w[0], w[2], w[4]);
-            let hi = Vec3::new(w[1], w[3], w[5]);
-            (0.5 * (lo + hi), (hi - lo).min())
-        }
-        SampleBoundary::PeriodicCell(_) => match world.domain() {
-            Domain::Periodic(c) => (c.origin() + 0.5 * c.h().column_sum(), c.widths().min()),
-            Domain::Open => return Err(TriaxialError::Unsupported {
-                what: "a periodic-cell boundary on an open domain",
-                alternative:
-                    "prepare the sample with triaxial::prepare, which builds the periodic domain",
-            }),
-        },
-        SampleBoundary::FlexibleMembrane(b) => {
-            let [zb, zt] = b.platens();
-            (
-                Vec3::new(0.0, 0.0, 0.5 * (zb + zt)),
-                b.state().lateral_size[0],
-            )
-        }
+    let Some((centre, width)) = boundary.specimen_extent(world) else {
+        return Err(TriaxialError::Unsupported {
+            what: "a measurement sphere for a boundary that does not report its specimen's extent (Boundary::specimen_extent), or a periodic cell on an open domain",
+            alternative: "implement Boundary::specimen_extent for the boundary; prepare periodic samples with triaxial::prepare, which builds the periodic domain",
+        });
     };
     Ok(MeasurementSphere::paper(centre, width)?)
 }
@@ -772,9 +819,9 @@ pub fn specimen_measurement_sphere(
 ///
 /// Errors: those of [`specimen_measurement_sphere`] and of
 /// [`granular_stats::porosity_in_sphere`] (no grain in the sphere, bad particle data).
-pub fn porosity_in_measurement_sphere(
-    world: &World<Law>,
-    boundary: &SampleBoundary,
+pub fn porosity_in_measurement_sphere<L: ContactLaw, B: Boundary<L> + ?Sized>(
+    world: &World<L>,
+    boundary: &B,
 ) -> Result<PorosityMeasurement> {
     let sphere = specimen_measurement_sphere(world, boundary)?;
     let p = world.particles();

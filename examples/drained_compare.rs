@@ -224,7 +224,7 @@ fn main() {
                     );
                 }
                 let p = s.world.particles();
-                let d = p.radius.iter().map(|r| 2.0 * r).sum::<f64>() / p.len() as f64;
+                let d = p.mean_diameter();
                 if let Some(pi) = s
                     .membrane_penetration_number()
                     .unwrap_or_else(|e| fail("grading", e))

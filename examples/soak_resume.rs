@@ -105,7 +105,7 @@ fn main() {
         s.report.void_ratio
     );
     let p = s.world.particles();
-    let d = p.radius.iter().map(|r| 2.0 * r).sum::<f64>() / p.len() as f64;
+    let d = p.mean_diameter();
     let rate = 1e-4 / (d * (spec.grain_density / cfg.cell_pressure).sqrt());
     let mut mc = MonotonicConfig::drained(cfg.cell_pressure, rate, strain);
     mc.records.interval = 200;

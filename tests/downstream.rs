@@ -74,7 +74,7 @@ fn world_from_file<L: ContactLaw>(law: L) -> World<L> {
 /// A rate whose inertia number at `P0` is `i` for these grains.
 fn rate_for(world: &World<impl ContactLaw>, i: f64) -> f64 {
     let p = world.particles();
-    let d = p.radius.iter().map(|r| 2.0 * r).sum::<f64>() / p.len() as f64;
+    let d = p.mean_diameter();
     i / (d * (DENSITY / P0).sqrt())
 }
 

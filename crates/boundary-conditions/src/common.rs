@@ -152,13 +152,8 @@ pub(crate) fn check_particle_count<L: ContactLaw>(expected: usize, world: &World
 }
 
 pub(crate) fn sample_scales(p: &Particles) -> (f64, f64) {
-    let n = p.len().max(1) as f64;
-    let d = p.radius.iter().map(|r| 2.0 * r).sum::<f64>() / n;
-    let vol: f64 = p
-        .radius
-        .iter()
-        .map(|r| 4.0 / 3.0 * std::f64::consts::PI * r * r * r)
-        .sum();
+    let d = p.mean_diameter();
+    let vol = p.solid_volume();
     let m: f64 = p.mass.iter().sum();
     (d, if vol > 0.0 { m / vol } else { 0.0 })
 }

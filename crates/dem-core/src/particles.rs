@@ -272,6 +272,20 @@ impl Particles {
         (out, perm)
     }
 
+    /// Mean grain diameter \[m\]: `2 sum(r) / n` (0 for no particles). The length the
+    /// inertia number, the membrane's mesh size and the step estimates are scaled with.
+    pub fn mean_diameter(&self) -> f64 {
+        mean_diameter(&self.radius)
+    }
+
+    /// Total volume of the spheres \[m^3\]: `sum(4/3 pi r^3)`, overlaps not removed.
+    pub fn solid_volume(&self) -> f64 {
+        self.radius
+            .iter()
+            .map(|r| 4.0 / 3.0 * std::f64::consts::PI * r * r * r)
+            .sum()
+    }
+
     /// Translational kinetic energy \[J\] (from the stored mid-step velocities).
     pub fn kinetic_energy_translational(&self) -> f64 {
         (0..self.len())
@@ -285,4 +299,10 @@ impl Particles {
             .map(|i| 0.5 * self.inertia[i] * self.angular_velocity[i].norm_squared())
             .sum()
     }
+}
+
+/// Mean diameter \[m\] of spheres of radii `radii` \[m\]: `2 sum(r) / n` (0 for none);
+/// [`Particles::mean_diameter`] for a world's particles.
+pub fn mean_diameter(radii: &[f64]) -> f64 {
+    2.0 * radii.iter().sum::<f64>() / radii.len().max(1) as f64
 }

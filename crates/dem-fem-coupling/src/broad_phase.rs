@@ -47,8 +47,8 @@ use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
 use crate::error::{check_finite_vec, CouplingError};
+use crate::geometry::validate_mesh;
 use crate::geometry::TriangleFrame;
-use crate::mesh_contacts::validate_mesh;
 use crate::sphere_triangle::{check_radius, closest_point_canonical};
 
 /// Broad-phase parameters.

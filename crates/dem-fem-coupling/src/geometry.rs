@@ -238,6 +238,28 @@ pub(crate) fn combine(l: &[f64; 3], v: &[Vector3<f64>; 3]) -> Vector3<f64> {
     v[0] * l[0] + v[1] * l[1] + v[2] * l[2]
 }
 
+/// Checks that every triangle's nodes exist and every node is finite.
+///
+/// # Errors
+/// [`CouplingError::NodeIndexOutOfRange`], [`CouplingError::NonFinite`].
+pub fn validate_mesh(nodes: &[Vector3<f64>], triangles: &[[u32; 3]]) -> Result<(), CouplingError> {
+    for v in nodes {
+        check_finite_vec("mesh node", v)?;
+    }
+    for (t, tri) in triangles.iter().enumerate() {
+        for &node in tri {
+            if node as usize >= nodes.len() {
+                return Err(CouplingError::NodeIndexOutOfRange {
+                    triangle: t,
+                    node,
+                    node_count: nodes.len(),
+                });
+            }
+        }
+    }
+    Ok(())
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

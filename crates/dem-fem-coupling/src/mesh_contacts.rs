@@ -70,6 +70,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::broad_phase::GridBroadPhase;
 use crate::error::{check_finite_vec, CouplingError};
+pub use crate::geometry::validate_mesh;
 use crate::geometry::{ReachTest, TriangleBound, TriangleFrame};
 use crate::sphere_triangle::{
     check_radius, closest_point_canonical, contact_from_closest, Feature, SphereTriangleContact,
@@ -144,28 +145,6 @@ pub struct MeshContact {
     pub triangle: u32,
     /// Geometry of the contact on the owner triangle.
     pub contact: SphereTriangleContact,
-}
-
-/// Checks that every triangle's nodes exist and every node is finite.
-///
-/// # Errors
-/// [`CouplingError::NodeIndexOutOfRange`], [`CouplingError::NonFinite`].
-pub fn validate_mesh(nodes: &[Vector3<f64>], triangles: &[[u32; 3]]) -> Result<(), CouplingError> {
-    for v in nodes {
-        check_finite_vec("mesh node", v)?;
-    }
-    for (t, tri) in triangles.iter().enumerate() {
-        for &node in tri {
-            if node as usize >= nodes.len() {
-                return Err(CouplingError::NodeIndexOutOfRange {
-                    triangle: t,
-                    node,
-                    node_count: nodes.len(),
-                });
-            }
-        }
-    }
-    Ok(())
 }
 
 #[derive(Debug, Clone, Copy)]

@@ -67,6 +67,7 @@ pub mod config;
 mod error;
 mod files;
 pub use files::check_writable_dir;
+pub mod measure;
 pub mod membrane;
 #[cfg(feature = "plots")]
 pub mod plot;

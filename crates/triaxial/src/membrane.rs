@@ -21,10 +21,9 @@
 //! grain size to compare with a laboratory test.
 
 use crate::error::{check, Result};
-use crate::sample::Law;
 use boundary_conditions::{FlexibleMembrane, FlexibleMembraneConfig, NodeMassScaling, ServoConfig};
 use cst_membrane::MembraneConfig;
-use dem_core::World;
+use dem_core::{ContactLaw, World};
 use serde::{Deserialize, Serialize};
 
 /// Membrane settings of a sample on the FlexibleMembrane boundary (serde; part of
@@ -256,9 +255,9 @@ impl MembraneSettings {
     /// Errors: those of [`FlexibleMembrane::quasi_static_membrane`] (a bad mesh or
     /// setting), as [`crate::TriaxialError::Boundary`].
     #[allow(clippy::too_many_arguments)]
-    pub fn boundary_config(
+    pub fn boundary_config<L: ContactLaw>(
         &self,
-        world: &World<Law>,
+        world: &World<L>,
         radius: f64,
         z_bottom: f64,
         z_top: f64,
@@ -285,6 +284,7 @@ impl MembraneSettings {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use dem_core::RollingResistanceLinear as Law;
     use dem_core::{Domain, Particles, Vec3, WorldConfig};
 
     fn world() -> World<Law> {

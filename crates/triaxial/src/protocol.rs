@@ -321,7 +321,48 @@ fn sphere_void_ratio<L: ContactLaw, B: Boundary<L> + ?Sized>(
     if b.specimen_extent(world).is_none() {
         return Ok(f64::NAN);
     }
-    Ok(crate::sample::porosity_in_measurement_sphere(world, b)?.void_ratio)
+    Ok(crate::measure::porosity_in_measurement_sphere(world, b)?.void_ratio)
+}
+
+/// The runners of a prepared sample: each test on a copy of it.
+impl crate::PreparedSample {
+    /// Refuses a test whose cell pressure is not this sample's consolidation stress, unless
+    /// the test asks for it (`other_cell_pressure`). A cell pressure that is not a valid
+    /// number is left to the protocol's own check.
+    pub(crate) fn check_cell_pressure(&self, cell_pressure: f64, other: bool) -> Result<()> {
+        let c = self.spec.confining_stress;
+        let valid = cell_pressure.is_finite() && cell_pressure > 0.0;
+        if valid && !other && (cell_pressure - c).abs() > 1e-9 * c {
+            return Err(TriaxialError::CellPressureMismatch {
+                test: cell_pressure,
+                consolidation: c,
+            });
+        }
+        Ok(())
+    }
+
+    /// Runs [`crate::run_monotonic`] on a copy of this sample (the sample is unchanged, so
+    /// one packing serves several tests).
+    ///
+    /// Errors: those of [`crate::run_monotonic`], and
+    /// [`TriaxialError::CellPressureMismatch`] for a cell pressure other than the
+    /// sample's consolidation stress unless `cfg.other_cell_pressure`.
+    pub fn run_monotonic(&self, cfg: &crate::MonotonicConfig) -> Result<crate::TestResult> {
+        self.check_cell_pressure(cfg.cell_pressure, cfg.other_cell_pressure)?;
+        let mut world = self.world.clone();
+        let mut b = self.boundary.clone();
+        monotonic(&mut world, &mut b, cfg, &mut NoObserver, None)
+    }
+
+    /// Runs [`crate::run_cyclic`] on a copy of this sample. Errors: those of
+    /// [`crate::run_cyclic`], and [`TriaxialError::CellPressureMismatch`] as
+    /// [`PreparedSample::run_monotonic`].
+    pub fn run_cyclic(&self, cfg: &crate::CyclicConfig) -> Result<crate::TestResult> {
+        self.check_cell_pressure(cfg.cell_pressure, cfg.other_cell_pressure)?;
+        let mut world = self.world.clone();
+        let mut b = self.boundary.clone();
+        cyclic(&mut world, &mut b, cfg, &mut NoObserver, None)
+    }
 }
 
 /// What a protocol returns.
@@ -402,13 +443,8 @@ fn centre_hull_volume<L: ContactLaw>(world: &World<L>) -> Result<Option<f64>> {
 
 fn mean_scales(world: &World<impl dem_core::ContactLaw>) -> (f64, f64, f64) {
     let p = world.particles();
-    let n = p.len().max(1) as f64;
-    let d = p.radius.iter().map(|r| 2.0 * r).sum::<f64>() / n;
-    let vs: f64 = p
-        .radius
-        .iter()
-        .map(|&r| granular_stats::sphere_volume(r))
-        .sum();
+    let d = p.mean_diameter();
+    let vs = p.solid_volume();
     let m: f64 = p.mass.iter().sum();
     (d, m / vs, vs)
 }

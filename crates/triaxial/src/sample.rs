@@ -5,16 +5,18 @@
 //! ([`prepare_to_void_ratio`]); save and reload (serde JSON).
 
 use crate::error::{check, io_err, Result, TriaxialError};
+pub use crate::measure::{
+    boundary_porosity, porosity_in_measurement_sphere, specimen_measurement_sphere,
+};
 use crate::membrane::MembraneSettings;
 use boundary_conditions::{
     compact_isotropic, Boundary, BoundaryKind, CompactionConfig, FlexibleMembrane,
     PeriodicBoundary, PeriodicConfig, RigidBox, RigidBoxConfig, ServoConfig,
 };
-use dem_core::ContactLaw;
 use dem_core::{
     Domain, Particles, PeriodicCell, RollingResistanceLinear, Vec3, World, WorldConfig,
 };
-use granular_stats::{porosity_in_sphere, MeasurementSphere, PorosityMeasurement, Psd, PsdTable};
+use granular_stats::{PorosityMeasurement, Psd, PsdTable};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
@@ -778,74 +780,6 @@ pub(crate) fn validate_state(world: &World<Law>, boundary: &SampleBoundary) -> R
     Ok(())
 }
 
-/// Total grain volume \[m^3\].
-pub fn solid_volume(p: &Particles) -> f64 {
-    p.radius
-        .iter()
-        .map(|&r| granular_stats::sphere_volume(r))
-        .sum()
-}
-
-/// Porosity \[-\] of the specimen from its boundary volume \[m^3\] (rigid box and periodic cell:
-/// grains are inside, or counted once across periodic faces).
-pub fn boundary_porosity(p: &Particles, volume: f64) -> f64 {
-    1.0 - solid_volume(p) / volume
-}
-
-/// The specimen's 95 % measurement sphere (SPEC §4.7, paper Section 3.1): centred at the
-/// specimen's centre, with a diameter of 0.95 times the specimen's smallest width \[m\]
-/// (rigid box: wall to wall in x, y and z; periodic cell: the smallest distance between
-/// opposite cell faces; membrane: the diameter of the deformed membrane, centred on its
-/// axis half-way between the platens).
-///
-/// Errors: [`TriaxialError::Stats`] for a degenerate specimen (a non-positive width).
-pub fn specimen_measurement_sphere<L: ContactLaw, B: Boundary<L> + ?Sized>(
-    world: &World<L>,
-    boundary: &B,
-) -> Result<MeasurementSphere> {
-    let Some((centre, width)) = boundary.specimen_extent(world) else {
-        return Err(TriaxialError::Unsupported {
-            what: "a measurement sphere for a boundary that does not report its specimen's extent (Boundary::specimen_extent), or a periodic cell on an open domain",
-            alternative: "implement Boundary::specimen_extent for the boundary; prepare periodic samples with triaxial::prepare, which builds the periodic domain",
-        });
-    };
-    Ok(MeasurementSphere::paper(centre, width)?)
-}
-
-/// Porosity and void ratio inside [`specimen_measurement_sphere`], with exact sphere–sphere
-/// intersection volumes (granular-stats). In a periodic cell every periodic image of a
-/// grain that reaches the sphere counts: the sphere's diameter is 95 % of the cell width, so
-/// a grain straddling a face can reach it through two images.
-///
-/// Errors: those of [`specimen_measurement_sphere`] and of
-/// [`granular_stats::porosity_in_sphere`] (no grain in the sphere, bad particle data).
-pub fn porosity_in_measurement_sphere<L: ContactLaw, B: Boundary<L> + ?Sized>(
-    world: &World<L>,
-    boundary: &B,
-) -> Result<PorosityMeasurement> {
-    let sphere = specimen_measurement_sphere(world, boundary)?;
-    let p = world.particles();
-    match world.domain() {
-        Domain::Open => Ok(porosity_in_sphere(&p.position, &p.radius, &sphere)?),
-        Domain::Periodic(cell) => {
-            let (mut x, mut r) = (Vec::new(), Vec::new());
-            for (xi, &ri) in p.position.iter().zip(&p.radius) {
-                // The grain's image nearest the centre, then its neighbours in the lattice.
-                let near = sphere.centre + cell.minimum_image(&sphere.centre, xi);
-                for k in 0..27i32 {
-                    let shift = cell.shift([k % 3 - 1, (k / 3) % 3 - 1, k / 9 - 1]);
-                    let xk = near + shift;
-                    if (xk - sphere.centre).norm() < sphere.radius + ri {
-                        x.push(xk);
-                        r.push(ri);
-                    }
-                }
-            }
-            Ok(porosity_in_sphere(&x, &r, &sphere)?)
-        }
-    }
-}
-
 /// Prepares `spec`: cloud, compaction with the preparation friction and rolling friction
 /// (default none) to `confining_stress`, switch to `shear_law` (shear springs restart from
 /// zero), re-consolidation, strain reference reset.
@@ -993,11 +927,6 @@ fn walls_second_stage(
     })
 }
 
-/// Mean grain diameter \[m\].
-fn mean_diameter(radii: &[f64]) -> f64 {
-    2.0 * radii.iter().sum::<f64>() / radii.len().max(1) as f64
-}
-
 /// The membrane path of [`prepare`] (SPEC §4.3): compaction of the cloud inside the rigid
 /// cylinder with the preparation friction (grains and platens), then the shearing law, the
 /// membrane installed at the compacted radius and height (stress-free there) and the sample
@@ -1035,7 +964,7 @@ fn membrane_first_stage(
         0.5 * (cloud.hi.x - cloud.lo.x),
         cloud.lo.z,
         cloud.hi.z,
-        mean_diameter(&cloud.radii),
+        dem_core::particles::mean_diameter(&cloud.radii),
         mu,
         spec.servo,
     )?;
@@ -1054,7 +983,7 @@ fn membrane_second_stage(
 ) -> Result<PreparedSample> {
     let set = &spec.membrane;
     let cfg = full_compaction(spec);
-    let d_mean = mean_diameter(&cloud.radii);
+    let d_mean = dem_core::particles::mean_diameter(&cloud.radii);
     let p = world.particles();
     let true_p = Particles::new(p.position.clone(), p.radius.clone(), spec.grain_density)?;
     let mut world = World::new(true_p, Domain::Open, spec.shear_law, spec.world.clone())?;
@@ -1377,56 +1306,6 @@ impl PreparedSample {
                 .membrane
                 .penetration_number(self.spec.confining_stress, d50),
         ))
-    }
-
-    /// Refuses a test whose cell pressure is not this sample's consolidation stress, unless
-    /// the test asks for it (`other_cell_pressure`). A cell pressure that is not a valid
-    /// number is left to the protocol's own check.
-    pub(crate) fn check_cell_pressure(&self, cell_pressure: f64, other: bool) -> Result<()> {
-        let c = self.spec.confining_stress;
-        let valid = cell_pressure.is_finite() && cell_pressure > 0.0;
-        if valid && !other && (cell_pressure - c).abs() > 1e-9 * c {
-            return Err(TriaxialError::CellPressureMismatch {
-                test: cell_pressure,
-                consolidation: c,
-            });
-        }
-        Ok(())
-    }
-
-    /// Runs [`crate::run_monotonic`] on a copy of this sample (the sample is unchanged, so
-    /// one packing serves several tests).
-    ///
-    /// Errors: those of [`crate::run_monotonic`], and
-    /// [`TriaxialError::CellPressureMismatch`] for a cell pressure other than the
-    /// sample's consolidation stress unless `cfg.other_cell_pressure`.
-    pub fn run_monotonic(&self, cfg: &crate::MonotonicConfig) -> Result<crate::TestResult> {
-        self.check_cell_pressure(cfg.cell_pressure, cfg.other_cell_pressure)?;
-        let mut world = self.world.clone();
-        let mut b = self.boundary.clone();
-        crate::protocol::monotonic(
-            &mut world,
-            &mut b,
-            cfg,
-            &mut crate::protocol::NoObserver,
-            None,
-        )
-    }
-
-    /// Runs [`crate::run_cyclic`] on a copy of this sample. Errors: those of
-    /// [`crate::run_cyclic`], and [`TriaxialError::CellPressureMismatch`] as
-    /// [`PreparedSample::run_monotonic`].
-    pub fn run_cyclic(&self, cfg: &crate::CyclicConfig) -> Result<crate::TestResult> {
-        self.check_cell_pressure(cfg.cell_pressure, cfg.other_cell_pressure)?;
-        let mut world = self.world.clone();
-        let mut b = self.boundary.clone();
-        crate::protocol::cyclic(
-            &mut world,
-            &mut b,
-            cfg,
-            &mut crate::protocol::NoObserver,
-            None,
-        )
     }
 }
 

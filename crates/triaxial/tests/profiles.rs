@@ -38,7 +38,7 @@ fn digest(kind: BoundaryKind, n: usize) -> u64 {
     spec.seed = 17;
     let s = prepare(&spec).unwrap();
     let p = s.world.particles();
-    let d = p.radius.iter().map(|r| 2.0 * r).sum::<f64>() / p.len() as f64;
+    let d = p.mean_diameter();
     let mut c = MonotonicConfig::drained(P0, 1e-3 / (d * (2650.0f64 / P0).sqrt()), 0.003);
     c.records.interval = 100;
     c.quasi_static.max_inertia_number = 1e-2;

@@ -35,7 +35,7 @@ fn rigid() -> &'static PreparedSample {
 /// A rate whose inertia number at P0 is `i` for this sample.
 fn rate_for(s: &PreparedSample, i: f64) -> f64 {
     let p = s.world.particles();
-    let d = p.radius.iter().map(|r| 2.0 * r).sum::<f64>() / p.len() as f64;
+    let d = p.mean_diameter();
     i / (d * (2650.0f64 / P0).sqrt())
 }
 

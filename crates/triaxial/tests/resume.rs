@@ -47,7 +47,7 @@ fn membrane_spec() -> SampleSpec {
 
 fn rate_for(s: &PreparedSample, i: f64) -> f64 {
     let p = s.world.particles();
-    let d = p.radius.iter().map(|r| 2.0 * r).sum::<f64>() / p.len() as f64;
+    let d = p.mean_diameter();
     i / (d * (2650.0f64 / P0).sqrt())
 }
 

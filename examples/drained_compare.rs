@@ -16,14 +16,14 @@
 //!
 //! The membrane specimen is the cylinder of the same volume and height as the box (diameter
 //! `W sqrt(4/pi)`), so the grains are the same in the three. The void ratio is measured in
-//! the 95 % measurement sphere (SPEC §4.7) of every boundary (`porosity_measure`): at 400
+//! the 95 % measurement sphere (design §8) of every boundary (`porosity_measure`): at 400
 //! grains the rigid box's own volume counts a loose layer along its walls, which puts
 //! e = 0.668 out of its reach; `--porosity-measure Paper` measures the box and the cell by
 //! their volume, as the paper does at 7,500 grains.
 //!
 //! Prints a table of the initial coordination number and fabric anisotropy, the peak
 //! deviator and its strain, and the volumetric strain at the end; writes one CSV per
-//! boundary (SPEC §6 columns with units), VTK snapshots of the particles (and of the
+//! boundary (design §12 columns with units), VTK snapshots of the particles (and of the
 //! membrane mesh) at eps_a = 0, half and the end, the configuration used, and with the
 //! `plots` feature SVG charts of the three runs.
 

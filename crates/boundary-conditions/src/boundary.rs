@@ -18,7 +18,7 @@ pub enum BoundaryKind {
 }
 
 /// Snapshot of what a boundary measures, as plain data. SI units; every stress and strain
-/// **compression positive** (SPEC §3); Z axial, X and Y lateral.
+/// **compression positive** (design §1); Z axial, X and Y lateral.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct BoundaryState {
     /// Boundary kind.
@@ -76,7 +76,7 @@ pub struct SurfaceMesh {
     pub triangles: Vec<[usize; 3]>,
 }
 
-/// The specimen boundary of a triaxial test (SPEC §4.8). Object-safe: a test holds a
+/// The specimen boundary of a triaxial test (design §9). Object-safe: a test holds a
 /// `Box<dyn Boundary<L>>` and drives rigid walls, a periodic cell or a membrane alike.
 ///
 /// A step of the coupled system is [`Boundary::step`], which advances `world` by one time

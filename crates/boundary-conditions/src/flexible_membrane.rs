@@ -1,4 +1,4 @@
-//! A CST latex membrane between two rigid frictional platens (paper Section 2, SPEC §4.8).
+//! A CST latex membrane between two rigid frictional platens (paper Section 2, design §9).
 //!
 //! # Geometry and phases
 //! The specimen axis is the Z axis (x = y = 0); the platens are the planes `z = z_bottom`
@@ -9,7 +9,7 @@
 //! frictionless rigid cylindrical wall of radius R, servoed radially to the lateral target,
 //! with the platens servoed axially. Then [`FlexibleMembrane::install_membrane`] replaces
 //! the wall by a CST membrane cylinder generated at the consolidated radius and height,
-//! whose stress-free reference is therefore the consolidated geometry (SPEC §4.3: a latex
+//! whose stress-free reference is therefore the consolidated geometry (design §4: a latex
 //! membrane is put around a prepared sample, not stretched from a loose cloud). Why not the
 //! membrane closing in directly: a membrane has no bending stiffness, so shrinking it by
 //! tens of percent from a loose cloud's radius puts it in hoop compression, where it
@@ -463,7 +463,7 @@ impl<L: ContactLaw> FlexibleMembrane<L> {
 
     /// Membrane mass scaling and damping for a quasi-static test on the grains of `world`
     /// with the mesh of `cfg` (its `membrane.material` and wrinkling are kept): the explicit
-    /// speed-versus-accuracy knob of SPEC §4.2, made from two rules.
+    /// speed-versus-accuracy knob of design §3, made from two rules.
     ///
     /// * `mass_scale` such that the node–contact limit `safety sqrt(s m_node / k)` of the
     ///   lightest free node under one contact of the stiffest grain (`k = 2 max(K_n, K_s)`,

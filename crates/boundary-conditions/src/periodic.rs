@@ -38,7 +38,7 @@ impl Default for PeriodicConfig {
     }
 }
 
-/// A homogeneously deformed periodic cell (SPEC §4.8): dem-core's orthorhombic
+/// A homogeneously deformed periodic cell (design §9): dem-core's orthorhombic
 /// [`dem_core::PeriodicCell`] with a diagonal velocity gradient `L` \[1/s\] set every step by
 /// the controls. The lateral lengths are servo-controlled so that the Love–Weber stress of
 /// the contacts equals the target; the axial length follows a strain rate, a stress servo

@@ -33,7 +33,7 @@ pub struct RigidBoxConfig {
     pub hi: Vec3,
     /// Sliding friction between particles and the platens \[-\], >= 0. Default 0
     /// (frictionless, the paper's rigid-wall case). Lateral walls are always frictionless
-    /// (SPEC §4.1).
+    /// (design §2).
     pub platen_friction: f64,
     /// Servo settings.
     pub servo: ServoConfig,
@@ -71,7 +71,7 @@ pub struct WallContact {
     pub overlap: f64,
 }
 
-/// Six planar rigid walls around the particles (SPEC §4.8): walls 0–3 are the lateral
+/// Six planar rigid walls around the particles (design §9): walls 0–3 are the lateral
 /// faces x-, x+, y-, y+ (frictionless, servo-controlled to the lateral stress or moved to
 /// keep the volume), wall 4 the fixed bottom platen and wall 5 the top platen (driven by
 /// the axial control). The walls are infinite planes, so corners are closed and no grain

@@ -17,7 +17,7 @@ use crate::error::{positive, MembraneError, Result};
 
 /// Isotropic elastic membrane material (SI units).
 ///
-/// Defaults (latex, SPEC §5): `E = 1.4e6 Pa`, `nu = 0.49`, `t = 0.3e-3 m`,
+/// Defaults (latex, design §11): `E = 1.4e6 Pa`, `nu = 0.49`, `t = 0.3e-3 m`,
 /// `rho = 950 kg/m^3`. E and t are **assumptions** (the paper's Table 1 lost them): typical
 /// published values for triaxial latex membranes; nu and rho are from Table 1.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -337,7 +337,7 @@ pub(crate) fn critical_step_from_score(score: f64, mass_scale: f64, alpha: f64) 
 }
 
 /// Output state of one triangle. Sign convention of the public values: **compression
-/// positive** (SPEC §3), so a stretched membrane has negative strains and forces.
+/// positive** (design §1), so a stretched membrane has negative strains and forces.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct TriangleResultants {
     /// Current area A \[m^2\].

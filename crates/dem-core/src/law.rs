@@ -287,7 +287,7 @@ pub enum ContactRadius {
     MinRadius,
 }
 
-/// The rolling-resistance linear law of the paper's Appendix A (SPEC §4.1).
+/// The rolling-resistance linear law of the paper's Appendix A (design §2).
 ///
 /// - Normal: `f_n = K_n d`, `K_n = E_mod pi r^2 / (R1 + R2)` (Eq. A1–A2), no tension.
 /// - Shear: incremental `f_s = f_s0 + K_s dd_s` (Eq. A3), `K_s = K_n / kn_ks`, the stored
@@ -297,7 +297,7 @@ pub enum ContactRadius {
 ///   `dM_r = K_r dtheta_b` with the bend increment only (A8), cap `|M_r| <= mu_r f_n R_m` (A7).
 ///   With `mu_r == 0` the rolling code is skipped by one branch before any rolling arithmetic.
 ///
-/// No viscous damping (the paper relies on local damping, SPEC §4.2).
+/// No viscous damping (the paper relies on local damping, design §3).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct RollingResistanceLinear {
     /// Normalised modulus E_mod \[Pa\] (paper Table 1: 450 MPa). > 0.

@@ -672,7 +672,7 @@ impl<L: ContactLaw> CoupledMembrane<L> {
     /// Cundall local non-viscous damping of the membrane nodes, `alpha` in \[0, 1) (0 =
     /// off, the default): each free node's net force `F` (contacts + pressure − internal)
     /// is reduced to `F − alpha |F| sign(v)` per component, as dem-core does for the
-    /// grains (SPEC §4.2). Unlike cst-membrane's mass-proportional damping it does not
+    /// grains (design §3). Unlike cst-membrane's mass-proportional damping it does not
     /// resist a slow steady motion (no force at equilibrium, whatever the speed), which a
     /// mass-scaled membrane needs to reach a quasi-static state.
     ///

@@ -1,6 +1,6 @@
 //! Velocity of the contact point on a moving triangle, and the sphere–shell
 //! relative velocity that the contact law integrates into the shear
-//! displacement (SPEC §4.4: "the relative velocity uses the contact point's
+//! displacement (design §5: "the relative velocity uses the contact point's
 //! velocity interpolated from the nodes").
 //!
 //! A CST element's displacement field is linear, so the velocity of its material

@@ -1,5 +1,5 @@
 //! Contact force and moment at a point of a triangle → three nodal forces
-//! (paper Section 2.2, Fig. 1; SPEC §4.4), solved in closed form.
+//! (paper Section 2.2, Fig. 1; design §5), solved in closed form.
 //!
 //! # The nine equations
 //!

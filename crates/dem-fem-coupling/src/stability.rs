@@ -1,4 +1,4 @@
-//! Time-step limit that the sphere–membrane contact springs impose (SPEC §4.2:
+//! Time-step limit that the sphere–membrane contact springs impose (design §3:
 //! "per membrane element from its wave speed and size and from the contact
 //! springs on its nodes").
 //!
@@ -13,7 +13,7 @@
 //!
 //! [`contact_row_stiffness`] sums these per sphere and per node;
 //! [`contact_time_step`] turns them into min √(m/k_row), the DEM convention of
-//! dem-core (SPEC §4.2: √(m/k_sum) per body), which is half the central
+//! dem-core (design §3: √(m/k_sum) per body), which is half the central
 //! difference bound 2/ω_max. The binding combines it with the membrane
 //! elements' own wave-speed limit (cst-membrane) and dem-core's grain–grain
 //! limit by taking the minimum, or more strictly by adding row stiffnesses of

@@ -1,5 +1,5 @@
-//! Coordination number and mechanical coordination number (paper Eq. 14, SPEC
-//! §4.7).
+//! Coordination number and mechanical coordination number (paper Eq. 14,
+//! design §8).
 //!
 //! - `Z = 2 N_c / N` counts every particle–particle contact passed in and every
 //!   particle.

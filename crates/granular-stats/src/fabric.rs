@@ -1,8 +1,8 @@
 //! Contact-normal fabric tensor and its axisymmetric anisotropy (paper Eq. 15–16,
-//! SPEC §4.7).
+//! design §8).
 //!
 //! `F_ab = (1/N_c) sum_c n_a n_b` over unit contact normals (dimensionless,
-//! symmetric, trace 1). The anisotropy follows SPEC §4.7:
+//! symmetric, trace 1). The anisotropy follows design §8:
 //!
 //! ```text
 //! A = 3 (F_aa - F_rr) / (F_aa + 2 F_rr),   F_rr = (F_r1r1 + F_r2r2) / 2
@@ -16,8 +16,8 @@
 //! with principal directions 1, 2, 3 = Z, X, Y, so it uses a single lateral
 //! component (Y) where the text describes the axisymmetric average, and its
 //! second form `3 (F11 - F33)` silently uses `tr F = 1`. For an axisymmetric
-//! fabric both agree with the SPEC form used here; for a non-axisymmetric one
-//! the SPEC form (mean of the two lateral components) is the symmetric choice.
+//! fabric both agree with the form used here (design §8); for a non-axisymmetric
+//! one, the mean of the two lateral components is the symmetric choice.
 
 use nalgebra::{Matrix3, Vector3};
 use serde::{Deserialize, Serialize};
@@ -236,7 +236,7 @@ impl Fabric {
     }
 
     /// Axisymmetric anisotropy `A = 3 (F_aa - F_rr)/(F_aa + 2 F_rr)` about `axis`
-    /// (dimensionless; see the module docs for the SPEC-vs-paper note).
+    /// (dimensionless; see the module docs for the note on the paper's form).
     pub fn anisotropy(&self, axis: Axis) -> f64 {
         let a = axis.index();
         let [r1, r2] = axis.lateral();

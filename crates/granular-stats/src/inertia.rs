@@ -1,4 +1,4 @@
-//! Inertia number, the quasi-static check of SPEC §4.2 (paper Section 3.1:
+//! Inertia number, the quasi-static check of design §3 (paper Section 3.1:
 //! `I <= 1e-4`).
 
 use crate::error::{check_finite, check_positive, Result, StatsError};

@@ -1,5 +1,5 @@
 //! Porosity and void ratio inside a measurement sphere, from exact
-//! sphere–sphere intersection volumes (SPEC §4.7, paper Section 3.1).
+//! sphere–sphere intersection volumes (design §8, paper Section 3.1).
 //!
 //! The solid volume inside the measurement sphere is the sum over particles of
 //! the exact volume of each particle's intersection with it (the lens formula

@@ -1,6 +1,6 @@
 //! Particle size distributions by mass: grading of a set of radii, characteristic
 //! diameters, and reproducible generation of radii that follow a target grading
-//! (SPEC §4.7, §4.9; paper Section 3.1 and Fig. 3).
+//! (design §8, §4.9; paper Section 3.1 and Fig. 3).
 //!
 //! # Conventions
 //! - A [`Psd`] is a table of diameters (m, strictly increasing) and cumulative

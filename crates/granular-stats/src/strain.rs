@@ -1,5 +1,5 @@
 //! Best-fit velocity gradient of a particle set and its time integral, the strain
-//! matrix (paper Section 2.3, Eq. 9–11; SPEC §4.5).
+//! matrix (paper Section 2.3, Eq. 9–11; design §6).
 //!
 //! # Method
 //! Positions and velocities are taken relative to their means (Eq. 9),
@@ -19,7 +19,7 @@
 //! The paper calls the fitted matrix the strain-rate tensor; strictly it is the
 //! velocity gradient, whose symmetric part `D = (L + L^T)/2` is the rate of
 //! deformation and whose antisymmetric part is the spin. Public strain rates and
-//! strains of this crate are **compression positive** (SPEC §3):
+//! strains of this crate are **compression positive** (design §1):
 //! `strain_rate = -D`, `strain = -∫ D dt`, so a shortening sample has a positive
 //! axial strain and a contracting one a positive volumetric strain.
 //!
@@ -210,10 +210,10 @@ pub fn fit_velocity_gradient(
     })
 }
 
-/// Engineering axial strain from the specimen height (SPEC §3):
+/// Engineering axial strain from the specimen height (design §1):
 /// `eps_a = -(H - H0) / H0`, dimensionless, shortening positive. `h0` and `h`
-/// in m. This is the boundary-motion strain the SPEC asks to compare with the
-/// particle fit; for homogeneous shortening the fit's accumulated (logarithmic)
+/// in m. This is the boundary-motion strain compared with the particle fit
+/// (design §6); for homogeneous shortening the fit's accumulated (logarithmic)
 /// strain equals `-ln(1 - eps_a)`.
 ///
 /// # Errors
@@ -225,7 +225,7 @@ pub fn axial_strain_from_height(h0: f64, h: f64) -> Result<f64> {
     Ok(-(h - h0) / h0)
 }
 
-/// Engineering volumetric strain from the specimen volume (SPEC §3):
+/// Engineering volumetric strain from the specimen volume (design §1):
 /// `eps_v = -(V - V0) / V0`, dimensionless, contraction positive; volumes in
 /// m^3 (e.g. the membrane volume of Eq. 8).
 ///
@@ -251,7 +251,7 @@ impl std::ops::Add for Pair {
 }
 
 /// Integrates compression-positive strain rates over time into the strain
-/// matrix (SPEC §4.5: "integrated over time; eps_v = trace").
+/// matrix (design §6: "integrated over time; eps_v = trace").
 ///
 /// Each call adds `rate * dt` (rectangle rule). With a leapfrog integrator the
 /// particle velocities live at half steps, so feeding the fit of those

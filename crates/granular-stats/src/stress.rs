@@ -1,4 +1,4 @@
-//! Average stress from contact forces (Love–Weber), with p and q (SPEC §4.7).
+//! Average stress from contact forces (Love–Weber), with p and q (design §8).
 //!
 //! # Formula and signs
 //! With the [`Contact`] conventions (force `f` exerted by `i` on `j`, branch `l`

@@ -8,7 +8,7 @@ use serde::{Deserialize, Serialize};
 use crate::error::{Result, StatsError};
 
 /// The axial (loading) direction of a triaxial test; the other two axes are the
-/// lateral (radial) ones. The workspace convention (SPEC §3) is [`Axis::Z`],
+/// lateral (radial) ones. The workspace convention (design §1) is [`Axis::Z`],
 /// which is the default.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default, Serialize, Deserialize)]
 pub enum Axis {

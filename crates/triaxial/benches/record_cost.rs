@@ -1,4 +1,4 @@
-//! Cost of recording (SPEC §7 knob "record/strain-fit interval"): 200 drained steps on a
+//! Cost of recording (design §13 knob "record/strain-fit interval"): 200 drained steps on a
 //! seeded 300-grain periodic sample, with a record every 200 steps or every step, and a
 //! strain fit every 10 steps or every step.
 //!

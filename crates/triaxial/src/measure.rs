@@ -12,7 +12,7 @@ pub fn boundary_porosity(p: &Particles, volume: f64) -> f64 {
     1.0 - p.solid_volume() / volume
 }
 
-/// The specimen's 95 % measurement sphere (SPEC §4.7, paper Section 3.1): centred at the
+/// The specimen's 95 % measurement sphere (design §8, paper Section 3.1): centred at the
 /// specimen's centre, with a diameter of 0.95 times the specimen's smallest width \[m\]
 /// (rigid box: wall to wall in x, y and z; periodic cell: the smallest distance between
 /// opposite cell faces; membrane: the diameter of the deformed membrane, centred on its

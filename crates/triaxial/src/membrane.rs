@@ -1,4 +1,4 @@
-//! Every setting triaxial uses for the FlexibleMembrane boundary (SPEC §4.3, §4.8), in one
+//! Every setting triaxial uses for the FlexibleMembrane boundary (design §4, §4.8), in one
 //! serialisable struct, and the one place where they become a
 //! [`boundary_conditions::FlexibleMembraneConfig`].
 //!
@@ -111,7 +111,7 @@ pub struct MembraneSettings {
 }
 
 /// How the membrane's nodal mass scale and mass-proportional damping are chosen: the
-/// speed/accuracy knob of SPEC §4.2 for the membrane (serde, externally tagged: in TOML
+/// speed/accuracy knob of design §3 for the membrane (serde, externally tagged: in TOML
 /// `inertia = { QuasiStatic = { damping_ratio = 0.025 } }` or `inertia = "AsGiven"`).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub enum MembraneInertia {

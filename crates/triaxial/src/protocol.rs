@@ -1,4 +1,4 @@
-//! Test protocols on any [`Boundary`] (SPEC §4.6, §4.9): drained and undrained monotonic
+//! Test protocols on any [`Boundary`] (design §7, §4.9): drained and undrained monotonic
 //! compression (strain controlled) and undrained cyclic loading (stress controlled), each
 //! recording [`Record`] rows and checking quasi-static validity (inertia number).
 //!
@@ -61,7 +61,7 @@ pub enum InertiaPolicy {
     LimitRate,
 }
 
-/// Quasi-static validity check (SPEC §4.2, paper 3.1).
+/// Quasi-static validity check (design §3, paper 3.1).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct QuasiStatic {
     /// Cap on `I = |d eps_a/dt| d_mean sqrt(rho/p')` \[-\]. Default 1e-4 (the paper).
@@ -118,7 +118,7 @@ pub enum VolumeSource {
 pub enum Drainage {
     /// Volume free, `u = 0`, lateral effective stress = `sigma_c`.
     Drained,
-    /// Pore pressure from undrained-biot: `du = (K_f/n) alpha d eps_v` (SPEC §4.6).
+    /// Pore pressure from undrained-biot: `du = (K_f/n) alpha d eps_v` (design §7).
     Biot {
         /// Fluid law.
         fluid: Fluid,
@@ -356,7 +356,7 @@ impl crate::PreparedSample {
 
     /// Runs [`crate::run_cyclic`] on a copy of this sample. Errors: those of
     /// [`crate::run_cyclic`], and [`TriaxialError::CellPressureMismatch`] as
-    /// [`PreparedSample::run_monotonic`].
+    /// [`crate::PreparedSample::run_monotonic`].
     pub fn run_cyclic(&self, cfg: &crate::CyclicConfig) -> Result<crate::TestResult> {
         self.check_cell_pressure(cfg.cell_pressure, cfg.other_cell_pressure)?;
         let mut world = self.world.clone();
@@ -832,7 +832,7 @@ impl Runner {
     }
 }
 
-/// Drained or undrained monotonic compression of a consolidated sample (SPEC §4.9):
+/// Drained or undrained monotonic compression of a consolidated sample (design §10):
 /// the top platen moves at `axial_strain_rate` until `target_axial_strain`; the lateral
 /// boundary holds `sigma_c - u` (drained: `sigma_c`) or the volume. The boundary's strain
 /// reference is reset at the start. An undrained test whose pore pressure reaches the
@@ -1174,7 +1174,7 @@ impl RateLimiter {
     }
 }
 
-/// Cyclic loading of a consolidated sample (SPEC §4.9): the top platen's stress servo
+/// Cyclic loading of a consolidated sample (design §10): the top platen's stress servo
 /// follows the effective axial target `sigma_c + q(t) - u` with
 /// `q(t) = 2 CSR p'_0 sin(2 pi t/T)`, the lateral boundary as in [`run_monotonic`]. Stops
 /// at `max_cycles`, at the double-amplitude axial strain (peak to peak within the current

@@ -1,4 +1,4 @@
-//! Typed record rows (SPEC §6) and their CSV form.
+//! Typed record rows (design §12) and their CSV form.
 //!
 //! # CSV format
 //! One header line of `name[unit]` columns (e.g. `eps_a[-]`, `q[Pa]`, `time[s]`), then one
@@ -14,8 +14,8 @@ use std::path::Path;
 
 macro_rules! record {
     ($( $(#[doc = $doc:literal])* $field:ident : $unit:literal ),* $(,)?) => {
-        /// One record of a test (SPEC §6): SI units, **compression positive** for every
-        /// stress and strain (SPEC §3), Z axial.
+        /// One record of a test (design §12): SI units, **compression positive** for every
+        /// stress and strain (design §1), Z axial.
         ///
         /// Stresses `s_a`, `s_r`, `s_x`, `s_y`, `q*` and `p_eff` are **effective** stresses
         /// (what the grains carry, measured by the boundary); the total stresses are these
@@ -111,7 +111,7 @@ record! {
     porosity: "-",
     /// Void ratio `e = n/(1 - n)` \[-\] of `porosity`.
     void_ratio: "-",
-    /// Void ratio in the 95 % measurement sphere at the specimen's centre (SPEC §4.7) \[-\]:
+    /// Void ratio in the 95 % measurement sphere at the specimen's centre (design §8) \[-\]:
     /// the interior's, without the loose layer along rigid walls or the membrane's
     /// penetration. NaN from [`crate::run_monotonic`] / [`crate::run_cyclic`] on a bare
     /// boundary (the [`crate::PreparedSample`] methods measure it).

@@ -1,4 +1,4 @@
-//! Sample preparation (SPEC §4.9, paper Section 3.1): a seeded contact-free cloud with a
+//! Sample preparation (design §10, paper Section 3.1): a seeded contact-free cloud with a
 //! scaled grading, isotropic compaction with a preparation friction, then the shearing
 //! contact law; a target void ratio in one pass (the preparation friction steered down
 //! during one compaction, [`prepare_one_pass`]) or by a search on the preparation friction
@@ -158,7 +158,7 @@ pub enum PorosityMeasure {
     Paper,
     /// Always from the boundary volume (membrane: the Eq. 8 volume enclosed by the mesh).
     BoundaryVolume,
-    /// Always from the 95 % measurement sphere at the specimen's centre (SPEC §4.7; see
+    /// Always from the 95 % measurement sphere at the specimen's centre (design §8; see
     /// [`specimen_measurement_sphere`]). On a small rigid-box sample this leaves out most of
     /// the loose layer of grains along the walls, which the boundary volume counts; use it to
     /// give the three boundaries the same interior void ratio.
@@ -719,7 +719,7 @@ pub struct PreparationReport {
     pub unbalanced: f64,
     /// Porosity of the sample \[-\] as chosen by [`SampleSpec::porosity_measure`]: by
     /// default rigid box and periodic cell from the boundary volume and the grain volume,
-    /// membrane from the 95 % measurement sphere (SPEC §4.7, see `measurement_sphere`).
+    /// membrane from the 95 % measurement sphere (design §8, see `measurement_sphere`).
     /// This is what [`prepare_to_void_ratio`] aims at.
     pub porosity: f64,
     /// Void ratio `porosity / (1 - porosity)` \[-\].
@@ -927,7 +927,7 @@ fn walls_second_stage(
     })
 }
 
-/// The membrane path of [`prepare`] (SPEC §4.3): compaction of the cloud inside the rigid
+/// The membrane path of [`prepare`] (design §4): compaction of the cloud inside the rigid
 /// cylinder with the preparation friction (grains and platens), then the shearing law, the
 /// membrane installed at the compacted radius and height (stress-free there) and the sample
 /// consolidated again under the cell pressure; strain reference reset. The porosity is

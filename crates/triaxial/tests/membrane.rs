@@ -133,7 +133,7 @@ fn after_consolidation_the_lateral_stress_is_the_cell_pressure_and_the_platens_w
         assert!(((v - P0) / P0).abs() <= tol, "platen {v} Pa vs {P0} Pa");
     }
     assert!(r.unbalanced < s.spec.unbalanced_tolerance);
-    // Porosity in the 95 % measurement sphere (SPEC §4.7) is the sample's porosity.
+    // Porosity in the 95 % measurement sphere (design §8) is the sample's porosity.
     let m = r
         .measurement_sphere
         .expect("membrane sample measures in the sphere");

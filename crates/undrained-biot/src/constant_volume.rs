@@ -5,7 +5,7 @@
 //! cell) move so that V stays V0 while the platen shears the sample. The pore pressure is
 //! then not computed from a fluid law but inferred: the total radial stress must stay equal
 //! to the cell pressure sigma_c, so the change in measured (effective) radial stress is the
-//! pore pressure, u = sigma_c - sigma_r' (SPEC §4.6). The paper (Section 1 and 4.1) explains
+//! pore pressure, u = sigma_c - sigma_r' (design §7). The paper (Section 1 and 4.1) explains
 //! why this is only an approximation: a real undrained sample changes volume slightly, and a
 //! quasi-saturated one noticeably; use [`crate::PorePressure`] for that.
 //!

@@ -1,4 +1,4 @@
-//! The excess pore-pressure state and its update (paper Eq. 12–13, SPEC §4.6).
+//! The excess pore-pressure state and its update (paper Eq. 12–13, design §7).
 
 use serde::{Deserialize, Serialize};
 

@@ -91,7 +91,7 @@ fn dilating_sample_lowers_u_for_every_law() {
 
 #[test]
 fn stiff_fluid_1e10_at_porosity_0_3_is_exact_linear_and_bounded() {
-    // SPEC §7 extreme: the update has no stability limit, so even 1e-4 per step is exact.
+    // design §13 extreme: the update has no stability limit, so even 1e-4 per step is exact.
     let (k, n) = (1e10, 0.3);
     let config = PorePressureConfig {
         back_pressure: 1e9,

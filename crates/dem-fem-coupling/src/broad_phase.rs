@@ -24,19 +24,11 @@
 //! of the largest query box (2 (r_max + skin)) and the mean triangle box extent,
 //! enlarged if needed so the grid has at most 4 cells per triangle (plus 64).
 //!
-//! Measured (7,500 spheres of radius 2–10 mm in a 0.1 m × 0.3 m cylinder whose
-//! membrane has 5,000 triangles, 1 mm skin, 1,199 listed pairs; a shared 2-core
-//! machine with a load average of 7–11 from other jobs). Interleaved, 200 runs
-//! each, medians: grid rebuild 1.70 ms (1 thread) / 2.06 ms (2 threads);
-//! parry3d-f64 0.25 BVH refit + query + the same exact filter, giving identical
-//! lists, 1.53 ms / 1.66 ms. Criterion medians (bench `broad_phase`) scattered
-//! from 1.6 to 3.5 ms for both. So the BVH is 10–25 % faster per rebuild,
-//! mostly because binning the triangles costs about 0.3 ms where a refit costs
-//! less. The grid is kept anyway: a rebuild happens only every many steps
-//! (every ~0.5 mm of travel with a 1 mm skin), so the difference is a few µs
-//! per step against the per-step displacement check (30–45 µs, needed by
-//! both) and the narrow phase (0.15–0.35 ms); the grid has no dependency and a
-//! fixed visiting order. The bench keeps the BVH variant for re-evaluation.
+//! Why a grid rather than a refitted BVH: a rebuild happens only every ~0.5 mm of travel
+//! with a 1 mm skin, so the 10–25 % a BVH refit saves per rebuild is a few µs per step,
+//! and the grid has no dependency and a fixed visiting order (figures in the workspace's
+//! `docs/performance.md`, "Grain–membrane broad phase: grid against BVH"; the bench
+//! `broad_phase` keeps the BVH variant for re-evaluation).
 //!
 //! Determinism: binning is a counting sort in triangle order, each sphere's query
 //! is independent, lists are sorted; the result is the same for any number of

@@ -101,9 +101,9 @@ pub struct DrainedCompareConfig {
     pub seed: u64,
     /// Boundaries to run, in order. Default RigidBox and PeriodicCell, a few minutes on two
     /// cores; add FlexibleMembrane (`--boundaries RigidBox,PeriodicCell,FlexibleMembrane`)
-    /// for the paper's three-way comparison: its column alone takes about 30 minutes on one
-    /// core at the default scale (400 grains of about 16 mm at 400 kPa wrap the soft latex
-    /// around them, so each grain touches many membrane facets; measured 2026-12-17,
+    /// for the paper's three-way comparison: its column costs several times a wall column
+    /// per step at the default scale (400 grains of about 16 mm at 400 kPa wrap the soft
+    /// latex around them, so each grain touches many membrane facets; figures in
     /// `docs/performance.md`).
     pub boundaries: Vec<BoundaryKind>,
     /// How `e0` is measured (default [`PorosityMeasure::MeasurementSphere`]: in the 95 %

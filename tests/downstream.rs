@@ -348,3 +348,28 @@ fn a_boundary_of_ones_own_is_driven_by_the_protocol_to_the_same_bits_and_every_c
         .iter()
         .all(|r| r.values().iter().all(|v| v.is_finite())));
 }
+
+#[test]
+fn integral_action_holds_the_lateral_stress_of_a_fast_test_on_its_target() {
+    // A fast drained test (I = 5e-3): the proportional servo's lateral stress stands off
+    // its target while the walls follow the bulging sample; integral action removes it.
+    let e = exported();
+    let run = |beta: f64| {
+        let mut world = world_from_file(e.law);
+        let mut b = RigidBox::new(&world, RigidBoxConfig::new(e.lo, e.hi)).unwrap();
+        let servo = boundary_conditions::ServoConfig {
+            integral_gain: beta,
+            ..b.config().servo
+        };
+        b.set_servo(servo).unwrap();
+        let mut cfg = MonotonicConfig::drained(P0, rate_for(&world, 5e-3), 0.004);
+        cfg.records.interval = 50;
+        cfg.quasi_static.max_inertia_number = 1e-2;
+        let r = run_monotonic(&mut world, &mut b, &cfg).unwrap();
+        let late = &r.records[r.records.len() / 2..];
+        late.iter().map(|x| x.s_r / P0 - 1.0).sum::<f64>() / late.len() as f64
+    };
+    let (p_only, pi) = (run(0.0), run(0.005));
+    assert!(p_only.abs() > 2e-3, "the proportional servo lags: {p_only}");
+    assert!(pi.abs() < 0.3 * p_only.abs(), "P {p_only}, PI {pi}");
+}

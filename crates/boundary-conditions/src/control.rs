@@ -108,6 +108,20 @@ pub struct ServoConfig {
     /// Quasi-static cap on the inertia number of a strain-rate control \[-\], > 0.
     /// Default 1e-4 (paper Section 3.1).
     pub max_inertia_number: f64,
+    /// Integral action `beta` of the rigid box's lateral stress servos \[-\] per step, in
+    /// `[0, 1)`. Default 0: proportional only, the PFC / YADE law above. A proportional
+    /// servo lags a face that has to keep moving (the walls of a sample that dilates or
+    /// contracts under a fast axial rate) by the error `e = v k dt / (alpha A)` that
+    /// drives it at that speed `v`. With `beta > 0` the face moves at `G (e + beta S)`,
+    /// `S` the sum of the errors of the steps since the lateral control became a stress
+    /// control (held while the face speed is capped), which removes that lag in about
+    /// `1 / beta` steps; 0.001–0.01 is a start, larger values overshoot.
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub integral_gain: f64,
+}
+
+fn is_zero(v: &f64) -> bool {
+    *v == 0.0
 }
 
 impl Default for ServoConfig {
@@ -117,6 +131,7 @@ impl Default for ServoConfig {
             max_lateral_speed: 0.5,
             max_platen_speed: 0.5,
             max_inertia_number: 1e-4,
+            integral_gain: 0.0,
         }
     }
 }
@@ -147,6 +162,12 @@ impl ServoConfig {
             self.max_inertia_number,
             self.max_inertia_number > 0.0,
             "must be > 0",
+        )?;
+        check_param(
+            "integral_gain",
+            self.integral_gain,
+            (0.0..1.0).contains(&self.integral_gain),
+            "servo integral action must be in [0, 1) per step",
         )?;
         Ok(())
     }

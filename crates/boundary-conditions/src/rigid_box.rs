@@ -114,6 +114,10 @@ pub struct RigidBox<L> {
     rho: f64,
     saturated: bool,
     measured: bool,
+    /// Sum of the lateral servos' stress errors \[Pa\] per axis since the lateral control
+    /// became a stress control ([`ServoConfig::integral_gain`]).
+    #[serde(default, skip_serializing_if = "is_zero_pair")]
+    lateral_integral: [f64; 2],
     /// Saved, not rebuilt on load (see [`PairStiffness`]). Missing in checkpoints written
     /// before it was saved: then rebuilt at the first step.
     #[serde(default)]
@@ -124,6 +128,10 @@ pub struct RigidBox<L> {
     /// Per wall, the last step's law calls (work buffers of `add_wall_forces`).
     #[serde(skip)]
     wall_hits: Vec<Vec<WallHit>>,
+}
+
+fn is_zero_pair(v: &[f64; 2]) -> bool {
+    *v == [0.0; 2]
 }
 
 /// One particle's law call against one wall in a step: the energy the history lost, and
@@ -146,6 +154,15 @@ fn sphere(p: &Particles, i: usize) -> SphereState {
 }
 
 impl<L: ContactLaw> RigidBox<L> {
+    /// Replaces the servo settings (gain, speed caps, integral action, inertia cap), e.g.
+    /// a faster servo for shearing than for compaction. Errors:
+    /// [`BoundaryError::InvalidParameter`] naming a bad field (the box is unchanged).
+    pub fn set_servo(&mut self, servo: ServoConfig) -> Result<()> {
+        servo.validate()?;
+        self.cfg.servo = servo;
+        Ok(())
+    }
+
     /// The walls' energy account \[J\]: the elastic energy stored in the wall contacts, what
     /// friction and damping at the walls dissipated so far, and the work of the moving walls
     /// on the grains. The same value as
@@ -226,6 +243,7 @@ impl<L: ContactLaw> RigidBox<L> {
             rho,
             saturated: false,
             measured: false,
+            lateral_integral: [0.0; 2],
             kcache: PairStiffness::default(),
             candidates: WallCandidates::default(),
             wall_hits: Vec::new(),
@@ -525,8 +543,28 @@ impl<L: ContactLaw> RigidBox<L> {
                     let area = self.area(lo);
                     let s = 0.5 * (self.face_force[lo] + self.face_force[hi]) / area;
                     let k = 0.5 * (self.face_k[lo] + self.face_k[hi]);
-                    let (u, sat) =
-                        servo_speed(s, target, area, k, dt, servo.alpha, servo.max_lateral_speed);
+                    let (u, sat) = if servo.integral_gain > 0.0 {
+                        // The error plus beta times the sum of the errors, as one error; the
+                        // sum is held while the face runs at its cap (no wind-up).
+                        let err = s - target;
+                        let sum = self.lateral_integral[a] + err;
+                        let e = err + servo.integral_gain * sum;
+                        let (u, sat) = servo_speed(
+                            target + e,
+                            target,
+                            area,
+                            k,
+                            dt,
+                            servo.alpha,
+                            servo.max_lateral_speed,
+                        );
+                        if !sat {
+                            self.lateral_integral[a] = sum;
+                        }
+                        (u, sat)
+                    } else {
+                        servo_speed(s, target, area, k, dt, servo.alpha, servo.max_lateral_speed)
+                    };
                     saturated |= sat;
                     self.vel[lo] = -u;
                     self.vel[hi] = u;
@@ -622,6 +660,12 @@ impl<L: ContactLaw> Boundary<L> for RigidBox<L> {
 
     fn set_lateral_control(&mut self, control: LateralControl) -> Result<()> {
         control.validate()?;
+        if !matches!(
+            (self.lateral, control),
+            (LateralControl::Stress { .. }, LateralControl::Stress { .. })
+        ) {
+            self.lateral_integral = [0.0; 2];
+        }
         if control == LateralControl::ConstantVolume {
             if self.lateral != LateralControl::ConstantVolume || self.cv.is_none() {
                 let s = self.sizes();

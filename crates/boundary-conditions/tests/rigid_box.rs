@@ -446,3 +446,47 @@ fn wall_candidate_lists_give_the_same_bits_as_visiting_every_particle() {
     assert_eq!(b1.wall_positions(), b2.wall_positions());
     assert_eq!(b1.state(), b2.state());
 }
+
+#[test]
+fn integral_action_removes_the_lateral_lag_of_a_fast_drained_shear() {
+    // At 2 /s the lateral walls must keep moving as the sample bulges; a proportional
+    // servo holds them there only with a standing stress error. Summed over the second
+    // half of the run, the error with integral action is a fraction of it.
+    let p = rigid();
+    let lag = |beta: f64| {
+        let mut world = p.world.clone();
+        let mut b = p.boundary.clone();
+        let servo = ServoConfig {
+            integral_gain: beta,
+            ..b.config().servo
+        };
+        b.set_servo(servo).unwrap();
+        b.reset_reference();
+        b.set_lateral_control(LateralControl::Stress { target: P0 })
+            .unwrap();
+        b.set_axial_control(AxialControl::StrainRate {
+            rate: 2.0,
+            allow_dynamic: true,
+        })
+        .unwrap();
+        let mut errs = Vec::new();
+        run_to_strain(&mut b, &mut world, 0.004, 20, 60_000, |b, _| {
+            let s = b.state();
+            errs.push((s.lateral_stress[0] + s.lateral_stress[1]) / (2.0 * P0) - 1.0);
+        });
+        let late = &errs[errs.len() / 2..];
+        late.iter().sum::<f64>() / late.len() as f64
+    };
+    let (p_only, pi) = (lag(0.0), lag(0.005));
+    println!("mean lateral error over the second half: P {p_only:+.5}, PI {pi:+.5}");
+    assert!(p_only.abs() > 2e-3, "the proportional servo lags: {p_only}");
+    assert!(pi.abs() < 0.3 * p_only.abs(), "P {p_only}, PI {pi}");
+    // A bad integral gain is refused by name, and the box keeps its servo.
+    let mut b = p.boundary.clone();
+    let bad = ServoConfig {
+        integral_gain: 1.5,
+        ..ServoConfig::default()
+    };
+    let e = b.set_servo(bad).unwrap_err().to_string();
+    assert!(e.contains("integral_gain"), "{e}");
+}

@@ -373,3 +373,49 @@ fn integral_action_holds_the_lateral_stress_of_a_fast_test_on_its_target() {
     assert!(p_only.abs() > 2e-3, "the proportional servo lags: {p_only}");
     assert!(pi.abs() < 0.3 * p_only.abs(), "P {p_only}, PI {pi}");
 }
+
+#[test]
+fn a_drained_test_on_the_periodic_cell_from_a_toml_configuration() {
+    // A configuration file as a user writes it: only the keys that differ from the
+    // defaults. The sample is built from it, prepared, and sheared drained.
+    let text = r#"
+        n = 300
+        strain = 0.002
+        inertia = 0.001
+        cell_pressure = 100000.0
+        seed = 5
+        boundaries = ["PeriodicCell"]
+    "#;
+    let cfg: triaxial::config::DrainedCompareConfig = triaxial::config::parse(text).unwrap();
+    let spec = cfg.spec(BoundaryKind::PeriodicCell);
+    assert_eq!((spec.seed, spec.confining_stress), (5, 100e3));
+    let sample = prepare(&spec).expect("prepared");
+    let p = sample.world.particles();
+    assert_eq!(p.len(), 300);
+    let rate = cfg.inertia / (p.mean_diameter() * (spec.grain_density / cfg.cell_pressure).sqrt());
+    let mut test = MonotonicConfig::drained(cfg.cell_pressure, rate, cfg.strain);
+    test.records.interval = 100;
+    test.quasi_static.max_inertia_number = 2e-3;
+    let r = sample.run_monotonic(&test).expect("runs");
+    // Drained: the cell holds the lateral stress at the cell pressure, the deviator rises.
+    for rec in &r.records {
+        assert!(
+            (rec.s_r / 100e3 - 1.0).abs() < 0.02,
+            "s_r {} at {}",
+            rec.s_r,
+            rec.eps_a
+        );
+    }
+    let (first, last) = (&r.records[0], r.records.last().unwrap());
+    assert!(
+        last.eps_a >= 0.002 && last.q > first.q + 0.1 * 100e3,
+        "q {} -> {}",
+        first.q,
+        last.q
+    );
+    // An unknown key is an error naming it, not a silent default.
+    let e = triaxial::config::parse::<triaxial::config::DrainedCompareConfig>("strian = 0.1")
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("strian"), "{e}");
+}

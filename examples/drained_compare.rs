@@ -59,6 +59,8 @@ struct ColumnTiming {
     prepare_s: f64,
     shear_s: f64,
     steps: u64,
+    /// Steps `shear_s` covers: all of them, or those since the checkpoint of a resumed run.
+    timed_steps: u64,
     /// Mean time step of the shearing \[s\].
     dt_s: f64,
     strain: f64,
@@ -70,6 +72,7 @@ impl ColumnTiming {
         grains: usize,
         prepare_s: f64,
         shear_s: f64,
+        resumed_at: Option<u64>,
         r: &TestResult,
     ) -> Self {
         let (first, last) = (r.records.first(), r.records.last());
@@ -81,12 +84,17 @@ impl ColumnTiming {
             (Some(a), Some(b)) => b.time - a.time,
             _ => 0.0,
         };
+        let timed_steps = match (resumed_at, last) {
+            (Some(k), Some(b)) => b.step.saturating_sub(k),
+            _ => steps,
+        };
         Self {
             kind,
             grains,
             prepare_s,
             shear_s,
             steps,
+            timed_steps,
             dt_s: if steps > 0 { time / steps as f64 } else { 0.0 },
             strain: last.map_or(0.0, |b| b.eps_a),
         }
@@ -95,8 +103,8 @@ impl ColumnTiming {
 
 impl std::fmt::Display for ColumnTiming {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        let ms = if self.steps > 0 {
-            1e3 * self.shear_s / self.steps as f64
+        let ms = if self.timed_steps > 0 {
+            1e3 * self.shear_s / self.timed_steps as f64
         } else {
             0.0
         };
@@ -148,6 +156,7 @@ fn main() {
         let status = tests
             .status(name)
             .unwrap_or_else(|e| fail(&format!("{kind:?}: --resume"), e));
+        let mut resumed_at = None;
         let (r, e0, prepare_s, shear_s) = match status {
             TestStatus::Done(records) => {
                 println!(
@@ -179,6 +188,7 @@ fn main() {
                     "{kind:?}: resuming from {}",
                     cfg.resume.as_deref().unwrap_or("")
                 );
+                resumed_at = tests.resumed_step();
                 let t = Instant::now();
                 let r = tests
                     .resume(name)
@@ -259,7 +269,9 @@ fn main() {
             r.stop
         );
         let grains = r.records.first().map_or(0, |_| n_grains(&cfg, kind));
-        timing.push(ColumnTiming::new(kind, grains, prepare_s, shear_s, &r));
+        timing.push(ColumnTiming::new(
+            kind, grains, prepare_s, shear_s, resumed_at, &r,
+        ));
         for w in &r.warnings {
             println!("{kind:?}: warning: {w}");
         }

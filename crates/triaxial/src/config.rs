@@ -1239,6 +1239,11 @@ impl ExampleTests {
     pub fn resumed_sample(&self) -> Option<(&SampleSpec, &crate::PreparationReport)> {
         self.resume.as_ref().map(|c| (c.spec(), c.report()))
     }
+
+    /// The world step the resumed checkpoint was written at, `None` without `--resume`.
+    pub fn resumed_step(&self) -> Option<u64> {
+        self.resume.as_ref().map(|c| c.step())
+    }
 }
 
 /// Prints `what: <the error and its causes>` ([`crate::error_chain`]) to stderr and ends the

@@ -419,3 +419,22 @@ fn a_drained_test_on_the_periodic_cell_from_a_toml_configuration() {
         .to_string();
     assert!(e.contains("strian"), "{e}");
 }
+
+#[test]
+fn a_test_at_a_true_strain_rate_follows_the_logarithmic_strain() {
+    let e = exported();
+    let mut world = world_from_file(e.law);
+    let mut b = RigidBox::new(&world, RigidBoxConfig::new(e.lo, e.hi)).unwrap();
+    let mut cfg = short_drained(&world);
+    cfg.true_strain_rate = true;
+    let rate = cfg.axial_strain_rate;
+    let r = run_monotonic(&mut world, &mut b, &cfg).unwrap();
+    for rec in &r.records[1..] {
+        let log_strain = -(1.0 - rec.eps_a).ln();
+        assert!(
+            (log_strain / (rate * rec.time) - 1.0).abs() < 1e-3,
+            "{log_strain} at {}",
+            rec.time
+        );
+    }
+}

@@ -171,6 +171,10 @@ pub(crate) fn check_axial(
     if let AxialControl::StrainRate {
         rate,
         allow_dynamic,
+    }
+    | AxialControl::TrueStrainRate {
+        rate,
+        allow_dynamic,
     } = *control
     {
         let speed = rate.abs() * h0;

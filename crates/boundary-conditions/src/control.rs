@@ -51,6 +51,18 @@ pub enum AxialControl {
         /// Skip the inertia-number check (for deliberately dynamic runs or fast tests).
         allow_dynamic: bool,
     },
+    /// Constant true (logarithmic) strain rate \[1/s\], compression positive: the top platen
+    /// moves at `-rate * H` along Z, `H` the current height, so `ln(H0 / H)` grows at `rate`
+    /// (the rate other DEM codes and strain-controlled presses with a constant
+    /// `d eps / dt` on the current length use). The same checks as
+    /// [`AxialControl::StrainRate`], the platen speed estimated from the reference height.
+    /// The periodic cell applies it as the velocity gradient `L_zz = -rate`.
+    TrueStrainRate {
+        /// True axial strain rate \[1/s\], compression positive.
+        rate: f64,
+        /// Skip the inertia-number check.
+        allow_dynamic: bool,
+    },
     /// Servo-control the axial stress on the top platen to this target \[Pa\], compression
     /// positive (cyclic tests change it every step). Platen speed capped by
     /// [`ServoConfig::max_platen_speed`].
@@ -70,7 +82,7 @@ impl AxialControl {
             AxialControl::Stress { target } => {
                 check_target("axial stress", *target)?;
             }
-            AxialControl::StrainRate { rate, .. } => {
+            AxialControl::StrainRate { rate, .. } | AxialControl::TrueStrainRate { rate, .. } => {
                 check_param("axial strain rate", *rate, true, "must be finite [1/s]")?;
             }
             AxialControl::Fixed => {}

@@ -915,6 +915,7 @@ impl<L: ContactLaw> FlexibleMembrane<L> {
         self.v_top = match self.axial {
             AxialControl::Fixed => 0.0,
             AxialControl::StrainRate { rate, .. } => -rate * self.ref_geom[0],
+            AxialControl::TrueStrainRate { rate, .. } => -rate * (self.z[1] - self.z[0]),
             AxialControl::Stress { target } => {
                 let area = self.platen_area();
                 let (u, sat) = servo_speed(

@@ -301,6 +301,7 @@ impl<L: ContactLaw> PeriodicBoundary<L> {
             AxialControl::StrainRate { rate, .. } => {
                 l[2] = -rate * self.ref_size[2] / self.size[2];
             }
+            AxialControl::TrueStrainRate { rate, .. } => l[2] = -rate,
             AxialControl::Stress { target } => targets[2] = Some(target),
         }
         if let LateralControl::Stress { target } = self.lateral {

@@ -516,6 +516,7 @@ impl<L: ContactLaw> RigidBox<L> {
         let v_top = match self.axial {
             AxialControl::Fixed => 0.0,
             AxialControl::StrainRate { rate, .. } => -rate * self.ref_size[2],
+            AxialControl::TrueStrainRate { rate, .. } => -rate * sizes[2],
             AxialControl::Stress { target } => {
                 let (u, sat) = servo_speed(
                     self.face_stress(TOP),

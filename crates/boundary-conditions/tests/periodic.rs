@@ -309,3 +309,27 @@ fn a_20_percent_step_of_the_isotropic_target_settles_without_overshoot() {
         peak / target
     );
 }
+
+#[test]
+fn a_true_strain_rate_is_the_cells_axial_velocity_gradient() {
+    let p = periodic();
+    let mut world = p.world.clone();
+    let mut b = p.boundary.clone();
+    b.reset_reference();
+    let rate = 2.0;
+    b.set_axial_control(AxialControl::TrueStrainRate {
+        rate,
+        allow_dynamic: true,
+    })
+    .unwrap();
+    let t0 = world.time();
+    for _ in 0..3000 {
+        b.step(&mut world).unwrap();
+    }
+    let log_strain = -(1.0 - b.state().axial_strain).ln();
+    let expected = rate * (world.time() - t0);
+    assert!(
+        (log_strain / expected - 1.0).abs() < 1e-3,
+        "ln(H0/H) {log_strain} vs {expected}"
+    );
+}

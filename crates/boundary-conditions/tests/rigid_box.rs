@@ -490,3 +490,42 @@ fn integral_action_removes_the_lateral_lag_of_a_fast_drained_shear() {
     let e = b.set_servo(bad).unwrap_err().to_string();
     assert!(e.contains("integral_gain"), "{e}");
 }
+
+#[test]
+fn a_true_strain_rate_grows_the_logarithmic_strain_at_that_rate_and_the_engineering_rate_the_engineering_strain(
+) {
+    let p = rigid();
+    let rate = 2.0;
+    let run = |control: AxialControl| {
+        let mut world = p.world.clone();
+        let mut b = p.boundary.clone();
+        b.reset_reference();
+        let h0 = b.state().height;
+        b.set_axial_control(control).unwrap();
+        let t0 = world.time();
+        for _ in 0..3000 {
+            b.step(&mut world).unwrap();
+        }
+        (b.state().height / h0, world.time() - t0)
+    };
+    let (h, t) = run(AxialControl::TrueStrainRate {
+        rate,
+        allow_dynamic: true,
+    });
+    let log_strain = -h.ln();
+    assert!(
+        (log_strain / (rate * t) - 1.0).abs() < 1e-4,
+        "ln(H0/H) {log_strain} vs {}",
+        rate * t
+    );
+    let (h, t) = run(AxialControl::StrainRate {
+        rate,
+        allow_dynamic: true,
+    });
+    assert!(
+        ((1.0 - h) / (rate * t) - 1.0).abs() < 1e-9,
+        "1 - H/H0 {} vs {}",
+        1.0 - h,
+        rate * t
+    );
+}

@@ -184,9 +184,31 @@ pub struct MonotonicConfig {
     /// unloading the sample to its cell pressure (e.g. an over-consolidated sample).
     #[serde(default)]
     pub other_cell_pressure: bool,
+    /// Drive the platen at a constant true (logarithmic) strain rate
+    /// ([`AxialControl::TrueStrainRate`]) instead of the engineering rate on the reference
+    /// height (default false). `target_axial_strain` and the records' `eps_a` stay
+    /// engineering strains.
+    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+    pub true_strain_rate: bool,
 }
 
 impl MonotonicConfig {
+    /// The platen control for an axial strain rate `rate` \[1/s\] (the quasi-static check
+    /// is the protocol's, so the boundary's is off).
+    fn axial_control(&self, rate: f64) -> AxialControl {
+        if self.true_strain_rate {
+            AxialControl::TrueStrainRate {
+                rate,
+                allow_dynamic: true,
+            }
+        } else {
+            AxialControl::StrainRate {
+                rate,
+                allow_dynamic: true,
+            }
+        }
+    }
+
     /// A drained test at `cell_pressure` \[Pa\] to `target_axial_strain` \[-\] at `rate` \[1/s\].
     pub fn drained(cell_pressure: f64, rate: f64, target_axial_strain: f64) -> Self {
         Self {
@@ -200,6 +222,7 @@ impl MonotonicConfig {
             vtk_at: Vec::new(),
             progress: false,
             other_cell_pressure: false,
+            true_strain_rate: false,
         }
     }
 }
@@ -697,7 +720,8 @@ impl Runner {
         let rate = match self.last {
             Some((t, e)) if time > t => (eps_a - e) / (time - t),
             _ => match b.axial_control() {
-                AxialControl::StrainRate { rate, .. } => rate,
+                AxialControl::StrainRate { rate, .. }
+                | AxialControl::TrueStrainRate { rate, .. } => rate,
                 _ => 0.0,
             },
         };
@@ -1005,10 +1029,7 @@ impl MonotonicState {
         }
         let mut limiter = RateLimiter::new(&run, rate, &cfg.quasi_static);
         let current = limiter.rate_at(run.p0, world.step_count(), 0.0)?;
-        drv.set_axial_control(AxialControl::StrainRate {
-            rate: current,
-            allow_dynamic: true,
-        })?;
+        drv.set_axial_control(cfg.axial_control(current))?;
         let mut vtk_at: Vec<f64> = cfg.vtk_at.clone();
         vtk_at.sort_by(f64::total_cmp);
         Ok(Self {
@@ -1084,10 +1105,7 @@ impl MonotonicState {
                         .rate_at(s.mean_stress(), world.step_count(), s.axial_strain)?;
                 if next != self.current {
                     self.current = next;
-                    drv.set_axial_control(AxialControl::StrainRate {
-                        rate: self.current,
-                        allow_dynamic: true,
-                    })?;
+                    drv.set_axial_control(cfg.axial_control(self.current))?;
                 }
             }
             if self.since == 0 {

@@ -1,8 +1,8 @@
 //! A linear spring-dashpot law with LIGGGHTS' parameters, to compare with that code.
 
 use super::{
-    check, objective_history, rolling_radius, spring_with_cap, ContactGeometry, ContactHistory,
-    ContactLaw, ContactOutput, Stiffness,
+    check, objective_history, rolling_radius, rolling_spring, spring_with_cap, ContactGeometry,
+    ContactHistory, ContactLaw, ContactOutput, Stiffness,
 };
 use crate::{Error, Vec3};
 use serde::{Deserialize, Serialize};
@@ -92,16 +92,7 @@ impl ContactLaw for LinearSpring {
             viscous_dissipation: visc_n + visc_t,
         };
         if rolling {
-            let rm = rolling_radius(g.r1, g.r2);
-            let kr = self.k_t * rm * rm;
-            let bend = g.rel_rotation - g.rel_rotation.dot(&n) * n;
-            let (m, rdiss, _) = spring_with_cap(
-                h.rolling_moment,
-                h.rolling_moment - kr * bend,
-                kr,
-                self.mu_r * fn_mag * rm,
-            );
-            h.rolling_moment = m;
+            let (m, rdiss) = rolling_spring(h, g, self.k_t, self.mu_r, fn_mag);
             out.moment = m;
             out.rolling_dissipation = rdiss;
         }

@@ -270,6 +270,33 @@ pub fn spring_with_cap(old: Vec3, trial: Vec3, k: f64, cap: f64) -> (Vec3, f64, 
     }
 }
 
+/// The bend-only elastic-plastic rolling spring of the paper's law (Appendix A): stiffness
+/// `k_r = k_t R_m^2` on the bending part of the relative rotation, capped at
+/// `mu_r f_n R_m` (`R_m` from [`rolling_radius`]). Updates `h.rolling_moment` (already
+/// carried onto the current plane by [`objective_history`]) and returns the moment on
+/// body 1 \[N m\] and the energy it dissipated this step \[J\].
+#[inline(always)]
+pub fn rolling_spring(
+    h: &mut ContactHistory,
+    g: &ContactGeometry,
+    k_t: f64,
+    mu_r: f64,
+    fn_mag: f64,
+) -> (Vec3, f64) {
+    let n = g.normal;
+    let rm = rolling_radius(g.r1, g.r2);
+    let kr = k_t * rm * rm;
+    let bend = g.rel_rotation - g.rel_rotation.dot(&n) * n;
+    let (m, rdiss, _) = spring_with_cap(
+        h.rolling_moment,
+        h.rolling_moment - kr * bend,
+        kr,
+        mu_r * fn_mag * rm,
+    );
+    h.rolling_moment = m;
+    (m, rdiss)
+}
+
 /// Brings a history from the previous step onto the current contact frame
 /// ([`rotate_tangential`] of its shear force, and of its rolling moment when `rolling`).
 /// The first thing an incremental law does with the history it is handed.

@@ -25,6 +25,17 @@ pub enum BoundaryError {
         /// Admissible range.
         reason: &'static str,
     },
+    /// A sphere of a cloud found no free place ([`crate::place_spheres`]).
+    /// Fix: a looser cloud (a larger region for the same spheres) or more tries.
+    #[error("cloud too dense: no free place for sphere {index} of radius {radius} m after {tries} tries")]
+    CloudTooDense {
+        /// Index (in the order placed) of the sphere that found no place.
+        index: usize,
+        /// Its radius \[m\].
+        radius: f64,
+        /// Tries made.
+        tries: usize,
+    },
     /// The box or cell has a non-positive or non-finite size along an axis.
     /// Fix: give `hi > lo` on every axis (sizes in m), or a cell with positive diagonal.
     #[error("box size along axis {axis} is {value} m: must be finite and > 0")]

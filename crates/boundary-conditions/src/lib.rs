@@ -1,7 +1,9 @@
 #![doc = include_str!("../README.md")]
 #![cfg_attr(docsrs, feature(doc_cfg))]
 
+mod any;
 mod boundary;
+mod cloud;
 mod common;
 mod control;
 mod driver;
@@ -14,7 +16,9 @@ mod rigid_box;
 pub mod strategies;
 pub mod testing;
 
+pub use any::AnyBoundary;
 pub use boundary::{Boundary, BoundaryKind, BoundaryState, SurfaceMesh};
+pub use cloud::{place_spheres, CloudRegion};
 pub use control::{AxialControl, LateralControl, ServoConfig, TimeStepPolicy};
 pub use driver::{
     compact_isotropic, particle_contacts, specimen_stress, unbalanced_force_ratio,

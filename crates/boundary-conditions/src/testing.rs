@@ -4,8 +4,9 @@
 //! Everything is deterministic for a given seed (ChaCha8 generator).
 
 use crate::boundary::Boundary;
+use crate::cloud::{place_spheres, CloudRegion};
 use crate::driver::{compact_isotropic, CompactionConfig, CompactionReport};
-use crate::error::{check_param, BoundaryError, Result};
+use crate::error::{check_param, Result};
 use dem_core::{ContactLaw, Domain, Particles, Vec3, World};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -72,12 +73,14 @@ fn mean_cube(a: f64, b: f64) -> f64 {
     }
 }
 
-/// Random sequential addition, largest spheres first: each sphere is tried at uniformly random places until it
-/// overlaps nobody (up to 10 000 tries per sphere). Quadratic in `n`, fine for the few
-/// thousand spheres of tests and benches.
+/// `spec.n` radii uniform in `[r_min, r_max]`, then [`place_spheres`] in the spec's box,
+/// largest first, up to 10 000 tries per sphere, all from one ChaCha8 generator seeded
+/// with `spec.seed`.
 ///
-/// Errors: [`BoundaryError::InvalidParameter`] for bad radii, density or region, or when a
-/// sphere finds no free place (the region is too full: lower the solid fraction).
+/// Errors: [`crate::BoundaryError::InvalidParameter`] for bad radii or density; those of
+/// [`place_spheres`] ([`crate::BoundaryError::ZeroSize`] for a region too small for the largest
+/// sphere, [`crate::BoundaryError::CloudTooDense`] when a sphere finds no free place: lower the
+/// solid fraction).
 pub fn random_cloud(spec: &CloudSpec) -> Result<Particles> {
     check_param("r_min", spec.r_min, spec.r_min > 0.0, "must be > 0 [m]")?;
     check_param(
@@ -87,23 +90,7 @@ pub fn random_cloud(spec: &CloudSpec) -> Result<Particles> {
         "must be >= r_min [m]",
     )?;
     check_param("density", spec.density, spec.density > 0.0, "must be > 0")?;
-    let size = spec.hi - spec.lo;
-    for a in 0..3 {
-        let room = if spec.periodic {
-            size[a]
-        } else {
-            size[a] - 2.0 * spec.r_max
-        };
-        if !(room.is_finite() && room > 0.0) {
-            return Err(BoundaryError::ZeroSize {
-                axis: a,
-                value: room,
-            });
-        }
-    }
     let mut rng = ChaCha8Rng::seed_from_u64(spec.seed);
-    let mut pos: Vec<Vec3> = Vec::with_capacity(spec.n);
-    let mut rad: Vec<f64> = Vec::with_capacity(spec.n);
     let mut radii: Vec<f64> = (0..spec.n)
         .map(|_| {
             if spec.r_max > spec.r_min {
@@ -115,43 +102,13 @@ pub fn random_cloud(spec: &CloudSpec) -> Result<Particles> {
         .collect();
     // Largest first: the big ones find room while the region is empty.
     radii.sort_by(|a, b| b.total_cmp(a));
-    for (k, &r) in radii.iter().enumerate() {
-        let mut placed = false;
-        for _ in 0..10_000 {
-            let mut x = Vec3::zeros();
-            for a in 0..3 {
-                let (lo, hi) = if spec.periodic {
-                    (spec.lo[a], spec.hi[a])
-                } else {
-                    (spec.lo[a] + r, spec.hi[a] - r)
-                };
-                x[a] = rng.gen_range(lo..hi);
-            }
-            let free = pos.iter().zip(&rad).all(|(y, ry)| {
-                let mut d = x - y;
-                if spec.periodic {
-                    for a in 0..3 {
-                        d[a] -= size[a] * (d[a] / size[a]).round();
-                    }
-                }
-                d.norm_squared() > (r + ry) * (r + ry)
-            });
-            if free {
-                pos.push(x);
-                rad.push(r);
-                placed = true;
-                break;
-            }
-        }
-        if !placed {
-            return Err(BoundaryError::InvalidParameter {
-                name: "n (cloud too dense: no free place for sphere k)",
-                value: k as f64,
-                reason: "lower the solid fraction or the number of spheres",
-            });
-        }
-    }
-    Ok(Particles::new(pos, rad, spec.density)?)
+    let region = CloudRegion::Box {
+        lo: spec.lo,
+        hi: spec.hi,
+        periodic: spec.periodic,
+    };
+    let pos = place_spheres(&radii, &region, 10_000, &mut rng)?;
+    Ok(Particles::new(pos, radii, spec.density)?)
 }
 
 /// A new world with the same particles, domain and config but another law (e.g. the

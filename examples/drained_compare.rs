@@ -32,7 +32,7 @@ use std::path::PathBuf;
 use std::time::Instant;
 use triaxial::checkpoint::TestPlan;
 use triaxial::config::{self, fail, Cli, DrainedCompareConfig, ExampleTests, TestStatus};
-use triaxial::{MonotonicConfig, PorosityMeasure, StopReason, TestResult};
+use triaxial::{MonotonicConfig, PorosityMeasure, StopReason, TestResult, VoidRatioTarget};
 
 const USAGE: &str = "drained_compare: drained triaxial compression in RigidBox, PeriodicCell and FlexibleMembrane (paper Section 3.2)";
 
@@ -201,11 +201,7 @@ fn main() {
                 let samples = cfg.samples.as_ref().map(PathBuf::from);
                 let (s, note) = config::prepare_or_reuse(
                     &spec,
-                    cfg.e0,
-                    cfg.preparation.e0_tolerance,
-                    0.02,
-                    0.5,
-                    6,
+                    &VoidRatioTarget::new(cfg.e0, cfg.preparation.e0_tolerance, 0.02, 0.5, 6),
                     true,
                     cfg.nearest,
                     samples.as_deref(),

@@ -10,7 +10,7 @@ use boundary_conditions::BoundaryKind;
 use std::time::Instant;
 use triaxial::{
     config::DrainedCompareConfig, prepare_one_pass_reporting, prepare_to_void_ratio_reporting,
-    FrictionTrial, OnePassConfig, TriaxialError,
+    FrictionTrial, OnePassConfig, TriaxialError, VoidRatioTarget,
 };
 
 fn main() -> Result<(), TriaxialError> {
@@ -55,7 +55,11 @@ fn main() -> Result<(), TriaxialError> {
         "one" => {
             prepare_one_pass_reporting(&spec, &OnePassConfig::new(0.668, 0.01, 0.02, 0.5), on)?
         }
-        "search" => prepare_to_void_ratio_reporting(&spec, 0.668, 0.01, 0.02, 0.5, 6, on)?,
+        "search" => prepare_to_void_ratio_reporting(
+            &spec,
+            &VoidRatioTarget::new(0.668, 0.01, 0.02, 0.5, 6),
+            on,
+        )?,
         _ => return Err(cli("METHOD", "one or search")),
     };
     let r = &s.report;

@@ -14,8 +14,8 @@ use crate::error::{Result, TriaxialError};
 use crate::membrane::MembraneSettings;
 use crate::protocol::VolumeSource;
 use crate::sample::{
-    prepare_one_pass_reporting, FrictionTrial, OnePassConfig, PorosityMeasure, PreparedSample,
-    SampleSpec, SpecimenShape,
+    prepare_one_pass_reporting, FrictionTrial, PorosityMeasure, PreparedSample, SampleSpec,
+    SpecimenShape, VoidRatioTarget,
 };
 use boundary_conditions::BoundaryKind;
 use serde::de::DeserializeOwned;
@@ -449,10 +449,9 @@ pub fn undrained_spec(
 }
 
 /// The examples' preparation: the one-pass preparation
-/// ([`prepare_one_pass`](crate::prepare_one_pass)) to `target` within `tolerance`, its
-/// friction steered down from `mu_high` (the compaction of the cloud) to at most `mu_low`,
-/// with at most `4 max_trials` friction levels and `max_trials - 1` (at most 2) re-aims
-/// after the shearing-law consolidation. A target out of that friction range's reach gives
+/// ([`prepare_one_pass`](crate::prepare_one_pass)) to `search`'s void ratio within its
+/// tolerance ([`VoidRatioTarget::one_pass`]: the friction steered down from `mu_high`, the
+/// compaction of the cloud, to at most `mu_low`). A target out of that friction range's reach gives
 /// the closest sample (the void ratio of `mu_high`, or of `mu_low`), said in the note.
 /// Returns the sample and a one-line note of what was reached (printed and written into
 /// the CSV headers).
@@ -470,14 +469,17 @@ pub fn undrained_spec(
 /// [`TriaxialError::PreparationBudget`] when the steps or levels ran out).
 pub fn prepare_closest(
     spec: &SampleSpec,
-    target: f64,
-    tolerance: f64,
-    mu_low: f64,
-    mu_high: f64,
-    max_trials: usize,
+    search: &VoidRatioTarget,
     progress: bool,
     nearest: bool,
 ) -> Result<(PreparedSample, String)> {
+    let VoidRatioTarget {
+        void_ratio: target,
+        tolerance,
+        mu_low,
+        mu_high,
+        ..
+    } = *search;
     let start = std::time::Instant::now();
     let mut k = 0;
     let on_level = |t: &FrictionTrial| {
@@ -491,12 +493,7 @@ pub fn prepare_closest(
             );
         }
     };
-    let cfg = OnePassConfig {
-        max_levels: 4 * max_trials.max(1),
-        max_corrections: max_trials.saturating_sub(1).min(2),
-        ..OnePassConfig::new(target, tolerance, mu_low, mu_high)
-    };
-    let (s, search) = prepare_one_pass_reporting(spec, &cfg, on_level)?;
+    let (s, search) = prepare_one_pass_reporting(spec, &search.one_pass(), on_level)?;
     if !search.converged && !nearest {
         return Err(unreachable(target, &search, mu_low, mu_high));
     }
@@ -565,8 +562,8 @@ fn fnv1a(bytes: &[u8]) -> u64 {
 
 /// [`prepare_closest`] with a folder of prepared samples, so that one preparation serves
 /// every later run that asks for it. The key also holds the preparation method, so a
-/// sample of the earlier regula-falsi search is prepared again, not loaded. The sample of `spec` and this search (`target`, `tolerance`,
-/// `mu_low`, `mu_high`, `max_trials`) lives in `dir` as
+/// sample of the earlier regula-falsi search is prepared again, not loaded. The sample of
+/// `spec` and `target` (every field) lives in `dir` as
 /// `<boundary>_<key>.json`, the key a hash of the spec and the search; the file also holds
 /// them, and they are compared in full before it is used. Found: loaded instead of
 /// prepared, and a test on it gives the same bits as on the fresh preparation. Not found:
@@ -579,21 +576,22 @@ fn fnv1a(bytes: &[u8]) -> u64 {
 #[allow(clippy::too_many_arguments)]
 pub fn prepare_or_reuse(
     spec: &SampleSpec,
-    target: f64,
-    tolerance: f64,
-    mu_low: f64,
-    mu_high: f64,
-    max_trials: usize,
+    target: &VoidRatioTarget,
     progress: bool,
     nearest: bool,
     dir: Option<&Path>,
 ) -> Result<(PreparedSample, String)> {
     let Some(dir) = dir else {
-        return prepare_closest(
-            spec, target, tolerance, mu_low, mu_high, max_trials, progress, nearest,
-        );
+        return prepare_closest(spec, target, progress, nearest);
     };
-    let search = [target, tolerance, mu_low, mu_high];
+    let VoidRatioTarget {
+        mu_low,
+        mu_high,
+        max_trials,
+        ..
+    } = *target;
+    // The file key keeps the layout of the files written before the struct existed.
+    let search = [target.void_ratio, target.tolerance, mu_low, mu_high];
     let parse = |reason: String| TriaxialError::Parse { line: 0, reason };
     let key = serde_json::to_string(&(PREPARATION_METHOD, spec, search, max_trials))
         .map_err(|e| parse(e.to_string()))?;
@@ -632,7 +630,7 @@ pub fn prepare_or_reuse(
             .unwrap_or_else(|| !saved.note.contains(", not within "));
         if !converged && !nearest {
             return Err(TriaxialError::VoidRatioUnreachable {
-                target,
+                target: target.void_ratio,
                 e_low: saved.sample.report.void_ratio,
                 e_high: saved.sample.report.void_ratio,
                 mu_low,
@@ -645,9 +643,7 @@ pub fn prepare_or_reuse(
     }
     // Prepared with `nearest`, so that a sample out of reach is saved (and, without
     // `nearest`, reported as unreachable now and on the next run without preparing again).
-    let (sample, note) = prepare_closest(
-        spec, target, tolerance, mu_low, mu_high, max_trials, progress, true,
-    )?;
+    let (sample, note) = prepare_closest(spec, target, progress, true)?;
     let converged = !note.contains(", not within ");
     let saved = SavedSample {
         method: PREPARATION_METHOD.to_string(),
@@ -662,7 +658,7 @@ pub fn prepare_or_reuse(
     crate::files::write_atomic(&file, text.as_bytes())?;
     if !converged && !nearest {
         return Err(TriaxialError::VoidRatioUnreachable {
-            target,
+            target: target.void_ratio,
             e_low: saved.sample.report.void_ratio,
             e_high: saved.sample.report.void_ratio,
             mu_low,
@@ -686,17 +682,8 @@ pub fn prepare_undrained_sample(
     nearest: bool,
     samples: Option<&str>,
 ) -> Result<(PreparedSample, String)> {
-    let (s, note) = prepare_or_reuse(
-        spec,
-        e0,
-        tolerance,
-        0.1,
-        1.0,
-        6,
-        true,
-        nearest,
-        samples.map(Path::new),
-    )?;
+    let search = VoidRatioTarget::new(e0, tolerance, 0.1, 1.0, 6);
+    let (s, note) = prepare_or_reuse(spec, &search, true, nearest, samples.map(Path::new))?;
     println!(
         "{:?}: prepared {} grains: {note}",
         spec.boundary, s.report.n_particles

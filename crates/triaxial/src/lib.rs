@@ -28,7 +28,7 @@ pub use sample::{
     prepare_one_pass, prepare_one_pass_reporting, prepare_to_void_ratio,
     prepare_to_void_ratio_reporting, specimen_measurement_sphere, Cloud, FrictionTrial,
     OnePassConfig, PorosityMeasure, PreparationReport, PreparedSample, PsdChoice, SampleBoundary,
-    SampleSpec, Sizing, SpecimenShape, VoidRatioSearch,
+    SampleSpec, Sizing, SpecimenShape, VoidRatioSearch, VoidRatioTarget,
 };
 pub mod protocol;
 pub use protocol::{

@@ -3,7 +3,7 @@
 use boundary_conditions::BoundaryKind;
 use std::path::PathBuf;
 use triaxial::config::*;
-use triaxial::{generate_cloud, TriaxialError, VolumeSource};
+use triaxial::{generate_cloud, TriaxialError, VoidRatioTarget, VolumeSource};
 
 fn shipped(name: &str) -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR"))
@@ -129,7 +129,14 @@ fn a_saved_sample_is_reused_only_for_the_same_spec_and_target_and_shears_to_the_
     let dir = std::env::temp_dir().join(format!("triaxial-samples-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&dir);
     let run = |spec: &SampleSpec, target: f64| {
-        prepare_or_reuse(spec, target, 0.05, 0.1, 0.5, 2, false, true, Some(&dir)).unwrap()
+        prepare_or_reuse(
+            spec,
+            &VoidRatioTarget::new(target, 0.05, 0.1, 0.5, 2),
+            false,
+            true,
+            Some(&dir),
+        )
+        .unwrap()
     };
     let file_of = |note: &str, how: &str| -> PathBuf {
         let (_, path) = note
@@ -165,7 +172,13 @@ fn a_saved_sample_is_reused_only_for_the_same_spec_and_target_and_shears_to_the_
     assert_eq!(file_of(&note, "; loaded from "), file);
     // A file of that name that is not a saved sample is an error naming it, left alone.
     std::fs::write(&file, "{}").unwrap();
-    match prepare_or_reuse(&spec, 0.7, 0.05, 0.1, 0.5, 2, false, true, Some(&dir)) {
+    match prepare_or_reuse(
+        &spec,
+        &VoidRatioTarget::new(0.7, 0.05, 0.1, 0.5, 2),
+        false,
+        true,
+        Some(&dir),
+    ) {
         Err(TriaxialError::Parse { reason, .. }) => {
             assert!(reason.contains(&file.display().to_string()), "{reason}")
         }
@@ -175,7 +188,13 @@ fn a_saved_sample_is_reused_only_for_the_same_spec_and_target_and_shears_to_the_
     assert_eq!(std::fs::read_to_string(&file).unwrap(), "{}");
     // The sample of another spec under this spec's name (a hash collision) is refused.
     std::fs::copy(&other_target, &file).unwrap();
-    match prepare_or_reuse(&spec, 0.7, 0.05, 0.1, 0.5, 2, false, true, Some(&dir)) {
+    match prepare_or_reuse(
+        &spec,
+        &VoidRatioTarget::new(0.7, 0.05, 0.1, 0.5, 2),
+        false,
+        true,
+        Some(&dir),
+    ) {
         Err(TriaxialError::Parse { reason, .. }) => {
             assert!(reason.contains("another spec or search"), "{reason}")
         }

@@ -158,7 +158,8 @@ fn regula_falsi_stops_when_the_first_bracket_end_meets_the_target() {
     let mut lo = sp.clone();
     lo.preparation_friction = 0.2;
     let e = prepare(&lo).unwrap().report.void_ratio;
-    let (s, search) = prepare_to_void_ratio(&sp, e, 0.01, 0.2, 0.4, 4).unwrap();
+    let (s, search) =
+        prepare_to_void_ratio(&sp, &VoidRatioTarget::new(e, 0.01, 0.2, 0.4, 4)).unwrap();
     assert!(search.converged);
     assert_eq!(search.trials.len(), 1, "{search:?}");
     assert_eq!(s.report.void_ratio, e);

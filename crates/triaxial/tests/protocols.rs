@@ -175,8 +175,12 @@ fn void_ratio_search_reaches_the_target_within_0_01() {
     let sp = spec(BoundaryKind::PeriodicCell, 300);
     let target = 0.695;
     let mut seen = Vec::new();
-    let (sample, search) =
-        prepare_to_void_ratio_reporting(&sp, target, 0.01, 0.1, 0.6, 8, |t| seen.push(*t)).unwrap();
+    let (sample, search) = prepare_to_void_ratio_reporting(
+        &sp,
+        &VoidRatioTarget::new(target, 0.01, 0.1, 0.6, 8),
+        |t| seen.push(*t),
+    )
+    .unwrap();
     println!("{search:?}");
     // Every trial is reported as it ends, in the search's order.
     assert_eq!(seen, search.trials);
@@ -192,7 +196,7 @@ fn void_ratio_search_reaches_the_target_within_0_01() {
     assert!(lo.void_ratio < hi.void_ratio);
     // An unreachable target is an error naming both ends (a small rigid sample: cheap).
     let small = spec(BoundaryKind::RigidBox, 60);
-    match prepare_to_void_ratio(&small, 5.0, 0.01, 0.2, 0.4, 4) {
+    match prepare_to_void_ratio(&small, &VoidRatioTarget::new(5.0, 0.01, 0.2, 0.4, 4)) {
         Err(TriaxialError::VoidRatioUnreachable { e_low, e_high, .. }) => {
             assert!(
                 e_low < 5.0 && e_high < 5.0 && e_low > 0.3,

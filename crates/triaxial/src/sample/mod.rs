@@ -20,6 +20,7 @@ pub use preparation::{preparation_speed_cap, prepare};
 pub use search::{
     prepare_one_pass, prepare_one_pass_reporting, prepare_to_void_ratio,
     prepare_to_void_ratio_reporting, FrictionTrial, OnePassConfig, VoidRatioSearch,
+    VoidRatioTarget,
 };
 pub use spec::{PorosityMeasure, PsdChoice, SampleSpec, Sizing, SpecimenShape};
 

@@ -14,6 +14,83 @@ use boundary_conditions::{compact_isotropic, BoundaryKind};
 use dem_core::World;
 use serde::{Deserialize, Serialize};
 
+/// A target void ratio and the preparation frictions a preparation may use to reach it:
+/// the parameters of [`prepare_to_void_ratio`] and of the examples' preparation
+/// ([`crate::config::prepare_closest`], [`crate::config::prepare_or_reuse`]), which turns
+/// them into a [`OnePassConfig`] ([`VoidRatioTarget::one_pass`]). The void ratio grows with
+/// the preparation friction, so `mu_low` gives the densest sample and `mu_high` the loosest.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct VoidRatioTarget {
+    /// Target void ratio \[-\], > 0, measured as the spec's [`SampleSpec::porosity_measure`]
+    /// says.
+    pub void_ratio: f64,
+    /// Accepted `|e - void_ratio|` \[-\], > 0.
+    pub tolerance: f64,
+    /// Lowest preparation friction \[-\], >= 0.
+    pub mu_low: f64,
+    /// Highest preparation friction \[-\], > `mu_low`.
+    pub mu_high: f64,
+    /// Most trials (full preparations) of the friction search, >= 2; for the one pass, a
+    /// quarter of its friction levels and one more than its re-aims.
+    pub max_trials: usize,
+}
+
+impl VoidRatioTarget {
+    /// `void_ratio` within `tolerance`, preparation friction in `[mu_low, mu_high]`, at most
+    /// `max_trials` trials.
+    pub fn new(
+        void_ratio: f64,
+        tolerance: f64,
+        mu_low: f64,
+        mu_high: f64,
+        max_trials: usize,
+    ) -> Self {
+        Self {
+            void_ratio,
+            tolerance,
+            mu_low,
+            mu_high,
+            max_trials,
+        }
+    }
+
+    /// Checks every field. Errors: [`TriaxialError::InvalidParameter`] naming it.
+    pub fn validate(&self) -> Result<()> {
+        check(
+            "target void ratio",
+            self.void_ratio,
+            self.void_ratio > 0.0,
+            "must be > 0",
+        )?;
+        check(
+            "tolerance",
+            self.tolerance,
+            self.tolerance > 0.0,
+            "must be > 0",
+        )?;
+        check("mu_low", self.mu_low, self.mu_low >= 0.0, "must be >= 0")?;
+        check(
+            "mu_high",
+            self.mu_high,
+            self.mu_high > self.mu_low,
+            "must be > mu_low",
+        )?;
+        Ok(())
+    }
+
+    /// The one pass to this target: the friction steered down from `mu_high` to at most
+    /// `mu_low`, with at most `4 max_trials` friction levels and `max_trials - 1` (at most
+    /// 2) re-aims after the shearing-law consolidation; the other settings at their
+    /// defaults.
+    pub fn one_pass(&self) -> OnePassConfig {
+        OnePassConfig {
+            max_levels: 4 * self.max_trials.max(1),
+            max_corrections: self.max_trials.saturating_sub(1).min(2),
+            ..OnePassConfig::new(self.void_ratio, self.tolerance, self.mu_low, self.mu_high)
+        }
+    }
+}
+
 /// One trial of [`prepare_to_void_ratio`] (a full preparation at this friction), or one
 /// friction level of [`prepare_one_pass`] (the void ratio it settled at, was extrapolated
 /// to when left early, or fell to when it overshot).
@@ -41,9 +118,9 @@ pub struct VoidRatioSearch {
     pub converged: bool,
 }
 
-/// Prepares `spec` with the preparation friction chosen in `[mu_low, mu_high]` so that the
-/// void ratio is within `tolerance` of `target` (regula falsi with the Illinois
-/// modification on `e(mu) - target`; the void ratio grows with the friction). Each trial is
+/// Prepares `spec` with the preparation friction chosen in `[mu_low, mu_high]` of `target`
+/// so that the void ratio is within its `tolerance` of its `void_ratio` (regula falsi with
+/// the Illinois modification on `e(mu) - target`; the void ratio grows with the friction). Each trial is
 /// a full preparation of the same cloud, so the result is reproducible. After `max_trials`
 /// the trial closest to the target is returned with `converged = false`.
 ///
@@ -51,13 +128,9 @@ pub struct VoidRatioSearch {
 /// ratios of the two bracket ends; invalid bracket; errors of [`prepare`].
 pub fn prepare_to_void_ratio(
     spec: &SampleSpec,
-    target: f64,
-    tolerance: f64,
-    mu_low: f64,
-    mu_high: f64,
-    max_trials: usize,
+    target: &VoidRatioTarget,
 ) -> Result<(PreparedSample, VoidRatioSearch)> {
-    prepare_to_void_ratio_reporting(spec, target, tolerance, mu_low, mu_high, max_trials, |_| {})
+    prepare_to_void_ratio_reporting(spec, target, |_| {})
 }
 
 /// [`prepare_to_void_ratio`], calling `on_trial` with each trial as it ends: a search on
@@ -67,17 +140,17 @@ pub fn prepare_to_void_ratio(
 /// Errors: those of [`prepare_to_void_ratio`].
 pub fn prepare_to_void_ratio_reporting(
     spec: &SampleSpec,
-    target: f64,
-    tolerance: f64,
-    mu_low: f64,
-    mu_high: f64,
-    max_trials: usize,
+    search: &VoidRatioTarget,
     mut on_trial: impl FnMut(&FrictionTrial),
 ) -> Result<(PreparedSample, VoidRatioSearch)> {
-    check("target void ratio", target, target > 0.0, "must be > 0")?;
-    check("tolerance", tolerance, tolerance > 0.0, "must be > 0")?;
-    check("mu_low", mu_low, mu_low >= 0.0, "must be >= 0")?;
-    check("mu_high", mu_high, mu_high > mu_low, "must be > mu_low")?;
+    search.validate()?;
+    let VoidRatioTarget {
+        void_ratio: target,
+        tolerance,
+        mu_low,
+        mu_high,
+        max_trials,
+    } = *search;
     let mut run = |mu: f64| -> Result<PreparedSample> {
         let mut s = spec.clone();
         s.preparation_friction = mu;

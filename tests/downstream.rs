@@ -438,3 +438,76 @@ fn a_test_at_a_true_strain_rate_follows_the_logarithmic_strain() {
         );
     }
 }
+
+/// A body of one's own whose hook fails with its own error type.
+struct Failing;
+
+#[derive(Debug, PartialEq)]
+struct OutOfFuel {
+    step: u64,
+}
+
+impl std::fmt::Display for OutOfFuel {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "out of fuel at step {}", self.step)
+    }
+}
+
+impl std::error::Error for OutOfFuel {}
+
+impl<L: ContactLaw> ExternalBody<L> for Failing {
+    fn add_forces(
+        &mut self,
+        _: &Particles,
+        _: &L,
+        _: f64,
+        _: &mut dem_core::ForceSink<'_>,
+    ) -> Result<(), dem_core::Error> {
+        Err(dem_core::Error::Body(dem_core::SharedError::new(
+            OutOfFuel { step: 7 },
+        )))
+    }
+}
+
+#[test]
+fn errors_keep_their_sources_a_body_error_and_an_os_error_are_reached_by_the_chain() {
+    use std::error::Error as _;
+    // A body's own error comes back as the source of the engine's, of its own type, and
+    // its text appears once in the chain.
+    let p = Particles::new(vec![Vec3::new(0.0, 0.0, 0.0)], vec![1e-3], DENSITY).unwrap();
+    let mut world = World::new(
+        p,
+        Domain::Open,
+        RollingResistanceLinear::default(),
+        WorldConfig::default(),
+    )
+    .unwrap();
+    let e = world.step_with(&mut [&mut Failing]).unwrap_err();
+    let source = e.source().expect("the body's error is the source");
+    let mine = e
+        .source()
+        .and_then(|s| s.downcast_ref::<dem_core::SharedError>())
+        .and_then(|s| s.downcast_ref::<OutOfFuel>());
+    assert_eq!(mine, Some(&OutOfFuel { step: 7 }), "{source}");
+    let chain = triaxial::error_chain(&e);
+    assert_eq!(chain.matches("out of fuel").count(), 1, "{chain}");
+    // A file that is not there: the OS error is kept, with its kind, as the source.
+    let missing = std::path::Path::new("/nonexistent/dir/sample.json");
+    let e = triaxial::PreparedSample::load(missing).unwrap_err();
+    let triaxial::TriaxialError::Io { kind, .. } = &e else {
+        panic!("expected an i/o error, got {e}");
+    };
+    assert_eq!(*kind, std::io::ErrorKind::NotFound);
+    let os = e
+        .source()
+        .and_then(|s| s.downcast_ref::<dem_core::SharedError>())
+        .and_then(|s| s.downcast_ref::<std::io::Error>())
+        .expect("the io::Error is the source");
+    assert_eq!(os.kind(), std::io::ErrorKind::NotFound);
+    let chain = triaxial::error_chain(&e);
+    assert!(
+        chain.starts_with("i/o error on /nonexistent/dir/sample.json: "),
+        "{chain}"
+    );
+    assert_eq!(chain.matches(&os.to_string()).count(), 1, "{chain}");
+}

@@ -833,7 +833,7 @@ impl<L: ContactLaw> ExternalBody<L> for RigidBox<L> {
     ) -> std::result::Result<(), dem_core::Error> {
         self.update_walls(dt);
         self.check_inside(particles, 0)
-            .map_err(|e| dem_core::Error::Body(e.to_string()))
+            .map_err(|e| dem_core::Error::Body(dem_core::SharedError::new(e)))
     }
 
     fn energy(&self) -> BodyEnergy {

@@ -29,6 +29,7 @@ pub fn parse_lammps_dump(text: &str, path: &str) -> Result<Packing, Error> {
     let err = |line: usize, reason: &str| Error::Io {
         path: path.to_string(),
         reason: format!("line {}: {}", line + 1, reason),
+        source: None,
     };
     let lines: Vec<&str> = text.lines().collect();
     let mut k = 0;
@@ -125,7 +126,8 @@ pub fn read_lammps_dump(path: &std::path::Path) -> Result<Packing, Error> {
 fn read_text(path: &std::path::Path) -> Result<String, Error> {
     std::fs::read_to_string(path).map_err(|e| Error::Io {
         path: path.display().to_string(),
-        reason: e.to_string(),
+        reason: "cannot read the file".to_string(),
+        source: Some(crate::SharedError::new(e)),
     })
 }
 
@@ -141,6 +143,7 @@ pub fn parse_xyzr(text: &str, path: &str) -> Result<Packing, Error> {
     let err = |line: usize, reason: String| Error::Io {
         path: path.to_string(),
         reason: format!("line {}: {}", line + 1, reason),
+        source: None,
     };
     let mut p = Packing {
         id: Vec::new(),

@@ -103,13 +103,64 @@ pub enum Error {
         path: String,
         /// What went wrong (line number included where known).
         reason: String,
+        /// The OS error, when the file could not be read (`None` for a parse error).
+        #[source]
+        source: Option<SharedError>,
     },
     /// A world was created without particles.
     /// Fix: pass at least one particle.
     #[error("empty sample: a world needs at least one particle")]
     EmptySample,
-    /// An external body reported an error from its `add_forces`.
-    /// Fix: see the body's message.
-    #[error("external body: {0}")]
-    Body(String),
+    /// An external body reported an error from one of its hooks (`add_forces`,
+    /// `after_integration`); the body's own error is the source, and can be downcast
+    /// ([`SharedError::downcast_ref`]) to its type.
+    /// Fix: see the body's error (the next in the chain).
+    #[error("an external body failed")]
+    Body(#[source] SharedError),
 }
+
+/// An error of another crate or of the OS kept as the source of one of the workspace's
+/// errors, so that the chain ([`std::error::Error::source`]) reaches it and a caller can
+/// downcast it: shared behind an `Arc` (the errors stay `Clone`) and compared by its
+/// message (they stay `PartialEq`).
+#[derive(Debug, Clone)]
+pub struct SharedError(std::sync::Arc<dyn std::error::Error + Send + Sync + 'static>);
+
+impl SharedError {
+    /// Keeps `error`.
+    pub fn new(error: impl std::error::Error + Send + Sync + 'static) -> Self {
+        Self(std::sync::Arc::new(error))
+    }
+
+    /// A source that is only a message (for a failure that has no error value of its own).
+    pub fn msg(message: impl Into<String>) -> Self {
+        Self::new(Message(message.into()))
+    }
+
+    /// The kept error, if it is a `T`.
+    pub fn downcast_ref<T: std::error::Error + 'static>(&self) -> Option<&T> {
+        self.0.downcast_ref::<T>()
+    }
+}
+
+impl std::fmt::Display for SharedError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        self.0.fmt(f)
+    }
+}
+
+impl std::error::Error for SharedError {
+    fn source(&self) -> Option<&(dyn std::error::Error + 'static)> {
+        self.0.source()
+    }
+}
+
+impl PartialEq for SharedError {
+    fn eq(&self, other: &Self) -> bool {
+        self.to_string() == other.to_string()
+    }
+}
+
+#[derive(Debug, thiserror::Error)]
+#[error("{0}")]
+struct Message(String);

@@ -13,7 +13,7 @@ mod threads;
 pub mod world;
 
 pub use domain::{Domain, PeriodicCell};
-pub use error::Error;
+pub use error::{Error, SharedError};
 pub use law::{
     ContactGeometry, ContactHistory, ContactLaw, ContactOutput, ContactRadius, LinearSpring,
     RollingResistanceLinear, Stiffness,

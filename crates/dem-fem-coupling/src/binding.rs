@@ -814,7 +814,7 @@ impl<L: ContactLaw> ExternalBody<L> for CoupledMembrane<L> {
         sink: &mut ForceSink<'_>,
     ) -> Result<(), dem_core::Error> {
         self.compute_contacts(particles, dt, sink)
-            .map_err(|e| dem_core::Error::Body(e.to_string()))
+            .map_err(|e| dem_core::Error::Body(dem_core::SharedError::new(e)))
     }
 
     fn stable_time_step(&self, particles: &Particles, _law: &L) -> Option<f64> {
@@ -827,7 +827,7 @@ impl<L: ContactLaw> ExternalBody<L> for CoupledMembrane<L> {
         dt: f64,
     ) -> Result<(), dem_core::Error> {
         self.step_membrane(dt)
-            .map_err(|e| dem_core::Error::Body(e.to_string()))
+            .map_err(|e| dem_core::Error::Body(dem_core::SharedError::new(e)))
     }
 
     fn energy(&self) -> BodyEnergy {

@@ -109,16 +109,18 @@ pub enum TriaxialError {
         consolidation: f64,
     },
     /// A file could not be read or written.
-    /// Fix: check the path and permissions (the message carries the OS error).
-    #[error("i/o error on {path}: {message}")]
+    /// Fix: check the path and permissions (the source is the OS error).
+    #[error("i/o error on {path}")]
     Io {
         /// The path.
         path: String,
         /// The kind of the OS error (`Other` for an error that did not come from the OS),
         /// so that a caller can tell e.g. `NotFound` from `PermissionDenied`.
         kind: std::io::ErrorKind,
-        /// The OS error text.
-        message: String,
+        /// The error itself: a [`std::io::Error`] for the OS's (downcast it with
+        /// [`dem_core::SharedError::downcast_ref`]), or the plotting library's message.
+        #[source]
+        source: dem_core::SharedError,
     },
     /// A CSV, VTK or JSON text could not be parsed.
     /// Fix: the file was not written by this crate or is truncated; the message says where.
@@ -231,6 +233,6 @@ pub(crate) fn io_err(path: &std::path::Path, e: std::io::Error) -> TriaxialError
     TriaxialError::Io {
         path: path.display().to_string(),
         kind: e.kind(),
-        message: e.to_string(),
+        source: dem_core::SharedError::new(e),
     }
 }

@@ -24,7 +24,7 @@ fn plot_err(path: &Path, e: impl std::fmt::Display) -> TriaxialError {
     TriaxialError::Io {
         path: path.display().to_string(),
         kind: std::io::ErrorKind::Other,
-        message: format!("plotting: {e}"),
+        source: dem_core::SharedError::msg(format!("plotting: {e}")),
     }
 }
 

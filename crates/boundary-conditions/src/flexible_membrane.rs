@@ -28,8 +28,8 @@
 //! one is put back on the surface it crossed, frictionless and without rebound
 //! ([`FlexibleMembrane::membrane_nodes_on_platens`] counts them; the momentum goes into
 //! [`FlexibleMembrane::ring_forces`]). Without this a fold of the membrane next to a ring
-//! was pushed through the bottom platen (9 mm deep at 5 % axial strain in the 400-grain
-//! `drained_compare` membrane run).
+//! can be pushed through the bottom platen (it was, in a drained membrane run:
+//! docs/user-guide.md, "Membrane penetration and the membrane's thickness").
 //!
 //! # What is reported (compression positive, SI)
 //! * Volume: Eq. 8 over the membrane triangles plus the two platen faces closing the rings
@@ -62,9 +62,10 @@
 //! pressure: with span s, the deflection is of order `s (p s / (E t))^(1/3)`. For the
 //! default latex (E t = 420 N/m) on 6 mm grains at 100 kPa, `p s / (E t)` = 1.4: the membrane
 //! wraps round the surface grains, the specimen volume (Eq. 8) drops by a few percent after
-//! the membrane goes on, and it takes ~25 000 steps to settle (tests). A laboratory test on
-//! Toyoura sand (d50 0.2 mm) has `p d50 / (E t)` ~ 0.05; to keep that ratio with scaled-up
-//! grains, scale the membrane thickness (or E) with the grain size.
+//! the membrane goes on, and it takes tens of thousands of steps to settle (measured in the
+//! tests: docs/performance.md, "Figures moved from the API docs (issue 18)"). A laboratory
+//! test on Toyoura sand (d50 0.2 mm) has `p d50 / (E t)` ~ 0.05; to keep that ratio with
+//! scaled-up grains, scale the membrane thickness (or E) with the grain size.
 
 use crate::boundary::{Boundary, BoundaryKind, BoundaryState, SurfaceMesh};
 use crate::common::{
@@ -89,10 +90,12 @@ use std::f64::consts::PI;
 /// pi/4). A grain pressed into a concave crease of the membrane overlaps both facets; with
 /// pi/4 they are merged into one contact on the deeper facet, whose normal jumps by the
 /// dihedral angle when the deeper facet changes, and every jump kicks the light
-/// (mass-scaled) nodes. On the 215-grain test sample (16 facets around: 22.5 deg) that
-/// kept the grains' unbalanced force ratio at 0.11-0.15 for 150 000 steps; with 0.35 rad
-/// 0.05, with 0.02-0.2 rad 0.001-0.03 (measured), and the platen mismatch in a drained
-/// run at 0.2 1/s fell from 40 % to 8-10 %. Below the facet angle each facet of a crease is
+/// (mass-scaled) nodes: the grains do not settle (a high unbalanced force ratio) and the two
+/// platens disagree in shear. An angle below the facet angle of the mesh (22.5 deg with 16
+/// facets around) lowers the unbalanced force ratio by one to two orders of magnitude and
+/// the platen mismatch several times, and 0.02 to 0.2 rad behaved alike on the test sample
+/// (measured: docs/performance.md, "Membrane knobs" and "Figures moved from the API docs
+/// (issue 18)"). Below the facet angle each facet of a crease is
 /// its own contact, whose force and normal are continuous; identical edge and vertex
 /// reports of neighbouring triangles still merge (angle 0), so a grain over a shared edge
 /// of a flat or convex patch still has one contact.
@@ -144,9 +147,10 @@ pub struct FlexibleMembraneConfig {
 /// A membrane node pressed by grains is a mass on the contact springs: its limit
 /// `safety sqrt(m / k)` (k: its Gershgorin row, `2 k lambda` per contact plus one full
 /// contact of the stiffest grain) falls as grains pile onto its triangles. With fixed
-/// masses that node limit, not the grains', sets the step of the whole run (the 400-grain
-/// `drained_compare` membrane column stepped at 0.98 us where the rigid box stepped at
-/// 1.64 us). Explicit DEM–FEM codes scale the node masses in a quasi-static test instead.
+/// masses that node limit, not the grains', sets the step of the whole run, well below the
+/// step of the same grains in a rigid box (measured: docs/performance.md, "Membrane node
+/// mass scaling"). Explicit DEM–FEM codes scale the node masses in a quasi-static test
+/// instead.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
 pub enum NodeMassScaling {
     /// Node masses fixed: the lumped masses times `membrane.mass_scale`; each node's
@@ -332,9 +336,10 @@ pub struct FlexibleMembrane<L> {
 /// model the membrane ends at the clamped rings and nothing else stops a fold of it near a
 /// ring from being pushed through a platen face by the cell pressure and the grains; a
 /// membrane node inside a platen then drags the grains it touches along at the membrane's
-/// wave speed until the integration diverges (measured on a loose 400-grain sample under a
-/// long consolidation, and nodes 9 mm inside the bottom platen at 5 % axial strain in the
-/// drained `drained_compare` membrane run).
+/// wave speed until the integration diverges (seen on a loose sample under a long
+/// consolidation and in a drained membrane run: docs/user-guide.md, "The flexible membrane
+/// (paper set-up)", `volume_tolerance`, and "Membrane penetration and the membrane's
+/// thickness").
 ///
 /// A free node found inside a platen after a membrane step is put back on the surface it
 /// crossed (the face if it came from the sample side, the cylinder's side if it came from
@@ -469,15 +474,18 @@ impl<L: ContactLaw> FlexibleMembrane<L> {
     ///   lightest free node under one contact of the stiffest grain (`k = 2 max(K_n, K_s)`,
     ///   the floor [`Boundary::stable_time_step`] uses) equals the grains' own limit
     ///   `world.stable_time_step()`: lighter nodes would cut the step, heavier ones only add
-    ///   inertia (a 16 kg membrane on 0.07 kg of grains, mass scale 1e4, crept so slowly
-    ///   that its mass-proportional damping carried 18-20 % of the cell pressure; measured).
+    ///   inertia (a membrane far heavier than the grains creeps so slowly that its
+    ///   mass-proportional damping carries part of the cell pressure; measured:
+    ///   docs/performance.md, "Membrane knobs" and "Figures moved from the API docs
+    ///   (issue 18)").
     ///   At least 1.
     /// * `damping` (mass-proportional, 1/s) `= 2 zeta omega` with `omega` the node–contact
     ///   frequency at that mass and `zeta = damping_ratio`. Small on purpose: it only has to
     ///   calm the node ringing on the contacts; it also resists the membrane's creep into
     ///   the surface voids (membrane penetration), which takes tens of thousands of steps.
-    ///   0.025 is what the tests use (on the test sample: mass scale ~11, damping ~5e4 1/s;
-    ///   0.1 crept slower with the same final state).
+    ///   0.025 is what the tests use (the values it gives on the test sample:
+    ///   docs/performance.md, "Membrane knobs"); a larger ratio creeps more slowly to the
+    ///   same final state (0.1 did).
     ///
     /// Errors: [`BoundaryError::InvalidParameter`] for a bad setting or `damping_ratio`
     /// outside \[0, 1\]; cst-membrane errors as [`BoundaryError::Engine`].
@@ -676,10 +684,10 @@ impl<L: ContactLaw> FlexibleMembrane<L> {
     /// * its hoop tension adds about `N_theta / R` (`N_theta` the hoop force per unit
     ///   length \[N/m\], a Laplace law; 1.12 x the triangles' mean `N_theta / R` on a
     ///   stiffened membrane, tested). The tension comes from the bulge and, more, from the
-    ///   stretch of a membrane draped over the surface grains: measured +3.2 to +3.6 % of
-    ///   a 100 kPa cell pressure with the laboratory latex on 250 grains of 4–13 mm, and
-    ///   +14 kPa (consolidated) to +31 kPa (2 % axial strain) at 400 kPa with a 22 mm
-    ///   membrane on 16 mm grains (user guide);
+    ///   stretch of a membrane draped over the surface grains: a few percent of the cell
+    ///   pressure with the laboratory latex, more with a thick membrane and growing as the
+    ///   sample is sheared (measured: docs/user-guide.md, "The confinement the grains
+    ///   carry", and docs/performance.md, "Figures moved from the API docs (issue 18)");
     /// * the rows next to the rings hang part of their load on the rings, so the grains
     ///   carry less than the cell pressure there.
     ///

@@ -150,6 +150,14 @@ fn loop_centre(positions: &[Vector3<f64>], lp: &[usize]) -> Vector3<f64> {
 /// operations). Positive for outward normals. For a closed surface (or a surface closed
 /// by caps) it is exact and independent of the origin; for an open surface it depends on
 /// the origin, as Eq. 8 does.
+///
+/// $$ V = \frac{1}{3} \sum_{c \in S} \mathbf{n_c} \cdot \mathbf{x_c} A_c =
+/// \frac{1}{6} \sum_{c \in S} \mathbf{x_i} \cdot \left( \mathbf{x_j} \times \mathbf{x_k} \right)
+/// \tag{8} $$
+///
+/// with `n_c`, `A_c` and `x_c` the outward unit normal, area and centroid of triangle
+/// `c` and `(i, j, k)` its nodes in order, over the membrane's triangles and the caps'
+/// fans (each fan closes a ring with triangles from the ring's mean node position).
 pub fn enclosed_volume(
     positions: &[Vector3<f64>],
     triangles: &[[usize; 3]],

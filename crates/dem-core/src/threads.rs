@@ -8,8 +8,9 @@
 /// Why: a step of a coupled or walled sample has 10–20 parallel regions (pair kernel,
 /// per-particle sums, integration, membrane elements and nodes, grain–membrane contacts).
 /// Started from a thread outside the pool (a program's `main`), each one is handed to the
-/// pool and the caller sleeps until it is done: two thread wake-ups per region, tens of
-/// microseconds per step on a small VM. Started from a worker, the region runs in place and
+/// pool and the caller sleeps until it is done: two thread wake-ups per region, a cost that
+/// shows in the step time of small samples (measured: docs/performance.md, "Stepping loops
+/// on a rayon worker"). Started from a worker, the region runs in place and
 /// only the idle workers are woken. The results are the same bits either way (the work is
 /// split in the same fixed chunks); only the cost changes. [`crate::World::run`] and the
 /// loops of the `boundary-conditions` and `triaxial` crates use it; a loop of your own that

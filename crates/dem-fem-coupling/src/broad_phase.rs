@@ -25,9 +25,9 @@
 //! enlarged if needed so the grid has at most 4 cells per triangle (plus 64).
 //!
 //! Why a grid rather than a refitted BVH: a rebuild happens only every ~0.5 mm of travel
-//! with a 1 mm skin, so the 10–25 % a BVH refit saves per rebuild is a few µs per step,
-//! and the grid has no dependency and a fixed visiting order (figures in the workspace's
-//! `docs/performance.md`, "Grain–membrane broad phase: grid against BVH"; the bench
+//! with a 1 mm skin, so what a BVH refit saves per rebuild is small against the work of
+//! every step, and the grid has no dependency and a fixed visiting order (figures in the
+//! workspace's `docs/performance.md`, "Grain–membrane broad phase: grid against BVH"; the bench
 //! `broad_phase` keeps the BVH variant for re-evaluation).
 //!
 //! Determinism: binning is a counting sort in triangle order, each sphere's query

@@ -83,17 +83,16 @@ const FAR_MARGIN: f64 = 1e-6;
 /// computation), never "closer".
 ///
 /// Why: the broad phase hands the narrow phase every triangle within
-/// `radius + skin` (24,720 pairs for the 1,485 grains in contact on the
-/// `coupled_step` bench scene, 16.6 per grain, for one contact each), and
-/// [`TriangleFrame::new`] plus the exact closest point cost about 450
-/// instructions per candidate (callgrind), most of it spent on
+/// `radius + skin`, many per grain for one contact each, and
+/// [`TriangleFrame::new`] plus the exact closest point are the costly part of a
+/// candidate, most of it spent on
 /// triangles next to the one touched: their plane is within the radius (the
 /// membrane is nearly flat at the grain scale) but the centre projects outside
 /// one of their edges by more than the contact circle. This bound rejects those
-/// for a fraction of that: about 185 instructions computed whole per pair, fewer
-/// with the triangle's part shared ([`TriangleBound`]; 11.8 → 10.1 M
-/// instructions per bench step). On the bench scene 86.6 % of the candidates
-/// are rejected; 3,323 per step go on to the exact computation.
+/// for a fraction of that cost, less again with the triangle's part shared
+/// ([`TriangleBound`]), and most candidates never reach the exact computation
+/// (instruction counts and rejection rate on the `coupled_step` bench scene:
+/// docs/performance.md, "Grain–membrane detection (2026-12-17)").
 /// It is not used in the broad
 /// phase's rebuild: there, most triangles that pass the bounding-sphere and plane
 /// tests are within `radius + skin`, and the bound cost more than it saved.
@@ -171,7 +170,7 @@ impl ReachTest {
 
 /// The triangle's part of [`ReachTest`]: it does not depend on the query point,
 /// so the narrow phase computes it once per triangle and step and shares it
-/// between the grains that list the triangle (4.7 each on the bench scene).
+/// between the grains that list the triangle (several each on the bench scene).
 #[derive(Debug, Clone, Copy)]
 pub(crate) struct TriangleBound {
     x: [Vector3<f64>; 3],

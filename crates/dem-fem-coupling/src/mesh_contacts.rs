@@ -200,8 +200,8 @@ pub fn sphere_mesh_contacts(
 
 /// Work buffers of [`sphere_contacts_into`], reused from sphere to sphere: with
 /// fresh vectors per sphere, allocation and freeing (often on another thread
-/// than the one that allocated) took about 15 % of a grain–membrane step on the
-/// `coupled_step` bench scene (callgrind).
+/// than the one that allocated) took a sizeable share of a grain–membrane step
+/// (measured: docs/performance.md, "Grain–membrane detection (2026-12-17)").
 #[derive(Debug, Default)]
 struct Scratch {
     /// Sorted, de-duplicated copy of candidates that were not strictly ascending.

@@ -51,11 +51,20 @@
 //!    `P_i^t = M_n (g_i · s) = −M_n (e_i · t) / (2A)`.
 //!
 //! So **p**_i = (F_n λ_i + **e**_i·**M**/(2A)) **n** + λ_i **F**_shear
-//! − M_n (**e**_i·**t**)/(2A) **t**. An in-plane moment (bending, e.g. rolling
+//! − M_n (**e**_i·**t**)/(2A) **t**:
+//!
+//! $$ \mathbf{p_i} = \left( F_n \lambda_i + \frac{\mathbf{e_i} \cdot \mathbf{M}}{2A} \right)
+//! \mathbf{n} + \lambda_i \mathbf{F_{shear}} - M_n \frac{\mathbf{e_i} \cdot \mathbf{t}}{2A}
+//! \mathbf{t}, \qquad \lambda_i = \frac{A_i}{A}, \qquad \mathbf{e_i} = \mathbf{x_k} - \mathbf{x_j} $$
+//!
+//! with (i, j, k) cyclic. An in-plane moment (bending, e.g. rolling
 //! resistance) is carried by the normal components; the twisting moment M_n by
 //! the t components. The paper's membrane contact has no rolling resistance and
-//! no twist, so in a triaxial run **M** = 0 and the split is the barycentric one,
-//! but a general 3-D **M** is accepted here.
+//! no twist, so in a triaxial run the only moment is the couple that moves the
+//! force from the law's contact point to the triangle point (half the overlap
+//! along the contact normal, see [`crate::binding`]); for a face contact it lies
+//! in the plane (M_n = 0) and the split is the barycentric one plus its normal
+//! correction. A general 3-D **M** is accepted here.
 //!
 //! # When F_shear = 0
 //!

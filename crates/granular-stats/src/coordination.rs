@@ -14,6 +14,13 @@
 //!   force-bearing contacts between them (boundary contacts keep a particle in
 //!   the network but are not counted in `N_c'`).
 //!
+//! In symbols, with `N_c` the contacts and `N` the particles passed in, and the
+//! primed counts after rattler removal:
+//!
+//! $$ Z = \frac{2 N_c}{N} \tag{14} $$
+//!
+//! $$ Z_{mech} = \frac{2 N_c^{\prime}}{N^{\prime}} $$
+//!
 //! Duplicate contacts (the same pair twice) are not detected; pass each contact
 //! once.
 

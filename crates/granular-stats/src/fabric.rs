@@ -10,7 +10,13 @@
 //!
 //! with `a` the caller's axial direction and `r1`, `r2` the lateral ones, using
 //! the lab-frame diagonal components. A = 0 for an isotropic fabric, 3 when all
-//! normals are axial, -3/2 when all are lateral.
+//! normals are axial, -3/2 when all are lateral. In symbols, over the `N_c`
+//! contacts `c` with unit normal `n^c`:
+//!
+//! $$ F_{ab} = \frac{1}{N_c} \sum_{c=1}^{N_c} n_a^c n_b^c \tag{15} $$
+//!
+//! $$ A = \frac{3 \left( F_{aa} - F_{rr} \right)}{F_{aa} + 2 F_{rr}}, \qquad
+//! F_{rr} = \frac{F_{r_1 r_1} + F_{r_2 r_2}}{2} $$
 //!
 //! Note on the paper: its printed Eq. 16 reads `3 (F11 - F33)/(F11 + 2 F33)`
 //! with principal directions 1, 2, 3 = Z, X, Y, so it uses a single lateral

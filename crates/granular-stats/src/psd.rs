@@ -699,7 +699,8 @@ mod tests {
     }
 
     /// The bound holds for every seed, not one lucky one: 100 seeds, worst
-    /// deviation below 0.5 percentage points (measured max about 0.15).
+    /// deviation below 0.5 percentage points (the measured maximum:
+    /// docs/performance.md, "Figures moved from the API docs (issue 18)").
     #[test]
     fn toyoura_reproduction_holds_across_seeds() {
         let psd = Psd::toyoura().scaled_to_range(4e-3, 20e-3).unwrap();

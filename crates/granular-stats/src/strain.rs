@@ -14,7 +14,22 @@
 //! i.e. one symmetric 3x3 matrix `M`, factorised once (Cholesky), and three
 //! right-hand sides (the columns of `B`, one per velocity component). Eq. 11 as
 //! printed in the paper has a stray fourth column and a repeated index; the
-//! system above is the one its text derives.
+//! system above is the one its text derives. In symbols, over the `N_p`
+//! particles `p`:
+//!
+//! $$ \tilde x^{(p)} = x^{(p)} - \bar x, \qquad \tilde v^{(p)} = v^{(p)} - \bar v \tag{9} $$
+//!
+//! $$ L = \arg\min_{L} \sum_{p=1}^{N_p} \left\lvert \tilde v^{(p)} - L \tilde x^{(p)} \right\rvert^2
+//! \quad \Longleftrightarrow \quad
+//! \sum_{b} \left( \sum_{p} \tilde x_a^{(p)} \tilde x_b^{(p)} \right) L_{cb} =
+//! \sum_{p} \tilde v_c^{(p)} \tilde x_a^{(p)} \tag{11} $$
+//!
+//! for every pair of components `a`, `c`. [`StrainAccumulator`] adds up the symmetric
+//! part of the fits `L_k` over the intervals `Delta t_k` it is given (compression
+//! positive), and the trace of that strain matrix is the volumetric strain:
+//!
+//! $$ \varepsilon = -\sum_k \frac{L_k + L_k^{T}}{2} \Delta t_k, \qquad
+//! \varepsilon_v = \operatorname{tr} \varepsilon $$
 //!
 //! The paper calls the fitted matrix the strain-rate tensor; strictly it is the
 //! velocity gradient, whose symmetric part `D = (L + L^T)/2` is the rate of

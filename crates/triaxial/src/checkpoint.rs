@@ -21,8 +21,10 @@
 //! Writing checkpoints reads the state and changes nothing in it, so a run's bits do not
 //! depend on when (or whether) checkpoints were written.
 //!
-//! Cost: a checkpoint is the sample file plus the records (about 21 MB and 0.2–0.4 s for the
-//! 7,500-grain membrane sample); the examples write one every 10 minutes by default.
+//! Cost: a checkpoint is the sample file plus the records, about the size of the saved
+//! sample, and takes a fraction of a second to write even at paper scale (measured:
+//! docs/performance.md, "Checkpoint and resume"); the examples write one every 10 minutes
+//! by default.
 //!
 //! ```no_run
 //! use std::path::PathBuf;

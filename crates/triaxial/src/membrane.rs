@@ -3,8 +3,10 @@
 //! [`boundary_conditions::FlexibleMembraneConfig`].
 //!
 //! The defaults are boundary-conditions' quasi-static membrane recipe, the one its own
-//! tests validate (`tests/flexible_membrane.rs`: Love–Weber lateral stress of the grains
-//! within 0.93 % of the cell pressure, platens within 8 % after consolidation): latex of
+//! tests validate (`tests/flexible_membrane.rs` bounds the Love–Weber lateral stress of the
+//! grains against the cell pressure and the platen stresses after consolidation; measured
+//! figures: docs/performance.md, "Membrane knobs" and "Figures moved from the API docs
+//! (issue 18)"): latex of
 //! the default material, mass scale and mass-proportional damping derived from the grains
 //! by [`FlexibleMembrane::quasi_static_membrane`] with damping ratio 0.025, the contact
 //! patch angle of [`FlexibleMembraneConfig::new`] (0.1 rad), frictionless grain–membrane
@@ -45,21 +47,24 @@ pub struct MembraneSettings {
     pub local_damping: f64,
     /// Element edge around the circumference in mean grain diameters \[-\], > 0 (default
     /// 0.5, about the smallest grain of the scaled Toyoura grading). Why not 1.0 (the
-    /// coarsest mesh boundary-conditions tested at rest): on the 400-grain
-    /// `drained_compare` sample a grain passed through that mesh at 8.5 % axial strain
-    /// (measured); with 0.5 the run reached 10 %.
+    /// coarsest mesh boundary-conditions tested at rest): under shear a grain can pass
+    /// through a mesh that coarse, and 0.5 held where 1.0 did not (measured:
+    /// docs/user-guide.md, "The flexible membrane (paper set-up)", `edge_diameters`, and
+    /// docs/performance.md, "Figures moved from the API docs (issue 18)").
     pub edge_diameters: f64,
     /// Height of one row of elements along the axis in mean grain diameters \[-\], > 0
     /// (default 0.5). The first row of triangles hands about half of its pressure to the
     /// clamped ring (the platen), so a lateral stress fraction of about row height / H
-    /// never reaches the grains (15 % with square cells of one grain diameter on a 4.5 cm
-    /// sample, measured in boundary-conditions); 0.5 d on the 10–15 cm samples of the
-    /// examples is about 3–6 % of H. Finer rows cost time: the grain–membrane contact
-    /// search dominates the step (dem-fem-coupling bench).
+    /// never reaches the grains (measured with rows of one grain diameter:
+    /// docs/performance.md, "Figures moved from the API docs (issue 18)"); 0.5 d on the
+    /// 10–15 cm samples of the examples is about 3–6 % of H. Finer rows cost time: the
+    /// grain–membrane contact search dominates the step (docs/performance.md,
+    /// "dem-fem-coupling / FlexibleMembrane").
     pub row_diameters: f64,
-    /// Sliding friction grain–membrane \[-\], >= 0 (default 0: with 0.3 the consolidation
-    /// under the membrane ended with the bottom platen 40–45 % below the top one,
-    /// measured in boundary-conditions).
+    /// Sliding friction grain–membrane \[-\], >= 0 (default 0: with friction the
+    /// consolidation under the membrane ends with the two platens far apart, the bottom one
+    /// well below the top one; measured: docs/user-guide.md, "The flexible membrane (paper
+    /// set-up)", `membrane_friction`).
     pub membrane_friction: f64,
     /// Sliding friction grain–platen while shearing \[-\], >= 0; `None` (default): the
     /// shearing friction `shear_law.mu` of the sample (rough platens, as in the paper's
@@ -69,7 +74,8 @@ pub struct MembraneSettings {
     /// Relative tolerance on the platen stresses at the end of the consolidation under the
     /// membrane \[-\], > 0 (default 0.1). The lateral stress is the cell pressure exactly;
     /// the platens carry the grains' load, which the membrane's pull on the clamped rings
-    /// keeps a few percent from it (measured 94 vs 100 kPa in boundary-conditions' test).
+    /// keeps a few percent from it (measured: docs/performance.md, "Figures moved from the
+    /// API docs (issue 18)").
     pub stress_tolerance: f64,
     /// Step budget of the consolidation under the membrane (default 200 000).
     pub max_steps: u64,
@@ -77,28 +83,20 @@ pub struct MembraneSettings {
     /// consolidation under the membrane \[-\], or `None` (default: the stress and
     /// unbalanced-force criteria alone, checked every 100 steps). The stresses settle within
     /// a few thousand steps, but the soft membrane keeps sinking into the surface voids for
-    /// tens of thousands more. Measured on the 400-grain `drained_compare` sample at
-    /// 400 kPa, holding the cell pressure after the stress criteria: Eq. 8 volume -0.27 %
-    /// after 1,000 steps, -0.94 % after 10,000, -1.19 % after 35,000, while the void ratio
-    /// in the measurement sphere stayed at 0.675; in the drained test that shows as a 1 %
-    /// volumetric "contraction" in the first 0.3 % of axial strain. `Some(1e-4)` waits for
-    /// most of it (29,000 consolidation steps instead of 4,000; 0.13 % creep in the next
-    /// 29,000) **but is not the default**: with the default latex two runs with it failed,
-    /// the drained test at 3.5 % axial strain and the loose undrained sample (e = 0.87)
-    /// during consolidation. Traced on the loose sample, printing the membrane every 500
-    /// steps: from about step 10,000 of the consolidation under the membrane, 19–41 nodes
-    /// per step had to be put back out of a platen, and a fold of the membrane grew above
-    /// the top platen and away from the axis (nodes 8 cm above the top platen and 12.6 cm
-    /// from the axis by step 112,500, on a sample of 5 cm radius) while the enclosed volume
-    /// fell from 1.13e-3 to 8e-5 m^3; the run now stops there with
-    /// `BoundaryError::MembraneCollapsed` (world step 112,858; before the platens stopped
-    /// the membrane it ended as a divergence of the membrane integration at membrane step
-    /// 116,587).
-    /// With a 3 mm membrane (penetration number ten times smaller, see
-    /// [`MembraneSettings::penetration_number`]) the same sample consolidates with
-    /// `Some(1e-4)` in 42 s (e = 0.861). The drained run that stopped at 4.1 % on a NaN
-    /// equivalent diameter has not been rerun since. Read `eps_v` of membrane tests with
-    /// the creep in mind and compare with the records' `void_ratio_sphere`.
+    /// tens of thousands more, while the void ratio in the measurement sphere does not
+    /// move; in a drained test that creep shows as a volumetric "contraction" at the start
+    /// of shearing. `Some(1e-4)` waits for most of it (several times more consolidation
+    /// steps) **but is not the default**: with the default latex, runs with it failed, one
+    /// while shearing and one during the consolidation, where a fold of the membrane grew
+    /// above the top platen and away from the axis until the enclosed volume collapsed (a
+    /// run now stops there with `BoundaryError::MembraneCollapsed`). A membrane ten times
+    /// thicker (penetration number ten times smaller, see
+    /// [`MembraneSettings::penetration_number`]) consolidates with `Some(1e-4)`. Read
+    /// `eps_v` of membrane tests with the creep in mind and compare with the records'
+    /// `void_ratio_sphere`. (Measured creep, the failed runs and the thick
+    /// membrane's run: docs/user-guide.md, "The flexible membrane (paper set-up)",
+    /// `volume_tolerance`, and docs/performance.md, "Figures moved from the API docs
+    /// (issue 18)".)
     #[serde(default)]
     pub volume_tolerance: Option<f64>,
     /// How the membrane nodes' masses meet the step (default
@@ -119,16 +117,16 @@ pub enum MembraneInertia {
     /// membrane's node–contact time-step limit equal to the grains' (no step is lost, no
     /// extra inertia), and mass-proportional damping `2 zeta omega` of the node–contact
     /// frequency with `zeta = damping_ratio` \[-\] in \[0, 1\]. 0.025 is the value
-    /// boundary-conditions' tests validate (Love–Weber lateral stress within 0.93 % of the
-    /// cell pressure).
+    /// boundary-conditions' tests validate (measured Love–Weber lateral stress against the
+    /// cell pressure: docs/performance.md, "Membrane knobs").
     QuasiStatic {
         /// Damping ratio `zeta` \[-\], in \[0, 1\].
         damping_ratio: f64,
     },
     /// `membrane.mass_scale` and `membrane.damping` as given. A heavier membrane lets the
-    /// damping carry part of the cell pressure: with mass scale 1e4 and damping 2e5 1/s
-    /// the grains' lateral stress was 18–20 % below the cell pressure (measured in
-    /// boundary-conditions).
+    /// damping carry part of the cell pressure, so the grains' lateral stress falls below
+    /// it (measured with the old heavy-membrane recipe: docs/user-guide.md, "The flexible
+    /// membrane (paper set-up)", `inertia`, and docs/performance.md, "Membrane knobs").
     AsGiven,
 }
 

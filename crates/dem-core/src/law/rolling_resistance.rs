@@ -29,6 +29,27 @@ pub enum ContactRadius {
 ///   `dM_r = K_r dtheta_b` with the bend increment only (A8), cap `|M_r| <= mu_r f_n R_m` (A7).
 ///   With `mu_r == 0` the rolling code is skipped by one branch before any rolling arithmetic.
 ///
+/// As computed each step, with `n` the unit normal from body 1 to body 2, `delta` the
+/// overlap, `v_t` the tangential part of body 1's velocity relative to body 2 at the
+/// contact point, `Delta theta = (omega_1 - omega_2) dt` the relative rotation increment,
+/// and the stored `f_s0`, `M_r0` already carried onto the current tangent plane (the force
+/// and moment act on body 1):
+///
+/// $$ K_n = \frac{E_{mod} \pi r^2}{R_1 + R_2}, \qquad f_n = K_n \delta \ge 0,
+/// \qquad \mathbf{F_1} = \mathbf{f_s} - f_n \mathbf{n} $$
+///
+/// $$ \mathbf{f_s} = \min\left(1, \frac{\mu f_n}{\lvert \mathbf{f_s^{tr}} \rvert}\right)
+/// \mathbf{f_s^{tr}}, \qquad \mathbf{f_s^{tr}} = \mathbf{f_{s0}} - K_s \Delta t \mathbf{v_t},
+/// \qquad K_s = \frac{K_n}{k_n / k_s} $$
+///
+/// $$ \mathbf{M_r} = \min\left(1, \frac{\mu_r f_n R_m}{\lvert \mathbf{M_r^{tr}} \rvert}\right)
+/// \mathbf{M_r^{tr}}, \qquad \mathbf{M_r^{tr}} = \mathbf{M_{r0}} - K_r \Delta\boldsymbol{\theta_b},
+/// \qquad K_r = K_s R_m^2 $$
+///
+/// $$ \Delta\boldsymbol{\theta_b} = \Delta\boldsymbol{\theta} -
+/// (\Delta\boldsymbol{\theta} \cdot \mathbf{n}) \mathbf{n}, \qquad
+/// \frac{1}{R_m} = \frac{1}{R_1} + \frac{1}{R_2} $$
+///
 /// No viscous damping (the paper relies on local damping, design §3).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct RollingResistanceLinear {

@@ -97,6 +97,80 @@ pub struct SurfaceMesh {
 ///
 /// `Send`: the loops that step a boundary run on a rayon worker ([`dem_core::on_worker`]),
 /// so that the parallel regions of each step start from inside the pool.
+///
+/// # A boundary of one's own
+///
+/// A new boundary is one type implementing this trait (and, to be saved with a sample, one
+/// variant of [`crate::AnyBoundary`]); the protocols drive it as they drive the
+/// workspace's three. A toy: an oedometer, a rigid box whose lateral walls never move,
+/// which refuses any other lateral control. It keeps a [`crate::RigidBox`] for the walls
+/// and answers the rest itself:
+///
+/// ```
+/// use boundary_conditions::{
+///     testing, AxialControl, Boundary, BoundaryError, BoundaryKind, BoundaryState,
+///     LateralControl, RigidBox, RigidBoxConfig,
+/// };
+/// use dem_core::{BodyEnergy, ContactLaw, Domain, RollingResistanceLinear, Vec3, World};
+/// use granular_stats::Contact;
+///
+/// struct Oedometer<L>(RigidBox<L>);
+///
+/// impl<L: ContactLaw> Oedometer<L> {
+///     fn new(world: &World<L>, lo: Vec3, hi: Vec3) -> boundary_conditions::Result<Self> {
+///         let mut walls = RigidBox::new(world, RigidBoxConfig::new(lo, hi))?;
+///         walls.set_lateral_control(LateralControl::Fixed)?;
+///         Ok(Self(walls))
+///     }
+/// }
+///
+/// impl<L: ContactLaw> Boundary<L> for Oedometer<L> {
+///     fn kind(&self) -> BoundaryKind { BoundaryKind::RigidBox }
+///     fn name(&self) -> &'static str { "oedometer" }
+///     fn set_lateral_control(&mut self, c: LateralControl) -> boundary_conditions::Result<()> {
+///         match c {
+///             LateralControl::Fixed => Ok(()),
+///             _ => Err(BoundaryError::Unsupported {
+///                 boundary: "oedometer",
+///                 what: "a lateral control other than Fixed",
+///             }),
+///         }
+///     }
+///     fn set_axial_control(&mut self, c: AxialControl) -> boundary_conditions::Result<()> {
+///         self.0.set_axial_control(c)
+///     }
+///     fn lateral_control(&self) -> LateralControl { LateralControl::Fixed }
+///     fn axial_control(&self) -> AxialControl { self.0.axial_control() }
+///     fn step(&mut self, world: &mut World<L>) -> boundary_conditions::Result<()> {
+///         self.0.step(world)
+///     }
+///     fn state(&self) -> BoundaryState { self.0.state() }
+///     fn reset_reference(&mut self) { self.0.reset_reference() }
+///     fn stable_time_step(&self, world: &World<L>) -> f64 { self.0.stable_time_step(world) }
+///     fn boundary_contacts(&self) -> Vec<Contact> { Boundary::boundary_contacts(&self.0) }
+///     fn energy(&self) -> BodyEnergy { Boundary::energy(&self.0) }
+///     // The walls' extent and servo compliance hold as they are for the box.
+///     fn specimen_extent(&self, world: &World<L>) -> Option<(Vec3, f64)> {
+///         self.0.specimen_extent(world)
+///     }
+/// }
+///
+/// let spec = testing::CloudSpec::for_solid_fraction(60, 2e-3, 3e-3, 0.3, 1.0, 3, false);
+/// let law = RollingResistanceLinear { mu: 0.1, mu_r: 0.0, ..Default::default() };
+/// let mut world = World::new(testing::random_cloud(&spec)?, Domain::Open, law, Default::default())?;
+/// let mut cell = Oedometer::new(&world, spec.lo, spec.hi)?;
+/// // An isotropic target is refused: its lateral half is a stress control.
+/// assert!(matches!(cell.set_isotropic_target(50e3), Err(BoundaryError::Unsupported { .. })));
+/// cell.set_axial_control(AxialControl::Stress { target: 50e3 })?;
+/// for _ in 0..3000 {
+///     cell.step(&mut world)?;
+/// }
+/// let s = cell.state();
+/// // The platen came down onto the grains, the lateral walls stayed where they were.
+/// assert!(s.axial_strain > 0.0 && s.axial_stress() > 0.0, "{s:?}");
+/// assert_eq!(s.lateral_strain, [0.0, 0.0]);
+/// # Ok::<(), Box<dyn std::error::Error>>(())
+/// ```
 pub trait Boundary<L: ContactLaw>: Send {
     /// Which kind this is.
     fn kind(&self) -> BoundaryKind;

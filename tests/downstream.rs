@@ -388,7 +388,7 @@ fn a_drained_test_on_the_periodic_cell_from_a_toml_configuration() {
     "#;
     let cfg: triaxial::config::DrainedCompareConfig = triaxial::config::parse(text).unwrap();
     let spec = cfg.spec(BoundaryKind::PeriodicCell);
-    assert_eq!((spec.seed, spec.confining_stress), (5, 100e3));
+    assert_eq!((spec.seed, spec.cell_pressure), (5, 100e3));
     let sample = prepare(&spec).expect("prepared");
     let p = sample.world.particles();
     assert_eq!(p.len(), 300);

@@ -99,7 +99,7 @@ pub enum TriaxialError {
     /// The test's cell pressure is not the stress the sample was consolidated to, and the
     /// test did not ask for that (a sample consolidated at 400 kPa and sheared at 200 kPa
     /// is over-consolidated, not the test its spec describes).
-    /// Fix: set the test's `cell_pressure` to the sample's `confining_stress`, or set the
+    /// Fix: set the test's `cell_pressure` to the sample's `cell_pressure`, or set the
     /// test's `other_cell_pressure = true` if the change is meant.
     #[error("cell pressure {test} Pa differs from the sample's consolidation stress {consolidation} Pa; set other_cell_pressure = true if that is meant")]
     CellPressureMismatch {

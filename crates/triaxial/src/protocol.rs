@@ -178,7 +178,7 @@ pub struct MonotonicConfig {
     /// Print a progress line on stderr (every 2 s).
     pub progress: bool,
     /// Allow a `cell_pressure` other than the consolidation stress of the sample
-    /// ([`crate::SampleSpec::confining_stress`]): off by default, and then
+    /// ([`crate::SampleSpec::cell_pressure`]): off by default, and then
     /// [`crate::PreparedSample`]'s runners refuse such a test
     /// ([`TriaxialError::CellPressureMismatch`]). On, the test starts by loading or
     /// unloading the sample to its cell pressure (e.g. an over-consolidated sample).
@@ -353,7 +353,7 @@ impl crate::PreparedSample {
     /// the test asks for it (`other_cell_pressure`). A cell pressure that is not a valid
     /// number is left to the protocol's own check.
     pub(crate) fn check_cell_pressure(&self, cell_pressure: f64, other: bool) -> Result<()> {
-        let c = self.spec.confining_stress;
+        let c = self.spec.cell_pressure;
         let valid = cell_pressure.is_finite() && cell_pressure > 0.0;
         if valid && !other && (cell_pressure - c).abs() > 1e-9 * c {
             return Err(TriaxialError::CellPressureMismatch {

@@ -697,7 +697,7 @@ fn consolidation_at_10_kpa_and_at_10_mpa_reaches_the_target_stress_on_the_box_an
             // As `SampleSpec::new` makes it at this stress (the servo caps scale below
             // 100 kPa), with the test's material.
             let s = SampleSpec {
-                confining_stress: p,
+                cell_pressure: p,
                 servo: SampleSpec::new(kind, base.shape, 250, p).servo,
                 ..base
             };

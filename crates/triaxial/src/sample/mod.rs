@@ -163,7 +163,7 @@ impl PreparedSample {
         Ok(Some(
             self.spec
                 .membrane
-                .penetration_number(self.spec.confining_stress, d50),
+                .penetration_number(self.spec.cell_pressure, d50),
         ))
     }
 }

@@ -13,19 +13,19 @@ use boundary_conditions::{
 };
 use dem_core::{Domain, Particles, PeriodicCell, Vec3, World};
 
-/// The servo speed cap \[m/s\] of a preparation at `confining_stress` \[Pa\]:
+/// The servo speed cap \[m/s\] of a preparation at `cell_pressure` \[Pa\]:
 /// `2 m/s min(1, sqrt(p / 100 kPa))`. Grains thrown by a face closing at speed `v` carry a
 /// dynamic stress of order `rho v^2` (10.6 kPa at 2 m/s in quartz): a tenth of 100 kPa, but
 /// as large as a 10 kPa target, where the periodic cell's servo then never settled
 /// (measured on 250 grains: stresses 11–21 kPa, unbalanced ratio 0.14 after 400,000 steps;
 /// with the scaled cap, 0.63 m/s, it settles in 118,000). At 100 kPa and above the cap is
 /// 2 m/s exactly, as before.
-pub fn preparation_speed_cap(confining_stress: f64) -> f64 {
-    2.0 * (confining_stress / 100e3).sqrt().min(1.0)
+pub fn preparation_speed_cap(cell_pressure: f64) -> f64 {
+    2.0 * (cell_pressure / 100e3).sqrt().min(1.0)
 }
 
 /// Prepares `spec`: cloud, compaction with the preparation friction and rolling friction
-/// (default none) to `confining_stress`, switch to `shear_law` (shear springs restart from
+/// (default none) to `cell_pressure`, switch to `shear_law` (shear springs restart from
 /// zero), re-consolidation, strain reference reset.
 ///
 /// Errors: [`SampleSpec::validate`]; cloud generation; [`TriaxialError::Boundary`] for a
@@ -50,7 +50,7 @@ pub(super) fn full_compaction(spec: &SampleSpec) -> CompactionConfig {
         stress_tolerance: spec.stress_tolerance,
         unbalanced_tolerance: spec.unbalanced_tolerance,
         max_steps: spec.max_steps,
-        ..CompactionConfig::new(spec.confining_stress)
+        ..CompactionConfig::new(spec.cell_pressure)
     }
 }
 
@@ -242,7 +242,7 @@ pub(super) fn membrane_second_stage(
         spec.servo,
     )?;
     let mut b = FlexibleMembrane::new(&world, mcfg)?;
-    b.set_isotropic_target(spec.confining_stress)?;
+    b.set_isotropic_target(spec.cell_pressure)?;
     b.install_membrane()?;
     // With a volume criterion, checks 1000 steps apart: it needs a window longer than the
     // membrane's oscillations.

@@ -416,7 +416,7 @@ fn run_level(
     steps: &mut u64,
     levels: usize,
 ) -> Result<LevelEnd> {
-    let p0 = spec.confining_stress;
+    let p0 = spec.cell_pressure;
     let mut es: Vec<f64> = Vec::new();
     let mut last_inf: Option<f64> = None;
     loop {
@@ -585,7 +585,7 @@ pub fn prepare_one_pass_reporting(
     };
     boundary
         .as_dyn_mut()
-        .set_isotropic_target(spec.confining_stress)?;
+        .set_isotropic_target(spec.cell_pressure)?;
     let second = |spec: &SampleSpec, world: &World<Law>, b: &SampleBoundary, steps: u64| match b {
         SampleBoundary::FlexibleMembrane(r) => {
             // The membrane is installed stress-free at the rigid cylinder's geometry, so

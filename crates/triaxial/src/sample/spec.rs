@@ -133,7 +133,7 @@ pub enum Sizing {
 }
 
 /// Which porosity a preparation reports as *the* porosity of the sample (and so which one
-/// [`prepare_to_void_ratio`] aims at). Both are always in the [`PreparationReport`].
+/// [`prepare_to_void_ratio`](crate::prepare_to_void_ratio) aims at). Both are always in the [`PreparationReport`](crate::PreparationReport).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
 pub enum PorosityMeasure {
     /// The paper's choice (Section 3.1): rigid box and periodic cell from the boundary
@@ -143,7 +143,7 @@ pub enum PorosityMeasure {
     /// Always from the boundary volume (membrane: the Eq. 8 volume enclosed by the mesh).
     BoundaryVolume,
     /// Always from the 95 % measurement sphere at the specimen's centre (design §8; see
-    /// [`specimen_measurement_sphere`]). On a small rigid-box sample this leaves out most of
+    /// [`specimen_measurement_sphere`](crate::specimen_measurement_sphere)). On a small rigid-box sample this leaves out most of
     /// the loose layer of grains along the walls, which the boundary volume counts; use it to
     /// give the three boundaries the same interior void ratio.
     MeasurementSphere,
@@ -170,8 +170,13 @@ pub struct SampleSpec {
     /// Solid fraction expected after consolidation, used to size grains and cloud \[-\], in
     /// (0, 0.74). Default 0.6 (e = 0.667, the paper's dense sample).
     pub expected_solid_fraction: f64,
-    /// Isotropic consolidation stress \[Pa\] (paper: 400 kPa).
-    pub confining_stress: f64,
+    /// Cell pressure \[Pa\] (paper: 400 kPa): the isotropic stress the sample is
+    /// consolidated to, and the one every test of it runs at unless it asks for another
+    /// (`other_cell_pressure` in [`crate::MonotonicConfig`] and [`crate::CyclicConfig`]).
+    /// Written as `confining_stress` in sample files, its name before it took the one the
+    /// tests use, so that saved samples and the sample cache's keys stay as they were.
+    #[serde(rename = "confining_stress")]
+    pub cell_pressure: f64,
     /// Sliding friction during compaction \[-\] (lower = denser).
     pub preparation_friction: f64,
     /// Rolling friction coefficient mu_r during compaction \[-\] (default 0: off). The paper
@@ -213,13 +218,8 @@ pub struct SampleSpec {
 
 impl SampleSpec {
     /// A spec with the paper's material (Table 1, Toyoura grading, 2650 kg/m^3) for `n`
-    /// grains in `shape`, consolidated to `confining_stress` \[Pa\] in `boundary`.
-    pub fn new(
-        boundary: BoundaryKind,
-        shape: SpecimenShape,
-        n: usize,
-        confining_stress: f64,
-    ) -> Self {
+    /// grains in `shape`, consolidated to `cell_pressure` \[Pa\] in `boundary`.
+    pub fn new(boundary: BoundaryKind, shape: SpecimenShape, n: usize, cell_pressure: f64) -> Self {
         Self {
             boundary,
             shape,
@@ -229,7 +229,7 @@ impl SampleSpec {
             seed: 1,
             cloud_solid_fraction: 0.3,
             expected_solid_fraction: 0.6,
-            confining_stress,
+            cell_pressure,
             preparation_friction: 0.1,
             preparation_rolling_friction: 0.0,
             shear_law: Law::default(),
@@ -239,8 +239,8 @@ impl SampleSpec {
                 ..Default::default()
             },
             servo: ServoConfig {
-                max_lateral_speed: preparation_speed_cap(confining_stress),
-                max_platen_speed: preparation_speed_cap(confining_stress),
+                max_lateral_speed: preparation_speed_cap(cell_pressure),
+                max_platen_speed: preparation_speed_cap(cell_pressure),
                 ..Default::default()
             },
             stress_tolerance: 0.01,
@@ -274,9 +274,9 @@ impl SampleSpec {
             "must be in (0, 0.74)",
         )?;
         check(
-            "confining_stress",
-            self.confining_stress,
-            self.confining_stress > 0.0,
+            "cell_pressure",
+            self.cell_pressure,
+            self.cell_pressure > 0.0,
             "must be > 0 [Pa]",
         )?;
         check(

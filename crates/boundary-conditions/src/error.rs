@@ -147,11 +147,12 @@ pub enum BoundaryError {
     /// finite although every node is finite: the membrane has folded through itself or turned
     /// inside out. Every later measure (equivalent diameter, volumetric strain, pore pressure)
     /// would be meaningless, so the run stops at the step it happens.
-    /// Fix: a stiffer membrane (larger `E t`: on the loose 400-grain sample that collapsed
-    /// with the 0.3 mm latex, 3 mm consolidated cleanly); untested alternatives are a
+    /// Fix: a stiffer membrane (larger `E t`; docs/performance.md, "Figures moved from the
+    /// API docs", has a loose sample that collapsed in thin latex and consolidated in a
+    /// thicker one); untested alternatives are a
     /// smaller time step (`WorldConfig::safety_factor`) or more membrane damping. See
     /// docs/user-guide.md, "Membrane penetration and the membrane's thickness".
-    #[error("membrane volume {volume} m^3 is not finite and > 0 at step {step} (reference {reference} m^3): the membrane has folded through itself; use a stiffer or thicker membrane (larger E t; the loose 400-grain sample that collapsed in 0.3 mm latex consolidated in 3 mm), or a smaller time step")]
+    #[error("membrane volume {volume} m^3 is not finite and > 0 at step {step} (reference {reference} m^3): the membrane has folded through itself; use a stiffer or thicker membrane (larger E t), or a smaller time step")]
     MembraneCollapsed {
         /// Enclosed volume \[m^3\] at the failing step.
         volume: f64,

@@ -206,9 +206,9 @@ pub struct UndrainedMonotonicConfig {
     /// Target void ratio \[-\] (default 0.79, the paper's loose sample).
     pub e0: f64,
     /// Rolling friction during compaction \[-\] (default 0.3; ASSUMPTION: the paper sets
-    /// its loose sample with both friction coefficients but prints neither. With sliding
-    /// friction alone, up to 1, the 400-grain membrane sample at 400 kPa stops at e = 0.71 in
-    /// the measurement sphere; with 0.3 it reaches 0.87 at friction 1). The preparation
+    /// its loose sample with both friction coefficients but prints neither. Sliding
+    /// friction alone, up to 1, does not reach the loose sample's void ratio; with 0.3 it
+    /// does: docs/performance.md, "Figures moved from the API docs"). The preparation
     /// friction is searched in \[0.1, 1\] for `e0`.
     pub preparation_rolling_friction: f64,
     /// Cell pressure \[Pa\] (default 400 kPa).
@@ -319,9 +319,9 @@ pub struct UndrainedCyclicConfig {
     /// Target void ratio \[-\] (default 0.79).
     pub e0: f64,
     /// Rolling friction during compaction \[-\] (default 0.3; ASSUMPTION: the paper sets
-    /// its loose sample with both friction coefficients but prints neither. With sliding
-    /// friction alone, up to 1, the 400-grain membrane sample at 400 kPa stops at e = 0.71 in
-    /// the measurement sphere; with 0.3 it reaches 0.87 at friction 1). The preparation
+    /// its loose sample with both friction coefficients but prints neither. Sliding
+    /// friction alone, up to 1, does not reach the loose sample's void ratio; with 0.3 it
+    /// does: docs/performance.md, "Figures moved from the API docs"). The preparation
     /// friction is searched in \[0.1, 1\] for `e0`.
     pub preparation_rolling_friction: f64,
     /// Cell pressure \[Pa\] (default 400 kPa).

@@ -105,10 +105,10 @@ pub enum VolumeSource {
     /// **Not reliable on rigid and periodic boundaries yet**: the fitted trace is noisier
     /// than the boundary volume and lags the cell (periodic affine corrections every 20
     /// steps), and the stiffness-aware lateral target only accounts for the boundary's
-    /// compliance. Measured: on a 300-grain periodic sample at 100 kPa, K_f = 2e8 Pa, the
-    /// pore pressure drifted to about -600 kPa (a cavitation error) within 0.2 % axial
-    /// strain, while the boundary source gave u = K_f/n eps_v within 0.02 %. Use it to
-    /// compare traces, with a back pressure, and check the records.
+    /// compliance: on a small periodic sample the pore pressure drifts into cavitation
+    /// within a fraction of a percent of axial strain where the boundary source follows
+    /// `u = K_f/n eps_v` (docs/performance.md, "Figures moved from the API docs"). Use it
+    /// to compare traces, with a back pressure, and check the records.
     StrainFit,
 }
 

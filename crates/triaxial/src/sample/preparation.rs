@@ -16,10 +16,9 @@ use dem_core::{Domain, Particles, PeriodicCell, Vec3, World};
 /// The servo speed cap \[m/s\] of a preparation at `cell_pressure` \[Pa\]:
 /// `2 m/s min(1, sqrt(p / 100 kPa))`. Grains thrown by a face closing at speed `v` carry a
 /// dynamic stress of order `rho v^2` (10.6 kPa at 2 m/s in quartz): a tenth of 100 kPa, but
-/// as large as a 10 kPa target, where the periodic cell's servo then never settled
-/// (measured on 250 grains: stresses 11–21 kPa, unbalanced ratio 0.14 after 400,000 steps;
-/// with the scaled cap, 0.63 m/s, it settles in 118,000). At 100 kPa and above the cap is
-/// 2 m/s exactly, as before.
+/// as large as a 10 kPa target, where the periodic cell's servo with the fixed cap never
+/// settled (docs/performance.md, "Figures moved from the API docs"). At 100 kPa and above
+/// the cap is 2 m/s exactly, as before.
 pub fn preparation_speed_cap(cell_pressure: f64) -> f64 {
     2.0 * (cell_pressure / 100e3).sqrt().min(1.0)
 }

@@ -41,7 +41,7 @@ fn exported() -> &'static Exported {
         };
         let mut spec = SampleSpec::new(BoundaryKind::RigidBox, shape, 150, P0);
         spec.preparation_friction = 0.3;
-        spec.shear_law.mu_r = 0.0;
+        spec.shear_law = spec.shear_law.with_rolling_friction(0.0);
         spec.seed = 11;
         let s = prepare(&spec).expect("prepared");
         let SampleBoundary::RigidBox(b) = &s.boundary else {
@@ -58,7 +58,10 @@ fn exported() -> &'static Exported {
             text,
             lo: Vec3::new(w[0], w[2], w[4]),
             hi: Vec3::new(w[1], w[3], w[5]),
-            law: spec.shear_law,
+            law: RollingResistanceLinear {
+                mu_r: 0.0,
+                ..Default::default()
+            },
             stresses: s.report.stresses,
         }
     })
@@ -510,4 +513,58 @@ fn errors_keep_their_sources_a_body_error_and_an_os_error_are_reached_by_the_cha
         "{chain}"
     );
     assert_eq!(chain.matches(&os.to_string()).count(), 1, "{chain}");
+}
+
+#[test]
+fn a_law_named_in_a_toml_configuration_is_the_one_the_sample_is_prepared_and_sheared_with() {
+    // The LIGGGHTS-style linear spring instead of the paper's law, chosen in the file.
+    let text = r#"
+        n = 200
+        strain = 0.002
+        inertia = 0.001
+        cell_pressure = 100000.0
+        seed = 3
+        boundaries = ["RigidBox"]
+        porosity_measure = "Paper"
+        [shear_law]
+        model = "linear_spring"
+        k_n = 1.0e6
+        k_t = 4.0e5
+        mu = 0.5
+        mu_r = 0.0
+        gamma_n = 0.0
+        gamma_t = 0.0
+    "#;
+    let cfg: triaxial::config::DrainedCompareConfig = triaxial::config::parse(text).unwrap();
+    let spec = cfg.spec(BoundaryKind::RigidBox);
+    let sample = prepare(&spec).expect("prepared");
+    // The world shears with the named law, at its own friction (the preparation's lowered
+    // friction does not leak into it), and consolidation met its tolerances with it.
+    let dem_core::ContactLawModel::LinearSpring(law) = *sample.world.law() else {
+        panic!("the linear spring, got {:?}", sample.world.law());
+    };
+    assert_eq!((law.k_n, law.k_t, law.mu), (1.0e6, 4.0e5, 0.5));
+    assert!(sample.report.stress_error <= spec.stress_tolerance);
+    // Its contacts have the law's constant normal stiffness, whatever the radii.
+    let k = sample.world.law().stiffness(1e-3, 7e-3);
+    assert_eq!(k.normal, 1.0e6);
+    let d = sample.world.particles().mean_diameter();
+    let rate = cfg.inertia / (d * (spec.grain_density / cfg.cell_pressure).sqrt());
+    let mut test = MonotonicConfig::drained(cfg.cell_pressure, rate, cfg.strain);
+    test.records.interval = 100;
+    test.quasi_static.max_inertia_number = 2e-3;
+    let r = sample.run_monotonic(&test).expect("runs");
+    let (first, last) = (&r.records[0], r.records.last().unwrap());
+    assert!(
+        last.eps_a >= 0.002 && last.q > first.q + 0.1 * 100e3,
+        "q {} -> {}",
+        first.q,
+        last.q
+    );
+    // A model the workspace does not have is refused, not replaced by the default law.
+    let bad = text.replace("linear_spring", "hertz_mindlin");
+    let e = triaxial::config::parse::<triaxial::config::DrainedCompareConfig>(&bad)
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("a contact law"), "{e}");
 }

@@ -15,8 +15,8 @@ pub mod world;
 pub use domain::{Domain, PeriodicCell};
 pub use error::{Error, SharedError};
 pub use law::{
-    ContactGeometry, ContactHistory, ContactLaw, ContactOutput, ContactRadius, LinearSpring,
-    RollingResistanceLinear, Stiffness,
+    ContactGeometry, ContactHistory, ContactLaw, ContactLawModel, ContactOutput, ContactRadius,
+    LinearSpring, RollingResistanceLinear, Stiffness,
 };
 pub use particles::Particles;
 pub use threads::on_worker;

@@ -16,8 +16,8 @@ fn bench(c: &mut Criterion) {
     };
     let mut spec = SampleSpec::new(BoundaryKind::PeriodicCell, shape, 300, 100e3);
     spec.preparation_friction = 0.3;
-    spec.shear_law.mu = 0.5;
-    spec.shear_law.mu_r = 0.0;
+    spec.shear_law = spec.shear_law.with_friction(0.5);
+    spec.shear_law = spec.shear_law.with_rolling_friction(0.0);
     spec.seed = 3;
     let sample = prepare(&spec).expect("sample");
     let mut group = c.benchmark_group("drained_200_steps_300_grains");

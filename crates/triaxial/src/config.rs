@@ -18,6 +18,7 @@ use crate::sample::{
     SpecimenShape, VoidRatioTarget,
 };
 use boundary_conditions::BoundaryKind;
+use dem_core::ContactLawModel;
 use serde::de::DeserializeOwned;
 use serde::{Deserialize, Serialize};
 use std::path::Path;
@@ -97,6 +98,11 @@ pub struct DrainedCompareConfig {
     pub e0: f64,
     /// Cell pressure \[Pa\] (default 400 kPa).
     pub cell_pressure: f64,
+    /// Contact law of the grains while shearing ([`crate::SampleSpec::shear_law`], default
+    /// the paper's with Table 1's parameters): any [`ContactLawModel`], named by `model`
+    /// in a `[shear_law]` table (`model = "linear_spring"` with `k_n`, `k_t`, `mu`, `mu_r`,
+    /// `gamma_n`, `gamma_t`); the preparation lowers its friction as for the paper's.
+    pub shear_law: ContactLawModel,
     /// Seed of the grading and the cloud (the same for every boundary).
     pub seed: u64,
     /// Boundaries to run, in order. Default RigidBox and PeriodicCell, a few minutes on two
@@ -146,6 +152,7 @@ impl Default for DrainedCompareConfig {
             inertia: 1e-4,
             e0: 0.668,
             cell_pressure: 400e3,
+            shear_law: ContactLawModel::default(),
             seed: 2024,
             boundaries: vec![BoundaryKind::RigidBox, BoundaryKind::PeriodicCell],
             porosity_measure: PorosityMeasure::MeasurementSphere,
@@ -187,6 +194,7 @@ impl DrainedCompareConfig {
         s.membrane = self.membrane;
         s.porosity_measure = self.porosity_measure;
         self.preparation.apply(&mut s);
+        s.shear_law = self.shear_law;
         s
     }
 }
@@ -213,6 +221,11 @@ pub struct UndrainedMonotonicConfig {
     pub preparation_rolling_friction: f64,
     /// Cell pressure \[Pa\] (default 400 kPa).
     pub cell_pressure: f64,
+    /// Contact law of the grains while shearing ([`crate::SampleSpec::shear_law`], default
+    /// the paper's with Table 1's parameters): any [`ContactLawModel`], named by `model`
+    /// in a `[shear_law]` table (`model = "linear_spring"` with `k_n`, `k_t`, `mu`, `mu_r`,
+    /// `gamma_n`, `gamma_t`); the preparation lowers its friction as for the paper's.
+    pub shear_law: ContactLawModel,
     /// Seed.
     pub seed: u64,
     /// Back pressure of the pore fluid \[Pa, gauge\] (default 300 kPa; ASSUMPTION: the paper
@@ -272,6 +285,7 @@ impl UndrainedMonotonicConfig {
         );
         spec.preparation_rolling_friction = self.preparation_rolling_friction;
         self.preparation.apply(&mut spec);
+        spec.shear_law = self.shear_law;
         spec
     }
 }
@@ -286,6 +300,7 @@ impl Default for UndrainedMonotonicConfig {
             e0: 0.79,
             preparation_rolling_friction: 0.3,
             cell_pressure: 400e3,
+            shear_law: ContactLawModel::default(),
             seed: 79,
             back_pressure: 300e3,
             fluid_moduli: vec![8e8, 2e9],
@@ -326,6 +341,11 @@ pub struct UndrainedCyclicConfig {
     pub preparation_rolling_friction: f64,
     /// Cell pressure \[Pa\] (default 400 kPa).
     pub cell_pressure: f64,
+    /// Contact law of the grains while shearing ([`crate::SampleSpec::shear_law`], default
+    /// the paper's with Table 1's parameters): any [`ContactLawModel`], named by `model`
+    /// in a `[shear_law]` table (`model = "linear_spring"` with `k_n`, `k_t`, `mu`, `mu_r`,
+    /// `gamma_n`, `gamma_t`); the preparation lowers its friction as for the paper's.
+    pub shear_law: ContactLawModel,
     /// Seed.
     pub seed: u64,
     /// Back pressure \[Pa, gauge\] (default 300 kPa, ASSUMPTION as in the monotonic test).
@@ -378,6 +398,7 @@ impl UndrainedCyclicConfig {
         );
         spec.preparation_rolling_friction = self.preparation_rolling_friction;
         self.preparation.apply(&mut spec);
+        spec.shear_law = self.shear_law;
         spec
     }
 }
@@ -392,6 +413,7 @@ impl Default for UndrainedCyclicConfig {
             e0: 0.79,
             preparation_rolling_friction: 0.3,
             cell_pressure: 400e3,
+            shear_law: ContactLawModel::default(),
             seed: 79,
             back_pressure: 300e3,
             fluid_moduli: vec![8e8, 2e9],

@@ -125,7 +125,7 @@ fn a_saved_sample_is_reused_only_for_the_same_spec_and_target_and_shears_to_the_
         height: 0.045,
     };
     let mut spec = SampleSpec::new(BoundaryKind::RigidBox, shape, 60, 100e3);
-    spec.shear_law.mu_r = 0.0;
+    spec.shear_law = spec.shear_law.with_rolling_friction(0.0);
     let dir = std::env::temp_dir().join(format!("triaxial-samples-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&dir);
     let run = |spec: &SampleSpec, target: f64| {

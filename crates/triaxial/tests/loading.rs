@@ -17,7 +17,7 @@ fn saved() -> &'static (String, usize) {
             height: 0.045,
         };
         let mut spec = SampleSpec::new(BoundaryKind::RigidBox, shape, 60, 100e3);
-        spec.shear_law.mu_r = 0.0;
+        spec.shear_law = spec.shear_law.with_rolling_friction(0.0);
         let s = prepare(&spec).unwrap();
         let n = s.world.particles().len();
         (serde_json::to_string(&s).unwrap(), n)

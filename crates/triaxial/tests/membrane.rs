@@ -24,8 +24,8 @@ fn spec_n(seed: u64, n: usize) -> SampleSpec {
     };
     let mut s = SampleSpec::new(BoundaryKind::FlexibleMembrane, shape, n, P0);
     s.preparation_friction = 0.3;
-    s.shear_law.mu = 0.5;
-    s.shear_law.mu_r = 0.0;
+    s.shear_law = s.shear_law.with_friction(0.5);
+    s.shear_law = s.shear_law.with_rolling_friction(0.0);
     s.seed = seed;
     s
 }

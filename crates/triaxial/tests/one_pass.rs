@@ -13,8 +13,8 @@ fn spec(kind: BoundaryKind, n: usize) -> SampleSpec {
         height: 0.06,
     };
     let mut s = SampleSpec::new(kind, shape, n, P0);
-    s.shear_law.mu = 0.5;
-    s.shear_law.mu_r = 0.0;
+    s.shear_law = s.shear_law.with_friction(0.5);
+    s.shear_law = s.shear_law.with_rolling_friction(0.0);
     s.seed = 3;
     // The interior void ratio, as drained_compare measures it: in a box of a few hundred
     // grains the loose layer along the walls makes the box volume's void ratio hardly

@@ -33,8 +33,8 @@ fn digest(kind: BoundaryKind, n: usize) -> u64 {
     };
     let mut spec = SampleSpec::new(kind, shape, n, P0);
     spec.preparation_friction = 0.3;
-    spec.shear_law.mu = 0.5;
-    spec.shear_law.mu_r = 0.1;
+    spec.shear_law = spec.shear_law.with_friction(0.5);
+    spec.shear_law = spec.shear_law.with_rolling_friction(0.1);
     spec.seed = 17;
     let s = prepare(&spec).unwrap();
     let p = s.world.particles();

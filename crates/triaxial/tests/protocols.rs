@@ -16,8 +16,8 @@ fn spec(kind: BoundaryKind, n: usize) -> SampleSpec {
     let mut s = SampleSpec::new(kind, shape, n, P0);
     s.preparation_friction = 0.3;
     // No rolling resistance in these short tests (the paper's mu_r = 0.38 is the default).
-    s.shear_law.mu = 0.5;
-    s.shear_law.mu_r = 0.0;
+    s.shear_law = s.shear_law.with_friction(0.5);
+    s.shear_law = s.shear_law.with_rolling_friction(0.0);
     s.seed = 3;
     s
 }
@@ -614,7 +614,7 @@ fn an_undrained_test_reaching_cavitation_stops_there_with_its_records_as_the_res
     // within a few 1e-5 of volumetric strain.
     let mut dense = spec(BoundaryKind::PeriodicCell, 300);
     dense.preparation_friction = 0.0;
-    dense.shear_law.mu_r = 0.1;
+    dense.shear_law = dense.shear_law.with_rolling_friction(0.1);
     let s = &prepare(&dense).unwrap();
     let mut c = drained(s, 0.03);
     c.drainage = biot(2e9);

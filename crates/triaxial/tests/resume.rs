@@ -26,8 +26,8 @@ fn box_spec(kind: BoundaryKind, n: usize) -> SampleSpec {
     };
     let mut s = SampleSpec::new(kind, shape, n, P0);
     s.preparation_friction = 0.3;
-    s.shear_law.mu = 0.5;
-    s.shear_law.mu_r = 0.1;
+    s.shear_law = s.shear_law.with_friction(0.5);
+    s.shear_law = s.shear_law.with_rolling_friction(0.1);
     s.seed = 11;
     s
 }
@@ -39,8 +39,8 @@ fn membrane_spec() -> SampleSpec {
     };
     let mut s = SampleSpec::new(BoundaryKind::FlexibleMembrane, shape, 200, P0);
     s.preparation_friction = 0.3;
-    s.shear_law.mu = 0.5;
-    s.shear_law.mu_r = 0.0;
+    s.shear_law = s.shear_law.with_friction(0.5);
+    s.shear_law = s.shear_law.with_rolling_friction(0.0);
     s.seed = 5;
     s
 }

@@ -21,6 +21,7 @@ use serde::{Deserialize, Serialize};
 /// - `gamma_n`, `gamma_t` are damping rates per unit effective mass \[1/s\] as in LIGGGHTS
 ///   `hooke/stiffness` with `viscoelasticity off`: `F_damp = -gamma m_eff v`.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct LinearSpring {
     /// Normal stiffness \[N/m\], > 0.
     pub k_n: f64,

@@ -84,8 +84,10 @@ use crate::{Error, Vec3};
 use serde::{Deserialize, Serialize};
 
 mod linear_spring;
+mod model;
 mod rolling_resistance;
 pub use linear_spring::LinearSpring;
+pub use model::ContactLawModel;
 pub use rolling_resistance::{ContactRadius, RollingResistanceLinear};
 
 /// Per-contact memory carried from step to step (and across neighbour rebuilds).

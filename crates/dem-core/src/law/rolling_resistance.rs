@@ -52,6 +52,7 @@ pub enum ContactRadius {
 ///
 /// No viscous damping (the paper relies on local damping, design §3).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct RollingResistanceLinear {
     /// Normalised modulus E_mod \[Pa\] (paper Table 1: 450 MPa). > 0.
     pub e_mod: f64,

@@ -29,13 +29,15 @@ pub use crate::measure::{
     boundary_porosity, porosity_in_measurement_sphere, specimen_measurement_sphere,
 };
 use boundary_conditions::{AnyBoundary, BoundaryKind};
-use dem_core::{RollingResistanceLinear, World};
+use dem_core::{ContactLawModel, World};
 use granular_stats::{PorosityMeasurement, Psd};
 use serde::{Deserialize, Serialize};
 use std::path::Path;
 
-/// The contact law of the prepared samples (paper Appendix A).
-pub type Law = RollingResistanceLinear;
+/// The contact law of the prepared samples: any of the workspace's laws, named in the
+/// spec's `shear_law` ([`ContactLawModel`]; default the paper's, Appendix A, with Table 1's
+/// parameters).
+pub type Law = ContactLawModel;
 
 /// The boundary of a prepared sample: [`AnyBoundary`] over the triaxial crate's [`Law`]
 /// (the same variants, saved under the same `kind` tags).

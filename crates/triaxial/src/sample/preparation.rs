@@ -77,11 +77,10 @@ pub(super) fn walls_first_stage(
         cloud.radii.clone(),
         spec.grain_density,
     )?;
-    let prep_law = Law {
-        mu,
-        mu_r: spec.preparation_rolling_friction,
-        ..spec.shear_law
-    };
+    let prep_law = spec
+        .shear_law
+        .with_friction(mu)
+        .with_rolling_friction(spec.preparation_rolling_friction);
     let domain = match spec.boundary {
         BoundaryKind::PeriodicCell => {
             Domain::Periodic(PeriodicCell::orthorhombic(cloud.lo, cloud.hi)?)
@@ -196,11 +195,10 @@ pub(super) fn membrane_first_stage(
         cloud.radii.clone(),
         spec.grain_density,
     )?;
-    let prep_law = Law {
-        mu,
-        mu_r: spec.preparation_rolling_friction,
-        ..spec.shear_law
-    };
+    let prep_law = spec
+        .shear_law
+        .with_friction(mu)
+        .with_rolling_friction(spec.preparation_rolling_friction);
     let world = World::new(particles, Domain::Open, prep_law, spec.world.clone())?;
     let cfg0 = set.boundary_config(
         &world,
@@ -237,7 +235,7 @@ pub(super) fn membrane_second_stage(
         z_bottom,
         z_top,
         d_mean,
-        set.platen_friction.unwrap_or(spec.shear_law.mu),
+        set.platen_friction.unwrap_or(spec.shear_law.friction()),
         spec.servo,
     )?;
     let mut b = FlexibleMembrane::new(&world, mcfg)?;

@@ -609,7 +609,7 @@ pub fn prepare_one_pass_reporting(
     let mut corrections = 0usize;
     let mut best: Option<PreparedSample> = None;
     let set_mu = |world: &mut World<Law>, mu: f64| -> Result<()> {
-        Ok(world.set_law(Law { mu, ..*world.law() })?)
+        Ok(world.set_law(world.law().with_friction(mu))?)
     };
     let mut first = true;
     let mut restarts = 0usize;

@@ -5,7 +5,7 @@ use super::{preparation_speed_cap, Law};
 use crate::error::{check, Result, TriaxialError};
 use crate::membrane::MembraneSettings;
 use boundary_conditions::{BoundaryKind, ServoConfig};
-use dem_core::WorldConfig;
+use dem_core::{ContactLaw, WorldConfig};
 use granular_stats::{Psd, PsdTable};
 use serde::{Deserialize, Serialize};
 
@@ -342,6 +342,8 @@ impl SampleSpec {
                 });
             }
         }
+        // The law's own checks name the parameter (dem_core::Error::InvalidParameter).
+        self.shear_law.validate()?;
         match (self.boundary, self.shape) {
             (BoundaryKind::FlexibleMembrane, SpecimenShape::Cylinder { .. }) => {
                 self.membrane.validate()

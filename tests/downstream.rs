@@ -568,3 +568,60 @@ fn a_law_named_in_a_toml_configuration_is_the_one_the_sample_is_prepared_and_she
         .to_string();
     assert!(e.contains("a contact law"), "{e}");
 }
+
+#[test]
+fn two_platens_keep_the_mid_height_and_load_the_sample_symmetrically() {
+    // The same packing sheared twice: the top platen alone (the paper's) and both platens,
+    // each at half the speed (what several DEM codes do).
+    let e = exported();
+    let run = |two_platens: bool| {
+        let mut world = world_from_file(e.law);
+        let cfg = RigidBoxConfig {
+            two_platens,
+            ..RigidBoxConfig::new(e.lo, e.hi)
+        };
+        let mut b = RigidBox::new(&world, cfg).expect("box");
+        let w0 = b.wall_positions();
+        let test = short_drained(&world);
+        let r = run_monotonic(&mut world, &mut b, &test).expect("runs");
+        (r, w0, b.wall_positions())
+    };
+    let (top, t0, t1) = run(false);
+    let (both, b0, b1) = run(true);
+    let mid = |w: &[f64; 6]| 0.5 * (w[4] + w[5]);
+    let h0 = t0[5] - t0[4];
+    // Top platen only: the bottom stays, the mid-height falls by half the shortening.
+    assert_eq!(t1[4], t0[4]);
+    let eps = top.records.last().unwrap().eps_a;
+    assert!((mid(&t0) - mid(&t1) - 0.5 * eps * h0).abs() < 0.02 * eps * h0);
+    // Both platens: the mid-height stays (to round-off), the two platens move alike.
+    assert!((mid(&b1) - mid(&b0)).abs() < 1e-9 * h0, "{b0:?} -> {b1:?}");
+    assert!(((b1[4] - b0[4]) + (b1[5] - b0[5])).abs() < 1e-9 * h0);
+    // The same axial strain path.
+    let (lt, lb) = (top.records.last().unwrap(), both.records.last().unwrap());
+    assert!(
+        (lt.eps_a - lb.eps_a).abs() < 1e-3 * lt.eps_a,
+        "{} {}",
+        lt.eps_a,
+        lb.eps_a
+    );
+    // At this fast rate (I = 1e-3) the moving platen alone carries more than the fixed
+    // one, the wave of a one-sided load; two platens load the sample symmetrically, so
+    // their two deviators agree several times better. The mean deviators still agree.
+    let mean = |r: &triaxial::TestResult, f: &dyn Fn(&triaxial::Record) -> f64| {
+        let half = &r.records[r.records.len() / 2..];
+        half.iter().map(f).sum::<f64>() / half.len() as f64
+    };
+    let gap = |r: &triaxial::TestResult| mean(r, &|x| (x.q_top - x.q_bottom).abs());
+    assert!(
+        gap(&both) < 0.5 * gap(&top),
+        "|q_top - q_bottom| {} (both) against {} (top)",
+        gap(&both),
+        gap(&top)
+    );
+    let (qt, qb) = (mean(&top, &|x| x.q), mean(&both, &|x| x.q));
+    assert!(
+        (qb / qt - 1.0).abs() < 0.25,
+        "mean q {qt} (top) {qb} (both)"
+    );
+}

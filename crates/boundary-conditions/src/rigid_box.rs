@@ -39,6 +39,17 @@ pub struct RigidBoxConfig {
     pub servo: ServoConfig,
     /// Time-step policy.
     pub time_step: TimeStepPolicy,
+    /// Move both platens, each at half the axial speed towards the other, so that the
+    /// specimen's mid-height stays where it is (what several DEM codes do); default false:
+    /// the top platen alone, the bottom one fixed (the paper's, a laboratory press's). The
+    /// height, and so the axial strain and its rate, change alike in both. Absent in a
+    /// file: false.
+    #[serde(default, skip_serializing_if = "is_false")]
+    pub two_platens: bool,
+}
+
+fn is_false(v: &bool) -> bool {
+    !*v
 }
 
 impl RigidBoxConfig {
@@ -50,6 +61,7 @@ impl RigidBoxConfig {
             platen_friction: 0.0,
             servo: ServoConfig::default(),
             time_step: TimeStepPolicy::Auto,
+            two_platens: false,
         }
     }
 }
@@ -512,8 +524,9 @@ impl<L: ContactLaw> RigidBox<L> {
         let servo = self.cfg.servo;
         let mut saturated = false;
         let sizes = self.sizes();
-        // Axial: top platen only, bottom fixed.
-        let v_top = match self.axial {
+        // Axial: the rate of change of the height, given to the top platen (the bottom one
+        // fixed) or split between the two.
+        let v_axial = match self.axial {
             AxialControl::Fixed => 0.0,
             AxialControl::StrainRate { rate, .. } => -rate * self.ref_size[2],
             AxialControl::TrueStrainRate { rate, .. } => -rate * sizes[2],
@@ -531,9 +544,14 @@ impl<L: ContactLaw> RigidBox<L> {
                 u
             }
         };
-        self.vel[BOTTOM] = 0.0;
+        let (v_bottom, v_top) = if self.cfg.two_platens {
+            (-0.5 * v_axial, 0.5 * v_axial)
+        } else {
+            (0.0, v_axial)
+        };
+        self.vel[BOTTOM] = v_bottom;
         self.vel[TOP] = v_top;
-        let h_new = sizes[2] + v_top * dt;
+        let h_new = sizes[2] + v_axial * dt;
         match self.lateral {
             LateralControl::Fixed => {
                 self.vel[..4].copy_from_slice(&[0.0; 4]);
@@ -598,6 +616,7 @@ impl<L: ContactLaw> RigidBox<L> {
                     self.pos[2 * a + 1] = c[a] + half;
                 }
                 self.pos[TOP] += v_top * dt;
+                self.pos[BOTTOM] += v_bottom * dt;
                 self.saturated = saturated;
                 return;
             }

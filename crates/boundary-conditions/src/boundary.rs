@@ -39,7 +39,13 @@ pub struct BoundaryState {
     pub axial_stress_top: f64,
     /// Axial stress on the bottom platen \[Pa\].
     pub axial_stress_bottom: f64,
-    /// Lateral stresses along X and Y \[Pa\] (mean of the two opposite faces).
+    /// Lateral stresses the boundary **applies** along X and Y \[Pa\]: for rigid walls and
+    /// the periodic cell the stress they carry (mean of the two opposite faces, measured
+    /// from the grains' forces on them, so applied and measured are one value); for the
+    /// membrane the cell pressure it is loaded with. What the grains carry laterally, the
+    /// **measured** value, is [`Boundary::lateral_stress_on_grains`]: for the membrane it
+    /// adds the confinement of the membrane's own tension. Servos read this one every
+    /// step; records hold both (`s_r` and `s_r_grains`).
     pub lateral_stress: [f64; 2],
     /// True when a face speed hit its cap during the last step (servo saturated).
     pub saturated: bool,

@@ -864,7 +864,9 @@ impl Runner {
 ///
 /// The quasi-static check: the rate's inertia number at `p'_0` is checked before the run
 /// and each record's (from the measured axial rate and p') after; above the cap the policy
-/// decides (the boundary's own check is bypassed with `allow_dynamic`, this one replaces it).
+/// decides. The boundary's own check (`ServoConfig::max_inertia_number`, for a caller that
+/// steps a boundary directly) is bypassed with `allow_dynamic`: it sees the boundary's total
+/// stress, not the effective `p' = p - u` of an undrained test, and knows no policy.
 ///
 /// Deterministic: the same bits with any number of rayon threads (tested). To stream the
 /// records to a CSV file as they are made and to checkpoint and resume the test, run it

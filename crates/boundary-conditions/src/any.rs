@@ -4,7 +4,7 @@ use crate::boundary::{Boundary, BoundaryKind, BoundaryState, SurfaceMesh};
 use crate::control::{AxialControl, LateralControl};
 use crate::error::Result;
 #[cfg(feature = "membrane")]
-use crate::flexible_membrane::FlexibleMembrane;
+use crate::flexible_membrane::{FlexibleMembrane, RigidCylinder};
 use crate::periodic::PeriodicBoundary;
 use crate::rigid_box::RigidBox;
 use dem_core::{BodyEnergy, ContactLaw, Vec3, World};
@@ -34,6 +34,10 @@ pub enum AnyBoundary<L> {
     /// and servo state are all kept; a reloaded sample continues bitwise).
     #[cfg(feature = "membrane")]
     FlexibleMembrane(FlexibleMembrane<L>),
+    /// The rigid cylinder a membrane sample is compacted in before its membrane goes on
+    /// (a preparation stage; prepared samples hold the membrane).
+    #[cfg(feature = "membrane")]
+    RigidCylinder(RigidCylinder<L>),
 }
 
 impl<L: ContactLaw> AnyBoundary<L> {
@@ -44,6 +48,8 @@ impl<L: ContactLaw> AnyBoundary<L> {
             AnyBoundary::PeriodicCell(b) => b,
             #[cfg(feature = "membrane")]
             AnyBoundary::FlexibleMembrane(b) => b,
+            #[cfg(feature = "membrane")]
+            AnyBoundary::RigidCylinder(b) => b,
         }
     }
 
@@ -54,6 +60,8 @@ impl<L: ContactLaw> AnyBoundary<L> {
             AnyBoundary::PeriodicCell(b) => b,
             #[cfg(feature = "membrane")]
             AnyBoundary::FlexibleMembrane(b) => b,
+            #[cfg(feature = "membrane")]
+            AnyBoundary::RigidCylinder(b) => b,
         }
     }
 
@@ -83,6 +91,13 @@ impl<L> From<PeriodicBoundary<L>> for AnyBoundary<L> {
 impl<L> From<FlexibleMembrane<L>> for AnyBoundary<L> {
     fn from(b: FlexibleMembrane<L>) -> Self {
         AnyBoundary::FlexibleMembrane(b)
+    }
+}
+
+#[cfg(feature = "membrane")]
+impl<L> From<RigidCylinder<L>> for AnyBoundary<L> {
+    fn from(b: RigidCylinder<L>) -> Self {
+        AnyBoundary::RigidCylinder(b)
     }
 }
 

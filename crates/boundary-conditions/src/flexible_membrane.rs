@@ -5,9 +5,9 @@
 //! (fixed) and `z = z_top` (driven by the axial control), frictional (configurable
 //! [`FlexibleMembraneConfig::platen_friction`], no rolling resistance).
 //!
-//! Isotropic compaction of a contact-free cloud runs in a **rigid-cylinder phase**: a
+//! Isotropic compaction of a contact-free cloud runs in a [`RigidCylinder`]: a
 //! frictionless rigid cylindrical wall of radius R, servoed radially to the lateral target,
-//! with the platens servoed axially. Then [`FlexibleMembrane::install_membrane`] replaces
+//! with the platens servoed axially. Then [`RigidCylinder::install_membrane`] replaces
 //! the wall by a CST membrane cylinder generated at the consolidated radius and height,
 //! whose stress-free reference is therefore the consolidated geometry (design §4: a latex
 //! membrane is put around a prepared sample, not stretched from a loose cloud). Why not the
@@ -15,8 +15,9 @@
 //! tens of percent from a loose cloud's radius puts it in hoop compression, where it
 //! wrinkles (or with the elastic model, buckles numerically) long before it touches the
 //! grains, and its reference would then be a configuration that never existed in the
-//! laboratory. [`FlexibleMembrane::with_membrane`] starts directly in the membrane phase
-//! (for a sample already consolidated, or a membrane alone).
+//! laboratory. [`FlexibleMembrane::new`] starts directly in the membrane phase (for a
+//! sample already consolidated, or a membrane alone). The two are two types, so the
+//! membrane's methods exist only once it is on.
 //!
 //! In the **membrane phase** the rings are clamped to the platens (prescribed velocity =
 //! platen velocity), the effective cell pressure is a follower load on the membrane
@@ -104,8 +105,8 @@ pub const MEMBRANE_PATCH_ANGLE: f64 = 0.1;
 /// Settings of a [`FlexibleMembrane`].
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct FlexibleMembraneConfig {
-    /// Initial radius R \[m\] (of the rigid cylinder, or of the membrane with
-    /// [`FlexibleMembrane::with_membrane`]), > 0.
+    /// Initial radius R \[m\] (of the [`RigidCylinder`], or of the membrane with
+    /// [`FlexibleMembrane::new`]), > 0.
     pub radius: f64,
     /// Bottom platen elevation \[m\].
     pub z_bottom: f64,
@@ -414,14 +415,130 @@ fn sphere(p: &Particles, i: usize) -> SphereState {
     }
 }
 
-impl<L: ContactLaw> FlexibleMembrane<L> {
-    /// Rigid-cylinder phase around the particles of `world` (for isotropic compaction;
-    /// then [`install_membrane`](Self::install_membrane)). Controls start as `Fixed`.
+/// The rigid cylinder a membrane sample is compacted in (the paper's preparation, Section
+/// 3.1): the membrane boundary's two platens and a rigid, servo-driven cylindrical wall in
+/// place of the membrane. [`RigidCylinder::install_membrane`] turns it into the
+/// [`FlexibleMembrane`] at the compacted geometry. Implements [`Boundary`] (its kind is
+/// [`BoundaryKind::FlexibleMembrane`]: the preparation stage of a membrane sample).
+///
+/// Serde as [`FlexibleMembrane`] (the same data, in its rigid phase).
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(transparent)]
+pub struct RigidCylinder<L>(FlexibleMembrane<L>);
+
+impl<L: ContactLaw> RigidCylinder<L> {
+    /// A rigid cylinder of `cfg.radius` between the platens at `cfg.z_bottom`, `cfg.z_top`
+    /// around the particles of `world`. Controls start as `Fixed`; its wall accepts
+    /// `LateralControl::Stress` (a servo on the radius, target >= 0) and `Fixed`.
     ///
     /// Errors: [`BoundaryError::InvalidParameter`] for a bad setting,
     /// [`BoundaryError::DomainMismatch`] for a periodic world,
     /// [`BoundaryError::ParticleOutside`] for a centre outside the cylinder.
     pub fn new(world: &World<L>, cfg: FlexibleMembraneConfig) -> Result<Self> {
+        FlexibleMembrane::rigid(world, cfg).map(Self)
+    }
+
+    /// Replaces the rigid wall by the membrane at the current radius and platen
+    /// elevations: a new CST cylinder whose stress-free reference is this geometry, rings
+    /// clamped to the platens, cell pressure = the current lateral stress target (0 if none).
+    /// Strain references are kept (call [`Boundary::reset_reference`] to start from here).
+    ///
+    /// Errors: cst-membrane and coupling errors ([`BoundaryError::Membrane`],
+    /// [`BoundaryError::Coupling`]).
+    pub fn install_membrane(self) -> Result<FlexibleMembrane<L>> {
+        let mut b = self.0;
+        b.install_membrane()?;
+        Ok(b)
+    }
+
+    /// Platen elevations \[m\]: bottom, top.
+    pub fn platens(&self) -> [f64; 2] {
+        self.0.platens()
+    }
+
+    /// Radius of the rigid wall now \[m\].
+    pub fn radius(&self) -> f64 {
+        self.0.radius()
+    }
+
+    /// The configuration.
+    pub fn config(&self) -> &FlexibleMembraneConfig {
+        self.0.config()
+    }
+}
+
+impl<L: ContactLaw> Boundary<L> for RigidCylinder<L> {
+    fn kind(&self) -> BoundaryKind {
+        self.0.kind()
+    }
+    fn name(&self) -> &'static str {
+        "RigidCylinder"
+    }
+    fn set_lateral_control(&mut self, control: LateralControl) -> Result<()> {
+        self.0.set_lateral_control(control)
+    }
+    fn set_axial_control(&mut self, control: AxialControl) -> Result<()> {
+        self.0.set_axial_control(control)
+    }
+    fn lateral_control(&self) -> LateralControl {
+        self.0.lateral_control()
+    }
+    fn axial_control(&self) -> AxialControl {
+        self.0.axial_control()
+    }
+    fn set_isotropic_target(&mut self, target: f64) -> Result<()> {
+        self.0.set_isotropic_target(target)
+    }
+    fn step(&mut self, world: &mut World<L>) -> Result<()> {
+        self.0.step(world)
+    }
+    fn state(&self) -> BoundaryState {
+        self.0.state()
+    }
+    fn lateral_stress_on_grains(&self) -> f64 {
+        Boundary::lateral_stress_on_grains(&self.0)
+    }
+    fn reset_reference(&mut self) {
+        self.0.reset_reference()
+    }
+    fn stable_time_step(&self, world: &World<L>) -> f64 {
+        self.0.stable_time_step(world)
+    }
+    fn boundary_contacts(&self) -> Vec<Contact> {
+        self.0.boundary_contacts()
+    }
+    fn energy(&self) -> BodyEnergy {
+        self.0.energy()
+    }
+    fn specimen_extent(&self, world: &World<L>) -> Option<(Vec3, f64)> {
+        self.0.specimen_extent(world)
+    }
+    fn servo_compliance(&self, world: &World<L>) -> [f64; 2] {
+        self.0.servo_compliance(world)
+    }
+    fn surface_mesh(&self) -> Option<SurfaceMesh> {
+        None
+    }
+}
+
+impl<L: ContactLaw> FlexibleMembrane<L> {
+    /// The membrane boundary from the start: the membrane generated at `cfg.radius`
+    /// between the platens (stress-free there), pressure 0 until a lateral control is set;
+    /// the strain references are this geometry (the membrane's Eq. 8 volume). A sample
+    /// compacted first in a rigid cylinder, as the paper's, starts from
+    /// [`RigidCylinder::new`] instead.
+    ///
+    /// Errors: those of [`RigidCylinder::new`] and [`RigidCylinder::install_membrane`].
+    pub fn new(world: &World<L>, cfg: FlexibleMembraneConfig) -> Result<Self> {
+        let mut b = RigidCylinder::new(world, cfg)?.install_membrane()?;
+        // Strains from the membrane's own volume (Eq. 8 on the inscribed polygon), not
+        // from the rigid cylinder's pi R^2 H.
+        b.reset_reference();
+        Ok(b)
+    }
+
+    /// The rigid phase (the state inside a [`RigidCylinder`]).
+    fn rigid(world: &World<L>, cfg: FlexibleMembraneConfig) -> Result<Self> {
         cfg.validate()?;
         if !matches!(world.domain(), Domain::Open) {
             return Err(BoundaryError::DomainMismatch(
@@ -551,28 +668,8 @@ impl<L: ContactLaw> FlexibleMembrane<L> {
         })
     }
 
-    /// Membrane phase from the start: the membrane is generated at `cfg.radius` between the
-    /// platens (stress-free there), pressure 0 until a lateral control is set; the strain
-    /// references are this geometry.
-    ///
-    /// Errors: those of [`new`](Self::new) and of [`install_membrane`](Self::install_membrane).
-    pub fn with_membrane(world: &World<L>, cfg: FlexibleMembraneConfig) -> Result<Self> {
-        let mut b = Self::new(world, cfg)?;
-        b.install_membrane()?;
-        // Strains from the membrane's own volume (Eq. 8 on the inscribed polygon), not
-        // from the rigid cylinder's pi R^2 H.
-        b.reset_reference();
-        Ok(b)
-    }
-
-    /// Replaces the rigid cylinder by the membrane at the current radius and platen
-    /// elevations: a new CST cylinder whose stress-free reference is this geometry, rings
-    /// clamped to the platens, cell pressure = the current lateral stress target (0 if none).
-    /// Strain references are kept (call [`Boundary::reset_reference`] to start from here).
-    ///
-    /// Errors: [`BoundaryError::Unsupported`] if the membrane is already on; cst-membrane and
-    /// coupling errors as [`BoundaryError::Engine`].
-    pub fn install_membrane(&mut self) -> Result<()> {
+    /// The membrane in place of the rigid wall ([`RigidCylinder::install_membrane`]).
+    fn install_membrane(&mut self) -> Result<()> {
         if self.membrane.is_some() {
             return Err(BoundaryError::Unsupported {
                 boundary: "FlexibleMembrane",

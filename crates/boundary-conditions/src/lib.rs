@@ -27,7 +27,7 @@ pub use driver::{
 pub use error::{BoundaryError, Result};
 #[cfg(feature = "membrane")]
 pub use flexible_membrane::{
-    FlexibleMembrane, FlexibleMembraneConfig, NodeMassScaling, TimeStepLimits,
+    FlexibleMembrane, FlexibleMembraneConfig, NodeMassScaling, RigidCylinder, TimeStepLimits,
 };
 pub use periodic::{PeriodicBoundary, PeriodicConfig};
 pub use rigid_box::{RigidBox, RigidBoxConfig, WallContact, BOTTOM, TOP, WALLS};

@@ -8,7 +8,7 @@
 use boundary_conditions::testing::{self, CloudSpec};
 use boundary_conditions::{
     specimen_stress, AxialControl, Boundary, BoundaryError, BoundaryKind, CompactionConfig,
-    FlexibleMembrane, FlexibleMembraneConfig, LateralControl, NodeMassScaling,
+    FlexibleMembrane, FlexibleMembraneConfig, LateralControl, NodeMassScaling, RigidCylinder,
 };
 use dem_core::{Domain, Particles, RollingResistanceLinear, Vec3, World, WorldConfig};
 use std::f64::consts::PI;
@@ -104,10 +104,10 @@ fn prepared() -> &'static Prepared {
         // the earlier heavy-membrane recipe consolidation did not converge: issue 6).
         cfg.membrane_friction = 0.0;
         cfg.platen_friction = 0.3;
-        let mut b = FlexibleMembrane::new(&world, cfg).unwrap();
+        let mut r = RigidCylinder::new(&world, cfg).unwrap();
         let c = CompactionConfig::new(P0);
-        boundary_conditions::compact_isotropic(&mut b, &mut world, &c).unwrap();
-        b.install_membrane().unwrap();
+        boundary_conditions::compact_isotropic(&mut r, &mut world, &c).unwrap();
+        let mut b = r.install_membrane().unwrap();
         // Under the membrane: the lateral stress is the cell pressure exactly; the membrane
         // creeps into the surface voids (membrane penetration) for ~25 000 steps before the
         // grains are balanced. The top platen is servoed to the target; the bottom one
@@ -136,7 +136,7 @@ fn with_no_grains_the_membrane_volume_is_the_analytic_cylinder() {
     let (r, h) = (0.035, 0.1);
     for n in [12usize, 48, 192] {
         let cfg = FlexibleMembraneConfig::new(r, 0.0, h, n);
-        let b = FlexibleMembrane::with_membrane(&world, cfg).unwrap();
+        let b = FlexibleMembrane::new(&world, cfg).unwrap();
         let s = b.state();
         assert_eq!(s.kind, BoundaryKind::FlexibleMembrane);
         // Eq. 8 on the inscribed polygonal prism is exact for it...
@@ -386,7 +386,6 @@ fn cell_pressure_follows_the_lateral_target_every_step() {
     assert!(b
         .set_lateral_control(LateralControl::ConstantVolume)
         .is_err());
-    assert!(b.install_membrane().is_err());
 }
 
 #[test]
@@ -401,7 +400,7 @@ fn membrane_alone_under_internal_pressure_expands_as_the_thin_wall_solution() {
     let mat = cfg.membrane.material;
     // Near-critical damping of the breathing mode (omega = c / R), as cst-membrane's test.
     cfg.membrane.damping = 2.0 * mat.wave_speed() / r;
-    let mut b = FlexibleMembrane::with_membrane(&world, cfg).unwrap();
+    let mut b = FlexibleMembrane::new(&world, cfg).unwrap();
     // Hoop strain ~1e-4 (small-strain regime of the analytic solution).
     let pressure = 1e-4 * mat.young_modulus * mat.thickness / r;
     b.set_lateral_control(LateralControl::Stress { target: -pressure })
@@ -456,7 +455,7 @@ fn a_membrane_folded_through_itself_stops_the_run_with_its_negative_volume() {
     let p = Particles::new(vec![Vec3::new(0.0, 0.0, 0.05)], vec![1e-3], 2650.0).unwrap();
     let mut world = World::new(p, Domain::Open, law(), world_config()).unwrap();
     let cfg = FlexibleMembraneConfig::new(0.035, 0.0, 0.1, 24);
-    let mut b = FlexibleMembrane::with_membrane(&world, cfg).unwrap();
+    let mut b = FlexibleMembrane::new(&world, cfg).unwrap();
     b.set_lateral_control(LateralControl::Stress { target: 1e3 })
         .unwrap();
     b.reset_reference();
@@ -507,7 +506,7 @@ fn step_with_node_moved(
     let mut world = World::new(p, Domain::Open, law(), world_config()).unwrap();
     let mut cfg = FlexibleMembraneConfig::new(0.035, 0.0, 0.1, 24);
     cfg.n_axial = Some(32);
-    let mut b = FlexibleMembrane::with_membrane(&world, cfg).unwrap();
+    let mut b = FlexibleMembrane::new(&world, cfg).unwrap();
     b.set_lateral_control(LateralControl::Stress { target: 1e3 })
         .unwrap();
     b.step(&mut world).unwrap();

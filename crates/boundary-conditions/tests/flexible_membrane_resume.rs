@@ -9,7 +9,7 @@
 
 use boundary_conditions::testing::{self, CloudSpec};
 use boundary_conditions::{
-    AxialControl, Boundary, FlexibleMembrane, FlexibleMembraneConfig, LateralControl,
+    AxialControl, Boundary, FlexibleMembrane, FlexibleMembraneConfig, LateralControl, RigidCylinder,
 };
 use dem_core::{Domain, Particles, RollingResistanceLinear, Vec3, World, WorldConfig};
 use std::f64::consts::PI;
@@ -68,13 +68,13 @@ fn membrane_sample_under_shear() -> (World<Law>, FlexibleMembrane<Law>) {
     cfg.platen_friction = 0.3;
     cfg.servo.max_lateral_speed = 2.0;
     cfg.servo.max_platen_speed = 2.0;
-    let mut b = FlexibleMembrane::new(&world, cfg).unwrap();
-    b.set_isotropic_target(P0).unwrap();
+    let mut r = RigidCylinder::new(&world, cfg).unwrap();
+    r.set_isotropic_target(P0).unwrap();
     for _ in 0..RIGID_STEPS {
-        b.step(&mut world).unwrap();
+        r.step(&mut world).unwrap();
     }
-    eprintln!("rigid phase: {:?}", b.state());
-    b.install_membrane().unwrap();
+    eprintln!("rigid phase: {:?}", r.state());
+    let mut b = r.install_membrane().unwrap();
     b.set_lateral_control(LateralControl::Stress { target: P0 })
         .unwrap();
     b.reset_reference();

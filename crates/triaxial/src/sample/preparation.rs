@@ -8,8 +8,8 @@ use super::{
 use crate::error::{Result, TriaxialError};
 pub use crate::measure::{boundary_porosity, porosity_in_measurement_sphere};
 use boundary_conditions::{
-    compact_isotropic, Boundary, BoundaryKind, CompactionConfig, FlexibleMembrane,
-    PeriodicBoundary, PeriodicConfig, RigidBox, RigidBoxConfig,
+    compact_isotropic, Boundary, BoundaryKind, CompactionConfig, PeriodicBoundary, PeriodicConfig,
+    RigidBox, RigidBoxConfig, RigidCylinder,
 };
 use dem_core::{Domain, Particles, PeriodicCell, Vec3, World};
 
@@ -124,7 +124,7 @@ pub(super) fn walls_second_stage(
         SampleBoundary::PeriodicCell(b) => {
             SampleBoundary::PeriodicCell(PeriodicBoundary::new(&world, *b.config())?)
         }
-        SampleBoundary::FlexibleMembrane(_) => {
+        SampleBoundary::FlexibleMembrane(_) | SampleBoundary::RigidCylinder(_) => {
             return Err(TriaxialError::Unsupported {
                 what: "the rigid-box / periodic second stage on a membrane",
                 alternative: "prepare the membrane sample with triaxial::prepare",
@@ -188,7 +188,7 @@ pub(super) fn membrane_first_stage(
     spec: &SampleSpec,
     cloud: &Cloud,
     mu: f64,
-) -> Result<(World<Law>, FlexibleMembrane<Law>)> {
+) -> Result<(World<Law>, RigidCylinder<Law>)> {
     let set = &spec.membrane;
     let particles = Particles::new(
         cloud.positions.clone(),
@@ -209,7 +209,7 @@ pub(super) fn membrane_first_stage(
         mu,
         spec.servo,
     )?;
-    let rigid = FlexibleMembrane::new(&world, cfg0)?;
+    let rigid = RigidCylinder::new(&world, cfg0)?;
     Ok((world, rigid))
 }
 
@@ -219,7 +219,7 @@ pub(super) fn membrane_second_stage(
     spec: &SampleSpec,
     cloud: &Cloud,
     world: &World<Law>,
-    rigid: &FlexibleMembrane<Law>,
+    rigid: &RigidCylinder<Law>,
     compaction_steps: u64,
 ) -> Result<PreparedSample> {
     let set = &spec.membrane;
@@ -238,9 +238,9 @@ pub(super) fn membrane_second_stage(
         set.platen_friction.unwrap_or(spec.shear_law.friction()),
         spec.servo,
     )?;
-    let mut b = FlexibleMembrane::new(&world, mcfg)?;
-    b.set_isotropic_target(spec.cell_pressure)?;
-    b.install_membrane()?;
+    let mut r = RigidCylinder::new(&world, mcfg)?;
+    r.set_isotropic_target(spec.cell_pressure)?;
+    let mut b = r.install_membrane()?;
     // With a volume criterion, checks 1000 steps apart: it needs a window longer than the
     // membrane's oscillations.
     let c2 = CompactionConfig {

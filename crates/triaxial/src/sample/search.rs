@@ -383,7 +383,7 @@ fn current_void_ratio(
     let sphere = matches!(
         (spec.porosity_measure, boundary),
         (PorosityMeasure::MeasurementSphere, _)
-            | (PorosityMeasure::Paper, SampleBoundary::FlexibleMembrane(_))
+            | (PorosityMeasure::Paper, SampleBoundary::RigidCylinder(_))
     );
     let n = if sphere {
         porosity_in_measurement_sphere(world, boundary)?.porosity
@@ -579,7 +579,7 @@ pub fn prepare_one_pass_reporting(
     let membrane = spec.boundary == BoundaryKind::FlexibleMembrane;
     let (mut world, mut boundary) = if membrane {
         let (w, b) = membrane_first_stage(&spec, &cloud, cfg.mu_start)?;
-        (w, SampleBoundary::FlexibleMembrane(b))
+        (w, SampleBoundary::RigidCylinder(b))
     } else {
         walls_first_stage(&spec, &cloud, cfg.mu_start)?
     };
@@ -587,7 +587,7 @@ pub fn prepare_one_pass_reporting(
         .as_dyn_mut()
         .set_isotropic_target(spec.cell_pressure)?;
     let second = |spec: &SampleSpec, world: &World<Law>, b: &SampleBoundary, steps: u64| match b {
-        SampleBoundary::FlexibleMembrane(r) => {
+        SampleBoundary::RigidCylinder(r) => {
             // The membrane is installed stress-free at the rigid cylinder's geometry, so
             // that geometry is consolidated to the full tolerances first, as in prepare().
             let (mut w, mut r) = (world.clone(), r.clone());

@@ -26,7 +26,7 @@ use crate::error::{check, Result, TriaxialError};
 use crate::progress::Progress;
 use crate::record::Record;
 use boundary_conditions::{
-    particle_contacts, AxialControl, Boundary, BoundaryKind, LateralControl,
+    particle_contacts, AxialControl, Boundary, BoundaryError, LateralControl,
 };
 use dem_core::ContactLaw;
 use dem_core::{Domain, Vec3, World};
@@ -496,12 +496,6 @@ impl Runner {
             qs.max_inertia_number > 0.0,
             "must be > 0",
         )?;
-        if b.kind() == BoundaryKind::FlexibleMembrane && *drainage == Drainage::ConstantVolume {
-            return Err(TriaxialError::Unsupported {
-                what: "Drainage::ConstantVolume on the FlexibleMembrane",
-                alternative: "a membrane cannot hold its volume; use Drainage::Biot with a stiff fluid (e.g. Fluid::Constant { bulk_modulus: 2e9 }), or a RigidBox / PeriodicCell for the constant-volume test",
-            });
-        }
         let coupling = match *drainage {
             Drainage::Drained => Coupling::Drained,
             Drainage::ConstantVolume => Coupling::ConstantVolume,
@@ -573,7 +567,16 @@ impl Runner {
         };
         r.compliance = b.servo_compliance(world);
         match r.coupling {
-            Coupling::ConstantVolume => b.set_lateral_control(LateralControl::ConstantVolume)?,
+            // The boundary says whether it can hold its volume (the membrane cannot).
+            Coupling::ConstantVolume => b
+                .set_lateral_control(LateralControl::ConstantVolume)
+                .map_err(|e| match e {
+                    BoundaryError::Unsupported { .. } => TriaxialError::Unsupported {
+                        what: "Drainage::ConstantVolume on a boundary that cannot hold its volume (the FlexibleMembrane)",
+                        alternative: "use Drainage::Biot with a stiff fluid (e.g. Fluid::Constant { bulk_modulus: 2e9 }), or a RigidBox / PeriodicCell for the constant-volume test",
+                    },
+                    other => other.into(),
+                })?,
             _ => b.set_lateral_control(LateralControl::Stress { target: sigma_c })?,
         }
         Ok(r)

@@ -3,9 +3,9 @@
 //! membrane.
 //!
 //! ```text
-//! cargo run --release --example drained_compare                  # RigidBox + PeriodicCell, a few minutes
-//! cargo run --release --example drained_compare -- --boundaries RigidBox,PeriodicCell,FlexibleMembrane
-//!                                                                 # the three-way comparison (membrane ~30 min)
+//! cargo run --release --example drained_compare                  # all three, 560 grains, under 10 min
+//! cargo run --release --example drained_compare -- --boundaries RigidBox,PeriodicCell
+//!                                                                 # the two rigid boundaries only
 //! cargo run --release --example drained_compare -- --paper-scale # 7,500 grains, 200 x 200 x 300 mm
 //! cargo run --release --features plots --example drained_compare # also SVG plots
 //! cargo run --release --example drained_compare -- --paper-scale --samples out/samples
@@ -16,8 +16,8 @@
 //!
 //! The membrane specimen is the cylinder of the same volume and height as the box (diameter
 //! `W sqrt(4/pi)`), so the grains are the same in the three. The void ratio is measured in
-//! the 95 % measurement sphere (design §8) of every boundary (`porosity_measure`): at 400
-//! grains the rigid box's own volume counts a loose layer along its walls, which puts
+//! the 95 % measurement sphere (design §8) of every boundary (`porosity_measure`): at a few
+//! hundred grains the rigid box's own volume counts a loose layer along its walls, which puts
 //! e = 0.668 out of its reach; `--porosity-measure Paper` measures the box and the cell by
 //! their volume, as the paper does at 7,500 grains.
 //!

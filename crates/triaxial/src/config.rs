@@ -78,16 +78,24 @@ impl PreparationSettings {
     }
 }
 
+/// Grains of `drained_compare`'s default scene (100 x 100 x 150 mm, or the cylinder of the
+/// same volume): about the most with which the three columns, the membrane's included, run
+/// in under 10 minutes on 2 cores (docs/performance.md, "The default command with the
+/// membrane"). About 7 mass-median grain diameters across the membrane sample (400 grains
+/// gave 6.6; the paper's 7,500-grain sample has about 16): a wall layer and an interior,
+/// too few to resolve a shear band. The paper's scale is `--paper-scale`.
+pub const DRAINED_COMPARE_GRAINS: usize = 560;
+
 /// `examples/drained_compare.rs`: the paper's Section 3.2 comparison.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct DrainedCompareConfig {
     /// Output folder (CSV, VTK, SVG, the configuration used).
     pub out: String,
-    /// The paper's scale: 7,500 grains, 200 x 200 x 300 mm (default: 400 grains at half
-    /// size, 100 x 100 x 150 mm).
+    /// The paper's scale: 7,500 grains, 200 x 200 x 300 mm (default: [`DRAINED_COMPARE_GRAINS`]
+    /// grains at half size, 100 x 100 x 150 mm).
     pub paper_scale: bool,
-    /// Grain count (absent: 400, or 7,500 at paper scale).
+    /// Grain count (absent: [`DRAINED_COMPARE_GRAINS`], or 7,500 at paper scale).
     pub n: Option<usize>,
     /// Axial strain at the end \[-\] (default 0.05; the paper's curves go to larger
     /// strains, `--strain 0.2`).
@@ -105,16 +113,14 @@ pub struct DrainedCompareConfig {
     pub shear_law: ContactLawModel,
     /// Seed of the grading and the cloud (the same for every boundary).
     pub seed: u64,
-    /// Boundaries to run, in order. Default RigidBox and PeriodicCell, a few minutes on two
-    /// cores; add FlexibleMembrane (`--boundaries RigidBox,PeriodicCell,FlexibleMembrane`)
-    /// for the paper's three-way comparison: its column costs several times a wall column
-    /// per step at the default scale (400 grains of about 16 mm at 400 kPa wrap the soft
-    /// latex around them, so each grain touches many membrane facets; figures in
-    /// `docs/performance.md`).
+    /// Boundaries to run, in order. Default all three, the paper's comparison: RigidBox,
+    /// PeriodicCell, FlexibleMembrane. The membrane's column costs several times a wall
+    /// column per step (grains of about 14 mm at 400 kPa wrap the soft latex around them,
+    /// so each grain touches many membrane facets; figures in `docs/performance.md`).
     pub boundaries: Vec<BoundaryKind>,
     /// How `e0` is measured (default [`PorosityMeasure::MeasurementSphere`]: in the 95 %
     /// sphere at the specimen's centre for every boundary, so the three samples share an
-    /// interior void ratio; at 400 grains a rigid box's volume counts a loose wall layer that
+    /// interior void ratio; at a few hundred grains a rigid box's volume counts a loose wall layer that
     /// raises its void ratio by about 0.1–0.15, out of reach of 0.668). `Paper` measures the
     /// box and the cell by their volume, as the paper does at 7,500 grains.
     pub porosity_measure: PorosityMeasure,
@@ -154,7 +160,11 @@ impl Default for DrainedCompareConfig {
             cell_pressure: 400e3,
             shear_law: ContactLawModel::default(),
             seed: 2024,
-            boundaries: vec![BoundaryKind::RigidBox, BoundaryKind::PeriodicCell],
+            boundaries: vec![
+                BoundaryKind::RigidBox,
+                BoundaryKind::PeriodicCell,
+                BoundaryKind::FlexibleMembrane,
+            ],
             porosity_measure: PorosityMeasure::MeasurementSphere,
             samples: None,
             membrane: MembraneSettings::default(),
@@ -176,7 +186,7 @@ impl DrainedCompareConfig {
         let (n, w) = if self.paper_scale {
             (self.n.unwrap_or(7500), 0.2)
         } else {
-            (self.n.unwrap_or(400), 0.1)
+            (self.n.unwrap_or(DRAINED_COMPARE_GRAINS), 0.1)
         };
         let shape = match kind {
             BoundaryKind::FlexibleMembrane => SpecimenShape::Cylinder {

@@ -113,7 +113,7 @@ fn drained_compare_gives_the_three_boundaries_the_same_volume_and_the_same_grain
         assert!((s.shape.volume() - v0).abs() <= 1e-15 * v0);
         assert_eq!(generate_cloud(s).unwrap().radii, r0, "{:?}", s.boundary);
     }
-    assert_eq!(r0.len(), 400);
+    assert_eq!(r0.len(), DRAINED_COMPARE_GRAINS);
 }
 
 #[test]

@@ -498,13 +498,30 @@ pub fn undrained_spec(
 ///
 /// Errors: those of [`prepare_one_pass`](crate::prepare_one_pass)
 /// ([`TriaxialError::InvalidParameter`] for a bad target, tolerance or bracket,
-/// [`TriaxialError::PreparationBudget`] when the steps or levels ran out).
+/// [`TriaxialError::PreparationBudget`] when the steps or levels ran out); without
+/// `nearest`, [`TriaxialError::VoidRatioUnreachable`] when the target lies outside every
+/// void ratio the pass reached and [`TriaxialError::VoidRatioNotReached`] when it lies
+/// between them but the closest sample is not within the tolerance.
 pub fn prepare_closest(
     spec: &SampleSpec,
     search: &VoidRatioTarget,
     progress: bool,
     nearest: bool,
 ) -> Result<(PreparedSample, String)> {
+    let (s, note, outcome) = one_pass_closest(spec, search, progress)?;
+    if !outcome.converged && !nearest {
+        return Err(unreachable(search, &outcome));
+    }
+    Ok((s, note))
+}
+
+/// [`prepare_closest`] with `nearest`, also returning the search.
+fn one_pass_closest(
+    spec: &SampleSpec,
+    search: &VoidRatioTarget,
+    progress: bool,
+) -> Result<(PreparedSample, String, crate::VoidRatioSearch)> {
+    let search_target = search;
     let VoidRatioTarget {
         void_ratio: target,
         tolerance,
@@ -526,9 +543,6 @@ pub fn prepare_closest(
         }
     };
     let (s, search) = prepare_one_pass_reporting(spec, &search.one_pass(), on_level)?;
-    if !search.converged && !nearest {
-        return Err(unreachable(target, &search, mu_low, mu_high));
-    }
     let note = format!(
         "e0 {:.3} (target {target}, prep friction {:.3}, one pass: {} friction levels{})",
         search.reached,
@@ -536,29 +550,41 @@ pub fn prepare_closest(
         search.trials.len(),
         if search.converged {
             String::new()
+        } else if let TriaxialError::VoidRatioNotReached { e_low, e_high, .. } =
+            unreachable(search_target, &search)
+        {
+            format!(", not within {tolerance}: the void ratios on the way spanned {e_low:.3}-{e_high:.3}")
         } else {
             format!(
                 ", not within {tolerance}: outside the reach of prep friction {mu_low}-{mu_high}"
             )
         }
     );
-    Ok((s, note))
+    Ok((s, note, search))
 }
 
-/// The error of a target the one pass could not reach: the void ratios it reached.
-fn unreachable(
-    target: f64,
-    search: &crate::VoidRatioSearch,
-    mu_low: f64,
-    mu_high: f64,
-) -> TriaxialError {
+/// The error of a target the one pass did not reach: out of the friction's reach when it
+/// lies outside every void ratio the pass reached, else not reached.
+fn unreachable(target: &VoidRatioTarget, search: &crate::VoidRatioSearch) -> TriaxialError {
     let e = search.trials.iter().map(|t| t.void_ratio);
-    TriaxialError::VoidRatioUnreachable {
-        target,
-        e_low: e.clone().fold(search.reached, f64::min),
-        e_high: e.fold(search.reached, f64::max),
-        mu_low,
-        mu_high,
+    let e_low = e.clone().fold(search.reached, f64::min);
+    let e_high = e.fold(search.reached, f64::max);
+    if (e_low..=e_high).contains(&target.void_ratio) {
+        TriaxialError::VoidRatioNotReached {
+            target: target.void_ratio,
+            reached: search.reached,
+            tolerance: target.tolerance,
+            e_low,
+            e_high,
+        }
+    } else {
+        TriaxialError::VoidRatioUnreachable {
+            target: target.void_ratio,
+            e_low,
+            e_high,
+            mu_low: target.mu_low,
+            mu_high: target.mu_high,
+        }
     }
 }
 
@@ -577,6 +603,9 @@ struct SavedSample {
     /// read from the note).
     #[serde(default)]
     converged: Option<bool>,
+    /// The one pass's levels and outcome (absent in files written before).
+    #[serde(default)]
+    outcome: Option<crate::VoidRatioSearch>,
     sample: PreparedSample,
 }
 
@@ -661,12 +690,15 @@ pub fn prepare_or_reuse(
             .converged
             .unwrap_or_else(|| !saved.note.contains(", not within "));
         if !converged && !nearest {
-            return Err(TriaxialError::VoidRatioUnreachable {
-                target: target.void_ratio,
-                e_low: saved.sample.report.void_ratio,
-                e_high: saved.sample.report.void_ratio,
-                mu_low,
-                mu_high,
+            return Err(match &saved.outcome {
+                Some(outcome) => unreachable(target, outcome),
+                None => TriaxialError::VoidRatioUnreachable {
+                    target: target.void_ratio,
+                    e_low: saved.sample.report.void_ratio,
+                    e_high: saved.sample.report.void_ratio,
+                    mu_low,
+                    mu_high,
+                },
             });
         }
         saved.sample.validate()?;
@@ -675,8 +707,8 @@ pub fn prepare_or_reuse(
     }
     // Prepared with `nearest`, so that a sample out of reach is saved (and, without
     // `nearest`, reported as unreachable now and on the next run without preparing again).
-    let (sample, note) = prepare_closest(spec, target, progress, true)?;
-    let converged = !note.contains(", not within ");
+    let (sample, note, outcome) = one_pass_closest(spec, target, progress)?;
+    let converged = outcome.converged;
     let saved = SavedSample {
         method: PREPARATION_METHOD.to_string(),
         spec: spec.clone(),
@@ -684,18 +716,14 @@ pub fn prepare_or_reuse(
         max_trials,
         note,
         converged: Some(converged),
+        outcome: Some(outcome),
         sample,
     };
     let text = serde_json::to_string(&saved).map_err(|e| parse(e.to_string()))?;
     crate::files::write_atomic(&file, text.as_bytes())?;
     if !converged && !nearest {
-        return Err(TriaxialError::VoidRatioUnreachable {
-            target: target.void_ratio,
-            e_low: saved.sample.report.void_ratio,
-            e_high: saved.sample.report.void_ratio,
-            mu_low,
-            mu_high,
-        });
+        let outcome = saved.outcome.as_ref().expect("set above");
+        return Err(unreachable(target, outcome));
     }
     let note = format!("{}; saved to {}", saved.note, file.display());
     Ok((saved.sample, note))
@@ -1290,4 +1318,54 @@ pub fn exit_quietly_on_closed_stdout() {
         }
         default(info);
     }));
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn search_over(es: &[f64], reached: f64) -> crate::VoidRatioSearch {
+        crate::VoidRatioSearch {
+            target: 0.668,
+            reached,
+            friction: 0.3,
+            trials: es
+                .iter()
+                .map(|&void_ratio| FrictionTrial {
+                    friction: 0.3,
+                    void_ratio,
+                })
+                .collect(),
+            converged: false,
+        }
+    }
+
+    #[test]
+    fn a_target_between_reached_void_ratios_is_not_reached_one_outside_them_is_unreachable() {
+        let target = VoidRatioTarget::new(0.668, 0.01, 0.02, 0.5, 24);
+        // The 500-grain membrane pass: levels on both sides of the target, the closest
+        // consolidated sample 0.011 below it.
+        match unreachable(&target, &search_over(&[0.692, 0.657, 0.680], 0.657)) {
+            TriaxialError::VoidRatioNotReached {
+                reached,
+                e_low,
+                e_high,
+                tolerance,
+                ..
+            } => {
+                assert_eq!(
+                    (reached, e_low, e_high, tolerance),
+                    (0.657, 0.657, 0.692, 0.01)
+                );
+            }
+            other => panic!("{other}"),
+        }
+        // Looser than the start friction gives: out of reach.
+        match unreachable(&target, &search_over(&[0.640], 0.641)) {
+            TriaxialError::VoidRatioUnreachable { e_low, e_high, .. } => {
+                assert_eq!((e_low, e_high), (0.640, 0.641));
+            }
+            other => panic!("{other}"),
+        }
+    }
 }

@@ -72,6 +72,26 @@ pub enum TriaxialError {
         /// Highest friction tried \[-\].
         mu_high: f64,
     },
+    /// The preparation ended outside the tolerance of a target that lies between void
+    /// ratios it reached on the way: on a sample of a few hundred grains the void ratio can
+    /// jump across the band between two nearby frictions, and the consolidation after the
+    /// compaction (with the shearing law; for the membrane, its installation) can move it by
+    /// about the tolerance.
+    /// Fix: accept the closest sample (`--nearest` in the examples), widen the tolerance,
+    /// change the seed, or use more grains.
+    #[error("preparation reached void ratio {reached}, not within {tolerance} of the target {target} (the void ratios on the way spanned [{e_low}, {e_high}])")]
+    VoidRatioNotReached {
+        /// Target \[-\].
+        target: f64,
+        /// Void ratio of the closest sample \[-\].
+        reached: f64,
+        /// Accepted `|e - target|` \[-\].
+        tolerance: f64,
+        /// Lowest void ratio reached on the way \[-\].
+        e_low: f64,
+        /// Highest void ratio reached on the way \[-\].
+        e_high: f64,
+    },
     /// The one-pass preparation used its step or level budget before the void ratio
     /// settled within the tolerance of the target.
     /// Fix: raise the spec's `max_steps` or `OnePassConfig::max_levels`, or widen the

@@ -394,9 +394,10 @@ fn current_void_ratio(
 }
 
 /// How one friction level of the one pass ended.
+#[derive(Debug)]
 enum LevelEnd {
-    /// Settled at this void ratio.
-    Settled(f64),
+    /// Settled at this void ratio; `true` when the brake raised the friction on the way.
+    Settled(f64, bool),
     /// Left early: this void ratio was extrapolated for the level, above the band.
     Early(f64),
     /// The void ratio fell below the band.
@@ -411,6 +412,7 @@ fn run_level(
     aim: f64,
     first: bool,
     accept: bool,
+    brake: Option<f64>,
     world: &mut World<Law>,
     boundary: &mut SampleBoundary,
     steps: &mut u64,
@@ -419,6 +421,14 @@ fn run_level(
     let p0 = spec.cell_pressure;
     let mut es: Vec<f64> = Vec::new();
     let mut last_inf: Option<f64> = None;
+    let mut braked = false;
+    // Armed, the brake reads the void ratio ten times per check: a collapsing packing can
+    // cross the whole band between two checks. The checks themselves keep their interval.
+    let peek = if brake.is_some() {
+        (cfg.check_interval / 10).max(1)
+    } else {
+        cfg.check_interval
+    };
     loop {
         if *steps >= spec.max_steps {
             return Err(TriaxialError::PreparationBudget {
@@ -428,8 +438,21 @@ fn run_level(
                 target: cfg.target,
             });
         }
-        for _ in 0..cfg.check_interval {
-            boundary.as_dyn_mut().step(world)?;
+        let mut done = 0;
+        while done < cfg.check_interval {
+            let n = peek.min(cfg.check_interval - done);
+            for _ in 0..n {
+                boundary.as_dyn_mut().step(world)?;
+            }
+            done += n;
+            if let Some(hold) = brake.filter(|_| !braked) {
+                if current_void_ratio(spec, world, boundary)? <= aim + cfg.tolerance {
+                    // Raising the friction stops the sliding that densifies the packing,
+                    // so it settles near the void ratio it had when braked.
+                    world.set_law(world.law().with_friction(hold))?;
+                    braked = true;
+                }
+            }
         }
         *steps += cfg.check_interval;
         let e = current_void_ratio(spec, world, boundary)?;
@@ -455,10 +478,10 @@ fn run_level(
             && ub <= spec.unbalanced_tolerance
             && change.is_some_and(|c| c <= cfg.settle_change)
         {
-            return Ok(LevelEnd::Settled(e));
+            return Ok(LevelEnd::Settled(e, braked));
         }
         let e_inf = aitken(&es);
-        if !accept && err <= cfg.early_stress_error {
+        if !accept && !braked && err <= cfg.early_stress_error {
             // Two extrapolations in a row above the band and within the tolerance of each
             // other: one alone is often far off while the packing still rearranges.
             if let (Some(a), Some(b)) = (e_inf, last_inf) {
@@ -483,21 +506,24 @@ fn aitken(es: &[f64]) -> Option<f64> {
 }
 
 /// After an overshoot (or a consolidation denser than the new aim): the friction of the
-/// next run of the level, half-way (geometric mean) back to the level before; after two
-/// restarts from the same start, that start is dropped when an older one (not the cloud's)
+/// next run of the level, half-way (geometric mean) back to the level before; after three
+/// restarts from the same start (the third braked), that start is dropped when an older one (not the cloud's)
 /// is left, and the level that began there is run again half-way between its friction and
 /// the one before it: the state a level was left early at can carry more creep than its
 /// extrapolation said.
 fn restart(
     starts: &mut Vec<(World<Law>, SampleBoundary, f64)>,
+    hist: &mut Vec<(f64, f64)>,
     restarts: &mut usize,
     mu: &mut f64,
 ) {
     *restarts += 1;
-    if *restarts >= 3 && starts.len() > 2 {
+    if *restarts >= 4 && starts.len() > 2 {
         if let Some((_, _, popped)) = starts.pop() {
             *mu = popped;
         }
+        // The dropped level leaves the slope too: its end is no longer on the way down.
+        hist.pop();
         *restarts = 0;
     }
     if let Some((_, _, prev)) = starts.last() {
@@ -533,15 +559,22 @@ fn next_friction(cfg: &OnePassConfig, hist: &[(f64, f64)], mu: f64, aim: f64) ->
 /// carries the load and its extrapolated void ratio stays above the band. A level that
 /// goes below the band is run again from its start (the world and boundary are cloned at
 /// every level) with the friction half-way (geometric mean) to the level before: lowering
-/// the friction only densifies a packing, so the pass never has to loosen one. After two
+/// the friction only densifies a packing, so the pass never has to loosen one. After three
 /// restarts from the same start the pass goes one level further back (the state a level
 /// was left early at can carry more creep than its extrapolation said); back at the end of
 /// the first level, the third run is accepted wherever it settles (a small packing can
 /// creep through the band at any friction near the last one), and `converged` says
-/// whether it is within the tolerance.
+/// whether it is within the tolerance. The third restart from one start brakes: as its
+/// void ratio enters the band the friction goes back up to the start's
+/// (raising the friction stops the sliding that densifies), and the level settles where
+/// the brake held it. A packing of a few hundred grains can jump from one stable
+/// arrangement to a much denser one between two nearby frictions, across the band, which
+/// no friction of its own reaches; the braked sample keeps the friction it was braked to
+/// as its `spec.preparation_friction` (its [`FrictionTrial`] lists the lowered one).
 ///
 /// The returned [`VoidRatioSearch`] lists every level in order (its friction and the void
-/// ratio it reached or was extrapolated to); `friction` is the last level's, also written
+/// ratio it reached or was extrapolated to); `friction` is the friction the returned
+/// sample was compacted at (the last level's, or the one it was braked to), also written
 /// into the sample's `spec.preparation_friction`. A target looser than `mu_start` gives or
 /// denser than `mu_min` gives returns the closest sample with `converged = false`.
 /// Deterministic: the same spec and settings give the same bits, with any thread count.
@@ -625,19 +658,27 @@ pub fn prepare_one_pass_reporting(
         // Two restarts from the first level's end and the third run is accepted as it
         // settles (a packing that creeps through the band at any friction near the last).
         let accept = restarts >= 2 && starts.len() <= 2;
+        // Three overshoots from the same start: the void ratio jumps across the band
+        // between two frictions (a small packing collapses from one stable arrangement to a
+        // denser one), so this run brakes, back to the start's friction, as it enters the
+        // band; when it overshoots all the same, the pass goes one start back.
+        let brake = (restarts == 3)
+            .then(|| starts.last().map(|(_, _, m)| *m))
+            .flatten();
         let end = run_level(
             &spec,
             cfg,
             aim,
             first,
             accept,
+            brake,
             &mut world,
             &mut boundary,
             &mut steps,
             trials.len(),
         )?;
         let e = match end {
-            LevelEnd::Settled(e) | LevelEnd::Early(e) | LevelEnd::Overshoot(e) => e,
+            LevelEnd::Settled(e, _) | LevelEnd::Early(e) | LevelEnd::Overshoot(e) => e,
         };
         let t = FrictionTrial {
             friction: mu,
@@ -664,7 +705,7 @@ pub fn prepare_one_pass_reporting(
         };
         match end {
             LevelEnd::Overshoot(_) => {
-                restart(&mut starts, &mut restarts, &mut mu);
+                restart(&mut starts, &mut hist, &mut restarts, &mut mu);
                 let top = starts.last().expect("the cloud's start is never removed");
                 (world, boundary) = (top.0.clone(), top.1.clone());
                 set_mu(&mut world, mu)?;
@@ -679,7 +720,11 @@ pub fn prepare_one_pass_reporting(
                 aim,
                 &mut restarts,
             )?,
-            LevelEnd::Settled(e) => {
+            LevelEnd::Settled(e, braked) => {
+                if braked {
+                    // The sample is in equilibrium with the friction it was braked to.
+                    mu = brake.expect("braked only when armed");
+                }
                 let within = (e - aim).abs() <= cfg.tolerance || accept;
                 let floor = mu <= cfg.mu_min;
                 let too_loose_target = was_first && e < aim - cfg.tolerance;
@@ -716,7 +761,7 @@ pub fn prepare_one_pass_reporting(
                     } else {
                         // Denser than the new aim: the level again from its start, with the
                         // friction half-way to the level before.
-                        restart(&mut starts, &mut restarts, &mut mu);
+                        restart(&mut starts, &mut hist, &mut restarts, &mut mu);
                         let top = starts.last().expect("the cloud's start is never removed");
                         (world, boundary) = (top.0.clone(), top.1.clone());
                         set_mu(&mut world, mu)?;
@@ -735,5 +780,87 @@ pub fn prepare_one_pass_reporting(
                 }
             }
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::SpecimenShape;
+
+    /// A small box settled at friction 0.5, its void ratio in the measurement sphere.
+    fn settled_loose(n: usize) -> (SampleSpec, World<Law>, SampleBoundary, f64) {
+        let shape = SpecimenShape::Box {
+            width_x: 0.04,
+            width_y: 0.04,
+            height: 0.06,
+        };
+        let mut spec = SampleSpec::new(BoundaryKind::RigidBox, shape, n, 100e3);
+        spec.shear_law = spec.shear_law.with_rolling_friction(0.0);
+        spec.seed = 3;
+        spec.porosity_measure = PorosityMeasure::MeasurementSphere;
+        let cloud = generate_cloud(&spec).unwrap();
+        let (mut world, mut boundary) = walls_first_stage(&spec, &cloud, 0.5).unwrap();
+        boundary
+            .as_dyn_mut()
+            .set_isotropic_target(spec.cell_pressure)
+            .unwrap();
+        let cfg = OnePassConfig::default();
+        let mut steps = 0;
+        let end = run_level(
+            &spec,
+            &cfg,
+            0.0,
+            true,
+            true,
+            None,
+            &mut world,
+            &mut boundary,
+            &mut steps,
+            0,
+        )
+        .unwrap();
+        let LevelEnd::Settled(e, false) = end else {
+            panic!("the first level settles")
+        };
+        (spec, world, boundary, e)
+    }
+
+    #[test]
+    fn a_braked_level_settles_in_the_band_a_plain_level_falls_through() {
+        let (spec, world, boundary, e_loose) = settled_loose(150);
+        // Friction cut tenfold: unbraked, the packing densifies far below a band set a
+        // little under the loose void ratio.
+        let cfg = OnePassConfig {
+            tolerance: 0.005,
+            ..OnePassConfig::default()
+        };
+        let aim = e_loose - 0.015;
+        let run = |brake: Option<f64>| {
+            let (mut w, mut b) = (world.clone(), boundary.clone());
+            w.set_law(w.law().with_friction(0.05)).unwrap();
+            let mut steps = 0;
+            let end = run_level(
+                &spec, &cfg, aim, false, false, brake, &mut w, &mut b, &mut steps, 1,
+            )
+            .unwrap();
+            (end, w)
+        };
+        let (plain, _) = run(None);
+        assert!(
+            matches!(plain, LevelEnd::Overshoot(e) if e < aim - cfg.tolerance),
+            "e_loose {e_loose}"
+        );
+        let (braked, w) = run(Some(0.5));
+        match braked {
+            LevelEnd::Settled(e, true) => {
+                eprintln!("loose {e_loose}, aim {aim}, braked and settled at {e}");
+                assert!((e - aim).abs() <= cfg.tolerance, "e {e}, aim {aim}");
+                assert!(e < e_loose - 0.01, "densified before the brake: e {e}");
+            }
+            other => panic!("the braked level settles: {other:?}, e_loose {e_loose}, aim {aim}"),
+        }
+        // Left with the friction it was braked to.
+        assert_eq!(w.law().friction(), 0.5);
     }
 }

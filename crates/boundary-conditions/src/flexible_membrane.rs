@@ -83,6 +83,7 @@ use dem_fem_coupling::binding::{CoupledMembrane, CouplingConfig, GrainSide};
 use dem_fem_coupling::detector::DetectorConfig;
 use dem_fem_coupling::mesh_contacts::PatchConfig;
 use granular_stats::Contact;
+use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 use std::f64::consts::PI;
 
@@ -1137,19 +1138,36 @@ impl<L: ContactLaw> FlexibleMembrane<L> {
             if nodes {
                 let row = self.node_rows(m);
                 let masses = mem.node_masses();
-                for (m_i, k_i) in masses.iter().zip(&row) {
-                    nodes_dt = nodes_dt.min((m_i / k_i).sqrt());
+                let m_over_k = masses
+                    .iter()
+                    .zip(&row)
+                    .fold(f64::INFINITY, |a, (m_i, k_i)| a.min(m_i / k_i));
+                nodes_dt = m_over_k.sqrt();
+            }
+        }
+        // The roots of the minimum ratios: the same bits as the minimum of the roots (the
+        // root is correctly rounded and monotone), two roots instead of two per grain, and
+        // the order-free minimum shared out between threads (this ran serially every step).
+        let (m_over_k, i_over_k) = k_extra
+            .par_iter()
+            .enumerate()
+            .with_min_len(1024)
+            .map(|(i, &k)| {
+                if k > 0.0 {
+                    let r = p.radius[i];
+                    (
+                        p.mass[i] / (cache.kt[i] + k),
+                        p.inertia[i] / (cache.kr[i] + k * r * r),
+                    )
+                } else {
+                    (f64::INFINITY, f64::INFINITY)
                 }
-            }
-        }
-        let mut grains_dt = f64::INFINITY;
-        for (i, k) in k_extra.iter().enumerate() {
-            if *k > 0.0 {
-                grains_dt = grains_dt.min((p.mass[i] / (cache.kt[i] + k)).sqrt());
-                let r = p.radius[i];
-                grains_dt = grains_dt.min((p.inertia[i] / (cache.kr[i] + k * r * r)).sqrt());
-            }
-        }
+            })
+            .reduce(
+                || (f64::INFINITY, f64::INFINITY),
+                |a, b| (a.0.min(b.0), a.1.min(b.1)),
+            );
+        let grains_dt = m_over_k.sqrt().min(i_over_k.sqrt());
         TimeStepLimits {
             grains: cache.world_dt,
             grains_with_boundary: (safety * grains_dt).min(cache.world_dt),

@@ -4,6 +4,7 @@
 use crate::control::{AxialControl, ServoConfig, TimeStepPolicy};
 use crate::error::{BoundaryError, Result};
 use dem_core::{ContactLaw, Particles, World};
+use rayon::prelude::*;
 use serde::{Deserialize, Deserializer, Serialize, Serializer};
 use std::borrow::Cow;
 
@@ -373,4 +374,19 @@ impl WallCandidates {
             Cow::Owned((0..world.particles().len() as u32).collect())
         }
     }
+}
+
+/// The stable step `min(sqrt(m / k), sqrt(I / k_rot))` over grains, from each grain's pair
+/// of ratios `(m / k, I / k_rot)` (`INFINITY` for a grain that does not bind) \[s\].
+///
+/// The order-free minimum is shared out between threads, and the roots are taken of the
+/// minimum ratios: the same bits as the minimum of the roots (the root is correctly rounded
+/// and monotone), two roots per call instead of two per grain. The boundaries' limits run
+/// every step; serially this loop was 3.5 % of a 2-thread paper-scale box step.
+pub(crate) fn stable_step_of_ratios(ratios: impl ParallelIterator<Item = (f64, f64)>) -> f64 {
+    let (m_over_k, i_over_k) = ratios.reduce(
+        || (f64::INFINITY, f64::INFINITY),
+        |a, b| (a.0.min(b.0), a.1.min(b.1)),
+    );
+    m_over_k.sqrt().min(i_over_k.sqrt())
 }

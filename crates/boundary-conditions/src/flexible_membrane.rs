@@ -70,8 +70,8 @@
 
 use crate::boundary::{Boundary, BoundaryKind, BoundaryState, SurfaceMesh};
 use crate::common::{
-    apply_time_step, check_axial, check_particle_count, sample_scales, servo_speed, PairStiffness,
-    WallCandidates,
+    apply_time_step, check_axial, check_particle_count, sample_scales, servo_speed,
+    stable_step_of_ratios, PairStiffness, WallCandidates,
 };
 use crate::control::{AxialControl, LateralControl, ServoConfig, TimeStepPolicy};
 use crate::error::{check_param, BoundaryError, Result};
@@ -1138,6 +1138,7 @@ impl<L: ContactLaw> FlexibleMembrane<L> {
             if nodes {
                 let row = self.node_rows(m);
                 let masses = mem.node_masses();
+                // The root of the minimum ratio (the same bits as the minimum root).
                 let m_over_k = masses
                     .iter()
                     .zip(&row)
@@ -1145,10 +1146,7 @@ impl<L: ContactLaw> FlexibleMembrane<L> {
                 nodes_dt = m_over_k.sqrt();
             }
         }
-        // The roots of the minimum ratios: the same bits as the minimum of the roots (the
-        // root is correctly rounded and monotone), two roots instead of two per grain, and
-        // the order-free minimum shared out between threads (this ran serially every step).
-        let (m_over_k, i_over_k) = k_extra
+        let ratios = k_extra
             .par_iter()
             .enumerate()
             .with_min_len(1024)
@@ -1162,12 +1160,8 @@ impl<L: ContactLaw> FlexibleMembrane<L> {
                 } else {
                     (f64::INFINITY, f64::INFINITY)
                 }
-            })
-            .reduce(
-                || (f64::INFINITY, f64::INFINITY),
-                |a, b| (a.0.min(b.0), a.1.min(b.1)),
-            );
-        let grains_dt = m_over_k.sqrt().min(i_over_k.sqrt());
+            });
+        let grains_dt = stable_step_of_ratios(ratios);
         TimeStepLimits {
             grains: cache.world_dt,
             grains_with_boundary: (safety * grains_dt).min(cache.world_dt),

@@ -2,8 +2,8 @@
 
 use crate::boundary::{Boundary, BoundaryKind, BoundaryState};
 use crate::common::{
-    apply_time_step, check_axial, check_particle_count, sample_scales, servo_speed, PairStiffness,
-    WallCandidates,
+    apply_time_step, check_axial, check_particle_count, sample_scales, servo_speed,
+    stable_step_of_ratios, PairStiffness, WallCandidates,
 };
 use crate::control::{AxialControl, LateralControl, ServoConfig, TimeStepPolicy};
 use crate::error::{check_param, BoundaryError, Result};
@@ -387,48 +387,36 @@ impl<L: ContactLaw> RigidBox<L> {
         let p = world.particles();
         let law = world.law().surface_law(0.0);
         let skin = world.skin();
-        // Every particle within `r + skin` of a wall is a candidate (WallCandidates). The
-        // minimum does not depend on the order, so the candidates are shared out between
-        // threads (this ran serially every step: 3.5 % of a 2-thread paper-scale box step);
-        // the square roots are taken of the minimum ratios, which gives the same bits as the
-        // minimum of the roots (the root is correctly rounded and monotone).
-        let (m_over_k, i_over_k) = self
-            .candidates
-            .near_any(world, &self.pos)
-            .par_iter()
-            .with_min_len(512)
-            .map(|&i| {
-                let i = i as usize;
-                let (x, r) = (p.position[i], p.radius[i]);
-                let mut kw = 0.0;
-                let mut krw = 0.0;
-                for w in 0..WALLS {
-                    let a = w / 2;
-                    let gap = if w % 2 == 0 {
-                        x[a] - self.pos[w]
-                    } else {
-                        self.pos[w] - x[a]
-                    };
-                    if gap < r + skin {
-                        let s = dem_core::ContactLaw::stiffness(&law, r, 0.0);
-                        kw += s.normal + s.tangential;
-                        krw += s.tangential * r * r + s.rolling;
-                    }
-                }
-                if kw > 0.0 {
-                    (
-                        p.mass[i] / (cache.kt[i] + kw),
-                        p.inertia[i] / (cache.kr[i] + krw),
-                    )
+        // Every particle within `r + skin` of a wall is a candidate (WallCandidates).
+        let candidates = self.candidates.near_any(world, &self.pos);
+        let ratios = candidates.par_iter().with_min_len(512).map(|&i| {
+            let i = i as usize;
+            let (x, r) = (p.position[i], p.radius[i]);
+            let mut kw = 0.0;
+            let mut krw = 0.0;
+            for w in 0..WALLS {
+                let a = w / 2;
+                let gap = if w % 2 == 0 {
+                    x[a] - self.pos[w]
                 } else {
-                    (f64::INFINITY, f64::INFINITY)
+                    self.pos[w] - x[a]
+                };
+                if gap < r + skin {
+                    let s = dem_core::ContactLaw::stiffness(&law, r, 0.0);
+                    kw += s.normal + s.tangential;
+                    krw += s.tangential * r * r + s.rolling;
                 }
-            })
-            .reduce(
-                || (f64::INFINITY, f64::INFINITY),
-                |a, b| (a.0.min(b.0), a.1.min(b.1)),
-            );
-        let dt = m_over_k.sqrt().min(i_over_k.sqrt());
+            }
+            if kw > 0.0 {
+                (
+                    p.mass[i] / (cache.kt[i] + kw),
+                    p.inertia[i] / (cache.kr[i] + krw),
+                )
+            } else {
+                (f64::INFINITY, f64::INFINITY)
+            }
+        });
+        let dt = stable_step_of_ratios(ratios);
         (world.config().safety_factor * dt).min(cache.world_dt)
     }
 

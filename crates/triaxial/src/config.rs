@@ -521,7 +521,6 @@ fn one_pass_closest(
     search: &VoidRatioTarget,
     progress: bool,
 ) -> Result<(PreparedSample, String, crate::VoidRatioSearch)> {
-    let search_target = search;
     let VoidRatioTarget {
         void_ratio: target,
         tolerance,
@@ -542,16 +541,16 @@ fn one_pass_closest(
             );
         }
     };
-    let (s, search) = prepare_one_pass_reporting(spec, &search.one_pass(), on_level)?;
+    let (s, outcome) = prepare_one_pass_reporting(spec, &search.one_pass(), on_level)?;
     let note = format!(
         "e0 {:.3} (target {target}, prep friction {:.3}, one pass: {} friction levels{})",
-        search.reached,
-        search.friction,
-        search.trials.len(),
-        if search.converged {
+        outcome.reached,
+        outcome.friction,
+        outcome.trials.len(),
+        if outcome.converged {
             String::new()
         } else if let TriaxialError::VoidRatioNotReached { e_low, e_high, .. } =
-            unreachable(search_target, &search)
+            unreachable(search, &outcome)
         {
             format!(", not within {tolerance}: the void ratios on the way spanned {e_low:.3}-{e_high:.3}")
         } else {
@@ -560,7 +559,7 @@ fn one_pass_closest(
             )
         }
     );
-    Ok((s, note, search))
+    Ok((s, note, outcome))
 }
 
 /// The error of a target the one pass did not reach: out of the friction's reach when it

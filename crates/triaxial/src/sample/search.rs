@@ -507,10 +507,10 @@ fn aitken(es: &[f64]) -> Option<f64> {
 
 /// After an overshoot (or a consolidation denser than the new aim): the friction of the
 /// next run of the level, half-way (geometric mean) back to the level before; after three
-/// restarts from the same start (the third braked), that start is dropped when an older one (not the cloud's)
-/// is left, and the level that began there is run again half-way between its friction and
-/// the one before it: the state a level was left early at can carry more creep than its
-/// extrapolation said.
+/// restarts from the same start (the third braked), that start is dropped when an older
+/// one (not the cloud's) is left, and the level that began there is run again half-way
+/// between its friction and the one before it: the state a level was left early at can
+/// carry more creep than its extrapolation said.
 fn restart(
     starts: &mut Vec<(World<Law>, SampleBoundary, f64)>,
     hist: &mut Vec<(f64, f64)>,
@@ -662,9 +662,7 @@ pub fn prepare_one_pass_reporting(
         // between two frictions (a small packing collapses from one stable arrangement to a
         // denser one), so this run brakes, back to the start's friction, as it enters the
         // band; when it overshoots all the same, the pass goes one start back.
-        let brake = (restarts == 3)
-            .then(|| starts.last().map(|(_, _, m)| *m))
-            .flatten();
+        let brake = starts.last().filter(|_| restarts == 3).map(|(_, _, m)| *m);
         let end = run_level(
             &spec,
             cfg,

@@ -7,7 +7,6 @@
 //! cargo run --release --example drained_compare -- --boundaries RigidBox,PeriodicCell
 //!                                                                 # the two rigid boundaries only
 //! cargo run --release --example drained_compare -- --paper-scale # 7,500 grains, 200 x 200 x 300 mm
-//! cargo run --release --features plots --example drained_compare # also SVG plots
 //! cargo run --release --example drained_compare -- --paper-scale --samples out/samples
 //!                                                                 # save the samples, reuse them next time
 //! options: --config examples/configs/drained_compare.toml, or any key: --out DIR --n N
@@ -25,7 +24,7 @@
 //! deviator and its strain, and the volumetric strain at the end; writes one CSV per
 //! boundary (design §12 columns with units), VTK snapshots of the particles (and of the
 //! membrane mesh) at eps_a = 0, half and the end, the configuration used, and with the
-//! `plots` feature SVG charts of the three runs.
+//! `plots` feature (on by default) SVG charts of the three runs.
 
 use boundary_conditions::BoundaryKind;
 use std::path::PathBuf;

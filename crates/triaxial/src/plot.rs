@@ -5,6 +5,10 @@
 //! top and bottom platen deviators `q_top`, `q_bottom`–`eps_a` (paper Fig. 9). Axes in kPa
 //! and percent, compression positive. Each series is one `<polyline>` in the file with one
 //! point per record (tested).
+//!
+//! [`PaperFigure`] draws the paper's result figures (Fig. 4, 5, 7–11) from the records of
+//! their runs, with the paper's axes; `examples/paper_figures.rs` writes them for a set of
+//! runs (docs/paper-reproduction.md).
 
 use crate::error::{io_err, Result, TriaxialError};
 use crate::record::Record;
@@ -107,84 +111,358 @@ pub fn line_chart(
     Ok(())
 }
 
+/// A record's value on one axis of a chart, in the chart's units.
+type Get = fn(&Record) -> f64;
+
+/// One chart: its file stem, title, axis labels, the x value and, per run, the curves
+/// (label suffix, y value) drawn for it.
+struct Panel {
+    file: &'static str,
+    title: &'static str,
+    x_label: &'static str,
+    y_label: &'static str,
+    x: Get,
+    ys: &'static [(&'static str, Get)],
+}
+
+const EPS_A_PCT: Get = |r| 100.0 * r.eps_a;
+
+/// Draws each panel of `panels` over every run of `runs` into `dir/{prefix}{file}.svg`.
+fn draw_panels(
+    dir: &Path,
+    prefix: &str,
+    panels: &[Panel],
+    runs: &[(&str, &[Record])],
+) -> Result<Vec<PathBuf>> {
+    let mut paths = Vec::new();
+    for panel in panels {
+        let mut series = Vec::new();
+        for (label, recs) in runs {
+            for (suffix, fy) in panel.ys {
+                series.push(Series {
+                    label: format!("{label}{suffix}"),
+                    points: recs.iter().map(|r| ((panel.x)(r), fy(r))).collect(),
+                });
+            }
+        }
+        let path = dir.join(format!("{prefix}{}.svg", panel.file));
+        line_chart(&path, panel.title, panel.x_label, panel.y_label, &series)?;
+        paths.push(path);
+    }
+    Ok(paths)
+}
+
 /// Writes the standard figures (module docs) of `runs` (label, records) into `dir` as
 /// `{prefix}_q_eps_a.svg`, `{prefix}_eps_v_eps_a.svg`, `{prefix}_u_eps_a.svg`,
 /// `{prefix}_q_p.svg`, `{prefix}_q_top_bottom.svg`, and returns their paths.
 ///
 /// Errors: as [`line_chart`].
 pub fn record_plots(dir: &Path, prefix: &str, runs: &[(&str, &[Record])]) -> Result<Vec<PathBuf>> {
-    type Get = fn(&Record) -> f64;
-    /// File name, title, x label, y label, x, (series suffix, y) per run.
-    type Figure = (
-        &'static str,
-        &'static str,
-        &'static str,
-        &'static str,
-        Get,
-        Vec<(&'static str, Get)>,
-    );
-    let pct: Get = |r| 100.0 * r.eps_a;
-    let figures: [Figure; 5] = [
-        (
-            "q_eps_a",
-            "deviator",
-            "eps_a [%]",
-            "q [kPa]",
-            pct,
-            vec![("", |r| r.q / 1e3)],
-        ),
-        (
-            "eps_v_eps_a",
-            "volumetric strain (contraction > 0)",
-            "eps_a [%]",
-            "eps_v [%]",
-            pct,
-            vec![("", |r| 100.0 * r.eps_v)],
-        ),
-        (
-            "u_eps_a",
-            "excess pore pressure",
-            "eps_a [%]",
-            "u [kPa]",
-            pct,
-            vec![("", |r| r.u / 1e3)],
-        ),
-        (
-            "q_p",
-            "effective stress path",
-            "p' [kPa]",
-            "q [kPa]",
-            |r| r.p_eff / 1e3,
-            vec![("", |r| r.q / 1e3)],
-        ),
-        (
-            "q_top_bottom",
-            "deviator on the top and bottom platens",
-            "eps_a [%]",
-            "q [kPa]",
-            pct,
-            vec![
+    const PANELS: &[Panel] = &[
+        Panel {
+            file: "_q_eps_a",
+            title: "deviator",
+            x_label: "eps_a [%]",
+            y_label: "q [kPa]",
+            x: EPS_A_PCT,
+            ys: &[("", |r| r.q / 1e3)],
+        },
+        Panel {
+            file: "_eps_v_eps_a",
+            title: "volumetric strain (contraction > 0)",
+            x_label: "eps_a [%]",
+            y_label: "eps_v [%]",
+            x: EPS_A_PCT,
+            ys: &[("", |r| 100.0 * r.eps_v)],
+        },
+        Panel {
+            file: "_u_eps_a",
+            title: "excess pore pressure",
+            x_label: "eps_a [%]",
+            y_label: "u [kPa]",
+            x: EPS_A_PCT,
+            ys: &[("", |r| r.u / 1e3)],
+        },
+        Panel {
+            file: "_q_p",
+            title: "effective stress path",
+            x_label: "p' [kPa]",
+            y_label: "q [kPa]",
+            x: |r| r.p_eff / 1e3,
+            ys: &[("", |r| r.q / 1e3)],
+        },
+        Panel {
+            file: "_q_top_bottom",
+            title: "deviator on the top and bottom platens",
+            x_label: "eps_a [%]",
+            y_label: "q [kPa]",
+            x: EPS_A_PCT,
+            ys: &[
                 (" top", |r| r.q_top / 1e3),
                 (" bottom", |r| r.q_bottom / 1e3),
             ],
-        ),
+        },
     ];
-    let mut paths = Vec::new();
-    for (name, title, xl, yl, fx, ys) in figures {
-        let mut series = Vec::new();
-        for (label, recs) in runs {
-            for (suffix, fy) in &ys {
-                series.push(Series {
-                    label: format!("{label}{suffix}"),
-                    points: recs.iter().map(|r| (fx(r), fy(r))).collect(),
-                });
+    draw_panels(dir, prefix, PANELS, runs)
+}
+
+/// One of the paper's figures that the records of its runs can draw, by the paper's
+/// number. Each is a set of SVG charts, one curve per run (or several per run, named by a
+/// suffix), axes in kPa and percent, compression positive, `eps_v > 0` contracting
+/// (the paper plots dilation upwards: read the sign).
+///
+/// Fig. 6 (the velocity field of the shear band) is drawn from particle states, not
+/// records, and is not one of these.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]
+pub enum PaperFigure {
+    /// Fig. 4, drained: fabric anisotropy `A` and coordination number `Z` against `eps_a`.
+    Fig4,
+    /// Fig. 5, drained: `q` and the volumetric strain against `eps_a`, and the three
+    /// volume measures of each run side by side (the boundary's volume, for the membrane
+    /// the Eq. 8 volume; the trace of the strain fit, Eq. 9–11; the hull of the grain
+    /// centres), which separate the skeleton's volume change from the membrane's creep
+    /// into the surface voids.
+    Fig5,
+    /// Fig. 7, undrained monotonic: `q` against `eps_a` and the effective stress path `q`
+    /// against `p'`.
+    Fig7,
+    /// Fig. 8, undrained monotonic: the excess pore pressure `u` and `p'` against `eps_a`,
+    /// and the strain-matrix components `xx`, `yy`, `zz` of the particle strain fit with
+    /// its trace.
+    Fig8,
+    /// Fig. 9, undrained monotonic: the deviators `q_top` and `q_bottom` of the two
+    /// platens against `eps_a`.
+    Fig9,
+    /// Fig. 10, undrained cyclic: the loops `q` against `eps_a`, the stress path `q`
+    /// against `p'`, and the pore pressure ratio `r_u` against the cycle count.
+    Fig10,
+    /// Fig. 11, undrained cyclic at several fluid moduli: the same three charts as Fig. 10.
+    Fig11,
+}
+
+impl PaperFigure {
+    /// Every figure, in the paper's order.
+    pub const ALL: [PaperFigure; 7] = [
+        PaperFigure::Fig4,
+        PaperFigure::Fig5,
+        PaperFigure::Fig7,
+        PaperFigure::Fig8,
+        PaperFigure::Fig9,
+        PaperFigure::Fig10,
+        PaperFigure::Fig11,
+    ];
+
+    /// The figure's number in the paper.
+    pub fn number(self) -> u32 {
+        match self {
+            PaperFigure::Fig4 => 4,
+            PaperFigure::Fig5 => 5,
+            PaperFigure::Fig7 => 7,
+            PaperFigure::Fig8 => 8,
+            PaperFigure::Fig9 => 9,
+            PaperFigure::Fig10 => 10,
+            PaperFigure::Fig11 => 11,
+        }
+    }
+
+    /// The figure of the paper's number `n`.
+    ///
+    /// Errors: [`TriaxialError::Unsupported`] for 6 (drawn from particle states, not
+    /// records) and [`TriaxialError::InvalidParameter`] for a number that is not one of
+    /// the paper's result figures (1–3 are the set-up).
+    pub fn from_number(n: u32) -> Result<Self> {
+        if n == 6 {
+            return Err(TriaxialError::Unsupported {
+                what: "Fig. 6 (the velocity field of the shear band) from records",
+                alternative: "the VTK snapshots of the drained membrane test (grain velocities)",
+            });
+        }
+        Self::ALL
+            .into_iter()
+            .find(|f| f.number() == n)
+            .ok_or(TriaxialError::InvalidParameter {
+                name: "paper figure",
+                value: n as f64,
+                reason: "one of 4, 5, 7, 8, 9, 10, 11",
+            })
+    }
+
+    /// What the figure's runs are, as the paper sets them up.
+    pub fn runs(self) -> &'static str {
+        match self {
+            PaperFigure::Fig4 | PaperFigure::Fig5 => {
+                "drained at 400 kPa in the rigid box, the periodic cell and the membrane"
+            }
+            PaperFigure::Fig7 | PaperFigure::Fig8 | PaperFigure::Fig9 => {
+                "undrained monotonic at 400 kPa, e0 0.79, on the membrane, K_f = 8e8 and 2e9 Pa"
+            }
+            PaperFigure::Fig10 => {
+                "undrained cyclic at 400 kPa, e0 0.79, on the membrane, K_f = 8e8 Pa"
+            }
+            PaperFigure::Fig11 => {
+                "undrained cyclic at 400 kPa, e0 0.79, on the membrane, several K_f"
             }
         }
-        let path = dir.join(format!("{prefix}_{name}.svg"));
-        line_chart(&path, title, xl, yl, &series)?;
-        paths.push(path);
     }
-    Ok(paths)
+
+    fn panels(self) -> &'static [Panel] {
+        const CYCLIC: &[Panel] = &[
+            Panel {
+                file: "_deviator",
+                title: "cyclic deviator against axial strain",
+                x_label: "eps_a [%]",
+                y_label: "q [kPa]",
+                x: EPS_A_PCT,
+                ys: &[("", |r| r.q / 1e3)],
+            },
+            Panel {
+                file: "_stress_path",
+                title: "effective stress path",
+                x_label: "p' [kPa]",
+                y_label: "q [kPa]",
+                x: |r| r.p_eff / 1e3,
+                ys: &[("", |r| r.q / 1e3)],
+            },
+            Panel {
+                file: "_pore_pressure_ratio",
+                title: "pore pressure ratio",
+                x_label: "cycles [-]",
+                y_label: "r_u [-]",
+                x: |r| r.cycle,
+                ys: &[("", |r| r.r_u)],
+            },
+        ];
+        match self {
+            PaperFigure::Fig4 => &[
+                Panel {
+                    file: "_fabric_anisotropy",
+                    title: "Fig. 4: fabric anisotropy",
+                    x_label: "eps_a [%]",
+                    y_label: "A [-]",
+                    x: EPS_A_PCT,
+                    ys: &[("", |r| r.fabric_a)],
+                },
+                Panel {
+                    file: "_coordination_number",
+                    title: "Fig. 4: coordination number",
+                    x_label: "eps_a [%]",
+                    y_label: "Z [-]",
+                    x: EPS_A_PCT,
+                    ys: &[("", |r| r.z)],
+                },
+            ],
+            PaperFigure::Fig5 => &[
+                Panel {
+                    file: "_deviator",
+                    title: "Fig. 5: deviator",
+                    x_label: "eps_a [%]",
+                    y_label: "q [kPa]",
+                    x: EPS_A_PCT,
+                    ys: &[("", |r| r.q / 1e3)],
+                },
+                Panel {
+                    file: "_volumetric_strain",
+                    title: "Fig. 5: volumetric strain (contraction > 0)",
+                    x_label: "eps_a [%]",
+                    y_label: "eps_v [%]",
+                    x: EPS_A_PCT,
+                    ys: &[("", |r| 100.0 * r.eps_v)],
+                },
+                Panel {
+                    file: "_volume_measures",
+                    title: "Fig. 5: boundary volume, strain fit and hull (contraction > 0)",
+                    x_label: "eps_a [%]",
+                    y_label: "eps_v [%]",
+                    x: EPS_A_PCT,
+                    ys: &[
+                        (" boundary", |r| 100.0 * r.eps_v),
+                        (" strain fit", |r| 100.0 * r.eps_v_fit),
+                        (" hull", |r| 100.0 * r.eps_v_hull),
+                    ],
+                },
+            ],
+            PaperFigure::Fig7 => &[
+                Panel {
+                    file: "_deviator",
+                    title: "Fig. 7: undrained deviator",
+                    x_label: "eps_a [%]",
+                    y_label: "q [kPa]",
+                    x: EPS_A_PCT,
+                    ys: &[("", |r| r.q / 1e3)],
+                },
+                Panel {
+                    file: "_stress_path",
+                    title: "Fig. 7: effective stress path",
+                    x_label: "p' [kPa]",
+                    y_label: "q [kPa]",
+                    x: |r| r.p_eff / 1e3,
+                    ys: &[("", |r| r.q / 1e3)],
+                },
+            ],
+            PaperFigure::Fig8 => &[
+                Panel {
+                    file: "_pore_pressure",
+                    title: "Fig. 8: excess pore pressure",
+                    x_label: "eps_a [%]",
+                    y_label: "u [kPa]",
+                    x: EPS_A_PCT,
+                    ys: &[("", |r| r.u / 1e3)],
+                },
+                Panel {
+                    file: "_mean_effective_stress",
+                    title: "Fig. 8: mean effective stress",
+                    x_label: "eps_a [%]",
+                    y_label: "p' [kPa]",
+                    x: EPS_A_PCT,
+                    ys: &[("", |r| r.p_eff / 1e3)],
+                },
+                Panel {
+                    file: "_strain_matrix",
+                    title: "Fig. 8: strain matrix of the particle fit (compression > 0)",
+                    x_label: "eps_a [%]",
+                    y_label: "strain [%]",
+                    x: EPS_A_PCT,
+                    ys: &[
+                        (" xx", |r| 100.0 * r.strain_xx),
+                        (" yy", |r| 100.0 * r.strain_yy),
+                        (" zz", |r| 100.0 * r.strain_zz),
+                        (" trace", |r| 100.0 * r.eps_v_fit),
+                    ],
+                },
+            ],
+            PaperFigure::Fig9 => &[Panel {
+                file: "_platen_deviators",
+                title: "Fig. 9: deviator on the top and bottom platens",
+                x_label: "eps_a [%]",
+                y_label: "q [kPa]",
+                x: EPS_A_PCT,
+                ys: &[
+                    (" top", |r| r.q_top / 1e3),
+                    (" bottom", |r| r.q_bottom / 1e3),
+                ],
+            }],
+            PaperFigure::Fig10 | PaperFigure::Fig11 => CYCLIC,
+        }
+    }
+
+    /// Writes the figure's charts of `runs` (label, records) into `dir` as
+    /// `fig{N}_{chart}.svg` (e.g. `fig4_fabric_anisotropy.svg`, `fig4_coordination_number.svg`)
+    /// and returns their paths. Each curve is named in the chart's legend by its run's
+    /// label (plus the suffix of the quantity, e.g. `" top"`, when a chart draws several
+    /// per run).
+    ///
+    /// Errors: as [`line_chart`] (e.g. no run has a finite point for a chart).
+    pub fn draw(self, dir: &Path, runs: &[(&str, &[Record])]) -> Result<Vec<PathBuf>> {
+        draw_panels(dir, &format!("fig{}", self.number()), self.panels(), runs)
+    }
+
+    /// The file names [`Self::draw`] writes, in order.
+    pub fn files(self) -> Vec<String> {
+        self.panels()
+            .iter()
+            .map(|p| format!("fig{}{}.svg", self.number(), p.file))
+            .collect()
+    }
 }
 
 #[cfg(test)]
@@ -239,5 +517,106 @@ mod tests {
             assert_eq!(counts, expect, "{}", p.display());
         }
         std::fs::remove_dir_all(&dir).ok();
+    }
+
+    /// Points of each data polyline of an SVG (legend samples, 2 points, left out).
+    fn polyline_points(text: &str) -> Vec<usize> {
+        text.match_indices("<polyline")
+            .map(|(i, _)| {
+                let l = &text[i..i + text[i..].find("/>").unwrap()];
+                let s = l.find("points=\"").unwrap() + 8;
+                let e = s + l[s..].find('"').unwrap();
+                l[s..e].split_whitespace().count()
+            })
+            .filter(|&c| c != 2)
+            .collect()
+    }
+
+    /// The trimmed contents of every `<text>` element of an SVG.
+    fn texts(text: &str) -> Vec<String> {
+        text.split("<text")
+            .skip(1)
+            .filter_map(|t| {
+                let body = &t[t.find('>')? + 1..];
+                Some(body[..body.find("</text>")?].trim().to_string())
+            })
+            .collect()
+    }
+
+    #[test]
+    fn every_paper_figure_writes_its_charts_with_one_named_curve_per_run_and_quantity() {
+        let run = |n: u64, scale: f64| -> Vec<Record> {
+            (0..n)
+                .map(|k| {
+                    let x = k as f64;
+                    Record {
+                        step: k,
+                        eps_a: 1e-3 * x,
+                        q: scale * 1e4 * x,
+                        q_top: scale * 1.1e4 * x,
+                        q_bottom: scale * 0.9e4 * x,
+                        p_eff: 4e5 - 1e3 * x,
+                        u: 1e3 * x,
+                        r_u: 2.5e-3 * x,
+                        cycle: 0.25 * x,
+                        eps_v: -1e-4 * x,
+                        eps_v_fit: -0.8e-4 * x,
+                        eps_v_hull: -1.2e-4 * x,
+                        strain_xx: -4e-4 * x,
+                        strain_yy: -5e-4 * x,
+                        strain_zz: 1e-3 * x,
+                        fabric_a: 0.01 * x,
+                        z: 4.0 - 0.05 * x,
+                        ..Default::default()
+                    }
+                })
+                .collect()
+        };
+        let (a, b) = (run(9, 1.0), run(5, 1.3));
+        let runs: [(&str, &[Record]); 2] = [("RigidBox", &a), ("FlexibleMembrane", &b)];
+        let dir = std::env::temp_dir().join(format!("triaxial-paper-fig-{}", std::process::id()));
+        let mut seen = std::collections::HashSet::new();
+        for fig in PaperFigure::ALL {
+            assert_eq!(PaperFigure::from_number(fig.number()).unwrap(), fig);
+            let paths = fig.draw(&dir, &runs).unwrap();
+            let names: Vec<String> = paths
+                .iter()
+                .map(|p| p.file_name().unwrap().to_string_lossy().into_owned())
+                .collect();
+            assert_eq!(names, fig.files());
+            for (p, panel) in paths.iter().zip(fig.panels()) {
+                assert!(seen.insert(p.clone()), "{} written twice", p.display());
+                let text = std::fs::read_to_string(p).unwrap();
+                let names = texts(&text);
+                // One curve per run and quantity, each with every record, named in the legend.
+                let per_run = panel.ys.len();
+                let mut expect = vec![a.len(); per_run];
+                expect.extend(vec![b.len(); per_run]);
+                assert_eq!(polyline_points(&text), expect, "{}", p.display());
+                for (label, _) in &runs {
+                    for (suffix, _) in panel.ys {
+                        let name = format!("{label}{suffix}");
+                        assert!(names.contains(&name), "{name} not named in {}", p.display());
+                    }
+                }
+            }
+        }
+        std::fs::remove_dir_all(&dir).ok();
+    }
+
+    #[test]
+    fn paper_figure_numbers_outside_the_result_figures_are_named_errors() {
+        assert!(matches!(
+            PaperFigure::from_number(6),
+            Err(TriaxialError::Unsupported { .. })
+        ));
+        for n in [0, 1, 3, 12] {
+            match PaperFigure::from_number(n) {
+                Err(TriaxialError::InvalidParameter { name, value, .. }) => {
+                    assert_eq!((name, value), ("paper figure", n as f64));
+                }
+                other => panic!("{n}: {other:?}"),
+            }
+        }
     }
 }

@@ -1,0 +1,124 @@
+//! The records shipped in `docs/results/` read back with the columns and units that
+//! `docs/results/README.md` documents, and hold the relations every record must satisfy
+//! (deviator, mean stress, void ratio, drainage, cell pressure, strain path).
+
+use std::path::{Path, PathBuf};
+use triaxial::{csv_header, read_csv_file, Record, COLUMNS};
+
+fn results_dir() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("docs/results")
+}
+
+/// Every shipped record file, by path.
+fn shipped_csvs() -> Vec<PathBuf> {
+    let mut out = Vec::new();
+    for set in std::fs::read_dir(results_dir()).unwrap() {
+        let set = set.unwrap().path();
+        if !set.is_dir() {
+            continue;
+        }
+        for f in std::fs::read_dir(&set).unwrap() {
+            let f = f.unwrap().path();
+            if f.extension().is_some_and(|x| x == "csv") {
+                out.push(f);
+            }
+        }
+    }
+    out.sort();
+    out
+}
+
+/// `(name, unit)` of the README's column table.
+fn documented_columns() -> Vec<(String, String)> {
+    let text = std::fs::read_to_string(results_dir().join("README.md")).unwrap();
+    let table = text
+        .split("| column | unit | meaning |")
+        .nth(1)
+        .expect("the README has the column table");
+    table
+        .lines()
+        .filter(|l| l.starts_with("| `"))
+        .map(|l| {
+            let cells: Vec<&str> = l.split('|').map(str::trim).collect();
+            (cells[1].trim_matches('`').to_string(), cells[2].to_string())
+        })
+        .collect()
+}
+
+#[test]
+fn the_documented_columns_are_the_record_columns_with_their_units() {
+    let doc = documented_columns();
+    let code: Vec<(String, String)> = COLUMNS
+        .iter()
+        .map(|(n, u)| (n.to_string(), u.to_string()))
+        .collect();
+    assert_eq!(doc, code);
+}
+
+fn rel(a: f64, b: f64) -> f64 {
+    (a - b).abs() / b.abs().max(1.0)
+}
+
+#[test]
+fn every_shipped_csv_reads_back_with_the_documented_header_and_consistent_records() {
+    let files = shipped_csvs();
+    assert!(files.len() >= 6, "shipped CSVs: {files:?}");
+    let header = csv_header();
+    for f in &files {
+        let text = std::fs::read_to_string(f).unwrap();
+        let first_data = text
+            .lines()
+            .find(|l| !l.starts_with('#'))
+            .expect("a header line");
+        assert_eq!(first_data, header, "{}", f.display());
+        let config = f.with_file_name(format!(
+            "{}_config.toml",
+            f.file_stem().unwrap().to_string_lossy()
+        ));
+        assert!(config.is_file(), "no configuration beside {}", f.display());
+        let recs: Vec<Record> = read_csv_file(f).unwrap();
+        assert!(recs.len() > 40, "{}: {} records", f.display(), recs.len());
+        assert!(
+            recs[0].eps_a.abs() < 1e-9,
+            "{} starts at eps_a {}",
+            f.display(),
+            recs[0].eps_a
+        );
+        let target = if f.to_string_lossy().contains("15pct") {
+            0.15
+        } else {
+            0.05
+        };
+        let last = recs.last().unwrap();
+        assert!(
+            (last.eps_a - target).abs() < 1e-4,
+            "{} ends at {}",
+            f.display(),
+            last.eps_a
+        );
+        for w in recs.windows(2) {
+            assert!(
+                w[1].step > w[0].step && w[1].eps_a >= w[0].eps_a,
+                "{}",
+                f.display()
+            );
+        }
+        for r in &recs {
+            let at = format!("{} step {}", f.display(), r.step);
+            // Deviator and mean effective stress from the axial and radial stresses.
+            assert!(rel(r.q, r.s_a - r.s_r) < 1e-9, "{at}: q");
+            assert!(rel(r.p_eff, (r.s_a + 2.0 * r.s_r) / 3.0) < 1e-9, "{at}: p'");
+            assert!(
+                rel(r.void_ratio, r.porosity / (1.0 - r.porosity)) < 1e-9,
+                "{at}: e"
+            );
+            // Drained at 400 kPa: no pore pressure, the cell pressure held on the sides.
+            assert_eq!(r.u, 0.0, "{at}: u");
+            assert!((r.s_r - 4e5).abs() < 0.02 * 4e5, "{at}: s_r {}", r.s_r);
+            assert!(
+                r.z > 0.0 && r.void_ratio_sphere > 0.4 && r.void_ratio_sphere < 1.0,
+                "{at}"
+            );
+        }
+    }
+}

@@ -29,19 +29,10 @@
 use boundary_conditions::BoundaryKind;
 use std::path::PathBuf;
 use std::time::Instant;
-use triaxial::checkpoint::TestPlan;
-use triaxial::config::{self, fail, Cli, DrainedCompareConfig, ExampleTests, TestStatus};
-use triaxial::{MonotonicConfig, PorosityMeasure, StopReason, TestResult, VoidRatioTarget};
+use triaxial::config::{self, fail, Cli, DrainedCompareConfig, TestRun};
+use triaxial::TestResult;
 
 const USAGE: &str = "drained_compare: drained triaxial compression in RigidBox, PeriodicCell and FlexibleMembrane (paper Section 3.2)";
-
-fn file_name(kind: BoundaryKind) -> &'static str {
-    match kind {
-        BoundaryKind::RigidBox => "rigid_box",
-        BoundaryKind::PeriodicCell => "periodic_cell",
-        BoundaryKind::FlexibleMembrane => "flexible_membrane",
-    }
-}
 
 /// The grain count of a column's sample.
 fn n_grains(cfg: &DrainedCompareConfig, kind: BoundaryKind) -> usize {
@@ -66,14 +57,8 @@ struct ColumnTiming {
 }
 
 impl ColumnTiming {
-    fn new(
-        kind: BoundaryKind,
-        grains: usize,
-        prepare_s: f64,
-        shear_s: f64,
-        resumed_at: Option<u64>,
-        r: &TestResult,
-    ) -> Self {
+    fn new(kind: BoundaryKind, grains: usize, t: &TestRun) -> Self {
+        let r = &t.result;
         let (first, last) = (r.records.first(), r.records.last());
         let steps = match (first, last) {
             (Some(a), Some(b)) => b.step - a.step,
@@ -83,15 +68,15 @@ impl ColumnTiming {
             (Some(a), Some(b)) => b.time - a.time,
             _ => 0.0,
         };
-        let timed_steps = match (resumed_at, last) {
+        let timed_steps = match (t.resumed_at, last) {
             (Some(k), Some(b)) => b.step.saturating_sub(k),
             _ => steps,
         };
         Self {
             kind,
             grains,
-            prepare_s,
-            shear_s,
+            prepare_s: t.prepare_s,
+            shear_s: t.shear_s,
             steps,
             timed_steps,
             dt_s: if steps > 0 { time / steps as f64 } else { 0.0 },
@@ -132,153 +117,18 @@ fn main() {
     let out = PathBuf::from(&cfg.out);
     let sigma_c = cfg.cell_pressure;
     let n = cfg.spec(BoundaryKind::RigidBox).sizing;
-    let names: Vec<String> = cfg
-        .boundaries
-        .iter()
-        .map(|&k| file_name(k).into())
-        .collect();
-    let mut tests = ExampleTests::new(&out, names, cfg.checkpoint_minutes, cfg.resume.as_deref())
-        .unwrap_or_else(|e| {
-            eprintln!("error: {e}");
-            std::process::exit(2)
-        });
     println!(
         "drained compression at {} kPa: {n:?}, Toyoura grading scaled to fill, e0 target {}, to eps_a = {} at I = {:e}",
         sigma_c / 1e3, cfg.e0, cfg.strain, cfg.inertia
     );
     let start = Instant::now();
+    let runs = config::run_drained_compare(&cfg).unwrap_or_else(|e| fail(&e.what, e.error));
     let mut rows: Vec<(BoundaryKind, [f64; 2], TestResult, PathBuf)> = Vec::new();
     let mut timing: Vec<ColumnTiming> = Vec::new();
-    for &kind in &cfg.boundaries {
-        let name = file_name(kind);
-        let csv = tests.csv(name);
-        let status = tests
-            .status(name)
-            .unwrap_or_else(|e| fail(&format!("{kind:?}: --resume"), e));
-        let mut resumed_at = None;
-        let (r, e0, prepare_s, shear_s) = match status {
-            TestStatus::Done(records) => {
-                println!(
-                    "{kind:?}: finished before the checkpoint; {} records read back from {}",
-                    records.len(),
-                    csv.display()
-                );
-                let r = TestResult {
-                    boundary: format!("{kind:?}"),
-                    stop: StopReason::TargetStrain,
-                    max_inertia_number: records.iter().map(|x| x.inertia).fold(0.0, f64::max),
-                    records_above_inertia_cap: 0,
-                    warnings: Vec::new(),
-                    vtk: Vec::new(),
-                    records,
-                };
-                let first = r.records[0];
-                let e0 = match cfg.porosity_measure {
-                    PorosityMeasure::Paper => first.void_ratio,
-                    _ => first.void_ratio_sphere,
-                };
-                (r, [e0, first.void_ratio], 0.0, 0.0)
-            }
-            TestStatus::Resume => {
-                let (_, report) = tests.resumed_sample().expect("a checkpoint to resume");
-                let e_volume = report.boundary_porosity / (1.0 - report.boundary_porosity);
-                let e0 = [report.void_ratio, e_volume];
-                println!(
-                    "{kind:?}: resuming from {}",
-                    cfg.resume.as_deref().unwrap_or("")
-                );
-                resumed_at = tests.resumed_step();
-                let t = Instant::now();
-                let r = tests
-                    .resume(name)
-                    .unwrap_or_else(|e| fail(&format!("{kind:?}: test failed"), e));
-                (r, e0, 0.0, t.elapsed().as_secs_f64())
-            }
-            TestStatus::Fresh => {
-                let t = Instant::now();
-                let spec = cfg.spec(kind);
-                let samples = cfg.samples.as_ref().map(PathBuf::from);
-                let (s, note) = config::prepare_or_reuse(
-                    &spec,
-                    &VoidRatioTarget::new(cfg.e0, cfg.preparation.e0_tolerance, 0.02, 0.5, 6),
-                    true,
-                    cfg.nearest,
-                    samples.as_deref(),
-                )
-                .unwrap_or_else(|e| fail(&format!("{kind:?}: preparation failed"), e));
-                let prepare_s = if note.contains("; loaded from ") {
-                    0.0
-                } else {
-                    t.elapsed().as_secs_f64()
-                };
-                println!(
-                    "{kind:?}: prepared in {:.0} s: {note}",
-                    t.elapsed().as_secs_f64()
-                );
-                if let Some(m) = s.report.measurement_sphere {
-                    println!(
-                        "{kind:?}: void ratio {:.3} in the 95 % measurement sphere ({} grains reach it), {:.3} from the {} volume; stresses x {:.1}, y {:.1}, top {:.1}, bottom {:.1} kPa",
-                        m.void_ratio,
-                        m.n_intersecting,
-                        s.report.boundary_porosity / (1.0 - s.report.boundary_porosity),
-                        if kind == BoundaryKind::FlexibleMembrane { "Eq. 8" } else { "boundary" },
-                        s.report.stresses[0] / 1e3,
-                        s.report.stresses[1] / 1e3,
-                        s.report.stresses[2] / 1e3,
-                        s.report.stresses[3] / 1e3
-                    );
-                }
-                let p = s.world.particles();
-                let d = p.mean_diameter();
-                if let Some(pi) = s
-                    .membrane_penetration_number()
-                    .unwrap_or_else(|e| fail("grading", e))
-                {
-                    println!("{kind:?}: membrane penetration number p d50 / (E t) = {pi:.2} (laboratory, Toyoura in 0.3 mm latex at 400 kPa: 0.19)");
-                }
-                let rate = cfg.inertia / (d * (spec.grain_density / sigma_c).sqrt());
-                let mut mc = MonotonicConfig::drained(sigma_c, rate, cfg.strain);
-                mc.progress = true;
-                mc.records.interval = 1000;
-                mc.quasi_static.max_inertia_number = cfg.inertia * 1.5;
-                mc.vtk_at = vec![0.0, 0.5 * cfg.strain, cfg.strain];
-                let comments = vec![format!(
-                    "drained_compare {kind:?}: {n:?}, sigma_c {sigma_c} Pa, rate {rate} 1/s, {note}"
-                )];
-                let t = Instant::now();
-                let r = tests
-                    .run(name, &s, &TestPlan::Monotonic(mc), comments)
-                    .unwrap_or_else(|e| fail(&format!("{kind:?}: test failed"), e));
-                let e_volume = s.report.boundary_porosity / (1.0 - s.report.boundary_porosity);
-                (
-                    r,
-                    [s.report.void_ratio, e_volume],
-                    prepare_s,
-                    t.elapsed().as_secs_f64(),
-                )
-            }
-        };
-        println!(
-            "{kind:?}: sheared in {shear_s:.0} s ({} records, stop {:?})",
-            r.records.len(),
-            r.stop
-        );
-        let grains = r.records.first().map_or(0, |_| n_grains(&cfg, kind));
-        timing.push(ColumnTiming::new(
-            kind, grains, prepare_s, shear_s, resumed_at, &r,
-        ));
-        for w in &r.warnings {
-            println!("{kind:?}: warning: {w}");
-        }
-        for (k, snap) in r.vtk.iter().enumerate() {
-            let path = out.join(format!("{name}_{k}.vtk"));
-            triaxial::vtk::write_file(&path, &snap.text).unwrap_or_else(|e| fail("vtk", e));
-            if let Some(m) = &snap.membrane {
-                let path = out.join(format!("{name}_membrane_{k}.vtk"));
-                triaxial::vtk::write_file(&path, m).unwrap_or_else(|e| fail("vtk", e));
-            }
-        }
-        rows.push((kind, e0, r, csv));
+    for (&kind, t) in cfg.boundaries.iter().zip(&runs) {
+        let grains = t.result.records.first().map_or(0, |_| n_grains(&cfg, kind));
+        timing.push(ColumnTiming::new(kind, grains, t));
+        rows.push((kind, t.e0, t.result.clone(), t.csv.clone()));
     }
     println!();
     println!(

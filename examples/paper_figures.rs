@@ -1,41 +1,72 @@
-//! The paper's result figures (Fig. 4, 5, 7–11) drawn as SVG from the records of their runs.
+//! The paper's experiments at its scale, and its result figures (Fig. 4, 5, 7–11) drawn as
+//! SVG from the records of their runs.
 //!
 //! ```text
+//! cargo run --release --example paper_figures -- --figure 4,5 --samples out/samples
+//!                               # runs the drained tests (dense and loose, three boundaries) and draws Fig. 4-5
+//! cargo run --release --example paper_figures -- --all --samples out/samples --checkpoint-minutes 5
+//! cargo run --release --example paper_figures -- --all --dry-run      # what is done, what is left
 //! cargo run --release --example paper_figures -- --from docs/results/paper-scale-drained-15pct --figure 4,5
-//! cargo run --release --example paper_figures -- --from out/undrained_monotonic --figure 7,8,9 --out out/figs
-//! cargo run --release --example paper_figures -- --from DIR --all
+//!                               # draws from a folder of record CSVs, runs nothing
 //! ```
 //!
-//! `--from DIR` reads every record CSV in `DIR` (one run per file, the file's stem naming
-//! it: `rigid_box`, `periodic_cell`, `flexible_membrane` as `drained_compare` writes them,
-//! `kf_8e8`, `constant_volume` as `undrained_monotonic` and `undrained_cyclic` write them)
-//! and draws each figure asked for (`--figure 4,5` or `--all`) into `--out` (default
-//! `out/paper_figures`), one curve per run, with the paper's axes
-//! (`triaxial::plot::PaperFigure`). It prints every file it wrote. The records of the
-//! paper-scale drained runs to 15 % are shipped in `docs/results/`; the figures drawn from
-//! them are in `docs/figures/` and discussed in `docs/paper-reproduction.md`.
+//! Each figure's runs, at the paper's scale (7,500 grains, 200 x 300 mm, 400 kPa, I = 1e-4)
+//! unless `--n N` asks for a smaller sample of the examples' default size:
 //!
-//! The runs themselves come from the examples that run each experiment (`drained_compare`
-//! for Fig. 4–5, `undrained_monotonic` for Fig. 7–9, `undrained_cyclic` for Fig. 10–11),
-//! which reuse saved samples with `--samples`; running them from here is not implemented
-//! yet, and without `--from` this example says which command produces each figure's runs.
-//! Fig. 6 (the velocity field) is drawn from particle states, not records.
+//! | folder under `--out` | figures | runs |
+//! |---|---|---|
+//! | `drained_dense/` | 4, 5 | `drained_compare` (e0 0.668), rigid box, periodic cell, membrane, to `--strain` (default 15 %) |
+//! | `drained_loose_<boundary>/` | 4, 5 | the loose sample of the undrained tests (e0 0.79, `undrained_monotonic`'s preparation) drained, one folder per boundary |
+//! | `undrained_membrane/` | 7, 8, 9 | `undrained_monotonic` on the membrane, K_f = 8e8 and 2e9 Pa |
+//! | `undrained_rigid_box/` | 7, 8, 9 | the rigid box at constant volume on its loose sample |
+//! | `cyclic_membrane/` | 10, 11 | `undrained_cyclic` on the membrane, K_f = 8e8 and 2e9 Pa (Fig. 10: 8e8) |
+//! | `cyclic_rigid_box/` | 10 | the same on the rigid box, K_f = 8e8 Pa |
+//!
+//! A run is a long campaign (hours per membrane test on 2 cores: docs/performance.md), so
+//! the same command continues it: a folder whose tests all finished (their CSV has its
+//! `# stop:` line) is read back, not run again; a folder with a checkpoint
+//! (`--checkpoint-minutes`, default 10) continues from it to the same bits; samples are
+//! prepared once and reused with `--samples`. `--dry-run` prints each folder's state and
+//! runs nothing. A folder with some tests finished but no checkpoint runs again from its first
+//! test. Each run's CSV (and VTK snapshots) are written in its folder, the figures
+//! into `--out` (default `out/paper_figures`); every file written is printed.
+//!
+//! `--from DIR` instead reads every record CSV of `DIR` (one run per file, named by its stem:
+//! `rigid_box`, `periodic_cell`, `flexible_membrane`, `kf_8e8`, `constant_volume`, ...) and
+//! only draws. The paper-scale drained records to 15 % are shipped in `docs/results/`, their
+//! figures in `docs/figures/`, read against the paper in `docs/paper-reproduction.md`.
+//! Fig. 6 (the velocity field of the shear band) is drawn from particle states, not records.
 
+use boundary_conditions::BoundaryKind;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
+use triaxial::config::{
+    self, run_drained_compare, run_undrained_cyclic, run_undrained_monotonic, DrainedCompareConfig,
+    UndrainedCyclicConfig, UndrainedMonotonicConfig,
+};
 use triaxial::plot::PaperFigure;
 use triaxial::{read_csv_file, Record};
 
-const USAGE: &str = "usage: paper_figures --from DIR (--figure 4,5,... | --all) [--out DIR]
-  --from DIR     read every record CSV in DIR, one run per file (its stem names the run)
-  --figure LIST  the paper's figures to draw, comma separated: 4, 5, 7, 8, 9, 10, 11
-  --all          every one of them
-  --out DIR      where the SVG files go (default out/paper_figures)";
+const USAGE: &str = "usage: paper_figures (--figure 4,5,... | --all) [options]
+  --figure LIST         the paper's figures, comma separated: 4, 5, 7, 8, 9, 10, 11
+  --all                 every one of them
+  --out DIR             runs' folders and figures (default out/paper_figures)
+  --samples DIR         folder of prepared samples, shared with the other examples
+  --n N                 N grains at the examples' default size instead of the paper's 7,500
+  --strain EPS          axial strain at the end of the monotonic tests (default 0.15)
+  --checkpoint-minutes M  a checkpoint of the running test every M minutes (default 10)
+  --dry-run             print what is finished, what would resume, what would run; run nothing
+  --from DIR            draw from every record CSV in DIR (one run per file); run nothing";
 
 struct Args {
     from: Option<PathBuf>,
     figures: Vec<PaperFigure>,
     out: PathBuf,
+    samples: Option<String>,
+    n: Option<usize>,
+    strain: f64,
+    checkpoint_minutes: f64,
+    dry_run: bool,
 }
 
 fn parse_args() -> Result<Args, String> {
@@ -43,6 +74,11 @@ fn parse_args() -> Result<Args, String> {
         from: None,
         figures: Vec::new(),
         out: PathBuf::from("out/paper_figures"),
+        samples: None,
+        n: None,
+        strain: 0.15,
+        checkpoint_minutes: 10.0,
+        dry_run: false,
     };
     let mut it = std::env::args().skip(1);
     while let Some(flag) = it.next() {
@@ -50,6 +86,31 @@ fn parse_args() -> Result<Args, String> {
         match flag.as_str() {
             "--from" => a.from = Some(PathBuf::from(value()?)),
             "--out" => a.out = PathBuf::from(value()?),
+            "--samples" => a.samples = Some(value()?),
+            "--dry-run" => a.dry_run = true,
+            "--n" => {
+                let v = value()?;
+                let n: usize = v
+                    .parse()
+                    .map_err(|_| format!("--n: '{v}' is not a grain count"))?;
+                a.n = Some(n);
+            }
+            "--strain" => {
+                let v = value()?;
+                a.strain = v
+                    .parse()
+                    .ok()
+                    .filter(|e: &f64| *e > 0.0 && *e < 0.5)
+                    .ok_or(format!(
+                        "--strain: '{v}' is not an axial strain in (0, 0.5)"
+                    ))?;
+            }
+            "--checkpoint-minutes" => {
+                let v = value()?;
+                a.checkpoint_minutes = v.parse().ok().filter(|m: &f64| *m >= 0.0).ok_or(
+                    format!("--checkpoint-minutes: '{v}' is not a number of minutes >= 0"),
+                )?;
+            }
             "--all" => a.figures = PaperFigure::ALL.to_vec(),
             "--figure" => {
                 for n in value()?.split(',') {
@@ -73,17 +134,6 @@ fn parse_args() -> Result<Args, String> {
     Ok(a)
 }
 
-/// The example that runs a figure's experiment.
-fn producer(f: PaperFigure) -> &'static str {
-    match f {
-        PaperFigure::Fig4 | PaperFigure::Fig5 => "drained_compare -- --paper-scale --strain 0.15",
-        PaperFigure::Fig7 | PaperFigure::Fig8 | PaperFigure::Fig9 => {
-            "undrained_monotonic -- --paper-scale"
-        }
-        PaperFigure::Fig10 | PaperFigure::Fig11 => "undrained_cyclic -- --paper-scale",
-    }
-}
-
 /// The run's name in the legend, from the file stem the examples give it.
 fn label(stem: &str) -> String {
     match stem {
@@ -99,7 +149,7 @@ fn label(stem: &str) -> String {
 }
 
 /// Every record CSV of `dir` (label, records), by file name.
-fn read_runs(dir: &Path) -> Result<Vec<(String, Vec<Record>)>, String> {
+fn read_runs(dir: &Path) -> Result<Runs, String> {
     let entries = std::fs::read_dir(dir).map_err(|e| format!("--from {}: {e}", dir.display()))?;
     let mut files: Vec<PathBuf> = entries
         .filter_map(|e| e.ok().map(|e| e.path()))
@@ -121,7 +171,231 @@ fn read_runs(dir: &Path) -> Result<Vec<(String, Vec<Record>)>, String> {
         .collect()
 }
 
+/// Runs as the figures take them: (label, records).
+type Runs = Vec<(String, Vec<Record>)>;
+
+/// One experiment: an example's configuration, run in its own folder.
+enum Job {
+    Drained(DrainedCompareConfig),
+    Monotonic(UndrainedMonotonicConfig),
+    Cyclic(UndrainedCyclicConfig),
+}
+
+struct Experiment {
+    /// Folder under `--out`.
+    folder: String,
+    /// The figures drawn from its runs.
+    figures: &'static [PaperFigure],
+    /// Prefix of its runs' labels in the figures.
+    label: &'static str,
+    job: Job,
+}
+
+impl Experiment {
+    /// The test names of the experiment, in the order it runs them.
+    fn tests(&self) -> Vec<String> {
+        match &self.job {
+            Job::Drained(c) => c
+                .boundaries
+                .iter()
+                .map(|&k| config::column_name(k).into())
+                .collect(),
+            Job::Monotonic(c) => config::runs::undrained_monotonic_cases(c)
+                .into_iter()
+                .map(|(n, _)| n)
+                .collect(),
+            Job::Cyclic(c) => c
+                .fluid_moduli
+                .iter()
+                .map(|&kf| config::fluid_case_name(kf))
+                .collect(),
+        }
+    }
+
+    /// Runs it (continuing from `resume`), returning (test name, records) in order.
+    fn run(&mut self, resume: Option<String>) -> Result<Runs, config::RunError> {
+        let runs = match &mut self.job {
+            Job::Drained(c) => {
+                c.resume = resume;
+                run_drained_compare(c)?
+            }
+            Job::Monotonic(c) => {
+                c.resume = resume;
+                run_undrained_monotonic(c)?
+            }
+            Job::Cyclic(c) => {
+                c.resume = resume;
+                run_undrained_cyclic(c)?
+            }
+        };
+        Ok(runs
+            .into_iter()
+            .map(|t| (t.name, t.result.records))
+            .collect())
+    }
+}
+
+const DRAINED: &[PaperFigure] = &[PaperFigure::Fig4, PaperFigure::Fig5];
+const UNDRAINED: &[PaperFigure] = &[PaperFigure::Fig7, PaperFigure::Fig8, PaperFigure::Fig9];
+
+/// The paper's experiments (module docs), in `out`.
+fn experiments(a: &Args) -> Vec<Experiment> {
+    let paper_scale = a.n.is_none();
+    let dir = |f: &str| a.out.join(f).to_string_lossy().into_owned();
+    let mut list = Vec::new();
+    list.push(Experiment {
+        folder: "drained_dense".into(),
+        figures: DRAINED,
+        label: "dense ",
+        job: Job::Drained(DrainedCompareConfig {
+            out: dir("drained_dense"),
+            paper_scale,
+            n: a.n,
+            strain: a.strain,
+            samples: a.samples.clone(),
+            checkpoint_minutes: a.checkpoint_minutes,
+            ..Default::default()
+        }),
+    });
+    let loose = |boundary: BoundaryKind, folder: &str| UndrainedMonotonicConfig {
+        out: dir(folder),
+        boundary,
+        paper_scale,
+        n: a.n,
+        strain: a.strain,
+        samples: a.samples.clone(),
+        checkpoint_minutes: a.checkpoint_minutes,
+        fluid_moduli: Vec::new(),
+        constant_volume: false,
+        ..Default::default()
+    };
+    for kind in [
+        BoundaryKind::RigidBox,
+        BoundaryKind::PeriodicCell,
+        BoundaryKind::FlexibleMembrane,
+    ] {
+        let folder = format!("drained_loose_{}", config::column_name(kind));
+        let mut c = loose(kind, &folder);
+        c.drained = true;
+        list.push(Experiment {
+            folder,
+            figures: DRAINED,
+            label: match kind {
+                BoundaryKind::RigidBox => "loose rigid box ",
+                BoundaryKind::PeriodicCell => "loose periodic cell ",
+                BoundaryKind::FlexibleMembrane => "loose membrane ",
+            },
+            job: Job::Monotonic(c),
+        });
+    }
+    let mut membrane = loose(BoundaryKind::FlexibleMembrane, "undrained_membrane");
+    membrane.fluid_moduli = vec![8e8, 2e9];
+    list.push(Experiment {
+        folder: "undrained_membrane".into(),
+        figures: UNDRAINED,
+        label: "membrane ",
+        job: Job::Monotonic(membrane),
+    });
+    let mut cv = loose(BoundaryKind::RigidBox, "undrained_rigid_box");
+    cv.constant_volume = true;
+    list.push(Experiment {
+        folder: "undrained_rigid_box".into(),
+        figures: UNDRAINED,
+        label: "rigid box ",
+        job: Job::Monotonic(cv),
+    });
+    let cyclic = |boundary: BoundaryKind, folder: &str, kf: Vec<f64>| UndrainedCyclicConfig {
+        out: dir(folder),
+        boundary,
+        paper_scale,
+        n: a.n,
+        samples: a.samples.clone(),
+        checkpoint_minutes: a.checkpoint_minutes,
+        fluid_moduli: kf,
+        ..Default::default()
+    };
+    list.push(Experiment {
+        folder: "cyclic_membrane".into(),
+        figures: &[PaperFigure::Fig10, PaperFigure::Fig11],
+        label: "membrane ",
+        job: Job::Cyclic(cyclic(
+            BoundaryKind::FlexibleMembrane,
+            "cyclic_membrane",
+            vec![8e8, 2e9],
+        )),
+    });
+    list.push(Experiment {
+        folder: "cyclic_rigid_box".into(),
+        figures: &[PaperFigure::Fig10],
+        label: "rigid box ",
+        job: Job::Cyclic(cyclic(
+            BoundaryKind::RigidBox,
+            "cyclic_rigid_box",
+            vec![8e8],
+        )),
+    });
+    list
+}
+
+/// Where an experiment's folder stands.
+enum State {
+    /// Every test finished: their records.
+    Finished(Runs),
+    /// A checkpoint to continue from.
+    Resume(PathBuf),
+    /// Nothing usable yet.
+    ToRun,
+}
+
+fn state(dir: &Path, tests: &[String]) -> State {
+    let finished: Option<Runs> = tests
+        .iter()
+        .map(|t| {
+            let path = dir.join(format!("{t}.csv"));
+            let text = std::fs::read_to_string(&path).ok()?;
+            if !text.lines().any(|l| l.starts_with("# stop: ")) {
+                return None;
+            }
+            triaxial::read_csv(&text).ok().map(|r| (t.clone(), r))
+        })
+        .collect();
+    if let Some(f) = finished {
+        return State::Finished(f);
+    }
+    match tests
+        .iter()
+        .map(|t| dir.join(format!("{t}.checkpoint.json")))
+        .find(|p| p.is_file())
+    {
+        Some(p) => State::Resume(p),
+        None => State::ToRun,
+    }
+}
+
+/// Draws `figures` of `runs` into `out`, printing each file; false on an error.
+fn draw(out: &Path, figures: &[PaperFigure], runs: &[(String, Vec<Record>)]) -> bool {
+    let runs: Vec<(&str, &[Record])> = runs
+        .iter()
+        .map(|(l, r)| (l.as_str(), r.as_slice()))
+        .collect();
+    for f in figures {
+        match f.draw(out, &runs) {
+            Ok(paths) => {
+                for p in paths {
+                    println!("Fig. {}: wrote {}", f.number(), p.display());
+                }
+            }
+            Err(e) => {
+                eprintln!("error: Fig. {}: {e}", f.number());
+                return false;
+            }
+        }
+    }
+    true
+}
+
 fn main() -> ExitCode {
+    config::exit_quietly_on_closed_stdout();
     let args = match parse_args() {
         Ok(a) => a,
         Err(e) => {
@@ -132,48 +406,73 @@ fn main() -> ExitCode {
             return ExitCode::from(2);
         }
     };
-    let Some(from) = &args.from else {
-        eprintln!("error: running the experiments from paper_figures is not implemented; run them with their examples and pass their output folder as --from:");
-        for f in &args.figures {
-            eprintln!(
-                "  Fig. {} ({}): cargo run --release --example {} --out DIR",
-                f.number(),
-                f.runs(),
-                producer(*f)
+    if let Some(from) = &args.from {
+        let runs = match read_runs(from) {
+            Ok(r) => r,
+            Err(e) => {
+                eprintln!("error: {e}");
+                return ExitCode::from(2);
+            }
+        };
+        for (l, r) in &runs {
+            let last = r.last().map_or(0.0, |x| x.eps_a);
+            println!(
+                "run '{l}': {} records to eps_a = {:.2} %",
+                r.len(),
+                100.0 * last
             );
         }
-        return ExitCode::from(2);
-    };
-    let runs = match read_runs(from) {
-        Ok(r) => r,
-        Err(e) => {
-            eprintln!("error: {e}");
-            return ExitCode::from(2);
-        }
-    };
-    let runs: Vec<(&str, &[Record])> = runs
-        .iter()
-        .map(|(l, r)| (l.as_str(), r.as_slice()))
-        .collect();
-    for (l, r) in &runs {
-        let last = r.last().map_or(0.0, |x| x.eps_a);
-        println!(
-            "run '{l}': {} records to eps_a = {:.2} %",
-            r.len(),
-            100.0 * last
-        );
+        return if draw(&args.out, &args.figures, &runs) {
+            ExitCode::SUCCESS
+        } else {
+            ExitCode::FAILURE
+        };
     }
-    for f in &args.figures {
-        match f.draw(&args.out, &runs) {
-            Ok(paths) => {
-                for p in paths {
-                    println!("Fig. {}: wrote {}", f.number(), p.display());
+    let mut drawn: Vec<(PaperFigure, Runs)> =
+        args.figures.iter().map(|&f| (f, Vec::new())).collect();
+    for mut e in experiments(&args) {
+        if !e.figures.iter().any(|f| args.figures.contains(f)) {
+            continue;
+        }
+        let dir = args.out.join(&e.folder);
+        let tests = e.tests();
+        let st = state(&dir, &tests);
+        let what = match &st {
+            State::Finished(_) => "finished, read back".to_string(),
+            State::Resume(p) => format!("continues from {}", p.display()),
+            State::ToRun => "runs".to_string(),
+        };
+        println!("{}: tests {tests:?}: {what}", dir.display());
+        if args.dry_run {
+            continue;
+        }
+        let ran = match st {
+            State::Finished(r) => Ok(r),
+            State::Resume(p) => e.run(Some(p.to_string_lossy().into_owned())),
+            State::ToRun => e.run(None),
+        };
+        let runs = ran.unwrap_or_else(|err| config::fail(&err.what, err.error));
+        for (name, records) in runs {
+            println!(
+                "{}: {name}: {} records, CSV {}",
+                e.folder,
+                records.len(),
+                dir.join(format!("{name}.csv")).display()
+            );
+            let label = format!("{}{}", e.label, label(&name));
+            for (f, r) in drawn.iter_mut() {
+                if e.figures.contains(f) && (*f != PaperFigure::Fig10 || name == "kf_8e8") {
+                    r.push((label.clone(), records.clone()));
                 }
             }
-            Err(e) => {
-                eprintln!("error: Fig. {}: {e}", f.number());
-                return ExitCode::FAILURE;
-            }
+        }
+    }
+    if args.dry_run {
+        return ExitCode::SUCCESS;
+    }
+    for (f, runs) in &drawn {
+        if !draw(&args.out, &[*f], runs) {
+            return ExitCode::FAILURE;
         }
     }
     ExitCode::SUCCESS

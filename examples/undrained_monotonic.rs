@@ -15,12 +15,9 @@
 //! rigid box and the periodic cell (a membrane cannot hold a volume). Back pressure 300 kPa
 //! is an ASSUMPTION (the paper gives none; a dilating sample would cavitate without it).
 
-use boundary_conditions::BoundaryKind;
 use std::path::PathBuf;
-use triaxial::checkpoint::TestPlan;
-use triaxial::config::{self, fail, Cli, ExampleTests, TestStatus, UndrainedMonotonicConfig};
-use triaxial::{Drainage, Fluid, InertiaPolicy, MonotonicConfig, PreparedSample, Record};
-use undrained_biot::PorePressureConfig;
+use triaxial::config::{self, fail, Cli, UndrainedMonotonicConfig};
+use triaxial::Record;
 
 const USAGE: &str =
     "undrained_monotonic: undrained triaxial compression, K_f = 8e8 and 2e9 Pa (paper Fig. 7-9)";
@@ -40,123 +37,19 @@ fn main() {
         }
     };
     let out = PathBuf::from(&cfg.out);
-    let sigma_c = cfg.cell_pressure;
-    let spec = cfg.spec();
-    let mut cases: Vec<(String, Drainage)> = cfg
-        .fluid_moduli
+    let tests = config::run_undrained_monotonic(&cfg).unwrap_or_else(|e| fail(&e.what, e.error));
+    let table: Vec<(String, String, Record, f64)> = tests
         .iter()
-        .map(|&kf| {
-            (
-                format!("kf_{kf:e}").replace('.', "_"),
-                Drainage::Biot {
-                    fluid: Fluid::Constant { bulk_modulus: kf },
-                    config: PorePressureConfig {
-                        back_pressure: cfg.back_pressure,
-                        ..Default::default()
-                    },
-                    source: cfg.volume_source,
-                },
-            )
+        .map(|t| {
+            let stop = if t.read_back {
+                "(read back)".to_string()
+            } else {
+                format!("{:?}", t.result.stop)
+            };
+            let last = *t.result.records.last().expect("records");
+            (t.name.clone(), stop, last, t.result.max_inertia_number)
         })
         .collect();
-    if cfg.constant_volume && cfg.boundary != BoundaryKind::FlexibleMembrane {
-        cases.push(("constant_volume".into(), Drainage::ConstantVolume));
-    }
-    let names: Vec<String> = cases.iter().map(|(n, _)| n.clone()).collect();
-    let mut tests = ExampleTests::new(&out, names, cfg.checkpoint_minutes, cfg.resume.as_deref())
-        .unwrap_or_else(|e| {
-            eprintln!("error: {e}");
-            std::process::exit(2)
-        });
-    // Prepared when a test needs it (not when every test is read back or resumed).
-    let mut sample: Option<(PreparedSample, String)> = None;
-    let mut runs: Vec<(String, Vec<Record>)> = Vec::new();
-    let mut table = Vec::new();
-    for (name, drainage) in cases {
-        let status = tests
-            .status(&name)
-            .unwrap_or_else(|e| fail(&format!("{name}: --resume"), e));
-        let r = match status {
-            TestStatus::Done(records) => {
-                println!(
-                    "{name}: finished before the checkpoint; {} records read back",
-                    records.len()
-                );
-                let imax = records.iter().map(|x| x.inertia).fold(0.0, f64::max);
-                table.push((
-                    name.clone(),
-                    "(read back)".to_string(),
-                    *records.last().expect("records"),
-                    imax,
-                ));
-                runs.push((name, records));
-                continue;
-            }
-            TestStatus::Resume => {
-                println!(
-                    "{name}: resuming from {}",
-                    cfg.resume.as_deref().unwrap_or("")
-                );
-                tests.resume(&name).unwrap_or_else(|e| fail(&name, e))
-            }
-            TestStatus::Fresh => {
-                let (s, note) = sample.get_or_insert_with(|| {
-                    config::prepare_undrained_sample(
-                        &spec,
-                        cfg.e0,
-                        cfg.preparation.e0_tolerance,
-                        cfg.nearest,
-                        cfg.samples.as_deref(),
-                    )
-                    .unwrap_or_else(|e| fail("preparation failed", e))
-                });
-                let p = s.world.particles();
-                let d = p.radius.iter().map(|r| 2.0 * r).sum::<f64>() / p.len() as f64;
-                let rate = cfg.inertia / (d * (spec.grain_density / sigma_c).sqrt());
-                let mut mc = MonotonicConfig::drained(sigma_c, rate, cfg.strain);
-                mc.drainage = drainage;
-                mc.progress = true;
-                mc.records.interval = 1000;
-                if cfg.limit_rate {
-                    mc.quasi_static.max_inertia_number = cfg.inertia;
-                    mc.quasi_static.policy = InertiaPolicy::LimitRate;
-                } else {
-                    mc.quasi_static.max_inertia_number = 1.5 * cfg.inertia;
-                }
-                mc.vtk_at = vec![0.5 * cfg.strain, cfg.strain];
-                let comments = vec![format!(
-                    "undrained_monotonic {name} in {:?}, sigma_c {sigma_c} Pa, back pressure {} Pa, volume source {:?}, {note}",
-                    cfg.boundary, cfg.back_pressure, cfg.volume_source
-                )];
-                tests
-                    .run(&name, s, &TestPlan::Monotonic(mc), comments)
-                    .unwrap_or_else(|e| fail(&name, e))
-            }
-        };
-        for w in &r.warnings {
-            println!("{name}: warning: {w}");
-        }
-        for (k, snap) in r.vtk.iter().enumerate() {
-            let path = out.join(format!("{name}_{k}.vtk"));
-            triaxial::vtk::write_file(&path, &snap.text).unwrap_or_else(|e| fail("vtk", e));
-            if let Some(m) = &snap.membrane {
-                let path = out.join(format!("{name}_membrane_{k}.vtk"));
-                triaxial::vtk::write_file(&path, m).unwrap_or_else(|e| fail("vtk", e));
-            }
-        }
-        println!(
-            "{name}: stop {:?}; CSV written to {}",
-            r.stop,
-            tests.csv(&name).display()
-        );
-        table.push((
-            name.clone(),
-            format!("{:?}", r.stop),
-            *r.records.last().expect("records"),
-            r.max_inertia_number,
-        ));
-        runs.push((name, r.records));
-    }
     println!();
     println!(
         "{:<16} {:<14} {:>9} {:>10} {:>10} {:>10} {:>9} {:>9} {:>9} {:>9}",
@@ -193,9 +86,9 @@ fn main() {
     println!("configuration used: {}", used.display());
     #[cfg(feature = "plots")]
     {
-        let r: Vec<(&str, &[Record])> = runs
+        let r: Vec<(&str, &[Record])> = tests
             .iter()
-            .map(|(n, r)| (n.as_str(), r.as_slice()))
+            .map(|t| (t.name.as_str(), t.result.records.as_slice()))
             .collect();
         for p in triaxial::plot::record_plots(&out, "undrained_monotonic", &r)
             .unwrap_or_else(|e| fail("plots", e))
@@ -204,5 +97,5 @@ fn main() {
         }
     }
     #[cfg(not(feature = "plots"))]
-    let _ = runs;
+    let _ = tests;
 }

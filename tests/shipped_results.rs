@@ -122,3 +122,53 @@ fn every_shipped_csv_reads_back_with_the_documented_header_and_consistent_record
         }
     }
 }
+
+/// The example binary of the same profile as this test (`target/<profile>/examples/`).
+fn example(name: &str) -> PathBuf {
+    let exe = std::env::current_exe().unwrap();
+    let dir = exe.parent().unwrap().parent().unwrap();
+    dir.join("examples").join(name)
+}
+
+#[test]
+fn paper_figures_draws_the_shipped_figures_from_the_shipped_records() {
+    use triaxial::plot::PaperFigure;
+    let out = std::env::temp_dir().join(format!("paper-figures-{}", std::process::id()));
+    let from = results_dir().join("paper-scale-drained-15pct");
+    let run = std::process::Command::new(example("paper_figures"))
+        .args(["--figure", "4,5", "--from"])
+        .arg(&from)
+        .arg("--out")
+        .arg(&out)
+        .output()
+        .unwrap();
+    assert!(
+        run.status.success(),
+        "{}",
+        String::from_utf8_lossy(&run.stderr)
+    );
+    let stdout = String::from_utf8_lossy(&run.stdout);
+    let shipped =
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("docs/figures/paper-scale-drained-15pct");
+    for fig in [PaperFigure::Fig4, PaperFigure::Fig5] {
+        for file in fig.files() {
+            let path = out.join(&file);
+            assert!(
+                stdout.contains(&format!("wrote {}", path.display())),
+                "{file} not reported"
+            );
+            let svg = std::fs::read_to_string(&path).unwrap();
+            // Every run is named in the legend.
+            for run in ["rigid box", "periodic cell", "membrane"] {
+                assert!(
+                    svg.contains(&format!("\n{run}")),
+                    "{file} does not name {run}"
+                );
+            }
+            // The shipped figure is the one the example draws from the shipped records.
+            let kept = std::fs::read_to_string(shipped.join(&file)).unwrap();
+            assert!(kept == svg, "docs/figures/paper-scale-drained-15pct/{file} is not current: draw it again (docs/paper-reproduction.md)");
+        }
+    }
+    std::fs::remove_dir_all(&out).ok();
+}

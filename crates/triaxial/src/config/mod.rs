@@ -23,6 +23,12 @@ use serde::de::DeserializeOwned;
 use serde::{Deserialize, Serialize};
 use std::path::Path;
 
+pub mod runs;
+pub use runs::{
+    column_name, fluid_case_name, run_drained_compare, run_undrained_cyclic,
+    run_undrained_monotonic, RunError, TestRun,
+};
+
 /// The preparation settings every example exposes (`--preparation.max-steps 2000000`).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
@@ -249,6 +255,9 @@ pub struct UndrainedMonotonicConfig {
     /// Also run the constant-volume test (rigid box and periodic cell only; ignored on the
     /// membrane, which cannot hold a volume).
     pub constant_volume: bool,
+    /// Also run a drained test on the same sample, first, named `drained` (default false):
+    /// the paper's loose drained test (Fig. 4–5) on the loose sample of its undrained tests.
+    pub drained: bool,
     /// Axial strain at the end \[-\] (default 0.05).
     pub strain: f64,
     /// Inertia number that sets the strain rate \[-\] (default 1e-4).
@@ -316,6 +325,7 @@ impl Default for UndrainedMonotonicConfig {
             fluid_moduli: vec![8e8, 2e9],
             volume_source: VolumeSource::Boundary,
             constant_volume: true,
+            drained: false,
             strain: 0.05,
             inertia: 1e-4,
             limit_rate: false,

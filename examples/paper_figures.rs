@@ -15,7 +15,7 @@
 //!
 //! | folder under `--out` | figures | runs |
 //! |---|---|---|
-//! | `drained_dense/` | 4, 5 | `drained_compare` (e0 0.668), rigid box, periodic cell, membrane, to `--strain` (default 15 %) |
+//! | `drained_dense/` | 4, 5, 6 | `drained_compare` (e0 0.668), rigid box, periodic cell, membrane, to `--strain` (default 15 %) |
 //! | `drained_loose_<boundary>/` | 4, 5 | the loose sample of the undrained tests (e0 0.79, `undrained_monotonic`'s preparation) drained, one folder per boundary |
 //! | `undrained_membrane/` | 7, 8, 9 | `undrained_monotonic` on the membrane, K_f = 8e8 and 2e9 Pa |
 //! | `undrained_rigid_box/` | 7, 8, 9 | the rigid box at constant volume on its loose sample |
@@ -35,7 +35,10 @@
 //! `rigid_box`, `periodic_cell`, `flexible_membrane`, `kf_8e8`, `constant_volume`, ...) and
 //! only draws. The paper-scale drained records to 15 % are shipped in `docs/results/`, their
 //! figures in `docs/figures/`, read against the paper in `docs/paper-reproduction.md`.
-//! Fig. 6 (the velocity field of the shear band) is drawn from particle states, not records.
+//! Fig. 6, the grains' velocity in a vertical slice through the axis of the dense membrane
+//! sample at 0.05 %, 3 % and 10 % axial strain (`fig6_velocity_<eps>pct.svg`,
+//! `triaxial::plot::particle_slice`), is drawn from the VTK snapshots the dense drained test
+//! writes at those strains (kept in `drained_dense/` for ParaView), not from records.
 
 use boundary_conditions::BoundaryKind;
 use std::path::{Path, PathBuf};
@@ -48,7 +51,7 @@ use triaxial::plot::PaperFigure;
 use triaxial::{read_csv_file, Record};
 
 const USAGE: &str = "usage: paper_figures (--figure 4,5,... | --all) [options]
-  --figure LIST         the paper's figures, comma separated: 4, 5, 7, 8, 9, 10, 11
+  --figure LIST         the paper's figures, comma separated: 4, 5, 6, 7, 8, 9, 10, 11
   --all                 every one of them
   --out DIR             runs' folders and figures (default out/paper_figures)
   --samples DIR         folder of prepared samples, shared with the other examples
@@ -67,6 +70,8 @@ struct Args {
     strain: f64,
     checkpoint_minutes: f64,
     dry_run: bool,
+    /// Fig. 6 (drawn from particle snapshots, not records).
+    fig6: bool,
 }
 
 fn parse_args() -> Result<Args, String> {
@@ -79,6 +84,7 @@ fn parse_args() -> Result<Args, String> {
         strain: 0.15,
         checkpoint_minutes: 10.0,
         dry_run: false,
+        fig6: false,
     };
     let mut it = std::env::args().skip(1);
     while let Some(flag) = it.next() {
@@ -111,13 +117,20 @@ fn parse_args() -> Result<Args, String> {
                     format!("--checkpoint-minutes: '{v}' is not a number of minutes >= 0"),
                 )?;
             }
-            "--all" => a.figures = PaperFigure::ALL.to_vec(),
+            "--all" => {
+                a.figures = PaperFigure::ALL.to_vec();
+                a.fig6 = true;
+            }
             "--figure" => {
                 for n in value()?.split(',') {
                     let k: u32 = n
                         .trim()
                         .parse()
                         .map_err(|_| format!("--figure: '{n}' is not a figure number"))?;
+                    if k == 6 {
+                        a.fig6 = true;
+                        continue;
+                    }
                     let f = PaperFigure::from_number(k).map_err(|e| format!("--figure: {e}"))?;
                     if !a.figures.contains(&f) {
                         a.figures.push(f);
@@ -128,7 +141,7 @@ fn parse_args() -> Result<Args, String> {
             other => return Err(format!("unknown argument '{other}'")),
         }
     }
-    if a.figures.is_empty() {
+    if a.figures.is_empty() && !a.fig6 {
         return Err("no figure asked for: give --figure LIST or --all".into());
     }
     Ok(a)
@@ -235,6 +248,64 @@ impl Experiment {
     }
 }
 
+/// The axial strains of the paper's Fig. 6 (the velocity field of the dense membrane test).
+const FIG6_STRAINS: [f64; 3] = [0.0005, 0.03, 0.10];
+
+/// The snapshot strains of the dense drained tests: the start, Fig. 6's and the end, up to
+/// `strain`.
+fn snapshot_strains(strain: f64) -> Vec<f64> {
+    let mut v: Vec<f64> = [0.0]
+        .into_iter()
+        .chain(FIG6_STRAINS)
+        .chain([strain])
+        .filter(|&e| e <= strain)
+        .collect();
+    v.sort_by(f64::total_cmp);
+    v.dedup();
+    v
+}
+
+/// Fig. 6 from the dense membrane test's snapshots in `dir`: one slice per strain of
+/// [`FIG6_STRAINS`] reached; false when a snapshot is missing or cannot be drawn.
+fn draw_fig6(out: &Path, dir: &Path, strain: f64) -> bool {
+    let strains = snapshot_strains(strain);
+    let mut ok = true;
+    for eps in FIG6_STRAINS.into_iter().filter(|&e| e <= strain) {
+        let k = strains.iter().position(|&e| e == eps).expect("listed");
+        let vtk = dir.join(format!("flexible_membrane_{k}.vtk"));
+        let snap = match std::fs::read_to_string(&vtk)
+            .map_err(|e| e.to_string())
+            .and_then(|t| triaxial::vtk::parse_polydata(&t).map_err(|e| e.to_string()))
+        {
+            Ok(s) => s,
+            Err(e) => {
+                eprintln!("Fig. 6: no snapshot at eps_a = {eps}: {}: {e} (the dense membrane test writes it when paper_figures runs it)", vtk.display());
+                ok = false;
+                continue;
+            }
+        };
+        let r = snap.scalars("radius").unwrap_or(&[]);
+        let half = r.iter().sum::<f64>() / r.len().max(1) as f64;
+        let path = out.join(format!("fig6_velocity_{}pct.svg", 100.0 * eps));
+        let title = format!(
+            "Fig. 6: grain velocity [m/s] at eps_a = {} %, slice through the axis",
+            100.0 * eps
+        );
+        match triaxial::plot::particle_slice(&path, &title, &snap, "velocity", half) {
+            Ok(n) => println!(
+                "Fig. 6: wrote {} ({n} grains; the snapshot for ParaView: {})",
+                path.display(),
+                vtk.display()
+            ),
+            Err(e) => {
+                eprintln!("error: Fig. 6: {e}");
+                ok = false;
+            }
+        }
+    }
+    ok
+}
+
 const DRAINED: &[PaperFigure] = &[PaperFigure::Fig4, PaperFigure::Fig5];
 const UNDRAINED: &[PaperFigure] = &[PaperFigure::Fig7, PaperFigure::Fig8, PaperFigure::Fig9];
 
@@ -254,6 +325,7 @@ fn experiments(a: &Args) -> Vec<Experiment> {
             strain: a.strain,
             samples: a.samples.clone(),
             checkpoint_minutes: a.checkpoint_minutes,
+            vtk_at: Some(snapshot_strains(a.strain)),
             ..Default::default()
         }),
     });
@@ -407,6 +479,9 @@ fn main() -> ExitCode {
         }
     };
     if let Some(from) = &args.from {
+        if args.fig6 {
+            eprintln!("Fig. 6 is drawn from the particle snapshots of a run, not from records: left out with --from");
+        }
         let runs = match read_runs(from) {
             Ok(r) => r,
             Err(e) => {
@@ -431,7 +506,8 @@ fn main() -> ExitCode {
     let mut drawn: Vec<(PaperFigure, Runs)> =
         args.figures.iter().map(|&f| (f, Vec::new())).collect();
     for mut e in experiments(&args) {
-        if !e.figures.iter().any(|f| args.figures.contains(f)) {
+        let fig6 = args.fig6 && e.folder == "drained_dense";
+        if !fig6 && !e.figures.iter().any(|f| args.figures.contains(f)) {
             continue;
         }
         let dir = args.out.join(&e.folder);
@@ -474,6 +550,9 @@ fn main() -> ExitCode {
         if !draw(&args.out, &[*f], runs) {
             return ExitCode::FAILURE;
         }
+    }
+    if args.fig6 && !draw_fig6(&args.out, &args.out.join("drained_dense"), args.strain) {
+        return ExitCode::FAILURE;
     }
     ExitCode::SUCCESS
 }

@@ -465,6 +465,145 @@ impl PaperFigure {
     }
 }
 
+/// Draws the grains of a vertical slice through the specimen's axis, the paper's Fig. 6:
+/// every grain whose centre lies within `half_width` \[m\] of the vertical plane through the
+/// mean centre parallel to X, as a circle of its radius in the X–Z plane, coloured by the
+/// in-plane magnitude of the point vector `field` of `snapshot` (blue: 0, red: the largest
+/// in the slice) with an arrow along it (the largest arrow one mean grain diameter long).
+/// `snapshot` is a particle snapshot as [`crate::vtk::particles_vtk`] writes it (the
+/// `radius` scalars and, e.g., the `velocity` \[m/s\] or `displacement` \[m\] vectors, the
+/// latter from the start of shearing); axes in mm, X from the axis, Z up. Returns the number
+/// of grains drawn.
+///
+/// Errors: [`TriaxialError::InvalidParameter`] for a `half_width` that is not positive and
+/// finite; [`TriaxialError::Parse`] when the snapshot has no `radius` scalars or no `field`
+/// vectors of one per point, or no grain lies in the slice; [`TriaxialError::Io`] when the
+/// file cannot be written.
+pub fn particle_slice(
+    path: &Path,
+    title: &str,
+    snapshot: &crate::vtk::PolyData,
+    field: &str,
+    half_width: f64,
+) -> Result<usize> {
+    crate::error::check(
+        "slice half width",
+        half_width,
+        half_width > 0.0,
+        "must be > 0 [m]",
+    )?;
+    let n = snapshot.points.len();
+    let missing = |what: String| TriaxialError::Parse {
+        line: 0,
+        reason: what,
+    };
+    let radius = snapshot
+        .scalars("radius")
+        .filter(|r| r.len() == n)
+        .ok_or_else(|| missing("particle slice: no `radius` scalars of one per point".into()))?;
+    let vec = snapshot
+        .vectors(field)
+        .filter(|v| v.len() == n)
+        .ok_or_else(|| {
+            missing(format!(
+                "particle slice: no `{field}` vectors of one per point"
+            ))
+        })?;
+    if n == 0 {
+        return Err(missing("particle slice: no grain in the snapshot".into()));
+    }
+    let (cx, cy) = snapshot
+        .points
+        .iter()
+        .fold((0.0, 0.0), |(a, b), p| (a + p[0], b + p[1]));
+    let (cx, cy) = (cx / n as f64, cy / n as f64);
+    // (x from the axis, z) in mm, radius in mm, in-plane vector (x, z).
+    let grains: Vec<([f64; 2], f64, [f64; 2])> = (0..n)
+        .filter(|&i| (snapshot.points[i][1] - cy).abs() <= half_width)
+        .map(|i| {
+            let p = snapshot.points[i];
+            (
+                [1e3 * (p[0] - cx), 1e3 * p[2]],
+                1e3 * radius[i],
+                [vec[i][0], vec[i][2]],
+            )
+        })
+        .collect();
+    if grains.is_empty() {
+        return Err(missing(format!(
+            "particle slice: no grain within {half_width} m of the plane y = {cy} m"
+        )));
+    }
+    let mag = |v: &[f64; 2]| v[0].hypot(v[1]);
+    let vmax = grains.iter().map(|g| mag(&g.2)).fold(0.0, f64::max);
+    let d_mean = 2.0 * grains.iter().map(|g| g.1).sum::<f64>() / grains.len() as f64;
+    let lo = |k: usize| {
+        grains
+            .iter()
+            .map(|g| g.0[k] - g.1)
+            .fold(f64::INFINITY, f64::min)
+    };
+    let hi = |k: usize| {
+        grains
+            .iter()
+            .map(|g| g.0[k] + g.1)
+            .fold(f64::NEG_INFINITY, f64::max)
+    };
+    let (x0, x1, z0, z1) = (lo(0), hi(0), lo(1), hi(1));
+    // Equal scales on both axes: the picture's height follows the slice's.
+    let plot_w = 560.0;
+    let px_per_mm = plot_w / (x1 - x0);
+    let plot_h = (z1 - z0) * px_per_mm;
+    let (left, bottom, top) = (70.0, 50.0, 50.0);
+    let size = (
+        (plot_w + left + 20.0).round() as u32,
+        (plot_h + bottom + top).round() as u32,
+    );
+    if let Some(dir) = path.parent() {
+        if !dir.as_os_str().is_empty() {
+            std::fs::create_dir_all(dir).map_err(|e| io_err(dir, e))?;
+        }
+    }
+    let root = SVGBackend::new(path, size).into_drawing_area();
+    root.fill(&WHITE).map_err(|e| plot_err(path, e))?;
+    let caption = format!("{title} (blue 0, red {vmax:.3e})");
+    let mut chart = ChartBuilder::on(&root)
+        .caption(caption, ("sans-serif", 18))
+        .margin(10)
+        .x_label_area_size(40)
+        .y_label_area_size(60)
+        .build_cartesian_2d(x0..x1, z0..z1)
+        .map_err(|e| plot_err(path, e))?;
+    chart
+        .configure_mesh()
+        .disable_mesh()
+        .x_desc("x from the axis [mm]")
+        .y_desc("z [mm]")
+        .draw()
+        .map_err(|e| plot_err(path, e))?;
+    let (w_px, _) = chart.plotting_area().dim_in_pixel();
+    let scale = w_px as f64 / (x1 - x0);
+    let arrow = if vmax > 0.0 { d_mean / vmax } else { 0.0 };
+    let colour = |v: &[f64; 2]| {
+        let t = if vmax > 0.0 { mag(v) / vmax } else { 0.0 };
+        HSLColor(2.0 / 3.0 * (1.0 - t), 0.9, 0.5)
+    };
+    chart
+        .draw_series(grains.iter().map(|(c, r, v)| {
+            let px = ((r * scale).round() as i32).max(1);
+            Circle::new((c[0], c[1]), px, colour(v).filled())
+        }))
+        .map_err(|e| plot_err(path, e))?;
+    chart
+        .draw_series(grains.iter().map(|(c, _, v)| {
+            let tip = (c[0] + arrow * v[0], c[1] + arrow * v[1]);
+            PathElement::new(vec![(c[0], c[1]), tip], BLACK.stroke_width(1))
+        }))
+        .map_err(|e| plot_err(path, e))?;
+    root.present().map_err(|e| plot_err(path, e))?;
+    Ok(grains.len())
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -618,5 +757,74 @@ mod tests {
                 other => panic!("{n}: {other:?}"),
             }
         }
+    }
+
+    /// A slab of grains on a grid in X–Z, some in the slice (y = 0) and some out of it
+    /// (y = 0.05 m), the upper half moving at 1 m/s along X over a still lower half: a
+    /// shear band at z = 0.05 m.
+    fn sheared_slab() -> crate::vtk::PolyData {
+        let (mut points, mut radii, mut vel, mut disp) = (vec![], vec![], vec![], vec![]);
+        for y in [0.0, 0.05] {
+            for i in 0..10 {
+                for k in 0..10 {
+                    let z = 0.005 + 0.01 * k as f64;
+                    points.push([0.01 * i as f64, y, z]);
+                    radii.push(0.004);
+                    vel.push(if z > 0.05 { [1.0, 0.0, 0.0] } else { [0.0; 3] });
+                    disp.push([0.0; 3]);
+                }
+            }
+        }
+        let text = crate::vtk::particles_vtk("slab", &points, &radii, &vel, &disp).unwrap();
+        crate::vtk::parse_polydata(&text).unwrap()
+    }
+
+    #[test]
+    fn particle_slice_draws_the_grains_of_the_slice_coloured_by_their_speed() {
+        let snap = sheared_slab();
+        let dir = std::env::temp_dir().join(format!("triaxial-slice-{}", std::process::id()));
+        let path = dir.join("slice.svg");
+        // The slice through the mean centre (y = 0.025) half a width of 0.03 m takes both
+        // layers; 0.02 takes neither.
+        assert_eq!(
+            particle_slice(&path, "t", &snap, "velocity", 0.03).unwrap(),
+            200
+        );
+        assert!(matches!(
+            particle_slice(&path, "t", &snap, "velocity", 0.02),
+            Err(TriaxialError::Parse { .. })
+        ));
+        // The second layer split to y = +1 and -1 m: the mean plane is y = 0, the first layer.
+        let mut one = snap.clone();
+        for (k, p) in one.points.iter_mut().enumerate().skip(100) {
+            p[1] = if k % 2 == 0 { 1.0 } else { -1.0 };
+        }
+        assert_eq!(
+            particle_slice(&path, "t", &one, "velocity", 0.01).unwrap(),
+            100
+        );
+        let svg = std::fs::read_to_string(&path).unwrap();
+        let fills: Vec<&str> = svg
+            .split("<circle")
+            .skip(1)
+            .map(|c| {
+                let f = c.find("fill=\"").unwrap() + 6;
+                &c[f..f + 7]
+            })
+            .collect();
+        assert_eq!(fills.len(), 100);
+        // Half of them move at the largest speed (red), half stand still (blue).
+        let red = fills.iter().filter(|f| **f == "#F20D0D").count();
+        let blue = fills.iter().filter(|f| **f == "#0D0DF2").count();
+        assert_eq!((red, blue), (50, 50), "{fills:?}");
+        assert!(matches!(
+            particle_slice(&path, "t", &snap, "spin", 0.03),
+            Err(TriaxialError::Parse { .. })
+        ));
+        assert!(matches!(
+            particle_slice(&path, "t", &snap, "velocity", f64::NAN),
+            Err(TriaxialError::InvalidParameter { .. })
+        ));
+        std::fs::remove_dir_all(&dir).ok();
     }
 }

@@ -152,6 +152,10 @@ pub struct DrainedCompareConfig {
     /// Accept the nearest reachable void ratio when the target is out of the preparation's
     /// reach (default false: an error that gives the reachable range).
     pub nearest: bool,
+    /// Axial strains of the VTK snapshots of the grains (and the membrane) \[-\], written
+    /// as `<column>_<k>.vtk` in this order (absent, the default: 0, half of `strain` and
+    /// `strain`). `paper_figures` asks for the paper's Fig. 6 strains, 0.05 %, 3 % and 10 %.
+    pub vtk_at: Option<Vec<f64>>,
 }
 
 impl Default for DrainedCompareConfig {
@@ -178,6 +182,7 @@ impl Default for DrainedCompareConfig {
             checkpoint_minutes: 10.0,
             resume: None,
             nearest: false,
+            vtk_at: None,
         }
     }
 }
@@ -1104,6 +1109,14 @@ impl ExampleConfig for DrainedCompareConfig {
             });
         }
         self.preparation.validate()?;
+        for &eps in self.vtk_at.iter().flatten() {
+            crate::error::check(
+                "vtk_at",
+                eps,
+                (0.0..=self.strain).contains(&eps),
+                "every snapshot strain must be in [0, strain] [-]",
+            )?;
+        }
         for &kind in &self.boundaries {
             validate_spec(&self.spec(kind))?;
         }

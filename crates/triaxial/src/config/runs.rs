@@ -101,7 +101,7 @@ pub fn column_name(kind: BoundaryKind) -> &'static str {
 
 /// The drained test of `drained_compare` on a prepared sample: the strain rate of inertia
 /// number `inertia` for the sample's mean grain, records every 1,000 steps, the inertia
-/// cap 1.5 `inertia`, VTK snapshots at the start, half way and the end.
+/// cap 1.5 `inertia`, VTK snapshots at `vtk_at` (default: the start, half way and the end).
 pub fn drained_compare_test(
     cfg: &DrainedCompareConfig,
     sample: &PreparedSample,
@@ -112,7 +112,10 @@ pub fn drained_compare_test(
     mc.progress = true;
     mc.records.interval = 1000;
     mc.quasi_static.max_inertia_number = cfg.inertia * 1.5;
-    mc.vtk_at = vec![0.0, 0.5 * cfg.strain, cfg.strain];
+    mc.vtk_at = cfg
+        .vtk_at
+        .clone()
+        .unwrap_or_else(|| vec![0.0, 0.5 * cfg.strain, cfg.strain]);
     mc
 }
 

@@ -18,8 +18,10 @@
 //! | `drained_dense/` | 4, 5, 6 | `drained_compare` (e0 0.668), rigid box, periodic cell, membrane, to `--strain` (default 15 %) |
 //! | `drained_loose_<boundary>/` | 4, 5 | the loose sample of the undrained tests (e0 0.79, `undrained_monotonic`'s preparation) drained, one folder per boundary |
 //! | `undrained_membrane/` | 7, 8, 9 | `undrained_monotonic` on the membrane, K_f = 8e8 and 2e9 Pa |
+//! | `undrained_membrane_skeleton/` | 7, 8, 9 | the same with `u` from the skeleton's volume (the strain-fit trace) instead of the Eq. 8 volume, which includes the latex's creep into the surface voids: the compliance-corrected curves |
 //! | `undrained_rigid_box/` | 7, 8, 9 | the rigid box at constant volume on its loose sample |
 //! | `cyclic_membrane/` | 10, 11 | `undrained_cyclic` on the membrane, K_f = 8e8 and 2e9 Pa (Fig. 10: 8e8) |
+//! | `cyclic_membrane_skeleton/` | 10, 11 | the same with `u` from the strain-fit trace |
 //! | `cyclic_rigid_box/` | 10 | the same on the rigid box, K_f = 8e8 Pa |
 //!
 //! A run is a long campaign (hours per membrane test on 2 cores: docs/performance.md), so
@@ -48,7 +50,7 @@ use triaxial::config::{
     UndrainedCyclicConfig, UndrainedMonotonicConfig,
 };
 use triaxial::plot::PaperFigure;
-use triaxial::{read_csv_file, Record};
+use triaxial::{read_csv_file, Record, VolumeSource};
 
 const USAGE: &str = "usage: paper_figures (--figure 4,5,... | --all) [options]
   --figure LIST         the paper's figures, comma separated: 4, 5, 6, 7, 8, 9, 10, 11
@@ -368,6 +370,21 @@ fn experiments(a: &Args) -> Vec<Experiment> {
         label: "membrane ",
         job: Job::Monotonic(membrane),
     });
+    // The same tests with the pore pressure driven by the skeleton's volume (the trace of
+    // the particle strain fit) instead of the Eq. 8 volume, which includes the latex's
+    // creep into the surface voids: the compliance-corrected curves beside the raw ones.
+    let mut skeleton = loose(
+        BoundaryKind::FlexibleMembrane,
+        "undrained_membrane_skeleton",
+    );
+    skeleton.fluid_moduli = vec![8e8, 2e9];
+    skeleton.volume_source = VolumeSource::StrainFit;
+    list.push(Experiment {
+        folder: "undrained_membrane_skeleton".into(),
+        figures: UNDRAINED,
+        label: "membrane, u from the strain fit, ",
+        job: Job::Monotonic(skeleton),
+    });
     let mut cv = loose(BoundaryKind::RigidBox, "undrained_rigid_box");
     cv.constant_volume = true;
     list.push(Experiment {
@@ -395,6 +412,18 @@ fn experiments(a: &Args) -> Vec<Experiment> {
             "cyclic_membrane",
             vec![8e8, 2e9],
         )),
+    });
+    let mut skeleton = cyclic(
+        BoundaryKind::FlexibleMembrane,
+        "cyclic_membrane_skeleton",
+        vec![8e8, 2e9],
+    );
+    skeleton.volume_source = VolumeSource::StrainFit;
+    list.push(Experiment {
+        folder: "cyclic_membrane_skeleton".into(),
+        figures: &[PaperFigure::Fig10, PaperFigure::Fig11],
+        label: "membrane, u from the strain fit, ",
+        job: Job::Cyclic(skeleton),
     });
     list.push(Experiment {
         folder: "cyclic_rigid_box".into(),

@@ -227,8 +227,9 @@ pub enum PaperFigure {
     /// against `p'`.
     Fig7,
     /// Fig. 8, undrained monotonic: the excess pore pressure `u` and `p'` against `eps_a`,
-    /// and the strain-matrix components `xx`, `yy`, `zz` of the particle strain fit with
-    /// its trace.
+    /// the strain-matrix components `xx`, `yy`, `zz` of the particle strain fit with its
+    /// trace, and the three volume measures of each run (as in Fig. 5: how much of the
+    /// volume change that drives `u` is the membrane's creep).
     Fig8,
     /// Fig. 9, undrained monotonic: the deviators `q_top` and `q_bottom` of the two
     /// platens against `eps_a`.
@@ -429,6 +430,18 @@ impl PaperFigure {
                         (" trace", |r| 100.0 * r.eps_v_fit),
                     ],
                 },
+                Panel {
+                    file: "_volume_measures",
+                    title: "Fig. 8: boundary volume, strain fit and hull (contraction > 0)",
+                    x_label: "eps_a [%]",
+                    y_label: "eps_v [%]",
+                    x: EPS_A_PCT,
+                    ys: &[
+                        (" boundary", |r| 100.0 * r.eps_v),
+                        (" strain fit", |r| 100.0 * r.eps_v_fit),
+                        (" hull", |r| 100.0 * r.eps_v_hull),
+                    ],
+                },
             ],
             PaperFigure::Fig9 => &[Panel {
                 file: "_platen_deviators",
@@ -468,8 +481,9 @@ impl PaperFigure {
 /// Draws the grains of a vertical slice through the specimen's axis, the paper's Fig. 6:
 /// every grain whose centre lies within `half_width` \[m\] of the vertical plane through the
 /// mean centre parallel to X, as a circle of its radius in the X–Z plane, coloured by the
-/// in-plane magnitude of the point vector `field` of `snapshot` (blue: 0, red: the largest
-/// in the slice) with an arrow along it (the largest arrow one mean grain diameter long).
+/// in-plane magnitude of the point vector `field` of `snapshot` (blue: 0, red: the 95th
+/// percentile of the slice's magnitudes or more, the value in the title) with an arrow along
+/// it (one mean grain diameter long at that percentile, in proportion otherwise).
 /// `snapshot` is a particle snapshot as [`crate::vtk::particles_vtk`] writes it (the
 /// `radius` scalars and, e.g., the `velocity` \[m/s\] or `displacement` \[m\] vectors, the
 /// latter from the start of shearing); axes in mm, X from the axis, Z up. Returns the number
@@ -535,7 +549,11 @@ pub fn particle_slice(
         )));
     }
     let mag = |v: &[f64; 2]| v[0].hypot(v[1]);
-    let vmax = grains.iter().map(|g| mag(&g.2)).fold(0.0, f64::max);
+    // The colour scale's top is the 95th percentile of the slice's magnitudes, so that one
+    // rattler does not paint every other grain blue; faster grains are red too.
+    let mut mags: Vec<f64> = grains.iter().map(|g| mag(&g.2)).collect();
+    mags.sort_by(f64::total_cmp);
+    let vmax = mags[((0.95 * (mags.len() - 1) as f64).round() as usize).min(mags.len() - 1)];
     let d_mean = 2.0 * grains.iter().map(|g| g.1).sum::<f64>() / grains.len() as f64;
     let lo = |k: usize| {
         grains
@@ -566,7 +584,7 @@ pub fn particle_slice(
     }
     let root = SVGBackend::new(path, size).into_drawing_area();
     root.fill(&WHITE).map_err(|e| plot_err(path, e))?;
-    let caption = format!("{title} (blue 0, red {vmax:.3e})");
+    let caption = format!("{title} (blue 0, red {vmax:.3e} or more)");
     let mut chart = ChartBuilder::on(&root)
         .caption(caption, ("sans-serif", 18))
         .margin(10)
@@ -585,7 +603,11 @@ pub fn particle_slice(
     let scale = w_px as f64 / (x1 - x0);
     let arrow = if vmax > 0.0 { d_mean / vmax } else { 0.0 };
     let colour = |v: &[f64; 2]| {
-        let t = if vmax > 0.0 { mag(v) / vmax } else { 0.0 };
+        let t = if vmax > 0.0 {
+            (mag(v) / vmax).min(1.0)
+        } else {
+            0.0
+        };
         HSLColor(2.0 / 3.0 * (1.0 - t), 0.9, 0.5)
     };
     chart

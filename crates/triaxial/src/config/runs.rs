@@ -286,23 +286,21 @@ pub fn undrained_monotonic_cases(cfg: &UndrainedMonotonicConfig) -> Vec<(String,
     cases
 }
 
-/// Runs the tests of `undrained_monotonic` ([`undrained_monotonic_cases`]) on one sample
-/// (prepared, or loaded from the samples folder, when the first test needs it) and returns
-/// them in order.
-///
-/// Errors: [`RunError`] naming the test and the step.
-pub fn run_undrained_monotonic(cfg: &UndrainedMonotonicConfig) -> Result<Vec<TestRun>, RunError> {
-    let out = PathBuf::from(&cfg.out);
-    let sigma_c = cfg.cell_pressure;
-    let spec = cfg.spec();
-    let cases = undrained_monotonic_cases(cfg);
-    let names: Vec<String> = cases.iter().map(|(n, _)| n.clone()).collect();
-    let mut tests = ExampleTests::new(&out, names, cfg.checkpoint_minutes, cfg.resume.as_deref())
-        .map_err(at("undrained_monotonic"))?;
-    // Prepared when a test needs it (not when every test is read back or resumed).
+/// The undrained examples' loop: each test of `plans` (name, its plan and CSV comment
+/// from the sample and its note) on one sample, prepared by `prepare` when the first test
+/// that runs needs it (not when every test is read back or resumed); `report` prints what
+/// the example prints after each test.
+fn run_on_one_sample(
+    mut tests: ExampleTests,
+    resume: Option<&str>,
+    names: Vec<String>,
+    prepare: impl Fn() -> Result<(PreparedSample, String), RunError>,
+    plan: impl Fn(&str, &PreparedSample, &str) -> (TestPlan, Vec<String>),
+    report: impl Fn(&str, &TestResult, &Path) -> Result<(), RunError>,
+) -> Result<Vec<TestRun>, RunError> {
     let mut sample: Option<(PreparedSample, String)> = None;
     let mut runs = Vec::new();
-    for (name, drainage) in cases {
+    for name in names {
         let status = tests
             .status(&name)
             .map_err(at(format!("{name}: --resume")))?;
@@ -329,64 +327,27 @@ pub fn run_undrained_monotonic(cfg: &UndrainedMonotonicConfig) -> Result<Vec<Tes
                 continue;
             }
             TestStatus::Resume => {
-                println!(
-                    "{name}: resuming from {}",
-                    cfg.resume.as_deref().unwrap_or("")
-                );
+                println!("{name}: resuming from {}", resume.unwrap_or(""));
                 resumed_at = tests.resumed_step();
                 tests.resume(&name).map_err(at(name.clone()))?
             }
             TestStatus::Fresh => {
                 if sample.is_none() {
                     let p = Instant::now();
-                    sample = Some(
-                        prepare_undrained_sample(
-                            &spec,
-                            cfg.e0,
-                            cfg.preparation.e0_tolerance,
-                            cfg.nearest,
-                            cfg.samples.as_deref(),
-                        )
-                        .map_err(at("preparation failed"))?,
-                    );
-                    prepare_s = p.elapsed().as_secs_f64();
+                    let (s, note) = prepare()?;
+                    if !note.contains("; loaded from ") {
+                        prepare_s = p.elapsed().as_secs_f64();
+                    }
+                    sample = Some((s, note));
                 }
                 let (s, note) = sample.as_ref().expect("prepared above");
-                if note.contains("; loaded from ") {
-                    prepare_s = 0.0;
-                }
-                let p = s.world.particles();
-                let d = p.radius.iter().map(|r| 2.0 * r).sum::<f64>() / p.len() as f64;
-                let rate = cfg.inertia / (d * (spec.grain_density / sigma_c).sqrt());
-                let mut mc = MonotonicConfig::drained(sigma_c, rate, cfg.strain);
-                mc.drainage = drainage;
-                mc.progress = true;
-                mc.records.interval = 1000;
-                if cfg.limit_rate {
-                    mc.quasi_static.max_inertia_number = cfg.inertia;
-                    mc.quasi_static.policy = InertiaPolicy::LimitRate;
-                } else {
-                    mc.quasi_static.max_inertia_number = 1.5 * cfg.inertia;
-                }
-                mc.vtk_at = vec![0.5 * cfg.strain, cfg.strain];
-                let comments = vec![format!(
-                    "undrained_monotonic {name} in {:?}, sigma_c {sigma_c} Pa, back pressure {} Pa, volume source {:?}, {note}",
-                    cfg.boundary, cfg.back_pressure, cfg.volume_source
-                )];
+                let (plan, comments) = plan(&name, s, note);
                 tests
-                    .run(&name, s, &TestPlan::Monotonic(mc), comments)
+                    .run(&name, s, &plan, comments)
                     .map_err(at(name.clone()))?
             }
         };
-        for w in &r.warnings {
-            println!("{name}: warning: {w}");
-        }
-        write_vtk(&out, &name, &r)?;
-        println!(
-            "{name}: stop {:?}; CSV written to {}",
-            r.stop,
-            tests.csv(&name).display()
-        );
+        report(&name, &r, &tests.csv(&name))?;
         let e0 = sample.as_ref().map_or([f64::NAN; 2], |(s, _)| {
             [
                 s.report.void_ratio,
@@ -405,6 +366,75 @@ pub fn run_undrained_monotonic(cfg: &UndrainedMonotonicConfig) -> Result<Vec<Tes
         });
     }
     Ok(runs)
+}
+
+/// Runs the tests of `undrained_monotonic` ([`undrained_monotonic_cases`]) on one sample
+/// (prepared, or loaded from the samples folder, when the first test needs it) and returns
+/// them in order.
+///
+/// Errors: [`RunError`] naming the test and the step.
+pub fn run_undrained_monotonic(cfg: &UndrainedMonotonicConfig) -> Result<Vec<TestRun>, RunError> {
+    let out = PathBuf::from(&cfg.out);
+    let sigma_c = cfg.cell_pressure;
+    let spec = cfg.spec();
+    let cases = undrained_monotonic_cases(cfg);
+    let names: Vec<String> = cases.iter().map(|(n, _)| n.clone()).collect();
+    let tests = ExampleTests::new(
+        &out,
+        names.clone(),
+        cfg.checkpoint_minutes,
+        cfg.resume.as_deref(),
+    )
+    .map_err(at("undrained_monotonic"))?;
+    let prepare = || {
+        prepare_undrained_sample(
+            &spec,
+            cfg.e0,
+            cfg.preparation.e0_tolerance,
+            cfg.nearest,
+            cfg.samples.as_deref(),
+        )
+        .map_err(at("preparation failed"))
+    };
+    let plan = |name: &str, s: &PreparedSample, note: &str| {
+        let drainage = cases
+            .iter()
+            .find(|(n, _)| n == name)
+            .map(|(_, d)| *d)
+            .expect("a case of this run");
+        let p = s.world.particles();
+        let d = p.radius.iter().map(|r| 2.0 * r).sum::<f64>() / p.len() as f64;
+        let rate = cfg.inertia / (d * (spec.grain_density / sigma_c).sqrt());
+        let mut mc = MonotonicConfig::drained(sigma_c, rate, cfg.strain);
+        mc.drainage = drainage;
+        mc.progress = true;
+        mc.records.interval = 1000;
+        if cfg.limit_rate {
+            mc.quasi_static.max_inertia_number = cfg.inertia;
+            mc.quasi_static.policy = InertiaPolicy::LimitRate;
+        } else {
+            mc.quasi_static.max_inertia_number = 1.5 * cfg.inertia;
+        }
+        mc.vtk_at = vec![0.5 * cfg.strain, cfg.strain];
+        let comments = vec![format!(
+            "undrained_monotonic {name} in {:?}, sigma_c {sigma_c} Pa, back pressure {} Pa, volume source {:?}, {note}",
+            cfg.boundary, cfg.back_pressure, cfg.volume_source
+        )];
+        (TestPlan::Monotonic(mc), comments)
+    };
+    let report = |name: &str, r: &TestResult, csv: &Path| {
+        for w in &r.warnings {
+            println!("{name}: warning: {w}");
+        }
+        write_vtk(&out, name, r)?;
+        println!(
+            "{name}: stop {:?}; CSV written to {}",
+            r.stop,
+            csv.display()
+        );
+        Ok(())
+    };
+    run_on_one_sample(tests, cfg.resume.as_deref(), names, prepare, plan, report)
 }
 
 /// The cyclic test of `undrained_cyclic` at fluid modulus `kf` \[Pa\]: `cfg`'s CSR, period
@@ -437,74 +467,37 @@ pub fn run_undrained_cyclic(cfg: &UndrainedCyclicConfig) -> Result<Vec<TestRun>,
         .iter()
         .map(|&kf| fluid_case_name(kf))
         .collect();
-    let mut tests = ExampleTests::new(&out, names, cfg.checkpoint_minutes, cfg.resume.as_deref())
-        .map_err(at("undrained_cyclic"))?;
-    let mut sample: Option<(PreparedSample, String)> = None;
-    let mut runs = Vec::new();
-    for &kf in &cfg.fluid_moduli {
-        let name = fluid_case_name(kf);
-        let status = tests
-            .status(&name)
-            .map_err(at(format!("{name}: --resume")))?;
-        let t = Instant::now();
-        let mut prepare_s = 0.0;
-        let mut resumed_at = None;
-        let r = match status {
-            TestStatus::Done(records) => {
-                println!(
-                    "{name}: finished before the checkpoint; {} records read back",
-                    records.len()
-                );
-                let csv = tests.csv(&name);
-                runs.push(TestRun {
-                    name,
-                    e0: [f64::NAN, records[0].void_ratio],
-                    result: read_back_result(records),
-                    prepare_s: 0.0,
-                    shear_s: 0.0,
-                    resumed_at: None,
-                    csv,
-                    read_back: true,
-                });
-                continue;
-            }
-            TestStatus::Resume => {
-                println!(
-                    "{name}: resuming from {}",
-                    cfg.resume.as_deref().unwrap_or("")
-                );
-                resumed_at = tests.resumed_step();
-                tests.resume(&name).map_err(at(name.clone()))?
-            }
-            TestStatus::Fresh => {
-                if sample.is_none() {
-                    let p = Instant::now();
-                    sample = Some(
-                        prepare_undrained_sample(
-                            &spec,
-                            cfg.e0,
-                            cfg.preparation.e0_tolerance,
-                            cfg.nearest,
-                            cfg.samples.as_deref(),
-                        )
-                        .map_err(at("preparation failed"))?,
-                    );
-                    prepare_s = p.elapsed().as_secs_f64();
-                }
-                let (s, note) = sample.as_ref().expect("prepared above");
-                if note.contains("; loaded from ") {
-                    prepare_s = 0.0;
-                }
-                let cc = undrained_cyclic_test(cfg, kf);
-                let comments = vec![format!(
-                    "undrained_cyclic {name} in {:?}, CSR {}, period {} s, back pressure {} Pa, {note}",
-                    cfg.boundary, cfg.csr, cfg.period, cfg.back_pressure
-                )];
-                tests
-                    .run(&name, s, &TestPlan::Cyclic(cc), comments)
-                    .map_err(at(name.clone()))?
-            }
-        };
+    let tests = ExampleTests::new(
+        &out,
+        names.clone(),
+        cfg.checkpoint_minutes,
+        cfg.resume.as_deref(),
+    )
+    .map_err(at("undrained_cyclic"))?;
+    let prepare = || {
+        prepare_undrained_sample(
+            &spec,
+            cfg.e0,
+            cfg.preparation.e0_tolerance,
+            cfg.nearest,
+            cfg.samples.as_deref(),
+        )
+        .map_err(at("preparation failed"))
+    };
+    let plan = |name: &str, _: &PreparedSample, note: &str| {
+        let kf = cfg
+            .fluid_moduli
+            .iter()
+            .copied()
+            .find(|&kf| fluid_case_name(kf) == name)
+            .expect("a fluid modulus of this run");
+        let comments = vec![format!(
+            "undrained_cyclic {name} in {:?}, CSR {}, period {} s, back pressure {} Pa, {note}",
+            cfg.boundary, cfg.csr, cfg.period, cfg.back_pressure
+        )];
+        (TestPlan::Cyclic(undrained_cyclic_test(cfg, kf)), comments)
+    };
+    let report = |name: &str, r: &TestResult, csv: &Path| {
         let last = r.records.last().expect("records");
         println!(
             "{name}: stopped by {:?} after {:.2} cycles: r_u = {:.3}, p' = {:.1} kPa, eps_a = {:.3} %, q_top {:.1} / q_bottom {:.1} kPa, max I {:.1e}",
@@ -520,23 +513,8 @@ pub fn run_undrained_cyclic(cfg: &UndrainedCyclicConfig) -> Result<Vec<TestRun>,
         for w in &r.warnings {
             println!("{name}: warning: {w}");
         }
-        println!("{name}: CSV written to {}", tests.csv(&name).display());
-        let e0 = sample.as_ref().map_or([f64::NAN; 2], |(s, _)| {
-            [
-                s.report.void_ratio,
-                s.report.boundary_porosity / (1.0 - s.report.boundary_porosity),
-            ]
-        });
-        runs.push(TestRun {
-            csv: tests.csv(&name),
-            name,
-            result: r,
-            e0,
-            prepare_s,
-            shear_s: t.elapsed().as_secs_f64() - prepare_s,
-            resumed_at,
-            read_back: false,
-        });
-    }
-    Ok(runs)
+        println!("{name}: CSV written to {}", csv.display());
+        Ok(())
+    };
+    run_on_one_sample(tests, cfg.resume.as_deref(), names, prepare, plan, report)
 }

@@ -31,7 +31,8 @@
 //! prepared once and reused with `--samples`. `--dry-run` prints each folder's state and
 //! runs nothing. A folder with some tests finished but no checkpoint runs again from its first
 //! test. Each run's CSV (and VTK snapshots) are written in its folder, the figures
-//! into `--out` (default `out/paper_figures`); every file written is printed.
+//! into `--out` (default `out/paper_figures`); every file written is printed, then a table of
+//! every run: e0, Z0, A0, q_peak and its axial strain, phi' at the peak, and the end state.
 //!
 //! `--from DIR` instead reads every record CSV of `DIR` (one run per file, named by its stem:
 //! `rigid_box`, `periodic_cell`, `flexible_membrane`, `kf_8e8`, `constant_volume`, ...) and
@@ -473,6 +474,58 @@ fn state(dir: &Path, tests: &[String]) -> State {
     }
 }
 
+/// One line of the summary table: a run's start, peak and end (module docs' units).
+fn summary_row(label: &str, r: &[Record]) -> Option<String> {
+    let (first, last) = (r.first()?, r.last()?);
+    let peak = r.iter().max_by(|a, b| a.q.total_cmp(&b.q))?;
+    let phi = r
+        .iter()
+        .filter(|x| x.s_a + x.s_r_grains > 0.0)
+        .map(|x| ((x.s_a - x.s_r_grains) / (x.s_a + x.s_r_grains)).asin())
+        .fold(f64::NEG_INFINITY, f64::max)
+        .to_degrees();
+    Some(format!(
+        "{label:<44} {:>6.3} {:>5.2} {:>6.3} {:>8.1} {:>7.2} {:>6.2} {:>7.2} {:>8.1} {:>7.1} {:>7.1} {:>6.3}",
+        first.void_ratio_sphere,
+        first.z,
+        first.fabric_a,
+        peak.q / 1e3,
+        100.0 * peak.eps_a,
+        phi,
+        100.0 * last.eps_a,
+        last.q / 1e3,
+        last.p_eff / 1e3,
+        last.u / 1e3,
+        100.0 * last.eps_v,
+    ))
+}
+
+/// Prints the summary table of every run drawn.
+fn print_summary(runs: &[(String, Vec<Record>)]) {
+    println!();
+    println!(
+        "{:<44} {:>6} {:>5} {:>6} {:>8} {:>7} {:>6} {:>7} {:>8} {:>7} {:>7} {:>6}",
+        "run",
+        "e0",
+        "Z0",
+        "A0",
+        "q_pk kPa",
+        "at %",
+        "phi'",
+        "end %",
+        "q kPa",
+        "p' kPa",
+        "u kPa",
+        "eps_v"
+    );
+    for (l, r) in runs {
+        if let Some(row) = summary_row(l, r) {
+            println!("{row}");
+        }
+    }
+    println!("(e0 in the 95 % sphere; phi' the largest asin((s_a - s_rg)/(s_a + s_rg)) with the lateral stress on the grains, deg; at the end: axial strain, q, p', u and eps_v from the boundary's volume in %, > 0 contracting)");
+}
+
 /// Draws `figures` of `runs` into `out`, printing each file; false on an error.
 fn draw(out: &Path, figures: &[PaperFigure], runs: &[(String, Vec<Record>)]) -> bool {
     let runs: Vec<(&str, &[Record])> = runs
@@ -526,12 +579,14 @@ fn main() -> ExitCode {
                 100.0 * last
             );
         }
+        print_summary(&runs);
         return if draw(&args.out, &args.figures, &runs) {
             ExitCode::SUCCESS
         } else {
             ExitCode::FAILURE
         };
     }
+    let mut all: Runs = Vec::new();
     let mut drawn: Vec<(PaperFigure, Runs)> =
         args.figures.iter().map(|&f| (f, Vec::new())).collect();
     for mut e in experiments(&args) {
@@ -565,6 +620,7 @@ fn main() -> ExitCode {
                 dir.join(format!("{name}.csv")).display()
             );
             let label = format!("{}{}", e.label, label(&name));
+            all.push((label.clone(), records.clone()));
             for (f, r) in drawn.iter_mut() {
                 if e.figures.contains(f) && (*f != PaperFigure::Fig10 || name == "kf_8e8") {
                     r.push((label.clone(), records.clone()));
@@ -575,6 +631,7 @@ fn main() -> ExitCode {
     if args.dry_run {
         return ExitCode::SUCCESS;
     }
+    print_summary(&all);
     for (f, runs) in &drawn {
         if !draw(&args.out, &[*f], runs) {
             return ExitCode::FAILURE;

@@ -51,7 +51,7 @@ use triaxial::config::{
     UndrainedCyclicConfig, UndrainedMonotonicConfig,
 };
 use triaxial::plot::PaperFigure;
-use triaxial::{read_csv_file, Record, VolumeSource};
+use triaxial::{read_csv_file, Record, Summary, VolumeSource};
 
 const USAGE: &str = "usage: paper_figures (--figure 4,5,... | --all) [options]
   --figure LIST         the paper's figures, comma separated: 4, 5, 6, 7, 8, 9, 10, 11
@@ -476,27 +476,20 @@ fn state(dir: &Path, tests: &[String]) -> State {
 
 /// One line of the summary table: a run's start, peak and end (module docs' units).
 fn summary_row(label: &str, r: &[Record]) -> Option<String> {
-    let (first, last) = (r.first()?, r.last()?);
-    let peak = r.iter().max_by(|a, b| a.q.total_cmp(&b.q))?;
-    let phi = r
-        .iter()
-        .filter(|x| x.s_a + x.s_r_grains > 0.0)
-        .map(|x| ((x.s_a - x.s_r_grains) / (x.s_a + x.s_r_grains)).asin())
-        .fold(f64::NEG_INFINITY, f64::max)
-        .to_degrees();
+    let s = Summary::of(r)?;
     Some(format!(
         "{label:<44} {:>6.3} {:>5.2} {:>6.3} {:>8.1} {:>7.2} {:>6.2} {:>7.2} {:>8.1} {:>7.1} {:>7.1} {:>6.3}",
-        first.void_ratio_sphere,
-        first.z,
-        first.fabric_a,
-        peak.q / 1e3,
-        100.0 * peak.eps_a,
-        phi,
-        100.0 * last.eps_a,
-        last.q / 1e3,
-        last.p_eff / 1e3,
-        last.u / 1e3,
-        100.0 * last.eps_v,
+        s.e0,
+        s.z0,
+        s.a0,
+        s.q_peak / 1e3,
+        100.0 * s.eps_a_peak,
+        s.phi_peak_deg,
+        100.0 * s.eps_a_end,
+        s.q_end / 1e3,
+        s.p_eff_end / 1e3,
+        s.u_end / 1e3,
+        100.0 * s.eps_v_end,
     ))
 }
 

@@ -248,6 +248,104 @@ pub fn read_csv_file(path: &Path) -> Result<Vec<Record>> {
     read_csv(&text)
 }
 
+/// The records thinned to the first record at or past each multiple of `step` of axial
+/// strain \[-\] (and the first and the last record), as the shipped results in
+/// `docs/results/` are: two runs recorded at different intervals compare on the same
+/// grid. Idempotent. An empty slice, or a `step` that is not positive and finite, gives the
+/// records unchanged.
+pub fn thin_by_axial_strain(records: &[Record], step: f64) -> Vec<Record> {
+    if records.is_empty() || !(step > 0.0 && step.is_finite()) {
+        return records.to_vec();
+    }
+    let mut out = vec![records[0]];
+    let mut next = ((records[0].eps_a / step).floor() + 1.0) * step;
+    for r in &records[1..] {
+        if r.eps_a >= next {
+            out.push(*r);
+            next = ((r.eps_a / step).floor() + 1.0) * step;
+        }
+    }
+    let last = records[records.len() - 1];
+    if out.last().map(|r| r.step) != Some(last.step) {
+        out.push(last);
+    }
+    out
+}
+
+/// The figures a drained or undrained monotonic test is read by: its start, its peak and
+/// its end (SI units, compression positive, `eps_v > 0` contracting).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Summary {
+    /// Void ratio in the 95 % measurement sphere at the start \[-\].
+    pub e0: f64,
+    /// Coordination number at the start \[-\].
+    pub z0: f64,
+    /// Fabric anisotropy at the start \[-\].
+    pub a0: f64,
+    /// The largest deviator \[Pa\].
+    pub q_peak: f64,
+    /// Axial strain at the largest deviator \[-\].
+    pub eps_a_peak: f64,
+    /// Fabric anisotropy at the largest deviator \[-\].
+    pub a_peak: f64,
+    /// The largest mobilised friction angle `asin((s_a - s_rg)/(s_a + s_rg))` over the test,
+    /// with the lateral stress the grains carry `s_r_grains` \[deg\].
+    pub phi_peak_deg: f64,
+    /// Axial strain of the last record \[-\].
+    pub eps_a_end: f64,
+    /// Deviator at the last record \[Pa\].
+    pub q_end: f64,
+    /// Volumetric strain (the boundary's volume) at the last record \[-\].
+    pub eps_v_end: f64,
+    /// Mean effective stress at the last record \[Pa\].
+    pub p_eff_end: f64,
+    /// Excess pore pressure at the last record \[Pa\].
+    pub u_end: f64,
+}
+
+impl Summary {
+    /// The summary of `records` in test order; `None` for no record.
+    pub fn of(records: &[Record]) -> Option<Self> {
+        let (first, last) = (records.first()?, records.last()?);
+        let peak = records.iter().max_by(|a, b| a.q.total_cmp(&b.q))?;
+        let phi = records
+            .iter()
+            .filter(|x| x.s_a + x.s_r_grains > 0.0)
+            .map(|x| ((x.s_a - x.s_r_grains) / (x.s_a + x.s_r_grains)).asin())
+            .fold(f64::NEG_INFINITY, f64::max)
+            .to_degrees();
+        Some(Self {
+            e0: first.void_ratio_sphere,
+            z0: first.z,
+            a0: first.fabric_a,
+            q_peak: peak.q,
+            eps_a_peak: peak.eps_a,
+            a_peak: peak.fabric_a,
+            phi_peak_deg: phi,
+            eps_a_end: last.eps_a,
+            q_end: last.q,
+            eps_v_end: last.eps_v,
+            p_eff_end: last.p_eff,
+            u_end: last.u,
+        })
+    }
+}
+
+/// A column of the records at axial strain `eps_a` \[-\], interpolated linearly between the
+/// two records around it (records in increasing axial strain); `None` outside their range.
+pub fn at_axial_strain(records: &[Record], eps_a: f64, column: fn(&Record) -> f64) -> Option<f64> {
+    let k = records
+        .windows(2)
+        .position(|w| w[0].eps_a <= eps_a && eps_a <= w[1].eps_a)?;
+    let (a, b) = (&records[k], &records[k + 1]);
+    let t = if b.eps_a > a.eps_a {
+        (eps_a - a.eps_a) / (b.eps_a - a.eps_a)
+    } else {
+        0.0
+    };
+    Some(column(a) + t * (column(b) - column(a)))
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -313,5 +411,58 @@ mod tests {
             read_csv(""),
             Err(TriaxialError::Parse { line: 0, .. })
         ));
+    }
+
+    fn ramp(n: u64, d_eps: f64) -> Vec<Record> {
+        (0..n)
+            .map(|k| {
+                let e = d_eps * k as f64;
+                Record {
+                    step: 100 * k,
+                    eps_a: e,
+                    // A peak of 2 MPa at eps_a = 0.02, a straight eps_v.
+                    q: 2e6 - 1e9 * (e - 0.02) * (e - 0.02),
+                    eps_v: -0.5 * e,
+                    s_a: 4e5 + 2e6 - 1e9 * (e - 0.02) * (e - 0.02),
+                    s_r_grains: 4e5,
+                    fabric_a: e,
+                    ..Default::default()
+                }
+            })
+            .collect()
+    }
+
+    #[test]
+    fn thinning_keeps_the_first_record_past_each_strain_step_and_is_idempotent() {
+        let recs = ramp(1001, 1.37e-4); // to 0.137
+        let thin = thin_by_axial_strain(&recs, 1e-3);
+        assert_eq!(thin.first(), recs.first());
+        assert_eq!(thin.last(), recs.last());
+        // The first, then one record per 0.1 % step passed (0.001 .. 0.136), then the last
+        // (at 0.137, the 137th step or just short of it).
+        assert_eq!(thin.len(), 1 + 136 + 1);
+        for w in thin.windows(2).take(thin.len() - 2) {
+            let (a, b) = ((w[0].eps_a / 1e-3).floor(), (w[1].eps_a / 1e-3).floor());
+            assert_eq!(b, a + 1.0, "{} then {}", w[0].eps_a, w[1].eps_a);
+        }
+        assert_eq!(thin_by_axial_strain(&thin, 1e-3), thin);
+        assert_eq!(thin_by_axial_strain(&recs, f64::NAN), recs);
+    }
+
+    #[test]
+    fn summary_finds_the_peak_and_the_friction_angle_and_interpolates_between_records() {
+        let recs = ramp(401, 1e-4); // to 0.04, the peak at 0.02
+        let s = Summary::of(&recs).unwrap();
+        assert_eq!((s.q_peak, s.eps_a_peak), (2e6, recs[200].eps_a));
+        // sin(phi) = q / (s_a + s_r) = 2 / 2.8 at the peak.
+        assert!((s.phi_peak_deg - (2.0f64 / 2.8).asin().to_degrees()).abs() < 1e-12);
+        assert_eq!(
+            (s.eps_a_end, s.eps_v_end),
+            (recs[400].eps_a, recs[400].eps_v)
+        );
+        let v = at_axial_strain(&recs, 0.03005, |r| r.eps_v).unwrap();
+        assert!((v + 0.5 * 0.03005).abs() < 1e-15);
+        assert_eq!(at_axial_strain(&recs, 0.05, |r| r.eps_v), None);
+        assert_eq!(Summary::of(&[]), None);
     }
 }

@@ -149,10 +149,12 @@ pub enum BoundaryError {
     /// would be meaningless, so the run stops at the step it happens.
     /// Fix: a stiffer membrane (larger `E t`; docs/performance.md, "Figures moved from the
     /// API docs", has a loose sample that collapsed in thin latex and consolidated in a
-    /// thicker one); untested alternatives are a
+    /// thicker one), or a slower test: the paper-scale dense sample in the default latex
+    /// folded at 11.9 % axial strain at inertia number 1e-3 and ran to 15 % at 1e-4
+    /// (docs/speed-accuracy.md, "Inertia number"); untested alternatives are a
     /// smaller time step (`WorldConfig::safety_factor`) or more membrane damping. See
     /// docs/user-guide.md, "Membrane penetration and the membrane's thickness".
-    #[error("membrane volume {volume} m^3 is not finite and > 0 at step {step} (reference {reference} m^3): the membrane has folded through itself; use a stiffer or thicker membrane (larger E t), or a smaller time step")]
+    #[error("membrane volume {volume} m^3 is not finite and > 0 at step {step} (reference {reference} m^3): the membrane has folded through itself; use a stiffer or thicker membrane (larger E t), a lower strain rate (inertia number), or a smaller time step")]
     MembraneCollapsed {
         /// Enclosed volume \[m^3\] at the failing step.
         volume: f64,

@@ -28,7 +28,10 @@
 //! the same command continues it: a folder whose tests all finished (their CSV has its
 //! `# stop:` line) is read back, not run again; a folder with a checkpoint
 //! (`--checkpoint-minutes`, default 10) continues from it to the same bits; samples are
-//! prepared once and reused with `--samples`. `--dry-run` prints each folder's state and
+//! prepared once and reused with `--samples`. `--inertia` trades accuracy for speed (the
+//! monotonic tests' steps scale as 1/I; measured errors in docs/speed-accuracy.md: at 1e-3
+//! the paper-scale membrane folds before 15 %): give each setting its own `--out`, since
+//! a finished folder is read back whatever it was run with. `--dry-run` prints each folder's state and
 //! runs nothing. A folder with some tests finished but no checkpoint runs again from its first
 //! test. Each run's CSV (and VTK snapshots) are written in its folder, the figures
 //! into `--out` (default `out/paper_figures`); every file written is printed, then a table of
@@ -60,6 +63,8 @@ const USAGE: &str = "usage: paper_figures (--figure 4,5,... | --all) [options]
   --samples DIR         folder of prepared samples, shared with the other examples
   --n N                 N grains at the examples' default size instead of the paper's 7,500
   --strain EPS          axial strain at the end of the monotonic tests (default 0.15)
+  --inertia I           inertia number of the monotonic tests (default 1e-4, the paper's;
+                        3e-4 and 1e-3 are faster and less accurate: docs/speed-accuracy.md)
   --checkpoint-minutes M  a checkpoint of the running test every M minutes (default 10)
   --dry-run             print what is finished, what would resume, what would run; run nothing
   --from DIR            draw from every record CSV in DIR (one run per file); run nothing";
@@ -71,6 +76,7 @@ struct Args {
     samples: Option<String>,
     n: Option<usize>,
     strain: f64,
+    inertia: f64,
     checkpoint_minutes: f64,
     dry_run: bool,
     /// Fig. 6 (drawn from particle snapshots, not records).
@@ -85,6 +91,7 @@ fn parse_args() -> Result<Args, String> {
         samples: None,
         n: None,
         strain: 0.15,
+        inertia: 1e-4,
         checkpoint_minutes: 10.0,
         dry_run: false,
         fig6: false,
@@ -112,6 +119,16 @@ fn parse_args() -> Result<Args, String> {
                     .filter(|e: &f64| *e > 0.0 && *e < 0.5)
                     .ok_or(format!(
                         "--strain: '{v}' is not an axial strain in (0, 0.5)"
+                    ))?;
+            }
+            "--inertia" => {
+                let v = value()?;
+                a.inertia = v
+                    .parse()
+                    .ok()
+                    .filter(|i: &f64| *i > 0.0 && *i <= 1e-2)
+                    .ok_or(format!(
+                        "--inertia: '{v}' is not an inertia number in (0, 1e-2]"
                     ))?;
             }
             "--checkpoint-minutes" => {
@@ -326,6 +343,7 @@ fn experiments(a: &Args) -> Vec<Experiment> {
             paper_scale,
             n: a.n,
             strain: a.strain,
+            inertia: a.inertia,
             samples: a.samples.clone(),
             checkpoint_minutes: a.checkpoint_minutes,
             vtk_at: Some(snapshot_strains(a.strain)),

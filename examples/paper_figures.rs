@@ -33,7 +33,8 @@
 //! the paper-scale membrane folds before 15 %): give each setting its own `--out`, since
 //! a finished folder is read back whatever it was run with. `--dry-run` prints each folder's state and
 //! runs nothing. A folder with some tests finished but no checkpoint runs again from its first
-//! test. Each run's CSV (and VTK snapshots) are written in its folder, the figures
+//! test. Each folder gets its experiment's configuration as `config.toml` (run it alone with
+//! its example's `--config`). Each run's CSV (and VTK snapshots) are written in its folder, the figures
 //! into `--out` (default `out/paper_figures`); every file written is printed, then a table of
 //! every run: e0, Z0, A0, q_peak and its axial strain, phi' at the peak, and the end state.
 //!
@@ -243,6 +244,19 @@ impl Experiment {
                 .map(|&kf| config::fluid_case_name(kf))
                 .collect(),
         }
+    }
+
+    /// Writes the experiment's configuration into its folder as `config.toml` (the file the
+    /// experiment's example runs with `--config`; `resume` left out).
+    fn write_config(&self, dir: &Path) -> Result<PathBuf, triaxial::TriaxialError> {
+        let text = match &self.job {
+            Job::Drained(c) => config::to_toml(c)?,
+            Job::Monotonic(c) => config::to_toml(c)?,
+            Job::Cyclic(c) => config::to_toml(c)?,
+        };
+        let path = dir.join("config.toml");
+        triaxial::vtk::write_file(&path, &text)?;
+        Ok(path)
     }
 
     /// Runs it (continuing from `resume`), returning (test name, records) in order.
@@ -616,6 +630,10 @@ fn main() -> ExitCode {
         println!("{}: tests {tests:?}: {what}", dir.display());
         if args.dry_run {
             continue;
+        }
+        match e.write_config(&dir) {
+            Ok(p) => println!("{}: configuration written to {}", e.folder, p.display()),
+            Err(err) => config::fail("config", err),
         }
         let ran = match st {
             State::Finished(r) => Ok(r),

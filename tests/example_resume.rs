@@ -3,16 +3,11 @@
 //! after its second column wrote a checkpoint and then continued with `--resume`; both CSV
 //! files and the printed table must be the same.
 
-use std::path::{Path, PathBuf};
+mod common;
+use common::example;
+use std::path::Path;
 use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
-
-/// The example binary of the same profile as this test (`target/<profile>/examples/`).
-fn example(name: &str) -> PathBuf {
-    let exe = std::env::current_exe().unwrap();
-    let dir = exe.parent().unwrap().parent().unwrap();
-    dir.join("examples").join(name)
-}
 
 fn args(out: &Path) -> Vec<String> {
     [

@@ -2,15 +2,10 @@
 //! folders hold: a folder whose tests all finished is read back, one with a checkpoint
 //! continues from it, any other runs; and it refuses figures it cannot draw.
 
+mod common;
+use common::example;
 use std::path::{Path, PathBuf};
 use std::process::Command;
-
-/// The example binary of the same profile as this test (`target/<profile>/examples/`).
-fn example(name: &str) -> PathBuf {
-    let exe = std::env::current_exe().unwrap();
-    let dir = exe.parent().unwrap().parent().unwrap();
-    dir.join("examples").join(name)
-}
 
 fn shipped(name: &str) -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR"))

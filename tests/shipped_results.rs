@@ -2,6 +2,8 @@
 //! `docs/results/README.md` documents, and hold the relations every record must satisfy
 //! (deviator, mean stress, void ratio, drainage, cell pressure, strain path).
 
+mod common;
+use common::example;
 use std::path::{Path, PathBuf};
 use triaxial::{csv_header, read_csv_file, Record, COLUMNS};
 
@@ -121,13 +123,6 @@ fn every_shipped_csv_reads_back_with_the_documented_header_and_consistent_record
             );
         }
     }
-}
-
-/// The example binary of the same profile as this test (`target/<profile>/examples/`).
-fn example(name: &str) -> PathBuf {
-    let exe = std::env::current_exe().unwrap();
-    let dir = exe.parent().unwrap().parent().unwrap();
-    dir.join("examples").join(name)
 }
 
 #[test]

@@ -22,7 +22,7 @@ pub use particles::Particles;
 pub use threads::on_worker;
 pub use world::{
     BodyEnergy, ContactInfo, EnergyLedger, EnergyReport, ExternalBody, ForceSink, Timing, World,
-    WorldConfig,
+    WorldConfig, MAX_SAFETY_FACTOR,
 };
 
 /// 3-vector of `f64` (nalgebra; the same type parry3d-f64 0.25 uses).

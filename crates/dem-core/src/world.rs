@@ -23,7 +23,10 @@ pub struct WorldConfig {
     /// Gravity acceleration \[m/s^2\] (default zero; Z is the axial direction, so a settling
     /// test uses `(0, 0, -9.81)`).
     pub gravity: Vec3,
-    /// Safety factor (0, 1] applied to the critical time step estimate.
+    /// Safety factor in (0, [`MAX_SAFETY_FACTOR`]] applied to the critical time step
+    /// estimate `sqrt(m / sum k)` (default 0.8, the PFC criterion's). The estimate is about
+    /// half the single-spring leapfrog limit, so factors above 1 can still be stable; above
+    /// [`MAX_SAFETY_FACTOR`] the energy of a dense packing was measured to grow.
     pub safety_factor: f64,
     /// Number of contacts assumed for a particle that has no listed neighbour (each with a
     /// partner of its own size), so that a loose cloud still gets a finite stable step.
@@ -41,6 +44,14 @@ impl Default for WorldConfig {
         }
     }
 }
+
+/// The largest [`WorldConfig::safety_factor`] a world accepts \[-\]: 3.5 times the default
+/// 0.8, the largest multiple of the estimate at which the kinetic plus elastic energy of the
+/// dense 7,500-sphere packing stayed bounded with viscous contact damping (4 without it;
+/// measured by `examples/step_stability.rs`, docs/performance.md, "The grains' step
+/// estimate against the stability edge"). A boundary or a test can have a lower edge of
+/// its own (triaxial checks its tests' factor against the one measured there).
+pub const MAX_SAFETY_FACTOR: f64 = 2.8;
 
 /// Cumulative energy terms \[J\] (since the world was created).
 #[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
@@ -453,11 +464,14 @@ fn check_config(c: &WorldConfig) -> Result<(), Error> {
             reason: "must be in [0, 1)",
         });
     }
-    if !(c.safety_factor.is_finite() && c.safety_factor > 0.0 && c.safety_factor <= 1.0) {
+    if !(c.safety_factor.is_finite()
+        && c.safety_factor > 0.0
+        && c.safety_factor <= MAX_SAFETY_FACTOR)
+    {
         return Err(Error::InvalidParameter {
             name: "safety_factor",
             value: c.safety_factor,
-            reason: "must be in (0, 1]",
+            reason: "must be in (0, 2.8]: above 2.8 (3.5 times the default 0.8) the energy of a dense packing is not bounded (docs/performance.md)",
         });
     }
     if let Some(g) = c.gravity.iter().find(|g| !g.is_finite()) {
@@ -576,6 +590,26 @@ impl<L: ContactLaw> World<L> {
             ..self.config.clone()
         };
         check_config(&c)?;
+        self.config = c;
+        Ok(())
+    }
+
+    /// Sets the safety factor of the time-step estimate ([`WorldConfig::safety_factor`]) in
+    /// (0, [`MAX_SAFETY_FACTOR`]]. The current step is left alone: a boundary whose policy
+    /// follows the estimate, or [`World::set_time_step`], picks the new limit up. A changed
+    /// factor makes the next step rebuild the neighbour list, so that estimates kept per
+    /// list (a boundary's cached stiffness sums) are taken again with it; the same factor
+    /// changes nothing.
+    /// Errors: [`Error::InvalidParameter`] outside that range or non-finite.
+    pub fn set_safety_factor(&mut self, factor: f64) -> Result<(), Error> {
+        let c = WorldConfig {
+            safety_factor: factor,
+            ..self.config.clone()
+        };
+        check_config(&c)?;
+        if c.safety_factor != self.config.safety_factor {
+            self.needs_rebuild = true;
+        }
         self.config = c;
         Ok(())
     }
@@ -1163,11 +1197,16 @@ impl<L: ContactLaw> World<L> {
         if self.needs_rebuild || 2.0 * self.max_disp2.sqrt() + self.cell_change() > self.skin {
             self.rebuild()?;
             if !self.dt_forced {
-                let raw = self.stable_time_step() / self.config.safety_factor;
-                if self.dt > raw {
+                // Between two estimates the packing may densify: the step is allowed the
+                // default factor's slack (1 / 0.8) above the new estimate, and never less
+                // than the raw estimate.
+                let s = self.config.safety_factor;
+                let raw = self.stable_time_step() / s;
+                let limit = raw * (s / WorldConfig::default().safety_factor).max(1.0);
+                if self.dt > limit {
                     return Err(Error::UnstableTimeStep {
                         requested: self.dt,
-                        limit: raw,
+                        limit,
                     });
                 }
             }

@@ -493,3 +493,39 @@ fn lowering_friction_mid_run_releases_a_sticking_sphere_at_the_new_cap() {
         .is_err());
     assert!(w.set_local_damping(1.0).is_err());
 }
+
+#[test]
+fn the_step_estimate_scales_with_the_safety_factor_and_factors_past_the_measured_edge_are_refused()
+{
+    let p = Particles::new(
+        vec![Vec3::new(0.0, 0.0, 0.0), Vec3::new(1.9e-3, 0.0, 0.0)],
+        vec![1e-3, 1e-3],
+        2650.0,
+    )
+    .unwrap();
+    let mut w = World::new(
+        p,
+        Domain::Open,
+        RollingResistanceLinear::default(),
+        WorldConfig::default(),
+    )
+    .unwrap();
+    let base = w.stable_time_step();
+    w.set_safety_factor(2.0 * w.config().safety_factor).unwrap();
+    let doubled = w.stable_time_step();
+    assert!(
+        (doubled / base - 2.0).abs() < 1e-12,
+        "estimate {doubled} is twice {base}"
+    );
+    w.set_safety_factor(dem_core::MAX_SAFETY_FACTOR).unwrap();
+    for bad in [dem_core::MAX_SAFETY_FACTOR * 1.001, 0.0, -0.5, f64::NAN] {
+        match w.set_safety_factor(bad) {
+            Err(dem_core::Error::InvalidParameter { name, reason, .. }) => {
+                assert_eq!(name, "safety_factor");
+                assert!(reason.contains("2.8"), "{reason}");
+            }
+            other => panic!("{bad}: {other:?}"),
+        }
+    }
+    assert_eq!(w.config().safety_factor, dem_core::MAX_SAFETY_FACTOR);
+}

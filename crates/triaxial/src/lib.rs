@@ -13,6 +13,8 @@ pub mod membrane;
 #[cfg(feature = "plots")]
 pub mod plot;
 pub use membrane::{MembraneInertia, MembraneSettings};
+pub mod preset;
+pub use preset::{Preset, PresetTarget, PresetValues};
 pub mod progress;
 pub mod record;
 pub mod vtk;
@@ -37,4 +39,5 @@ pub mod protocol;
 pub use protocol::{
     run_cyclic, run_monotonic, CyclicConfig, Drainage, Fluid, InertiaPolicy, MonotonicConfig,
     QuasiStatic, RecordConfig, StopReason, TestResult, VolumeSource, VtkSnapshot,
+    MAX_TEST_SAFETY_FACTOR,
 };

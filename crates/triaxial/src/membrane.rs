@@ -28,6 +28,13 @@ use cst_membrane::MembraneConfig;
 use dem_core::{ContactLaw, World};
 use serde::{Deserialize, Serialize};
 
+/// The membrane element edge at which the mesh was measured to let a grain through
+/// (`edge_diameters`, mean grain diameters) \[-\]: on the 400-grain `drained_compare` sample
+/// a grain passed through a mesh of edge 1.0 d at 8.5 % axial strain, where 0.5 d held to
+/// 10 % (docs/user-guide.md, "The flexible membrane (paper set-up)"). Settings must stay
+/// below it.
+pub const MAX_EDGE_DIAMETERS: f64 = 1.0;
+
 /// Membrane settings of a sample on the FlexibleMembrane boundary (serde; part of
 /// [`crate::SampleSpec`]). Lengths are given relative to the mean grain diameter `d_mean`
 /// so that one setting serves every scale.
@@ -193,8 +200,8 @@ impl MembraneSettings {
         check(
             "membrane.edge_diameters",
             self.edge_diameters,
-            self.edge_diameters > 0.0,
-            "must be > 0 [mean grain diameters]",
+            self.edge_diameters > 0.0 && self.edge_diameters < MAX_EDGE_DIAMETERS,
+            "must be in (0, 1) [mean grain diameters] (default 0.5): at 1.0 a grain passed through the membrane at 8.5 % axial strain (docs/user-guide.md, \"The flexible membrane\")",
         )?;
         check(
             "membrane.row_diameters",

@@ -190,6 +190,20 @@ pub struct MonotonicConfig {
     /// engineering strains.
     #[serde(default, skip_serializing_if = "std::ops::Not::not")]
     pub true_strain_rate: bool,
+    /// Safety factor of the time-step estimate during the test
+    /// ([`dem_core::WorldConfig::safety_factor`]), or `None` (default): the sample's own
+    /// (0.8). Set on the world when the test starts, so it stays for the rest of the
+    /// world's life (a checkpoint keeps it). The speed–accuracy knob of the step size:
+    /// steps scale as 1 / factor; in (0, [`MAX_TEST_SAFETY_FACTOR`]] (docs/speed-accuracy.md,
+    /// "Time-step factor").
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub time_step_safety: Option<f64>,
+    /// Cundall local damping coefficient during the test
+    /// ([`dem_core::WorldConfig::local_damping`]) in \[0, 1), or `None` (default): the
+    /// sample's own (0.7, PFC's quasi-static default). Set on the world when the test starts
+    /// (a checkpoint keeps it).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub local_damping: Option<f64>,
 }
 
 impl MonotonicConfig {
@@ -223,6 +237,8 @@ impl MonotonicConfig {
             progress: false,
             other_cell_pressure: false,
             true_strain_rate: false,
+            time_step_safety: None,
+            local_damping: None,
         }
     }
 }
@@ -257,6 +273,20 @@ pub struct CyclicConfig {
     /// [`MonotonicConfig::other_cell_pressure`]).
     #[serde(default)]
     pub other_cell_pressure: bool,
+    /// Safety factor of the time-step estimate during the test
+    /// ([`dem_core::WorldConfig::safety_factor`]), or `None` (default): the sample's own
+    /// (0.8). Set on the world when the test starts, so it stays for the rest of the
+    /// world's life (a checkpoint keeps it). The speed–accuracy knob of the step size:
+    /// steps scale as 1 / factor; in (0, [`MAX_TEST_SAFETY_FACTOR`]] (docs/speed-accuracy.md,
+    /// "Time-step factor").
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub time_step_safety: Option<f64>,
+    /// Cundall local damping coefficient during the test
+    /// ([`dem_core::WorldConfig::local_damping`]) in \[0, 1), or `None` (default): the
+    /// sample's own (0.7, PFC's quasi-static default). Set on the world when the test starts
+    /// (a checkpoint keeps it).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub local_damping: Option<f64>,
 }
 
 impl CyclicConfig {
@@ -281,6 +311,8 @@ impl CyclicConfig {
             max_steps: 10_000_000,
             progress: false,
             other_cell_pressure: false,
+            time_step_safety: None,
+            local_damping: None,
         }
     }
 }
@@ -941,6 +973,40 @@ pub(crate) enum StateRef<'a> {
     Cyclic(&'a CyclicState),
 }
 
+/// The largest time-step safety factor a test accepts
+/// ([`MonotonicConfig::time_step_safety`]) \[-\]: 2.4 (3 times the default 0.8). The grains
+/// alone stay bounded to dem-core's [`dem_core::MAX_SAFETY_FACTOR`] (2.8); in the drained
+/// test of a 2,000-grain rigid box at 2.8 q_peak fell 6.6 % and eps_v at 10 % moved 1.3 %
+/// (absolute) from the 0.8 run, while 1.6 to 2.4 stayed within the scatter between runs
+/// (docs/speed-accuracy.md, "Time-step factor").
+pub const MAX_TEST_SAFETY_FACTOR: f64 = 2.4;
+
+/// Checks a test's time-step safety factor against [`MAX_TEST_SAFETY_FACTOR`].
+pub(crate) fn check_time_step_safety(f: f64) -> Result<f64> {
+    check(
+        "time_step_safety",
+        f,
+        f > 0.0 && f <= MAX_TEST_SAFETY_FACTOR,
+        "must be in (0, 2.4] [-] (default 0.8): at 2.8 the drained test's q_peak and eps_v left the scatter between runs (docs/speed-accuracy.md, \"Time-step factor\")",
+    )
+}
+
+/// Sets a test's time-step safety factor and local damping on the world (nothing for
+/// `None`).
+fn set_test_numerics<L: ContactLaw>(
+    world: &mut World<L>,
+    safety: Option<f64>,
+    local_damping: Option<f64>,
+) -> Result<()> {
+    if let Some(f) = safety {
+        world.set_safety_factor(check_time_step_safety(f)?)?;
+    }
+    if let Some(a) = local_damping {
+        world.set_local_damping(a)?;
+    }
+    Ok(())
+}
+
 /// Wraps an error that stopped a test that had recorded, with its records.
 fn stopped(e: TriaxialError, run: &Runner) -> TriaxialError {
     if run.result.records.is_empty() {
@@ -963,7 +1029,10 @@ pub(crate) fn monotonic<L: ContactLaw, B: Boundary<L> + ?Sized, O: Observer<L, B
     dem_core::on_worker(|| {
         let mut state = match resume {
             Some(s) => s,
-            None => MonotonicState::start(world, drv, cfg)?,
+            None => {
+                set_test_numerics(world, cfg.time_step_safety, cfg.local_damping)?;
+                MonotonicState::start(world, drv, cfg)?
+            }
         };
         state
             .drive(world, drv, cfg, obs)
@@ -1225,7 +1294,10 @@ pub(crate) fn cyclic<L: ContactLaw, B: Boundary<L> + ?Sized, O: Observer<L, B>>(
     dem_core::on_worker(|| {
         let mut state = match resume {
             Some(s) => s,
-            None => CyclicState::start(world, drv, cfg)?,
+            None => {
+                set_test_numerics(world, cfg.time_step_safety, cfg.local_damping)?;
+                CyclicState::start(world, drv, cfg)?
+            }
         };
         state
             .drive(world, drv, cfg, obs)

@@ -43,7 +43,7 @@ fn options_override_the_file_in_order_and_unknown_or_bad_options_are_errors_nami
         "--fluid-moduli",
         "1e9, 3e9",
         "--membrane.edge-diameters",
-        "1.5",
+        "0.75",
         "--boundary",
         "PeriodicCell",
         "--volume_source",
@@ -66,7 +66,7 @@ fn options_override_the_file_in_order_and_unknown_or_bad_options_are_errors_nami
         strain: 0.03,
         ..Default::default()
     };
-    expect.membrane.edge_diameters = 1.5;
+    expect.membrane.edge_diameters = 0.75;
     assert_eq!(c, expect);
 
     let err = |a: &[&str]| from_args::<UndrainedMonotonicConfig>(&args(a), "u").unwrap_err();
@@ -335,4 +335,110 @@ fn config_files_apply_in_order_flags_take_false_and_key_equals_value_works() {
         "{e}"
     );
     let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn a_preset_sets_the_defaults_of_its_knobs_and_options_given_explicitly_win() {
+    use triaxial::Preset;
+    let out = temp_out("preset");
+    let run = |a: &[&str]| {
+        let mut v = vec!["--out", out.as_str()];
+        v.extend_from_slice(a);
+        args(&v)
+    };
+    for p in Preset::ALL {
+        let v = p.values();
+        let Cli::Run(d) =
+            from_args::<DrainedCompareConfig>(&run(&["--preset", p.name()]), "d").unwrap()
+        else {
+            panic!("not a run")
+        };
+        assert_eq!(d.preset, Some(p));
+        assert_eq!(
+            (d.inertia, d.time_step_safety),
+            (v.inertia, Some(v.time_step_safety))
+        );
+        let Cli::Run(c) =
+            from_args::<UndrainedCyclicConfig>(&run(&["--preset", p.name()]), "c").unwrap()
+        else {
+            panic!("not a run")
+        };
+        assert_eq!(c.period, p.cyclic_period());
+        assert_eq!(c.time_step_safety, Some(v.time_step_safety));
+    }
+    // An explicit key wins whether it comes before or after the preset.
+    for a in [
+        ["--inertia", "2e-4", "--preset", "fast"],
+        ["--preset", "fast", "--inertia", "2e-4"],
+    ] {
+        let Cli::Run(m) = from_args::<UndrainedMonotonicConfig>(&run(&a), "m").unwrap() else {
+            panic!("not a run")
+        };
+        assert_eq!(m.inertia, 2e-4);
+        assert_eq!(
+            m.time_step_safety,
+            Some(Preset::Fast.values().time_step_safety)
+        );
+    }
+    // No preset: the paper's setting, which the Paper preset names.
+    let Cli::Run(d) = from_args::<DrainedCompareConfig>(&run(&[]), "d").unwrap() else {
+        panic!("not a run")
+    };
+    assert_eq!(d.inertia, Preset::Paper.values().inertia);
+    let e = from_args::<DrainedCompareConfig>(&run(&["--preset", "quick"]), "d").unwrap_err();
+    assert!(
+        matches!(&e, TriaxialError::Cli { option, .. } if option == "--preset"),
+        "{e}"
+    );
+}
+
+#[test]
+fn every_knob_past_its_measured_stability_edge_is_refused_naming_the_knob_and_its_limit() {
+    let out = temp_out("edges");
+    let err = |a: &[&str]| {
+        let mut v = vec!["--out", out.as_str()];
+        v.extend_from_slice(a);
+        match from_args::<DrainedCompareConfig>(&args(&v), "d") {
+            Err(TriaxialError::InvalidParameter { name, reason, .. }) => (name, reason),
+            Err(e) => panic!("{a:?}: expected InvalidParameter, got {e}"),
+            Ok(_) => panic!("{a:?}: accepted"),
+        }
+    };
+    // (option, a value past the edge, the key named, the limit the message gives)
+    let edges = [
+        ("--inertia", "1.1e-3", "inertia", "1e-3"),
+        ("--time-step-safety", "2.5", "time_step_safety", "2.4"),
+        ("--time-step-safety", "0", "time_step_safety", "2.4"),
+        ("--local-damping", "1.0", "local_damping", "[0, 1)"),
+        (
+            "--membrane.edge-diameters",
+            "1.0",
+            "membrane.edge_diameters",
+            "(0, 1)",
+        ),
+        (
+            "--membrane.inertia.QuasiStatic.damping_ratio",
+            "1.5",
+            "membrane.damping_ratio",
+            "[0, 1]",
+        ),
+    ];
+    for (opt, bad, key, limit) in edges {
+        let (name, reason) = err(&[opt, bad]);
+        assert_eq!(name, key, "{opt} {bad}");
+        assert!(reason.contains(limit), "{opt} {bad}: {reason}");
+    }
+    // At the edges themselves: accepted.
+    for a in [
+        ["--inertia", "1e-3"],
+        ["--time-step-safety", "2.4"],
+        ["--membrane.edge-diameters", "0.99"],
+    ] {
+        let mut v = vec!["--out", out.as_str()];
+        v.extend_from_slice(&a);
+        assert!(
+            from_args::<DrainedCompareConfig>(&args(&v), "d").is_ok(),
+            "{a:?}"
+        );
+    }
 }

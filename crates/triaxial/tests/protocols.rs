@@ -770,3 +770,33 @@ fn a_test_at_another_cell_pressure_than_the_consolidation_is_refused_unless_aske
         last.s_r
     );
 }
+
+#[test]
+fn the_test_step_follows_its_safety_factor_and_halves_the_steps_to_a_strain_when_doubled() {
+    let s = rigid();
+    let base = s.run_monotonic(&drained(s, 0.002)).unwrap();
+    let mut c = drained(s, 0.002);
+    c.time_step_safety = Some(1.6);
+    let fast = s.run_monotonic(&c).unwrap();
+    let (a, b) = (base.records.last().unwrap(), fast.records.last().unwrap());
+    let dt_ratio = b.dt / a.dt;
+    assert!((dt_ratio - 2.0).abs() < 0.1, "step ratio {dt_ratio}");
+    let steps = |r: &TestResult| r.records.last().unwrap().step - r.records[0].step;
+    let steps_ratio = steps(&fast) as f64 / steps(&base) as f64;
+    assert!(
+        (steps_ratio - 0.5).abs() < 0.05,
+        "steps ratio {steps_ratio}"
+    );
+    // Same strain, same sample: the deviator barely moves with the step size.
+    let dq = (b.q - a.q).abs() / a.q;
+    assert!(dq < 0.03, "q {} against {}", b.q, a.q);
+    for bad in [0.0, -1.0, MAX_TEST_SAFETY_FACTOR * 1.01, f64::NAN] {
+        c.time_step_safety = Some(bad);
+        match s.run_monotonic(&c) {
+            Err(TriaxialError::InvalidParameter { name, .. }) => {
+                assert_eq!(name, "time_step_safety")
+            }
+            other => panic!("{bad}: {:?}", other.map(|r| r.records.len())),
+        }
+    }
+}

@@ -29,6 +29,12 @@ pub use runs::{
     run_undrained_monotonic, RunError, TestRun,
 };
 
+/// The largest inertia number an example accepts (`inertia`) \[-\]: the stability edge of
+/// the strain rate measured at paper scale (docs/speed-accuracy.md, "Inertia number"): at
+/// 1e-3 the rigid box's q_peak is 10 % above the paper's I = 1e-4 and the membrane sample
+/// folded through itself at 11.9 % axial strain, so faster is not a quasi-static test.
+pub const MAX_INERTIA_NUMBER: f64 = 1e-3;
+
 /// The preparation settings every example exposes (`--preparation.max-steps 2000000`).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
@@ -149,6 +155,20 @@ pub struct DrainedCompareConfig {
     /// back from their CSV files, the checkpoint's test continues to the same bits, the
     /// rest run as usual.
     pub resume: Option<String>,
+    /// Speed–accuracy preset ([`crate::Preset`]: `fast`, `paper`, `converged`), or absent
+    /// (default): the paper's setting. It sets the defaults of its knobs (the inertia
+    /// number or cyclic period and `time_step_safety`); keys given explicitly still win.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub preset: Option<crate::Preset>,
+    /// Time-step safety factor while shearing ([`crate::MonotonicConfig::time_step_safety`]),
+    /// in (0, [`crate::MAX_TEST_SAFETY_FACTOR`]], or absent (default): the sample's 0.8.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub time_step_safety: Option<f64>,
+    /// Cundall local damping of the grains while shearing
+    /// ([`crate::MonotonicConfig::local_damping`]) in \[0, 1), or absent (default): the
+    /// sample's 0.7.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub local_damping: Option<f64>,
     /// Accept the nearest reachable void ratio when the target is out of the preparation's
     /// reach (default false: an error that gives the reachable range).
     pub nearest: bool,
@@ -182,6 +202,9 @@ impl Default for DrainedCompareConfig {
             checkpoint_minutes: 10.0,
             resume: None,
             nearest: false,
+            preset: None,
+            time_step_safety: None,
+            local_damping: None,
             vtk_at: None,
         }
     }
@@ -289,6 +312,20 @@ pub struct UndrainedMonotonicConfig {
     /// back from their CSV files, the checkpoint's test continues to the same bits, the
     /// rest run as usual.
     pub resume: Option<String>,
+    /// Speed–accuracy preset ([`crate::Preset`]: `fast`, `paper`, `converged`), or absent
+    /// (default): the paper's setting. It sets the defaults of its knobs (the inertia
+    /// number or cyclic period and `time_step_safety`); keys given explicitly still win.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub preset: Option<crate::Preset>,
+    /// Time-step safety factor while shearing ([`crate::MonotonicConfig::time_step_safety`]),
+    /// in (0, [`crate::MAX_TEST_SAFETY_FACTOR`]], or absent (default): the sample's 0.8.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub time_step_safety: Option<f64>,
+    /// Cundall local damping of the grains while shearing
+    /// ([`crate::MonotonicConfig::local_damping`]) in \[0, 1), or absent (default): the
+    /// sample's 0.7.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub local_damping: Option<f64>,
     /// Accept the nearest reachable void ratio when the target is out of the preparation's
     /// reach (default false: an error that gives the reachable range).
     pub nearest: bool,
@@ -340,6 +377,9 @@ impl Default for UndrainedMonotonicConfig {
             checkpoint_minutes: 10.0,
             resume: None,
             nearest: false,
+            preset: None,
+            time_step_safety: None,
+            local_damping: None,
         }
     }
 }
@@ -403,6 +443,20 @@ pub struct UndrainedCyclicConfig {
     /// back from their CSV files, the checkpoint's test continues to the same bits, the
     /// rest run as usual.
     pub resume: Option<String>,
+    /// Speed–accuracy preset ([`crate::Preset`]: `fast`, `paper`, `converged`), or absent
+    /// (default): the paper's setting. It sets the defaults of its knobs (the inertia
+    /// number or cyclic period and `time_step_safety`); keys given explicitly still win.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub preset: Option<crate::Preset>,
+    /// Time-step safety factor while shearing ([`crate::MonotonicConfig::time_step_safety`]),
+    /// in (0, [`crate::MAX_TEST_SAFETY_FACTOR`]], or absent (default): the sample's 0.8.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub time_step_safety: Option<f64>,
+    /// Cundall local damping of the grains while shearing
+    /// ([`crate::MonotonicConfig::local_damping`]) in \[0, 1), or absent (default): the
+    /// sample's 0.7.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub local_damping: Option<f64>,
     /// Accept the nearest reachable void ratio when the target is out of the preparation's
     /// reach (default false: an error that gives the reachable range).
     pub nearest: bool,
@@ -452,6 +506,9 @@ impl Default for UndrainedCyclicConfig {
             checkpoint_minutes: 10.0,
             resume: None,
             nearest: false,
+            preset: None,
+            time_step_safety: None,
+            local_damping: None,
         }
     }
 }
@@ -806,7 +863,9 @@ pub fn to_toml<C: Serialize>(cfg: &C) -> Result<String> {
 ///
 /// Errors: [`TriaxialError::Cli`] naming the option for an unknown key, a missing or
 /// unparsable value; errors of [`load`] for the `--config` file.
-pub fn from_args<C: Serialize + DeserializeOwned + Default + ExampleConfig>(
+pub fn from_args<
+    C: Serialize + DeserializeOwned + Default + ExampleConfig + crate::PresetTarget,
+>(
     args: &[String],
     usage: &str,
 ) -> Result<Cli<C>> {
@@ -819,7 +878,9 @@ pub fn from_args<C: Serialize + DeserializeOwned + Default + ExampleConfig>(
         return Ok(Cli::Help(format!(
             "{usage}\n\noptions: --config FILE.toml, then --KEY VALUE for any key below \
              or --KEY=VALUE (dashes or underscores; dotted for tables; lists comma separated; \
-             booleans are flags, `--flag false` switches one off; several --config files apply in order)\n\n\
+             booleans are flags, `--flag false` switches one off; several --config files apply in order); \
+             --preset fast|paper|converged sets the speed-accuracy knobs' defaults (inertia, \
+             or the cyclic period, and time_step_safety), which keys given explicitly override\n\n\
              defaults:\n{defaults}"
         )));
     }
@@ -831,8 +892,34 @@ pub fn from_args<C: Serialize + DeserializeOwned + Default + ExampleConfig>(
             _ => vec![a.clone()],
         })
         .collect();
-    let mut table =
-        toml::Value::try_from(C::default()).map_err(|e| cli("(defaults)", e.to_string()))?;
+    let table = |c: &C| toml::Value::try_from(c).map_err(|e| cli("(defaults)", e.to_string()));
+    let mut layered = layer_options::<C>(table(&C::default())?, &args)?;
+    // A preset sets the defaults under the files and options: apply it to the defaults
+    // and lay the same files and options over them again.
+    if let Some(p) = layered.get("preset").cloned() {
+        let preset: crate::Preset = p
+            .try_into()
+            .map_err(|e: toml::de::Error| cli("--preset", e.to_string()))?;
+        let mut base = C::default();
+        preset.apply(&mut base);
+        layered = layer_options::<C>(table(&base)?, &args)?;
+    }
+    let cfg: C = layered
+        .try_into()
+        .map_err(|e: toml::de::Error| cli("(options)", e.to_string()))?;
+    cfg.validate()?;
+    Ok(Cli::Run(cfg))
+}
+
+/// `--config` files and `--KEY VALUE` options laid over `table`, in order.
+fn layer_options<C: DeserializeOwned>(
+    mut table: toml::Value,
+    args: &[String],
+) -> Result<toml::Value> {
+    let cli = |option: &str, reason: String| TriaxialError::Cli {
+        option: option.to_string(),
+        reason,
+    };
     let mut k = 0;
     while k < args.len() {
         let opt = &args[k];
@@ -885,11 +972,7 @@ pub fn from_args<C: Serialize + DeserializeOwned + Default + ExampleConfig>(
         };
         set(&mut table, &path, value).map_err(|r| cli(opt, r))?;
     }
-    let cfg: C = table
-        .try_into()
-        .map_err(|e: toml::de::Error| cli("(options)", e.to_string()))?;
-    cfg.validate()?;
-    Ok(Cli::Run(cfg))
+    Ok(table)
 }
 
 /// `over`'s keys written into `base`, tables merged key by key.
@@ -977,6 +1060,35 @@ fn typed(current: Option<&toml::Value>, text: &str) -> std::result::Result<toml:
     })
 }
 
+impl crate::PresetTarget for DrainedCompareConfig {
+    /// Sets `preset`, `inertia` and `time_step_safety`.
+    fn apply_preset(&mut self, preset: crate::Preset) {
+        let v = preset.values();
+        self.preset = Some(preset);
+        self.inertia = v.inertia;
+        self.time_step_safety = Some(v.time_step_safety);
+    }
+}
+
+impl crate::PresetTarget for UndrainedMonotonicConfig {
+    /// Sets `preset`, `inertia` and `time_step_safety`.
+    fn apply_preset(&mut self, preset: crate::Preset) {
+        let v = preset.values();
+        self.preset = Some(preset);
+        self.inertia = v.inertia;
+        self.time_step_safety = Some(v.time_step_safety);
+    }
+}
+
+impl crate::PresetTarget for UndrainedCyclicConfig {
+    /// Sets `preset`, `period` ([`crate::Preset::cyclic_period`]) and `time_step_safety`.
+    fn apply_preset(&mut self, preset: crate::Preset) {
+        self.preset = Some(preset);
+        self.period = preset.cyclic_period();
+        self.time_step_safety = Some(preset.values().time_step_safety);
+    }
+}
+
 /// A configuration an example can check whole before any work ([`from_args`] calls it):
 /// every number in its range, every folder writable, the size within the machine's memory.
 pub trait ExampleConfig {
@@ -1002,7 +1114,20 @@ fn validate_common(
     cell_pressure: f64,
     checkpoint_minutes: f64,
     samples: Option<&str>,
+    time_step_safety: Option<f64>,
+    local_damping: Option<f64>,
 ) -> Result<()> {
+    if let Some(f) = time_step_safety {
+        crate::protocol::check_time_step_safety(f)?;
+    }
+    if let Some(a) = local_damping {
+        crate::error::check(
+            "local_damping",
+            a,
+            (0.0..1.0).contains(&a),
+            "must be in [0, 1) [-] (0.7: PFC's quasi-static default)",
+        )?;
+    }
     if out.trim().is_empty() {
         return Err(TriaxialError::Cli {
             option: "--out".into(),
@@ -1016,8 +1141,8 @@ fn validate_common(
         crate::error::check(
             "inertia",
             i,
-            i > 0.0 && i <= 1.0,
-            "must be in (0, 1] [-] (1e-4: the paper's quasi-static cap)",
+            i > 0.0 && i <= MAX_INERTIA_NUMBER,
+            "must be in (0, 1e-3] [-] (1e-4: the paper's quasi-static cap; at 1e-3 the rigid box's q_peak is already 10 % above it and the paper-scale membrane folded through itself: docs/speed-accuracy.md)",
         )?;
     }
     crate::error::check("e0", e0, e0 > 0.0 && e0 < 10.0, "must be in (0, 10) [-]")?;
@@ -1100,6 +1225,8 @@ impl ExampleConfig for DrainedCompareConfig {
             self.cell_pressure,
             self.checkpoint_minutes,
             self.samples.as_deref(),
+            self.time_step_safety,
+            self.local_damping,
         )?;
         if self.boundaries.is_empty() {
             return Err(TriaxialError::Cli {
@@ -1134,6 +1261,8 @@ impl ExampleConfig for UndrainedMonotonicConfig {
             self.cell_pressure,
             self.checkpoint_minutes,
             self.samples.as_deref(),
+            self.time_step_safety,
+            self.local_damping,
         )?;
         validate_fluid_moduli(&self.fluid_moduli, self.back_pressure)?;
         self.preparation.validate()?;
@@ -1151,6 +1280,8 @@ impl ExampleConfig for UndrainedCyclicConfig {
             self.cell_pressure,
             self.checkpoint_minutes,
             self.samples.as_deref(),
+            self.time_step_safety,
+            self.local_damping,
         )?;
         validate_fluid_moduli(&self.fluid_moduli, self.back_pressure)?;
         positive("csr", self.csr, "must be > 0 [-]")?;

@@ -112,6 +112,8 @@ pub fn drained_compare_test(
     mc.progress = true;
     mc.records.interval = 1000;
     mc.quasi_static.max_inertia_number = cfg.inertia * 1.5;
+    mc.time_step_safety = cfg.time_step_safety;
+    mc.local_damping = cfg.local_damping;
     mc.vtk_at = cfg
         .vtk_at
         .clone()
@@ -416,6 +418,8 @@ pub fn run_undrained_monotonic(cfg: &UndrainedMonotonicConfig) -> Result<Vec<Tes
             mc.quasi_static.max_inertia_number = 1.5 * cfg.inertia;
         }
         mc.vtk_at = vec![0.5 * cfg.strain, cfg.strain];
+        mc.time_step_safety = cfg.time_step_safety;
+        mc.local_damping = cfg.local_damping;
         let comments = vec![format!(
             "undrained_monotonic {name} in {:?}, sigma_c {sigma_c} Pa, back pressure {} Pa, volume source {:?}, {note}",
             cfg.boundary, cfg.back_pressure, cfg.volume_source
@@ -452,6 +456,8 @@ pub fn undrained_cyclic_test(cfg: &UndrainedCyclicConfig, kf: f64) -> CyclicConf
     cc.progress = true;
     cc.records.interval = 500;
     cc.quasi_static.max_inertia_number = 1e-3;
+    cc.time_step_safety = cfg.time_step_safety;
+    cc.local_damping = cfg.local_damping;
     cc
 }
 

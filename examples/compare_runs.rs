@@ -10,15 +10,15 @@
 //! phi_peak_deg=<f> a_peak=<f> eps_v_5pct=<f> eps_a_end=<f> eps_v_end=<f>` and, for every
 //! file after the first, one line of its errors against the first:
 //! `error run=<path> q_peak_pct=<f> eps_a_peak=<f> phi_peak_deg=<f> a_peak=<f>
-//! eps_v_5pct=<f> eps_v_end=<f>` (q_peak relative in %, the others as differences; strains
-//! in %, compression positive, eps_v from the boundary's volume; `NaN` where a run does not
-//! reach 5 %). `--thin STEP` first thins every run to one record per `STEP` of axial strain
+//! eps_v_5pct=<f> eps_v_10pct=<f> eps_v_end=<f>` ([`triaxial::Comparison`]: q_peak relative
+//! in %, the others as differences; strains in %, compression positive, eps_v from the
+//! boundary's volume; `NaN` where a run does not reach 5 % or 10 %). `--thin STEP` first thins every run to one record per `STEP` of axial strain
 //! (`triaxial::thin_by_axial_strain`), the grid of the shipped results, so a run recorded
 //! every 1,000 steps compares with a thinned reference on the same points. `eps_v_end`
-//! compares the two runs' last records, so give runs to the same axial strain.
+//! compares the two runs at the smaller of their last axial strains.
 
 use std::process::ExitCode;
-use triaxial::{at_axial_strain, read_csv_file, thin_by_axial_strain, Record, Summary};
+use triaxial::{at_axial_strain, read_csv_file, thin_by_axial_strain, Comparison, Record, Summary};
 
 const USAGE: &str = "usage: compare_runs [--thin STEP] REFERENCE.csv RUN.csv [RUN.csv ...]";
 
@@ -87,18 +87,14 @@ fn main() -> ExitCode {
             100.0 * fig.s.eps_a_end,
             100.0 * fig.s.eps_v_end
         );
-        runs.push((f.clone(), fig));
+        runs.push((f.clone(), recs));
     }
-    let (_, r0) = &runs[0];
-    for (f, r) in &runs[1..] {
+    let (_, reference) = &runs[0];
+    for (f, run) in &runs[1..] {
+        let c = Comparison::of(reference, run).expect("both runs have records");
         println!(
-            "error run={f} q_peak_pct={:+.2} eps_a_peak={:+.3} phi_peak_deg={:+.2} a_peak={:+.3} eps_v_5pct={:+.3} eps_v_end={:+.3}",
-            100.0 * (r.s.q_peak - r0.s.q_peak) / r0.s.q_peak,
-            100.0 * (r.s.eps_a_peak - r0.s.eps_a_peak),
-            r.s.phi_peak_deg - r0.s.phi_peak_deg,
-            r.s.a_peak - r0.s.a_peak,
-            100.0 * (r.eps_v_5 - r0.eps_v_5),
-            100.0 * (r.s.eps_v_end - r0.s.eps_v_end)
+            "error run={f} q_peak_pct={:+.2} eps_a_peak={:+.3} phi_peak_deg={:+.2} a_peak={:+.3} eps_v_5pct={:+.3} eps_v_10pct={:+.3} eps_v_end={:+.3}",
+            c.q_peak_pct, c.eps_a_peak, c.phi_peak_deg, c.a_peak, c.eps_v_5pct, c.eps_v_10pct, c.eps_v_end
         );
     }
     ExitCode::SUCCESS

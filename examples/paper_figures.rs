@@ -28,9 +28,10 @@
 //! the same command continues it: a folder whose tests all finished (their CSV has its
 //! `# stop:` line) is read back, not run again; a folder with a checkpoint
 //! (`--checkpoint-minutes`, default 10) continues from it to the same bits; samples are
-//! prepared once and reused with `--samples`. `--inertia` trades accuracy for speed (the
-//! monotonic tests' steps scale as 1/I; measured errors in docs/speed-accuracy.md: at 1e-3
-//! the paper-scale membrane folds before 15 %): give each setting its own `--out`, since
+//! prepared once and reused with `--samples`. `--preset fast|paper|converged`,
+//! `--inertia` and `--time-step-safety` trade accuracy for speed (the monotonic tests' steps
+//! scale as 1 / (I factor); measured errors in docs/speed-accuracy.md: at I = 1e-3 the
+//! paper-scale membrane folds before 15 %): give each setting its own `--out`, since
 //! a finished folder is read back whatever it was run with. `--dry-run` prints each folder's state and
 //! runs nothing. A folder with some tests finished but no checkpoint runs again from its first
 //! test. Each folder gets its experiment's configuration as `config.toml` (run it alone with
@@ -50,12 +51,13 @@
 use boundary_conditions::BoundaryKind;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
+use triaxial::config::MAX_INERTIA_NUMBER;
 use triaxial::config::{
     self, run_drained_compare, run_undrained_cyclic, run_undrained_monotonic, DrainedCompareConfig,
     UndrainedCyclicConfig, UndrainedMonotonicConfig,
 };
 use triaxial::plot::PaperFigure;
-use triaxial::{read_csv_file, Record, Summary, VolumeSource};
+use triaxial::{read_csv_file, Preset, Record, Summary, VolumeSource, MAX_TEST_SAFETY_FACTOR};
 
 const USAGE: &str = "usage: paper_figures (--figure 4,5,... | --all) [options]
   --figure LIST         the paper's figures, comma separated: 4, 5, 6, 7, 8, 9, 10, 11
@@ -64,8 +66,12 @@ const USAGE: &str = "usage: paper_figures (--figure 4,5,... | --all) [options]
   --samples DIR         folder of prepared samples, shared with the other examples
   --n N                 N grains at the examples' default size instead of the paper's 7,500
   --strain EPS          axial strain at the end of the monotonic tests (default 0.15)
-  --inertia I           inertia number of the monotonic tests (default 1e-4, the paper's;
-                        3e-4 and 1e-3 are faster and less accurate: docs/speed-accuracy.md)
+  --preset P            speed-accuracy preset of every test: fast, paper (the default) or
+                        converged (docs/speed-accuracy.md, \"Presets\"); --inertia and
+                        --time-step-safety given explicitly win
+  --inertia I           inertia number of the monotonic tests, in (0, 1e-3] (default 1e-4, the
+                        paper's; 3e-4 and 1e-3 are faster and less accurate: docs/speed-accuracy.md)
+  --time-step-safety F  safety factor of the time step while testing, in (0, 2.4] (default 0.8)
   --checkpoint-minutes M  a checkpoint of the running test every M minutes (default 10)
   --dry-run             print what is finished, what would resume, what would run; run nothing
   --from DIR            draw from every record CSV in DIR (one run per file); run nothing";
@@ -77,7 +83,9 @@ struct Args {
     samples: Option<String>,
     n: Option<usize>,
     strain: f64,
-    inertia: f64,
+    preset: Option<Preset>,
+    inertia: Option<f64>,
+    time_step_safety: Option<f64>,
     checkpoint_minutes: f64,
     dry_run: bool,
     /// Fig. 6 (drawn from particle snapshots, not records).
@@ -92,7 +100,9 @@ fn parse_args() -> Result<Args, String> {
         samples: None,
         n: None,
         strain: 0.15,
-        inertia: 1e-4,
+        preset: None,
+        inertia: None,
+        time_step_safety: None,
         checkpoint_minutes: 10.0,
         dry_run: false,
         fig6: false,
@@ -124,13 +134,34 @@ fn parse_args() -> Result<Args, String> {
             }
             "--inertia" => {
                 let v = value()?;
-                a.inertia = v
-                    .parse()
-                    .ok()
-                    .filter(|i: &f64| *i > 0.0 && *i <= 1e-2)
-                    .ok_or(format!(
-                        "--inertia: '{v}' is not an inertia number in (0, 1e-2]"
-                    ))?;
+                a.inertia = Some(
+                    v.parse()
+                        .ok()
+                        .filter(|i: &f64| *i > 0.0 && *i <= MAX_INERTIA_NUMBER)
+                        .ok_or(format!(
+                            "--inertia: '{v}' is not an inertia number in (0, 1e-3]"
+                        ))?,
+                );
+            }
+            "--time-step-safety" => {
+                let v = value()?;
+                a.time_step_safety = Some(
+                    v.parse()
+                        .ok()
+                        .filter(|f: &f64| *f > 0.0 && *f <= MAX_TEST_SAFETY_FACTOR)
+                        .ok_or(format!(
+                            "--time-step-safety: '{v}' is not a safety factor in (0, 2.4]"
+                        ))?,
+                );
+            }
+            "--preset" => {
+                let v = value()?;
+                a.preset = Some(
+                    Preset::ALL
+                        .into_iter()
+                        .find(|p| p.name() == v)
+                        .ok_or(format!("--preset: '{v}' is none of fast, paper, converged"))?,
+                );
             }
             "--checkpoint-minutes" => {
                 let v = value()?;
@@ -357,7 +388,6 @@ fn experiments(a: &Args) -> Vec<Experiment> {
             paper_scale,
             n: a.n,
             strain: a.strain,
-            inertia: a.inertia,
             samples: a.samples.clone(),
             checkpoint_minutes: a.checkpoint_minutes,
             vtk_at: Some(snapshot_strains(a.strain)),
@@ -468,7 +498,38 @@ fn experiments(a: &Args) -> Vec<Experiment> {
             vec![8e8],
         )),
     });
+    for e in &mut list {
+        a.set_knobs(&mut e.job);
+    }
     list
+}
+
+impl Args {
+    /// The preset, then the knobs given explicitly, on one experiment's configuration.
+    fn set_knobs(&self, job: &mut Job) {
+        match job {
+            Job::Drained(c) => {
+                if let Some(p) = self.preset {
+                    p.apply(c);
+                }
+                c.inertia = self.inertia.unwrap_or(c.inertia);
+                c.time_step_safety = self.time_step_safety.or(c.time_step_safety);
+            }
+            Job::Monotonic(c) => {
+                if let Some(p) = self.preset {
+                    p.apply(c);
+                }
+                c.inertia = self.inertia.unwrap_or(c.inertia);
+                c.time_step_safety = self.time_step_safety.or(c.time_step_safety);
+            }
+            Job::Cyclic(c) => {
+                if let Some(p) = self.preset {
+                    p.apply(c);
+                }
+                c.time_step_safety = self.time_step_safety.or(c.time_step_safety);
+            }
+        }
+    }
 }
 
 /// Where an experiment's folder stands.

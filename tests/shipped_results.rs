@@ -167,3 +167,38 @@ fn paper_figures_draws_the_shipped_figures_from_the_shipped_records() {
     }
     std::fs::remove_dir_all(&out).ok();
 }
+
+#[test]
+fn the_speed_accuracy_tables_and_chart_are_what_the_study_example_makes_of_the_shipped_runs() {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let svg = std::env::temp_dir().join(format!("pareto-{}.svg", std::process::id()));
+    let run = std::process::Command::new(example("speed_accuracy"))
+        .arg(root.join("docs/results/speed-accuracy-2000"))
+        .arg("--svg")
+        .arg(&svg)
+        .output()
+        .unwrap();
+    assert!(
+        run.status.success(),
+        "{}",
+        String::from_utf8_lossy(&run.stderr)
+    );
+    let stdout = String::from_utf8_lossy(&run.stdout);
+    let doc = std::fs::read_to_string(root.join("docs/speed-accuracy.md")).unwrap();
+    let rows: Vec<&str> = stdout.lines().filter(|l| l.starts_with("| ")).collect();
+    assert!(rows.len() > 10, "{stdout}");
+    for row in rows {
+        assert!(
+            doc.contains(row),
+            "docs/speed-accuracy.md lacks the row the study example prints:\n{row}"
+        );
+    }
+    let drawn = std::fs::read_to_string(&svg).unwrap();
+    let kept =
+        std::fs::read_to_string(root.join("docs/figures/speed-accuracy-2000/pareto.svg")).unwrap();
+    assert!(
+        kept == drawn,
+        "docs/figures/speed-accuracy-2000/pareto.svg is not current: draw it again (docs/speed-accuracy.md)"
+    );
+    std::fs::remove_file(&svg).ok();
+}

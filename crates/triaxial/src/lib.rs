@@ -23,7 +23,7 @@ pub use error::{error_chain, Result, TriaxialError};
 pub use progress::Progress;
 pub use record::{
     at_axial_strain, csv_header, csv_row, read_csv, read_csv_file, thin_by_axial_strain, to_csv,
-    write_csv_file, Record, Summary, COLUMNS,
+    write_csv_file, Comparison, Record, Summary, COLUMNS,
 };
 pub mod sample;
 #[cfg(any(test, feature = "proptest"))]

@@ -111,6 +111,99 @@ pub fn line_chart(
     Ok(())
 }
 
+/// Writes an SVG scatter chart of `series` to `path` (creating parent folders), x on a
+/// logarithmic axis (a cost such as wall time), one colour of dots per series, and each
+/// point of `marked` (label, x, y) circled in black with its label: the Pareto chart of the
+/// speed–accuracy study. Non-finite points and points with x <= 0 are dropped.
+///
+/// Errors: [`TriaxialError::Parse`] when no point is left; [`TriaxialError::Io`] when the
+/// file cannot be written.
+pub fn scatter_chart(
+    path: &Path,
+    title: &str,
+    x_label: &str,
+    y_label: &str,
+    series: &[Series],
+    marked: &[(String, f64, f64)],
+) -> Result<()> {
+    let ok = |x: f64, y: f64| x.is_finite() && x > 0.0 && y.is_finite();
+    let pts: Vec<Vec<(f64, f64)>> = series
+        .iter()
+        .map(|s| {
+            s.points
+                .iter()
+                .copied()
+                .filter(|&(x, y)| ok(x, y))
+                .collect()
+        })
+        .collect();
+    let marks: Vec<&(String, f64, f64)> = marked.iter().filter(|m| ok(m.1, m.2)).collect();
+    let xs = || {
+        pts.iter()
+            .flatten()
+            .map(|p| p.0)
+            .chain(marks.iter().map(|m| m.1))
+    };
+    let ys = || {
+        pts.iter()
+            .flatten()
+            .map(|p| p.1)
+            .chain(marks.iter().map(|m| m.2))
+    };
+    let (Some(_), Some(yr)) = (range(xs()), range(ys())) else {
+        return Err(TriaxialError::Parse {
+            line: 0,
+            reason: format!("chart {title}: no finite point to plot"),
+        });
+    };
+    // A log axis: pad by a factor instead of a fraction.
+    let lo = xs().fold(f64::INFINITY, f64::min) / 1.3;
+    let hi = xs().fold(0.0, f64::max) * 1.3;
+    if let Some(dir) = path.parent() {
+        if !dir.as_os_str().is_empty() {
+            std::fs::create_dir_all(dir).map_err(|e| io_err(dir, e))?;
+        }
+    }
+    let root = SVGBackend::new(path, (800, 560)).into_drawing_area();
+    root.fill(&WHITE).map_err(|e| plot_err(path, e))?;
+    let mut chart = ChartBuilder::on(&root)
+        .caption(title, ("sans-serif", 22))
+        .margin(12)
+        .x_label_area_size(44)
+        .y_label_area_size(64)
+        .build_cartesian_2d((lo..hi).log_scale(), yr.0..yr.1)
+        .map_err(|e| plot_err(path, e))?;
+    chart
+        .configure_mesh()
+        .x_desc(x_label)
+        .y_desc(y_label)
+        .draw()
+        .map_err(|e| plot_err(path, e))?;
+    for (k, (s, p)) in series.iter().zip(pts).enumerate() {
+        let color = Palette99::pick(k).to_rgba();
+        chart
+            .draw_series(p.into_iter().map(|q| Circle::new(q, 4, color.filled())))
+            .map_err(|e| plot_err(path, e))?
+            .label(s.label.clone())
+            .legend(move |(x, y)| Circle::new((x + 10, y), 4, color.filled()));
+    }
+    chart
+        .draw_series(marks.iter().map(|m| {
+            EmptyElement::at((m.1, m.2))
+                + Circle::new((0, 0), 8, BLACK.stroke_width(2))
+                + Text::new(m.0.clone(), (10, -14), ("sans-serif", 14))
+        }))
+        .map_err(|e| plot_err(path, e))?;
+    chart
+        .configure_series_labels()
+        .background_style(WHITE.mix(0.8))
+        .border_style(BLACK)
+        .draw()
+        .map_err(|e| plot_err(path, e))?;
+    root.present().map_err(|e| plot_err(path, e))?;
+    Ok(())
+}
+
 /// A record's value on one axis of a chart, in the chart's units.
 type Get = fn(&Record) -> f64;
 

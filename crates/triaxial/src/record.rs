@@ -331,6 +331,52 @@ impl Summary {
     }
 }
 
+/// How far one run's figures are from a reference run's, as the speed–accuracy study
+/// reports them (docs/speed-accuracy.md): q_peak relative, the rest absolute; strains in
+/// percent (eps_v > 0 contracting), angles in degrees.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Comparison {
+    /// `(q_peak - q_peak_ref) / q_peak_ref` \[%\].
+    pub q_peak_pct: f64,
+    /// Axial strain at the peak, run minus reference \[% of axial strain\].
+    pub eps_a_peak: f64,
+    /// Largest mobilised friction angle, run minus reference \[deg\].
+    pub phi_peak_deg: f64,
+    /// Fabric anisotropy at the peak, run minus reference \[-\].
+    pub a_peak: f64,
+    /// eps_v at 5 % axial strain, run minus reference \[%\] (`NaN` if either run stops
+    /// before it).
+    pub eps_v_5pct: f64,
+    /// eps_v at 10 % axial strain, run minus reference \[%\] (`NaN` likewise).
+    pub eps_v_10pct: f64,
+    /// eps_v at the smaller of the two runs' last axial strains, run minus reference \[%\]
+    /// (a run that stopped early is compared where it stopped: see its
+    /// [`Summary::eps_a_end`]).
+    pub eps_v_end: f64,
+}
+
+impl Comparison {
+    /// `run` against `reference` (records in test order, on any record grid: the eps_v
+    /// values are interpolated at the axial strains); `None` if either has no record.
+    pub fn of(reference: &[Record], run: &[Record]) -> Option<Self> {
+        let (a, b) = (Summary::of(reference)?, Summary::of(run)?);
+        let eps_v = |eps: f64| {
+            let d = at_axial_strain(run, eps, |x| x.eps_v)?
+                - at_axial_strain(reference, eps, |x| x.eps_v)?;
+            Some(100.0 * d)
+        };
+        Some(Self {
+            q_peak_pct: 100.0 * (b.q_peak - a.q_peak) / a.q_peak,
+            eps_a_peak: 100.0 * (b.eps_a_peak - a.eps_a_peak),
+            phi_peak_deg: b.phi_peak_deg - a.phi_peak_deg,
+            a_peak: b.a_peak - a.a_peak,
+            eps_v_5pct: eps_v(0.05).unwrap_or(f64::NAN),
+            eps_v_10pct: eps_v(0.10).unwrap_or(f64::NAN),
+            eps_v_end: eps_v(a.eps_a_end.min(b.eps_a_end)).unwrap_or(f64::NAN),
+        })
+    }
+}
+
 /// A column of the records at axial strain `eps_a` \[-\], interpolated linearly between the
 /// two records around it (records in increasing axial strain); `None` outside their range.
 pub fn at_axial_strain(records: &[Record], eps_a: f64, column: fn(&Record) -> f64) -> Option<f64> {
@@ -464,5 +510,38 @@ mod tests {
         assert!((v + 0.5 * 0.03005).abs() < 1e-15);
         assert_eq!(at_axial_strain(&recs, 0.05, |r| r.eps_v), None);
         assert_eq!(Summary::of(&[]), None);
+    }
+
+    #[test]
+    fn a_run_against_itself_has_no_error_and_a_scaled_run_the_scale() {
+        let reference = ramp(1201, 1e-4); // to 0.12
+        let zero = Comparison::of(&reference, &reference).unwrap();
+        for x in [
+            zero.q_peak_pct,
+            zero.eps_a_peak,
+            zero.phi_peak_deg,
+            zero.a_peak,
+            zero.eps_v_5pct,
+            zero.eps_v_10pct,
+            zero.eps_v_end,
+        ] {
+            assert_eq!(x, 0.0);
+        }
+        // 10 % more deviator everywhere, 0.2 % (absolute) more contraction, on a coarser grid
+        // that stops at 11 %: the ends are compared there.
+        let run: Vec<Record> = thin_by_axial_strain(&reference, 1e-3)
+            .into_iter()
+            .filter(|r| r.eps_a <= 0.11)
+            .map(|r| Record {
+                q: 1.1 * r.q,
+                eps_v: r.eps_v + 0.002,
+                ..r
+            })
+            .collect();
+        let c = Comparison::of(&reference, &run).unwrap();
+        assert!((c.q_peak_pct - 10.0).abs() < 1e-9, "{c:?}");
+        assert!((c.eps_v_5pct - 0.2).abs() < 1e-9 && (c.eps_v_10pct - 0.2).abs() < 1e-9);
+        assert!((c.eps_v_end - 0.2).abs() < 1e-9 && c.eps_a_peak.abs() < 0.1 + 1e-12);
+        assert_eq!(Comparison::of(&[], &run), None);
     }
 }

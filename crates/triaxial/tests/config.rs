@@ -442,3 +442,29 @@ fn every_knob_past_its_measured_stability_edge_is_refused_naming_the_knob_and_it
         );
     }
 }
+
+#[test]
+fn the_presets_equal_the_table_of_the_speed_accuracy_docs() {
+    use triaxial::Preset;
+    let doc = std::fs::read_to_string(
+        PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../docs/speed-accuracy.md"),
+    )
+    .unwrap();
+    let section = doc.split("\n## Presets").nth(1).expect("a Presets section");
+    for p in Preset::ALL {
+        let row = section
+            .lines()
+            .find(|l| l.starts_with(&format!("| `{}` |", p.name())))
+            .unwrap_or_else(|| panic!("no row for {}", p.name()));
+        let cells: Vec<&str> = row.split('|').map(str::trim).collect();
+        let num = |k: usize| -> f64 {
+            cells[k]
+                .parse()
+                .unwrap_or_else(|_| panic!("{}: cell {k} '{}'", p.name(), cells[k]))
+        };
+        let v = p.values();
+        assert_eq!(num(2), v.inertia, "{row}");
+        assert_eq!(num(3), v.time_step_safety, "{row}");
+        assert!((num(4) - p.cyclic_period()).abs() < 5e-5, "{row}");
+    }
+}

@@ -800,3 +800,83 @@ fn the_test_step_follows_its_safety_factor_and_halves_the_steps_to_a_strain_when
         }
     }
 }
+
+/// A dense 300-grain box at 400 kPa with the paper's law (rolling resistance on): the
+/// presets' small scene. Lighter samples (the 100 kPa ones above, no rolling resistance)
+/// stick and slip within 1 % of strain, so their peak says nothing of the rate.
+fn dense() -> &'static PreparedSample {
+    static S: OnceLock<PreparedSample> = OnceLock::new();
+    S.get_or_init(|| {
+        let shape = SpecimenShape::Box {
+            width_x: 0.04,
+            width_y: 0.04,
+            height: 0.06,
+        };
+        let mut sp = SampleSpec::new(BoundaryKind::RigidBox, shape, 300, 400e3);
+        sp.preparation_friction = 0.1;
+        sp.seed = 3;
+        prepare(&sp).expect("dense sample")
+    })
+}
+
+/// A drained test of the dense sample to `eps` at inertia number `i` and safety factor `f`.
+fn dense_test(i: f64, f: f64, eps: f64) -> TestResult {
+    let s = dense();
+    let d = s.world.particles().mean_diameter();
+    let mut c = MonotonicConfig::drained(400e3, i / (d * (2650.0f64 / 400e3).sqrt()), eps);
+    c.records.interval = 200;
+    c.quasi_static.max_inertia_number = 1.5 * i;
+    c.time_step_safety = Some(f);
+    s.run_monotonic(&c).unwrap()
+}
+
+fn shearing_steps(r: &TestResult) -> u64 {
+    r.records.last().unwrap().step - r.records[0].step
+}
+
+#[test]
+fn a_fast_preset_test_stays_within_the_documented_error_of_a_converged_one_on_the_same_sample() {
+    // docs/speed-accuracy.md, "Presets": Fast within 5 % of Converged in q_peak and 1 degree
+    // in phi' (here to 2 %, past the peak at about 1 %).
+    let run = |p: Preset| {
+        let v = p.values();
+        let s = dense();
+        assert_eq!(
+            p.strain_rate(s.world.particles().mean_diameter(), 2650.0, 400e3),
+            v.inertia / (s.world.particles().mean_diameter() * (2650.0f64 / 400e3).sqrt())
+        );
+        dense_test(v.inertia, v.time_step_safety, 0.02)
+    };
+    let (fast, converged) = (run(Preset::Fast), run(Preset::Converged));
+    // 1 / (I factor): 6 x 2 = 12 times fewer steps.
+    let speed_up = shearing_steps(&converged) as f64 / shearing_steps(&fast) as f64;
+    assert!((speed_up - 12.0).abs() < 1.0, "{speed_up}");
+    let c = Comparison::of(&converged.records, &fast.records).unwrap();
+    let peak = Summary::of(&converged.records).unwrap().eps_a_peak;
+    assert!(
+        peak > 0.002 && peak < 0.018,
+        "the peak at {peak} is inside the test"
+    );
+    assert!(c.q_peak_pct.abs() < 5.0, "{c:?}");
+    assert!(c.phi_peak_deg.abs() < 1.0, "{c:?}");
+    assert!(c.eps_v_end.abs() < 0.5, "{c:?}");
+}
+
+#[test]
+#[ignore = "slow: three 300-grain tests at the converged rate or below (2-5 min)"]
+fn halving_either_knob_of_the_converged_preset_moves_q_peak_by_under_one_percent() {
+    let v = Preset::Converged.values();
+    let converged = dense_test(v.inertia, v.time_step_safety, 0.02);
+    for (i, f) in [
+        (0.5 * v.inertia, v.time_step_safety),
+        (v.inertia, 0.5 * v.time_step_safety),
+    ] {
+        let r = dense_test(i, f, 0.02);
+        let c = Comparison::of(&converged.records, &r.records).unwrap();
+        eprintln!(
+            "I {i:e}, factor {f}: q_peak {:+.2} %, phi' {:+.2} deg",
+            c.q_peak_pct, c.phi_peak_deg
+        );
+        assert!(c.q_peak_pct.abs() < 1.0, "I {i}, factor {f}: {c:?}");
+    }
+}

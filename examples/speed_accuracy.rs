@@ -8,14 +8,17 @@
 //! ```
 //!
 //! The manifest, `manifest.txt` in the folder (comma separated), has the header
-//! `boundary,knob,setting,run,reference,wall_s,steps`: the boundary's name, the knob varied
-//! (`preset` for a preset's run), its setting as text, the run's CSV and its reference's
-//! (file names in the folder), the shearing wall time \[s\] and the steps of the run. Prints,
+//! `boundary,knob,setting,run,reference,wall_s,steps,up_to`: the boundary's name, the knob
+//! varied (`preset` for a preset's run), its setting as text, the run's CSV and its
+//! reference's (file names in the folder), the shearing wall time \[s\] and the steps of the
+//! whole run, and the axial strain \[-\] up to which the two are compared (`end`: all of
+//! both; a strain, for a reference run only that far: both are cut there). Prints,
 //! per knob, a Markdown table: setting, steps, wall time, and q_peak, the axial strain at
 //! the peak, phi' at the peak, A at the peak, eps_v at 5 % and at 10 %, each with its error
 //! against the run's reference ([`triaxial::Comparison`]; q_peak relative, the others
 //! absolute, strains in %, eps_v > 0 contracting). `--svg PATH` also draws the Pareto chart:
-//! |error in q_peak| against wall time, one colour per knob, the presets circled.
+//! |error in q_peak| against wall time, one colour per knob and boundary, the presets
+//! circled.
 
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
@@ -34,13 +37,14 @@ struct Row {
     reference: String,
     wall_s: f64,
     steps: u64,
+    up_to: f64,
 }
 
 fn read_manifest(dir: &Path) -> Result<Vec<Row>, String> {
     let path = dir.join("manifest.txt");
     let text = std::fs::read_to_string(&path).map_err(|e| format!("{}: {e}", path.display()))?;
     let mut lines = text.lines().filter(|l| !l.trim().is_empty());
-    let header = "boundary,knob,setting,run,reference,wall_s,steps";
+    let header = "boundary,knob,setting,run,reference,wall_s,steps,up_to";
     match lines.next() {
         Some(h) if h.trim() == header => {}
         h => {
@@ -55,8 +59,8 @@ fn read_manifest(dir: &Path) -> Result<Vec<Row>, String> {
         .map(|(k, l)| {
             let c: Vec<&str> = l.split(',').map(str::trim).collect();
             let bad = |what: &str| format!("{} line {}: {what}: {l}", path.display(), k + 2);
-            if c.len() != 7 {
-                return Err(bad("expected 7 fields"));
+            if c.len() != 8 {
+                return Err(bad("expected 8 fields"));
             }
             Ok(Row {
                 boundary: c[0].into(),
@@ -66,6 +70,14 @@ fn read_manifest(dir: &Path) -> Result<Vec<Row>, String> {
                 reference: c[4].into(),
                 wall_s: c[5].parse().map_err(|_| bad("wall_s is not a number"))?,
                 steps: c[6].parse().map_err(|_| bad("steps is not a count"))?,
+                up_to: match c[7] {
+                    "end" => f64::INFINITY,
+                    x => x
+                        .parse()
+                        .ok()
+                        .filter(|e: &f64| *e > 0.0)
+                        .ok_or_else(|| bad("up_to is neither `end` nor an axial strain > 0"))?,
+                },
             })
         })
         .collect()
@@ -124,6 +136,8 @@ fn run(dir: &Path, svg: Option<&Path>) -> Result<(), String> {
     let mut knobs: Vec<String> = Vec::new();
     let mut per_knob: BTreeMap<String, Vec<(f64, f64)>> = BTreeMap::new();
     let mut marked = Vec::new();
+    // Chart series (knob, boundary) in the order they first appear.
+    let mut order: Vec<String> = Vec::new();
     for r in &rows {
         if !knobs.contains(&r.knob) {
             knobs.push(r.knob.clone());
@@ -134,7 +148,12 @@ fn run(dir: &Path, svg: Option<&Path>) -> Result<(), String> {
         println!("| boundary | setting | steps | wall time s | q_peak kPa (error) | eps_a at the peak % (error) | phi' deg (error) | A at the peak (error) | eps_v at 5 % (error) | eps_v at 10 % (error) |");
         println!("|---|---|---|---|---|---|---|---|---|---|");
         for r in rows.iter().filter(|r| &r.knob == knob) {
-            let (run, reference) = (load(&r.run)?, load(&r.reference)?);
+            let cut = |recs: Vec<Record>| -> Vec<Record> {
+                recs.into_iter()
+                    .filter(|x| x.eps_a <= r.up_to * (1.0 + 1e-9))
+                    .collect()
+            };
+            let (run, reference) = (cut(load(&r.run)?), cut(load(&r.reference)?));
             let (Some(s), Some(c)) = (Summary::of(&run), Comparison::of(&reference, &run)) else {
                 return Err(format!("{}: no record", r.run));
             };
@@ -144,11 +163,14 @@ fn run(dir: &Path, svg: Option<&Path>) -> Result<(), String> {
                 Some(x) => format!("{x:.3} ({e:+.3})"),
                 None => "–".into(),
             };
-            let setting = if r.run == r.reference {
+            let mut setting = if r.run == r.reference {
                 format!("{} (reference)", r.setting)
             } else {
                 r.setting.clone()
             };
+            if r.up_to.is_finite() {
+                setting += &format!(", to {} %", 100.0 * r.up_to);
+            }
             let with = |x: f64, e: f64, digits: usize| {
                 if r.run == r.reference {
                     format!("{x:.digits$}")
@@ -174,7 +196,11 @@ fn run(dir: &Path, svg: Option<&Path>) -> Result<(), String> {
             );
             if r.run != r.reference {
                 let point = (r.wall_s, c.q_peak_pct.abs());
-                per_knob.entry(knob.clone()).or_default().push(point);
+                let series = format!("{knob}, {}", r.boundary);
+                if !order.contains(&series) {
+                    order.push(series.clone());
+                }
+                per_knob.entry(series).or_default().push(point);
                 if r.knob == "preset" {
                     marked.push((format!("{} ({})", r.setting, r.boundary), point.0, point.1));
                 }
@@ -182,7 +208,7 @@ fn run(dir: &Path, svg: Option<&Path>) -> Result<(), String> {
         }
     }
     if let Some(path) = svg {
-        let series: Vec<Series> = knobs
+        let series: Vec<Series> = order
             .iter()
             .filter_map(|k| {
                 per_knob.get(k).map(|p| Series {

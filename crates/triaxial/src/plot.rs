@@ -175,6 +175,8 @@ pub fn scatter_chart(
         .map_err(|e| plot_err(path, e))?;
     chart
         .configure_mesh()
+        .x_labels(12)
+        .x_label_formatter(&|x| format!("{x:.0}"))
         .x_desc(x_label)
         .y_desc(y_label)
         .draw()

@@ -46,6 +46,18 @@ fn range(v: impl Iterator<Item = f64>) -> Option<(f64, f64)> {
     Some((lo - pad, hi + pad))
 }
 
+/// The white 800 x 560 SVG canvas of a chart at `path`, its folder created.
+fn svg_root(path: &Path) -> Result<DrawingArea<SVGBackend<'_>, plotters::coord::Shift>> {
+    if let Some(dir) = path.parent() {
+        if !dir.as_os_str().is_empty() {
+            std::fs::create_dir_all(dir).map_err(|e| io_err(dir, e))?;
+        }
+    }
+    let root = SVGBackend::new(path, (800, 560)).into_drawing_area();
+    root.fill(&WHITE).map_err(|e| plot_err(path, e))?;
+    Ok(root)
+}
+
 /// Writes an SVG line chart of `series` to `path` (creating parent folders). Non-finite
 /// points are dropped from their series.
 ///
@@ -73,13 +85,7 @@ pub fn line_chart(
             reason: format!("chart {title}: no finite point to plot"),
         });
     };
-    if let Some(dir) = path.parent() {
-        if !dir.as_os_str().is_empty() {
-            std::fs::create_dir_all(dir).map_err(|e| io_err(dir, e))?;
-        }
-    }
-    let root = SVGBackend::new(path, (800, 560)).into_drawing_area();
-    root.fill(&WHITE).map_err(|e| plot_err(path, e))?;
+    let root = svg_root(path)?;
     let mut chart = ChartBuilder::on(&root)
         .caption(title, ("sans-serif", 22))
         .margin(12)
@@ -159,13 +165,7 @@ pub fn scatter_chart(
     // A log axis: pad by a factor instead of a fraction.
     let lo = xs().fold(f64::INFINITY, f64::min) / 1.3;
     let hi = xs().fold(0.0, f64::max) * 1.3;
-    if let Some(dir) = path.parent() {
-        if !dir.as_os_str().is_empty() {
-            std::fs::create_dir_all(dir).map_err(|e| io_err(dir, e))?;
-        }
-    }
-    let root = SVGBackend::new(path, (800, 560)).into_drawing_area();
-    root.fill(&WHITE).map_err(|e| plot_err(path, e))?;
+    let root = svg_root(path)?;
     let mut chart = ChartBuilder::on(&root)
         .caption(title, ("sans-serif", 22))
         .margin(12)
@@ -894,6 +894,40 @@ mod tests {
         }
         let text = crate::vtk::particles_vtk("slab", &points, &radii, &vel, &disp).unwrap();
         crate::vtk::parse_polydata(&text).unwrap()
+    }
+
+    #[test]
+    fn scatter_chart_draws_a_dot_per_kept_point_and_names_the_marked_ones() {
+        let dir = std::env::temp_dir().join(format!("scatter-{}", std::process::id()));
+        let path = dir.join("pareto.svg");
+        let series = [
+            Series {
+                label: "knob a".into(),
+                // The zero and the NaN cannot sit on a log axis: dropped.
+                points: vec![(10.0, 1.0), (100.0, 0.5), (0.0, 2.0), (f64::NAN, 1.0)],
+            },
+            Series {
+                label: "knob b".into(),
+                points: vec![(1000.0, 0.1)],
+            },
+        ];
+        let marked = [("fast".to_string(), 10.0, 1.0)];
+        scatter_chart(&path, "t", "x", "y", &series, &marked).unwrap();
+        let svg = std::fs::read_to_string(&path).unwrap();
+        // Three kept dots, one legend dot per series, one circle round the marked point.
+        assert_eq!(svg.matches("<circle").count(), 3 + 2 + 1, "{svg}");
+        for text in ["knob a", "knob b", "fast"] {
+            assert!(svg.contains(text), "{text}");
+        }
+        let empty = [Series {
+            label: "none".into(),
+            points: vec![(0.0, 1.0)],
+        }];
+        assert!(matches!(
+            scatter_chart(&path, "t", "x", "y", &empty, &[]),
+            Err(TriaxialError::Parse { .. })
+        ));
+        std::fs::remove_dir_all(&dir).ok();
     }
 
     #[test]

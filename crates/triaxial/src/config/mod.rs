@@ -1060,25 +1060,23 @@ fn typed(current: Option<&toml::Value>, text: &str) -> std::result::Result<toml:
     })
 }
 
-impl crate::PresetTarget for DrainedCompareConfig {
-    /// Sets `preset`, `inertia` and `time_step_safety`.
-    fn apply_preset(&mut self, preset: crate::Preset) {
-        let v = preset.values();
-        self.preset = Some(preset);
-        self.inertia = v.inertia;
-        self.time_step_safety = Some(v.time_step_safety);
-    }
+/// The preset impl of a monotonic example's configuration: `preset`, `inertia` and
+/// `time_step_safety` set from the preset.
+macro_rules! monotonic_preset_target {
+    ($config:ty) => {
+        impl crate::PresetTarget for $config {
+            /// Sets `preset`, `inertia` and `time_step_safety`.
+            fn apply_preset(&mut self, preset: crate::Preset) {
+                let v = preset.values();
+                self.preset = Some(preset);
+                self.inertia = v.inertia;
+                self.time_step_safety = Some(v.time_step_safety);
+            }
+        }
+    };
 }
-
-impl crate::PresetTarget for UndrainedMonotonicConfig {
-    /// Sets `preset`, `inertia` and `time_step_safety`.
-    fn apply_preset(&mut self, preset: crate::Preset) {
-        let v = preset.values();
-        self.preset = Some(preset);
-        self.inertia = v.inertia;
-        self.time_step_safety = Some(v.time_step_safety);
-    }
-}
+monotonic_preset_target!(DrainedCompareConfig);
+monotonic_preset_target!(UndrainedMonotonicConfig);
 
 impl crate::PresetTarget for UndrainedCyclicConfig {
     /// Sets `preset`, `period` ([`crate::Preset::cyclic_period`]) and `time_step_safety`.

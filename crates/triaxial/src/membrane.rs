@@ -35,6 +35,34 @@ use serde::{Deserialize, Serialize};
 /// below it.
 pub const MAX_EDGE_DIAMETERS: f64 = 1.0;
 
+/// The membrane penetration number ([`MembraneSettings::penetration_number`]) above which
+/// the default latex was seen to fold through itself in a drained test at the paper's
+/// I = 1e-4 \[-\]: the 2,000-grain sample of the paper's specimen (19.0) folded at 6.8 %
+/// axial strain, the 7,500-grain one (12.2) ran to 15 % and the 560-grain default scene
+/// (14.5) to 5 % (docs/speed-accuracy.md, "The membrane's edge"). The edge depends on the
+/// scene, so a sample above it is warned about ([`penetration_warning`]), not refused.
+pub const FOLD_PENETRATION_NUMBER: f64 = 15.0;
+
+/// The warning for a membrane sample of penetration number `pi` \[-\] above
+/// [`FOLD_PENETRATION_NUMBER`], or `None`.
+///
+/// ```
+/// use triaxial::membrane::penetration_warning;
+/// assert!(penetration_warning(12.2).is_none());
+/// assert!(penetration_warning(19.0).unwrap().contains("19.0"));
+/// ```
+pub fn penetration_warning(pi: f64) -> Option<String> {
+    (pi > FOLD_PENETRATION_NUMBER).then(|| {
+        format!(
+            "warning: membrane penetration number {pi:.1} is above 15, where the default latex \
+             folded through itself in a drained test at I = 1e-4 (19.0 folded at 6.8 % axial \
+             strain; 12.2 ran to 15 %): expect BoundaryError::MembraneCollapsed at large \
+             strains; a thicker membrane (membrane.membrane.material.thickness) or more, \
+             smaller grains lower it"
+        )
+    })
+}
+
 /// Membrane settings of a sample on the FlexibleMembrane boundary (serde; part of
 /// [`crate::SampleSpec`]). Lengths are given relative to the mean grain diameter `d_mean`
 /// so that one setting serves every scale.

@@ -821,6 +821,9 @@ pub fn prepare_undrained_sample(
     );
     if let Some(pi) = s.membrane_penetration_number()? {
         println!("membrane penetration number p d50 / (E t) = {pi:.2} (laboratory, Toyoura in 0.3 mm latex at 400 kPa: 0.19)");
+        if let Some(w) = crate::membrane::penetration_warning(pi) {
+            println!("{w}");
+        }
     }
     Ok((s, note))
 }

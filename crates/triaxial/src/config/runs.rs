@@ -214,6 +214,9 @@ pub fn run_drained_compare(cfg: &DrainedCompareConfig) -> Result<Vec<TestRun>, R
                 }
                 if let Some(pi) = s.membrane_penetration_number().map_err(at("grading"))? {
                     println!("{kind:?}: membrane penetration number p d50 / (E t) = {pi:.2} (laboratory, Toyoura in 0.3 mm latex at 400 kPa: 0.19)");
+                    if let Some(w) = crate::membrane::penetration_warning(pi) {
+                        println!("{kind:?}: {w}");
+                    }
                 }
                 let mc = drained_compare_test(cfg, &s);
                 let comments = vec![format!(

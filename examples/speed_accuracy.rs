@@ -12,7 +12,8 @@
 //! varied (`preset` for a preset's run), its setting as text, the run's CSV and its
 //! reference's (file names in the folder), the shearing wall time \[s\] and the steps of the
 //! whole run, and the axial strain \[-\] up to which the two are compared (`end`: all of
-//! both; a strain, for a reference run only that far: both are cut there). Prints,
+//! both; a strain, for a reference run only that far: both are cut at their first record
+//! at or past it). Prints,
 //! per knob, a Markdown table: setting, steps, wall time, and q_peak, the axial strain at
 //! the peak, phi' at the peak, A at the peak, eps_v at 5 % and at 10 %, each with its error
 //! against the run's reference ([`triaxial::Comparison`]; q_peak relative, the others
@@ -148,10 +149,14 @@ fn run(dir: &Path, svg: Option<&Path>) -> Result<(), String> {
         println!("| boundary | setting | steps | wall time s | q_peak kPa (error) | eps_a at the peak % (error) | phi' deg (error) | A at the peak (error) | eps_v at 5 % (error) | eps_v at 10 % (error) |");
         println!("|---|---|---|---|---|---|---|---|---|---|");
         for r in rows.iter().filter(|r| &r.knob == knob) {
+            // Up to the first record at or past `up_to`, so that values at `up_to` itself
+            // are interpolated, not lost.
             let cut = |recs: Vec<Record>| -> Vec<Record> {
-                recs.into_iter()
-                    .filter(|x| x.eps_a <= r.up_to * (1.0 + 1e-9))
-                    .collect()
+                let end = recs
+                    .iter()
+                    .position(|x| x.eps_a >= r.up_to)
+                    .map_or(recs.len(), |k| k + 1);
+                recs[..end].to_vec()
             };
             let (run, reference) = (cut(load(&r.run)?), cut(load(&r.reference)?));
             let (Some(s), Some(c)) = (Summary::of(&run), Comparison::of(&reference, &run)) else {

@@ -86,18 +86,30 @@ fn every_shipped_csv_reads_back_with_the_documented_header_and_consistent_record
             f.display(),
             recs[0].eps_a
         );
-        let target = if f.to_string_lossy().contains("15pct") {
-            0.15
-        } else {
-            0.05
-        };
+        // Each run ends at its configuration's strain, or before it with the error that
+        // stopped it written in the file.
+        let target: f64 = std::fs::read_to_string(&config)
+            .unwrap()
+            .lines()
+            .find_map(|l| l.strip_prefix("strain = "))
+            .and_then(|v| v.trim().parse().ok())
+            .unwrap_or_else(|| panic!("no strain in {}", config.display()));
         let last = recs.last().unwrap();
-        assert!(
-            (last.eps_a - target).abs() < 1e-4,
-            "{} ends at {}",
-            f.display(),
-            last.eps_a
-        );
+        if text.contains("\n# stopped by error:") {
+            assert!(
+                last.eps_a < target,
+                "{} ends at {}",
+                f.display(),
+                last.eps_a
+            );
+        } else {
+            assert!(
+                (last.eps_a - target).abs() < 1e-4,
+                "{} ends at {}",
+                f.display(),
+                last.eps_a
+            );
+        }
         for w in recs.windows(2) {
             assert!(
                 w[1].step > w[0].step && w[1].eps_a >= w[0].eps_a,

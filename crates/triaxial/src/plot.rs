@@ -175,7 +175,7 @@ pub fn scatter_chart(
         .map_err(|e| plot_err(path, e))?;
     chart
         .configure_mesh()
-        .x_labels(12)
+        .x_labels(6)
         .x_label_formatter(&|x| format!("{x:.0}"))
         .x_desc(x_label)
         .y_desc(y_label)
@@ -198,6 +198,7 @@ pub fn scatter_chart(
         .map_err(|e| plot_err(path, e))?;
     chart
         .configure_series_labels()
+        .position(SeriesLabelPosition::UpperRight)
         .background_style(WHITE.mix(0.8))
         .border_style(BLACK)
         .draw()

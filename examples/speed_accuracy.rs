@@ -174,7 +174,8 @@ fn run(dir: &Path, svg: Option<&Path>) -> Result<(), String> {
                 r.setting.clone()
             };
             if r.up_to.is_finite() {
-                setting += &format!(", to {} %", 100.0 * r.up_to);
+                let pct = format!("{:.3}", 100.0 * r.up_to);
+                setting += &format!(", to {} %", pct.trim_end_matches('0').trim_end_matches('.'));
             }
             let with = |x: f64, e: f64, digits: usize| {
                 if r.run == r.reference {

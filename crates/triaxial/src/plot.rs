@@ -164,7 +164,8 @@ pub fn scatter_chart(
     };
     // A log axis: pad by a factor instead of a fraction.
     let lo = xs().fold(f64::INFINITY, f64::min) / 1.3;
-    let hi = xs().fold(0.0, f64::max) * 1.3;
+    // Room on the right for the labels of the marked points.
+    let hi = xs().fold(0.0, f64::max) * 2.5;
     let root = svg_root(path)?;
     let mut chart = ChartBuilder::on(&root)
         .caption(title, ("sans-serif", 22))

@@ -3,7 +3,8 @@
 //! (deviator, mean stress, void ratio, drainage, cell pressure, strain path).
 
 mod common;
-use common::example;
+use common::example_stdout;
+use std::ffi::OsStr;
 use std::path::{Path, PathBuf};
 use triaxial::{csv_header, read_csv_file, Record, COLUMNS};
 
@@ -142,19 +143,17 @@ fn paper_figures_draws_the_shipped_figures_from_the_shipped_records() {
     use triaxial::plot::PaperFigure;
     let out = std::env::temp_dir().join(format!("paper-figures-{}", std::process::id()));
     let from = results_dir().join("paper-scale-drained-15pct");
-    let run = std::process::Command::new(example("paper_figures"))
-        .args(["--figure", "4,5", "--from"])
-        .arg(&from)
-        .arg("--out")
-        .arg(&out)
-        .output()
-        .unwrap();
-    assert!(
-        run.status.success(),
-        "{}",
-        String::from_utf8_lossy(&run.stderr)
+    let stdout = example_stdout(
+        "paper_figures",
+        &[
+            OsStr::new("--figure"),
+            OsStr::new("4,5"),
+            OsStr::new("--from"),
+            from.as_os_str(),
+            OsStr::new("--out"),
+            out.as_os_str(),
+        ],
     );
-    let stdout = String::from_utf8_lossy(&run.stdout);
     let shipped =
         Path::new(env!("CARGO_MANIFEST_DIR")).join("docs/figures/paper-scale-drained-15pct");
     for fig in [PaperFigure::Fig4, PaperFigure::Fig5] {
@@ -184,18 +183,11 @@ fn paper_figures_draws_the_shipped_figures_from_the_shipped_records() {
 fn the_speed_accuracy_tables_and_chart_are_what_the_study_example_makes_of_the_shipped_runs() {
     let root = Path::new(env!("CARGO_MANIFEST_DIR"));
     let svg = std::env::temp_dir().join(format!("pareto-{}.svg", std::process::id()));
-    let run = std::process::Command::new(example("speed_accuracy"))
-        .arg(root.join("docs/results/speed-accuracy-2000"))
-        .arg("--svg")
-        .arg(&svg)
-        .output()
-        .unwrap();
-    assert!(
-        run.status.success(),
-        "{}",
-        String::from_utf8_lossy(&run.stderr)
+    let study = root.join("docs/results/speed-accuracy-2000");
+    let stdout = example_stdout(
+        "speed_accuracy",
+        &[study.as_os_str(), OsStr::new("--svg"), svg.as_os_str()],
     );
-    let stdout = String::from_utf8_lossy(&run.stdout);
     let doc = std::fs::read_to_string(root.join("docs/speed-accuracy.md")).unwrap();
     let rows: Vec<&str> = stdout.lines().filter(|l| l.starts_with("| ")).collect();
     assert!(rows.len() > 10, "{stdout}");

@@ -265,7 +265,7 @@ fn every_bad_value_fails_before_any_work_naming_its_key_and_range() {
 }
 
 #[test]
-fn config_files_apply_in_order_flags_take_false_and_key_equals_value_works() {
+fn config_files_apply_in_order_flags_take_false_key_equals_value_and_comma_lists_work() {
     let out = temp_out("order");
     let dir = std::path::PathBuf::from(&out);
     std::fs::create_dir_all(&dir).unwrap();
@@ -316,6 +316,14 @@ fn config_files_apply_in_order_flags_take_false_and_key_equals_value_works() {
         panic!("not a run")
     };
     assert_eq!(c.strain, 0.03);
+    // A list absent from the defaults takes its values comma separated, as the help says.
+    let Cli::Run(c) =
+        from_args::<DrainedCompareConfig>(&args(&["--out", &out, "--vtk-at", "0, 0.03,0.05"]), "d")
+            .unwrap()
+    else {
+        panic!("not a run")
+    };
+    assert_eq!(c.vtk_at, Some(vec![0.0, 0.03, 0.05]));
     // A bad key in the second file names the file.
     std::fs::write(&b, "strian = 0.03\n").unwrap();
     let e = from_args::<DrainedCompareConfig>(

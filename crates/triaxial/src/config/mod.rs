@@ -1017,8 +1017,9 @@ fn set(
     Ok(())
 }
 
-/// The text as the type of the key's current value (absent: integer, float, bool or
-/// string, the first that parses).
+/// The text as the type of the key's current value (absent: a list when the text has a
+/// comma, as optional lists like `vtk_at` are absent by default; else integer, float, bool
+/// or string, the first that parses).
 fn typed(current: Option<&toml::Value>, text: &str) -> std::result::Result<toml::Value, String> {
     use toml::Value as V;
     let float = |s: &str| {
@@ -1049,6 +1050,11 @@ fn typed(current: Option<&toml::Value>, text: &str) -> std::result::Result<toml:
                 other.type_str()
             ))
         }
+        None if text.contains(',') => V::Array(
+            text.split(',')
+                .map(|s| typed(None, s.trim()))
+                .collect::<std::result::Result<_, _>>()?,
+        ),
         None => {
             if let Ok(i) = text.parse::<i64>() {
                 V::Integer(i)

@@ -46,7 +46,9 @@
 //! Fig. 6, the grains' velocity in a vertical slice through the axis of the dense membrane
 //! sample at 0.05 %, 3 % and 10 % axial strain (`fig6_velocity_<eps>pct.svg`,
 //! `triaxial::plot::particle_slice`), is drawn from the VTK snapshots the dense drained test
-//! writes at those strains (kept in `drained_dense/` for ParaView), not from records.
+//! writes at those strains (kept in `drained_dense/` for ParaView), not from records; with
+//! `--from DIR` from the membrane snapshots in `DIR` (`flexible_membrane_<k>.vtk` of any run,
+//! e.g. `drained_compare` with `vtk_at`), each placed by the strain in its title line.
 
 use boundary_conditions::BoundaryKind;
 use std::path::{Path, PathBuf};
@@ -74,7 +76,8 @@ const USAGE: &str = "usage: paper_figures (--figure 4,5,... | --all) [options]
   --time-step-safety F  safety factor of the time step while testing, in (0, 2.4] (default 0.8)
   --checkpoint-minutes M  a checkpoint of the running test every M minutes (default 10)
   --dry-run             print what is finished, what would resume, what would run; run nothing
-  --from DIR            draw from every record CSV in DIR (one run per file); run nothing";
+  --from DIR            draw from every record CSV in DIR (one run per file) and Fig. 6 from
+                        its membrane snapshots; run nothing";
 
 struct Args {
     from: Option<PathBuf>,
@@ -334,10 +337,67 @@ fn snapshot_strains(strain: f64) -> Vec<f64> {
 /// [`FIG6_STRAINS`] reached; false when a snapshot is missing or cannot be drawn.
 fn draw_fig6(out: &Path, dir: &Path, strain: f64) -> bool {
     let strains = snapshot_strains(strain);
+    let snapshots = FIG6_STRAINS
+        .into_iter()
+        .filter(|&e| e <= strain)
+        .map(|eps| {
+            let k = strains.iter().position(|&e| e == eps).expect("listed");
+            (eps, Some(dir.join(format!("flexible_membrane_{k}.vtk"))))
+        })
+        .collect();
+    draw_fig6_slices(out, snapshots)
+}
+
+/// The axial strain a particle snapshot was written at, from its VTK title line
+/// (`<boundary> eps_a = <value> step <n>`).
+fn snapshot_strain(path: &Path) -> Option<f64> {
+    let text = std::fs::read_to_string(path).ok()?;
+    let title = text.lines().nth(1)?;
+    let rest = title.split("eps_a = ").nth(1)?;
+    rest.split_whitespace().next()?.parse().ok()
+}
+
+/// Fig. 6 for `--from DIR`: the membrane snapshots in `dir` (`flexible_membrane_<k>.vtk`, any
+/// run's `vtk_at`), each Fig. 6 strain drawn from the snapshot written within 5 % of it
+/// (snapshots are written at the first step at or past their strain).
+fn draw_fig6_from(out: &Path, dir: &Path) -> bool {
+    let mut found: Vec<(f64, PathBuf)> = std::fs::read_dir(dir)
+        .into_iter()
+        .flatten()
+        .filter_map(|e| e.ok().map(|e| e.path()))
+        .filter(|p| {
+            p.file_name()
+                .and_then(|n| n.to_str())
+                .and_then(|n| n.strip_prefix("flexible_membrane_"))
+                .and_then(|n| n.strip_suffix(".vtk"))
+                .is_some_and(|k| !k.is_empty() && k.bytes().all(|b| b.is_ascii_digit()))
+        })
+        .filter_map(|p| snapshot_strain(&p).map(|e| (e, p)))
+        .collect();
+    found.sort_by(|a, b| a.0.total_cmp(&b.0).then_with(|| a.1.cmp(&b.1)));
+    let snapshots = FIG6_STRAINS
+        .into_iter()
+        .map(|eps| {
+            let near = found
+                .iter()
+                .find(|(e, _)| (e - eps).abs() <= 0.05 * eps)
+                .map(|(_, p)| p.clone());
+            (eps, near)
+        })
+        .collect();
+    draw_fig6_slices(out, snapshots)
+}
+
+/// One velocity slice per (strain, snapshot); false when a snapshot is missing (`None` or
+/// unreadable) or cannot be drawn, after drawing the others.
+fn draw_fig6_slices(out: &Path, snapshots: Vec<(f64, Option<PathBuf>)>) -> bool {
     let mut ok = true;
-    for eps in FIG6_STRAINS.into_iter().filter(|&e| e <= strain) {
-        let k = strains.iter().position(|&e| e == eps).expect("listed");
-        let vtk = dir.join(format!("flexible_membrane_{k}.vtk"));
+    for (eps, vtk) in snapshots {
+        let Some(vtk) = vtk else {
+            eprintln!("Fig. 6: no snapshot at eps_a = {eps} (a membrane snapshot written within 5 % of that strain)");
+            ok = false;
+            continue;
+        };
         let snap = match std::fs::read_to_string(&vtk)
             .map_err(|e| e.to_string())
             .and_then(|t| triaxial::vtk::parse_polydata(&t).map_err(|e| e.to_string()))
@@ -647,8 +707,13 @@ fn main() -> ExitCode {
         }
     };
     if let Some(from) = &args.from {
-        if args.fig6 {
-            eprintln!("Fig. 6 is drawn from the particle snapshots of a run, not from records: left out with --from");
+        let fig6 = !args.fig6 || draw_fig6_from(&args.out, from);
+        if args.figures.is_empty() {
+            return if fig6 {
+                ExitCode::SUCCESS
+            } else {
+                ExitCode::FAILURE
+            };
         }
         let runs = match read_runs(from) {
             Ok(r) => r,
@@ -666,7 +731,7 @@ fn main() -> ExitCode {
             );
         }
         print_summary(&runs);
-        return if draw(&args.out, &args.figures, &runs) {
+        return if draw(&args.out, &args.figures, &runs) && fig6 {
             ExitCode::SUCCESS
         } else {
             ExitCode::FAILURE

@@ -104,3 +104,71 @@ fn figures_that_are_not_the_papers_result_figures_are_refused_with_the_reason() 
     assert_eq!(run.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&run.stderr).contains("no figure asked for"));
 }
+
+/// A membrane snapshot as `drained_compare` writes it: the title carries its strain.
+fn write_snapshot(dir: &Path, k: usize, eps_a: f64) {
+    let (mut x, mut r, mut v) = (Vec::new(), Vec::new(), Vec::new());
+    for i in 0..10 {
+        for j in 0..15 {
+            let (xi, zj) = (-0.045 + 0.01 * i as f64, 0.005 + 0.01 * j as f64);
+            x.push([xi, 0.0, zj]);
+            r.push(0.005);
+            v.push([xi * zj, 0.0, -zj]);
+        }
+    }
+    let title = format!("FlexibleMembrane eps_a = {eps_a} step {}", 1000 * k);
+    let text = triaxial::vtk::particles_vtk(&title, &x, &r, &v, &v).unwrap();
+    std::fs::write(dir.join(format!("flexible_membrane_{k}.vtk")), text).unwrap();
+}
+
+#[test]
+fn fig6_from_a_folder_places_each_snapshot_by_the_strain_in_its_title() {
+    let dir = std::env::temp_dir().join(format!("paper-figures-fig6-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    let (runs, out) = (dir.join("run"), dir.join("figures"));
+    std::fs::create_dir_all(&runs).unwrap();
+    // Snapshots numbered in another run's vtk_at order, written just past their strains;
+    // a 1 % one that is no Fig. 6 strain.
+    write_snapshot(&runs, 0, 0.100_02);
+    write_snapshot(&runs, 1, 0.010_01);
+    write_snapshot(&runs, 2, 0.030_04);
+    let fig6 = |out: &Path| {
+        Command::new(example("paper_figures"))
+            .args(["--figure", "6", "--from"])
+            .arg(&runs)
+            .arg("--out")
+            .arg(out)
+            .output()
+            .unwrap()
+    };
+    let run = fig6(&out);
+    let stdout = String::from_utf8_lossy(&run.stdout);
+    let stderr = String::from_utf8_lossy(&run.stderr);
+    // The 0.05 % snapshot is missing: an error naming it, the other two drawn.
+    assert_eq!(run.status.code(), Some(1), "{stdout}\n{stderr}");
+    assert!(stderr.contains("no snapshot at eps_a = 0.0005"), "{stderr}");
+    for (svg, vtk) in [("3pct", 2), ("10pct", 0)] {
+        let line = stdout
+            .lines()
+            .find(|l| l.contains(&format!("fig6_velocity_{svg}.svg")))
+            .unwrap_or_else(|| panic!("no {svg} slice in:\n{stdout}"));
+        assert!(
+            line.contains(&format!("flexible_membrane_{vtk}.vtk")),
+            "{line}"
+        );
+        let text = std::fs::read_to_string(out.join(format!("fig6_velocity_{svg}.svg"))).unwrap();
+        assert!(text.contains("<svg"), "{svg}");
+    }
+    assert!(!out.join("fig6_velocity_1pct.svg").exists());
+    // With the 0.05 % snapshot there too, every slice is drawn.
+    write_snapshot(&runs, 3, 0.000_500_2);
+    let out2 = dir.join("figures2");
+    let run = fig6(&out2);
+    assert!(
+        run.status.success(),
+        "{}",
+        String::from_utf8_lossy(&run.stderr)
+    );
+    assert!(out2.join("fig6_velocity_0.05pct.svg").exists());
+    std::fs::remove_dir_all(&dir).ok();
+}

@@ -579,7 +579,7 @@ impl PaperFigure {
 /// every grain whose centre lies within `half_width` \[m\] of the vertical plane through the
 /// mean centre parallel to X, as a circle of its radius in the X–Z plane, coloured by the
 /// in-plane magnitude of the point vector `field` of `snapshot` (blue: 0, red: the 95th
-/// percentile of the slice's magnitudes or more, the value in the title) with an arrow along
+/// percentile of the slice's magnitudes or more, the value under the X axis) with an arrow along
 /// it (one mean grain diameter long at that percentile, in proportion otherwise).
 /// `snapshot` is a particle snapshot as [`crate::vtk::particles_vtk`] writes it (the
 /// `radius` scalars and, e.g., the `velocity` \[m/s\] or `displacement` \[m\] vectors, the
@@ -681,9 +681,13 @@ pub fn particle_slice(
     }
     let root = SVGBackend::new(path, size).into_drawing_area();
     root.fill(&WHITE).map_err(|e| plot_err(path, e))?;
-    let caption = format!("{title} (blue 0, red {vmax:.3e} or more)");
+    // The title's font shrinks to the canvas (about 0.55 em per character) so a long title
+    // is not cut at both edges; the colour scale goes under the axis.
+    let font =
+        (f64::from(size.0 - 20) / (0.55 * title.chars().count().max(1) as f64)).clamp(10.0, 18.0);
+    let x_desc = format!("x from the axis [mm]; colour: blue 0 to red {vmax:.3e} or more");
     let mut chart = ChartBuilder::on(&root)
-        .caption(caption, ("sans-serif", 18))
+        .caption(title, ("sans-serif", font))
         .margin(10)
         .x_label_area_size(40)
         .y_label_area_size(60)
@@ -692,7 +696,7 @@ pub fn particle_slice(
     chart
         .configure_mesh()
         .disable_mesh()
-        .x_desc("x from the axis [mm]")
+        .x_desc(x_desc)
         .y_desc("z [mm]")
         .draw()
         .map_err(|e| plot_err(path, e))?;
@@ -970,6 +974,7 @@ mod tests {
         let red = fills.iter().filter(|f| **f == "#F20D0D").count();
         let blue = fills.iter().filter(|f| **f == "#0D0DF2").count();
         assert_eq!((red, blue), (50, 50), "{fills:?}");
+        assert!(svg.contains("colour: blue 0 to red"), "no colour scale");
         assert!(matches!(
             particle_slice(&path, "t", &snap, "spin", 0.03),
             Err(TriaxialError::Parse { .. })

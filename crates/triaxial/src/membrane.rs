@@ -63,6 +63,41 @@ pub fn penetration_warning(pi: f64) -> Option<String> {
     })
 }
 
+/// The quasi-static membrane's damping ratio (`MembraneInertia::QuasiStatic`'s
+/// `damping_ratio`) above which the examples warn \[-\]. On the 2,000-grain sample of the
+/// paper's specimen in a 6 mm latex (fast preset), 0.1 made the sample contract 1.3–1.5 %
+/// more (eps_v, absolute) than the validated 0.025 and left the bottom platen's stress 7.7 %
+/// above the cell pressure after the preparation: a membrane damped that hard carries part
+/// of the pressure in its damping force; 0.005 stayed within 0.3 % (docs/speed-accuracy.md,
+/// "Membrane damping ratio"). 0.05 lies between the validated and the measured-bad value
+/// and was not measured itself; the edge depends on the strain rate, so a setting above it
+/// is warned about, not refused.
+pub const LAG_DAMPING_RATIO: f64 = 0.05;
+
+/// The warning for a quasi-static membrane damped above [`LAG_DAMPING_RATIO`], or `None`
+/// (also for [`MembraneInertia::AsGiven`], whose damping is the user's own).
+///
+/// ```
+/// use triaxial::membrane::{damping_warning, MembraneInertia};
+/// assert!(damping_warning(&MembraneInertia::QuasiStatic { damping_ratio: 0.025 }).is_none());
+/// assert!(damping_warning(&MembraneInertia::QuasiStatic { damping_ratio: 0.1 })
+///     .unwrap()
+///     .contains("0.1"));
+/// ```
+pub fn damping_warning(inertia: &MembraneInertia) -> Option<String> {
+    match *inertia {
+        MembraneInertia::QuasiStatic { damping_ratio } if damping_ratio > LAG_DAMPING_RATIO => {
+            Some(format!(
+                "warning: membrane damping ratio {damping_ratio} is above {LAG_DAMPING_RATIO}: \
+                 0.1 made a drained sample contract 1.3-1.5 % more than the validated 0.025 \
+                 (the damping carries part of the cell pressure); expect the volume and the \
+                 lateral stress to lag"
+            ))
+        }
+        _ => None,
+    }
+}
+
 /// Membrane settings of a sample on the FlexibleMembrane boundary (serde; part of
 /// [`crate::SampleSpec`]). Lengths are given relative to the mean grain diameter `d_mean`
 /// so that one setting serves every scale.

@@ -824,6 +824,9 @@ pub fn prepare_undrained_sample(
         if let Some(w) = crate::membrane::penetration_warning(pi) {
             println!("{w}");
         }
+        if let Some(w) = crate::membrane::damping_warning(&spec.membrane.inertia) {
+            println!("{w}");
+        }
     }
     Ok((s, note))
 }

@@ -217,6 +217,9 @@ pub fn run_drained_compare(cfg: &DrainedCompareConfig) -> Result<Vec<TestRun>, R
                     if let Some(w) = crate::membrane::penetration_warning(pi) {
                         println!("{kind:?}: {w}");
                     }
+                    if let Some(w) = crate::membrane::damping_warning(&cfg.membrane.inertia) {
+                        println!("{kind:?}: {w}");
+                    }
                 }
                 let mc = drained_compare_test(cfg, &s);
                 let comments = vec![format!(

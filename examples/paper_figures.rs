@@ -18,7 +18,7 @@
 //! | `drained_dense/` | 4, 5, 6 | `drained_compare` (e0 0.668), rigid box, periodic cell, membrane, to `--strain` (default 15 %) |
 //! | `drained_loose_<boundary>/` | 4, 5 | the loose sample of the undrained tests (e0 0.79, `undrained_monotonic`'s preparation) drained, one folder per boundary |
 //! | `undrained_membrane/` | 7, 8, 9 | `undrained_monotonic` on the membrane, K_f = 8e8 and 2e9 Pa |
-//! | `undrained_membrane_skeleton/` | 7, 8, 9 | the same with `u` from the skeleton's volume (the strain-fit trace) instead of the Eq. 8 volume, which includes the latex's creep into the surface voids: the compliance-corrected curves |
+//! | `undrained_membrane_skeleton/` | 7, 8, 9 | the same with `u` from the skeleton's volume (the strain-fit trace) instead of the Eq. 8 volume, which includes the latex's creep into the surface voids: the compliance-corrected curves (on a barrelling sample the trace contracts where the grains' hull dilates and the test can liquefy: docs/paper-reproduction.md, "Membrane compliance") |
 //! | `undrained_rigid_box/` | 7, 8, 9 | the rigid box at constant volume on its loose sample |
 //! | `cyclic_membrane/` | 10, 11 | `undrained_cyclic` on the membrane, K_f = 8e8 and 2e9 Pa (Fig. 10: 8e8) |
 //! | `cyclic_membrane_skeleton/` | 10, 11 | the same with `u` from the strain-fit trace |

@@ -351,8 +351,10 @@ fn draw_fig6(out: &Path, dir: &Path, strain: f64) -> bool {
 /// The axial strain a particle snapshot was written at, from its VTK title line
 /// (`<boundary> eps_a = <value> step <n>`).
 fn snapshot_strain(path: &Path) -> Option<f64> {
-    let text = std::fs::read_to_string(path).ok()?;
-    let title = text.lines().nth(1)?;
+    use std::io::BufRead;
+    // Only the title line: the snapshots run to megabytes.
+    let file = std::io::BufReader::new(std::fs::File::open(path).ok()?);
+    let title = file.lines().nth(1)?.ok()?;
     let rest = title.split("eps_a = ").nth(1)?;
     rest.split_whitespace().next()?.parse().ok()
 }

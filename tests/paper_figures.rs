@@ -3,7 +3,8 @@
 //! continues from it, any other runs; and it refuses figures it cannot draw.
 
 mod common;
-use common::example;
+use common::{example, example_stdout};
+use std::ffi::OsStr;
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
@@ -52,17 +53,16 @@ fn a_campaign_reads_back_finished_folders_continues_checkpoints_and_runs_the_res
         .collect();
     std::fs::write(membrane.join("drained.csv"), unfinished).unwrap();
 
-    let run = Command::new(example("paper_figures"))
-        .args(["--figure", "4,5", "--dry-run", "--out"])
-        .arg(&out)
-        .output()
-        .unwrap();
-    assert!(
-        run.status.success(),
-        "{}",
-        String::from_utf8_lossy(&run.stderr)
+    let stdout = example_stdout(
+        "paper_figures",
+        &[
+            OsStr::new("--figure"),
+            OsStr::new("4,5"),
+            OsStr::new("--dry-run"),
+            OsStr::new("--out"),
+            out.as_os_str(),
+        ],
     );
-    let stdout = String::from_utf8_lossy(&run.stdout);
     assert!(plan_line(&stdout, &out, "drained_dense").ends_with("finished, read back"));
     assert!(plan_line(&stdout, &out, "drained_loose_rigid_box").ends_with(": runs"));
     assert!(
@@ -163,11 +163,16 @@ fn fig6_from_a_folder_places_each_snapshot_by_the_strain_in_its_title() {
     // With the 0.05 % snapshot there too, every slice is drawn.
     write_snapshot(&runs, 3, 0.000_500_2);
     let out2 = dir.join("figures2");
-    let run = fig6(&out2);
-    assert!(
-        run.status.success(),
-        "{}",
-        String::from_utf8_lossy(&run.stderr)
+    example_stdout(
+        "paper_figures",
+        &[
+            OsStr::new("--figure"),
+            OsStr::new("6"),
+            OsStr::new("--from"),
+            runs.as_os_str(),
+            OsStr::new("--out"),
+            out2.as_os_str(),
+        ],
     );
     assert!(out2.join("fig6_velocity_0.05pct.svg").exists());
     std::fs::remove_dir_all(&dir).ok();

@@ -328,6 +328,8 @@ const PAIR_CHUNK: usize = 512;
 const PART_CHUNK: usize = 512;
 /// The `j`-side gather sums nothing across particles, so its chunk size is free.
 const GATHER_CHUNK: usize = 256;
+/// Pairs of one particle whose geometry the kernel computes ahead of their laws.
+const PAIR_BLOCK: usize = 16;
 
 /// Shift `H k` \[m\] of image `k` and its affine velocity `L H k` \[m/s\]: from the table of
 /// the 27 images in `{-1, 0, 1}^3` (the neighbour grid lists no other), else computed.
@@ -1278,72 +1280,129 @@ impl<L: ContactLaw> World<L> {
             .map(|(p0, hist, out, fc, tc)| {
                 let mut s = [0.0f64; 3];
                 let k0 = i_start[p0] as usize;
+                let mut sep = [Vec3::zeros(); PAIR_BLOCK];
+                let mut vel_j = [Vec3::zeros(); PAIR_BLOCK];
+                let mut dist2s = [0.0f64; PAIR_BLOCK];
+                let mut dists = [0.0f64; PAIR_BLOCK];
+                let mut inv_dists = [0.0f64; PAIR_BLOCK];
+                let mut touching = [false; PAIR_BLOCK];
+                let mut arms = [(0.0f64, 0.0f64); PAIR_BLOCK];
+                let mut geo = [ContactGeometry {
+                    normal: Vec3::zeros(),
+                    overlap: 0.0,
+                    rel_velocity: Vec3::zeros(),
+                    rel_rotation: Vec3::zeros(),
+                    mean_spin_normal: 0.0,
+                    r1: 0.0,
+                    r2: 0.0,
+                    m_eff: 0.0,
+                    dt,
+                }; PAIR_BLOCK];
                 for (q, (fq, tq)) in fc.iter_mut().zip(tc.iter_mut()).enumerate() {
                     let i = p0 + q;
                     let mut fi = Vec3::zeros();
                     let mut ti = Vec3::zeros();
                     let (a, b) = (i_start[i] as usize, i_start[i + 1] as usize);
                     let (xi, vi, wi, ri) = (pos[i], vel[i], omg[i], rad[i]);
-                    for (((pr, hk), ok), &m_eff) in pairs_all[a..b]
-                        .iter()
-                        .zip(hist[a - k0..b - k0].iter_mut())
-                        .zip(out[a - k0..b - k0].iter_mut())
-                        .zip(pair_m_eff[a..b].iter())
-                    {
-                        let j = pr.j as usize;
-                        let mut xj = pos[j];
-                        let mut vj = vel[j];
-                        if !pr.is_primary() {
-                            let (sh, dv) = image_shift(&shifts, pr.image, &h, &lgrad);
-                            xj += sh;
-                            vj += dv;
-                        }
-                        let d = xj - xi;
-                        let rj = rad[j];
-                        let rsum = ri + rj;
-                        let dist2 = d.norm_squared();
-                        if dist2 >= rsum * rsum {
-                            if !hk.is_fresh() {
-                                s[0] += law.stored_energy(ri, rj, 0.0, hk);
-                                *hk = ContactHistory::default();
+                    let mut k = a;
+                    while k < b {
+                        let e = (k + PAIR_BLOCK).min(b);
+                        let blk = &pairs_all[k..e];
+                        // First the pairs' separations and, for every pair, the distance
+                        // and its inverse: no history is read, so the square roots and
+                        // divisions of consecutive pairs overlap in the pipeline instead of
+                        // each waiting at the head of its pair's law.
+                        for (q, pr) in blk.iter().enumerate() {
+                            let j = pr.j as usize;
+                            let mut xj = pos[j];
+                            let mut vj = vel[j];
+                            if !pr.is_primary() {
+                                let (sh, dv) = image_shift(&shifts, pr.image, &h, &lgrad);
+                                xj += sh;
+                                vj += dv;
                             }
-                            *ok = PairOut::default();
-                            // Adding the zero output keeps the sums' bits (signs of zero)
-                            // those of a plain sum over the particle's pairs.
-                            fi += Vec3::zeros();
-                            ti += Vec3::zeros();
-                            continue;
+                            let d = xj - xi;
+                            sep[q] = d;
+                            vel_j[q] = vj;
+                            dist2s[q] = d.norm_squared();
                         }
-                        let dist = dist2.sqrt();
-                        // One division instead of three (vector / scalar divides per component).
-                        let nrm = d * (1.0 / dist);
-                        let overlap = rsum - dist;
-                        let li = ri - 0.5 * overlap;
-                        let lj = rj - 0.5 * overlap;
-                        let wj = omg[j];
-                        let vrel = vi - vj + (li * wi + lj * wj).cross(&nrm);
-                        let g = ContactGeometry {
-                            normal: nrm,
-                            overlap,
-                            rel_velocity: vrel,
-                            rel_rotation: (wi - wj) * dt,
-                            mean_spin_normal: 0.5 * (wi + wj).dot(&nrm) * dt,
-                            r1: ri,
-                            r2: rj,
-                            m_eff,
-                            dt,
-                        };
-                        let o = law.contact(&g, hk);
-                        let lever = nrm.cross(&o.force);
-                        *ok = PairOut {
-                            f: o.force,
-                            tj: lj * lever - o.moment,
-                        };
-                        fi += o.force;
-                        ti += li * lever + o.moment;
-                        s[0] += o.friction_dissipation;
-                        s[1] += o.rolling_dissipation;
-                        s[2] += o.viscous_dissipation;
+                        for q in 0..blk.len() {
+                            let dist = dist2s[q].sqrt();
+                            dists[q] = dist;
+                            inv_dists[q] = 1.0 / dist;
+                        }
+                        // Then the contacts' geometry and the carry of their histories
+                        // onto the current frame (the divisions and roots of the law's
+                        // head, overlapping across pairs in the same way).
+                        for (q, (pr, &m_eff)) in blk.iter().zip(pair_m_eff[k..e].iter()).enumerate()
+                        {
+                            let j = pr.j as usize;
+                            let rj = rad[j];
+                            let rsum = ri + rj;
+                            touching[q] = dist2s[q] < rsum * rsum;
+                            if !touching[q] {
+                                continue;
+                            }
+                            // One division instead of three (vector / scalar divides per component).
+                            let nrm = sep[q] * inv_dists[q];
+                            let overlap = rsum - dists[q];
+                            let li = ri - 0.5 * overlap;
+                            let lj = rj - 0.5 * overlap;
+                            let wj = omg[j];
+                            let vrel = vi - vel_j[q] + (li * wi + lj * wj).cross(&nrm);
+                            geo[q] = ContactGeometry {
+                                normal: nrm,
+                                overlap,
+                                rel_velocity: vrel,
+                                rel_rotation: (wi - wj) * dt,
+                                mean_spin_normal: 0.5 * (wi + wj).dot(&nrm) * dt,
+                                r1: ri,
+                                r2: rj,
+                                m_eff,
+                                dt,
+                            };
+                            arms[q] = (li, lj);
+                        }
+                        for (q, hk) in hist[k - k0..e - k0].iter_mut().enumerate() {
+                            if touching[q] {
+                                law.carry_history(&geo[q], hk);
+                            }
+                        }
+                        // Last the laws, in list order (the sums' order of a plain loop).
+                        for (q, ((pr, hk), ok)) in blk
+                            .iter()
+                            .zip(hist[k - k0..e - k0].iter_mut())
+                            .zip(out[k - k0..e - k0].iter_mut())
+                            .enumerate()
+                        {
+                            if !touching[q] {
+                                if !hk.is_fresh() {
+                                    let rj = rad[pr.j as usize];
+                                    s[0] += law.stored_energy(ri, rj, 0.0, hk);
+                                    *hk = ContactHistory::default();
+                                }
+                                *ok = PairOut::default();
+                                // Adding the zero output keeps the sums' bits (signs of zero)
+                                // those of a plain sum over the particle's pairs.
+                                fi += Vec3::zeros();
+                                ti += Vec3::zeros();
+                                continue;
+                            }
+                            let g = &geo[q];
+                            let (li, lj) = arms[q];
+                            let o = law.contact_carried(g, hk);
+                            let lever = g.normal.cross(&o.force);
+                            *ok = PairOut {
+                                f: o.force,
+                                tj: lj * lever - o.moment,
+                            };
+                            fi += o.force;
+                            ti += li * lever + o.moment;
+                            s[0] += o.friction_dissipation;
+                            s[1] += o.rolling_dissipation;
+                            s[2] += o.viscous_dissipation;
+                        }
+                        k = e;
                     }
                     // All of this particle's j-side pairs already done by this task (in
                     // list order, as the gather would): finish its force here.

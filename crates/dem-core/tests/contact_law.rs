@@ -2,6 +2,10 @@
 //! rolling resistance, objectivity under large rigid rotations.
 
 mod common;
+// Only the vector strategies are used here.
+#[allow(dead_code)]
+#[path = "../src/strategies.rs"]
+mod strategies;
 
 use common::{LoadBody, PlaneBody};
 use dem_core::law::rolling_radius;
@@ -9,6 +13,8 @@ use dem_core::{
     ContactGeometry, ContactHistory, ContactLaw, Domain, ExternalBody, LinearSpring, Mat3,
     Particles, RollingResistanceLinear, Vec3, World, WorldConfig,
 };
+use dem_core::ContactLawModel;
+use proptest::prelude::*;
 use std::f64::consts::PI;
 
 const R: f64 = 0.005;
@@ -528,4 +534,53 @@ fn the_step_estimate_scales_with_the_safety_factor_and_factors_past_the_measured
         }
     }
     assert_eq!(w.config().safety_factor, dem_core::MAX_SAFETY_FACTOR);
+}
+
+/// `contact` against its two halves, `carry_history` then `contact_carried` (what the force
+/// kernel calls, in two passes over a block of pairs), as bits.
+fn split_matches_whole<L: ContactLaw>(law: &L, g: &ContactGeometry, h0: ContactHistory) {
+    let (mut whole, mut split) = (h0, h0);
+    let a = law.contact(g, &mut whole);
+    law.carry_history(g, &mut split);
+    let b = law.contact_carried(g, &mut split);
+    assert_eq!(format!("{a:?} {whole:?}"), format!("{b:?} {split:?}"));
+}
+
+proptest! {
+    /// Over random geometries and histories, sticking and sliding, with and without
+    /// rolling resistance: the split law gives the whole law's bits, for both laws and
+    /// for the enum a configuration names.
+    #[test]
+    fn carry_history_then_contact_carried_gives_the_bits_of_contact(
+        n in strategies::unit_vector(),
+        overlap in 1e-7f64..1e-4,
+        v in strategies::vector(0.5),
+        w in strategies::vector(1e-3),
+        spin in -1e-3f64..1e-3,
+        (r1, r2) in (1e-3f64..1e-2, 1e-3f64..1e-2),
+        fs in strategies::vector(50.0),
+        mr in strategies::vector(0.1),
+        mu_r in prop_oneof![Just(0.0), 0.01f64..0.5],
+    ) {
+        let g = ContactGeometry {
+            normal: n,
+            overlap,
+            rel_velocity: v,
+            rel_rotation: w,
+            mean_spin_normal: spin,
+            r1,
+            r2,
+            m_eff: 1e-3,
+            dt: 1e-6,
+        };
+        let h = ContactHistory { shear_force: fs, rolling_moment: mr };
+        let paper = RollingResistanceLinear { mu_r, ..Default::default() };
+        let hooke = LinearSpring { mu_r, ..LinearSpring::liggghts_benchmark() };
+        for h0 in [h, ContactHistory::default()] {
+            split_matches_whole(&paper, &g, h0);
+            split_matches_whole(&hooke, &g, h0);
+            split_matches_whole(&ContactLawModel::from(paper), &g, h0);
+            split_matches_whole(&ContactLawModel::from(hooke), &g, h0);
+        }
+    }
 }

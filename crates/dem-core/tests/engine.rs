@@ -617,3 +617,68 @@ fn fixed_and_prescribed_particles_follow_their_constraint() {
     assert!((p.position[1] - expect).norm() < 1e-15);
     assert!(p.force[0].norm() > 0.0, "they are in contact");
 }
+
+/// A fixed sphere of radius 10 mm with 40 touching grains of 1 mm on its surface
+/// (Fibonacci directions, far apart), each pushed in, sliding and spinning: the big sphere
+/// has 40 pairs, more than one block of the kernel's pass over a particle's pairs.
+fn crowded_sphere(grains: &[usize]) -> World<RollingResistanceLinear> {
+    let (big, small) = (0.01, 0.001);
+    let mut pos = vec![Vec3::zeros()];
+    let mut rad = vec![big];
+    let golden = std::f64::consts::PI * (3.0 - 5.0f64.sqrt());
+    for &k in grains {
+        let z = 1.0 - 2.0 * (k as f64 + 0.5) / 40.0;
+        let (s, a) = ((1.0 - z * z).sqrt(), golden * k as f64);
+        let n = Vec3::new(s * a.cos(), s * a.sin(), z);
+        pos.push(n * (big + small - 2e-5 * (1.0 + (k % 3) as f64)));
+        rad.push(small);
+    }
+    let mut p = Particles::new(pos, rad, RHO).unwrap();
+    p.set_fixed(0, true).unwrap();
+    for (q, &k) in grains.iter().enumerate() {
+        let t = Vec3::new(-(k as f64).sin(), (k as f64).cos(), 0.3);
+        p.set_velocity(q + 1, t * 0.05).unwrap();
+        p.set_angular_velocity(q + 1, Vec3::new(0.0, 20.0, -(k as f64)))
+            .unwrap();
+    }
+    let law = RollingResistanceLinear {
+        e_mod: 1e5,
+        ..Default::default()
+    };
+    World::new(p, Domain::Open, law, no_damping()).unwrap()
+}
+
+#[test]
+fn a_particle_with_more_pairs_than_a_kernel_block_gets_each_pairs_law_bit_for_bit() {
+    let all: Vec<usize> = (0..40).collect();
+    let mut w = crowded_sphere(&all);
+    assert_eq!(w.pairs().len(), 40, "only the big sphere's pairs are listed");
+    w.set_time_step(2e-7).unwrap();
+    for _ in 0..300 {
+        w.step().unwrap();
+    }
+    assert!(w.contact_count() > 30, "most grains still touch the big sphere");
+    let mut moment = Vec3::zeros();
+    for k in all {
+        // The grain alone with the fixed sphere moves with the same bits as in the crowd.
+        let mut one = crowded_sphere(&[k]);
+        one.set_time_step(2e-7).unwrap();
+        for _ in 0..300 {
+            one.step().unwrap();
+        }
+        let (a, b) = (w.particles(), one.particles());
+        for (x, y) in [
+            (a.position[k + 1], b.position[1]),
+            (a.angular_velocity[k + 1], b.angular_velocity[1]),
+            (a.force[k + 1], b.force[1]),
+            (a.torque[k + 1], b.torque[1]),
+        ] {
+            assert_eq!(x.map(f64::to_bits), y.map(f64::to_bits), "grain {k}");
+        }
+        moment += b.torque[0];
+        assert!(b.force[1].norm() > 0.0 || b.torque[1].norm() == 0.0);
+    }
+    // The big sphere's torque is the sum of the 40 pair moments (in another order).
+    let m = w.particles().torque[0];
+    assert!((m - moment).norm() <= 1e-12 * moment.norm().max(1e-30), "{m} {moment}");
+}

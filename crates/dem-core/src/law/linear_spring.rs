@@ -63,13 +63,23 @@ impl ContactLaw for LinearSpring {
 
     #[inline(always)]
     fn contact(&self, g: &ContactGeometry, h: &mut ContactHistory) -> ContactOutput {
+        self.carry_history(g, h);
+        self.contact_carried(g, h)
+    }
+
+    #[inline(always)]
+    fn carry_history(&self, g: &ContactGeometry, h: &mut ContactHistory) {
+        objective_history(h, g, self.mu_r > 0.0);
+    }
+
+    #[inline(always)]
+    fn contact_carried(&self, g: &ContactGeometry, h: &mut ContactHistory) -> ContactOutput {
         let rolling = self.mu_r > 0.0;
         let n = g.normal;
         let vn = g.rel_velocity.dot(&n);
         let f_el = self.k_n * g.overlap;
         let fn_mag = (f_el + self.gamma_n * g.m_eff * vn).max(0.0);
         let visc_n = (fn_mag - f_el) * vn * g.dt;
-        objective_history(h, g, rolling);
         let vt = g.rel_velocity - vn * n;
         let (fs, fdiss, sliding) = spring_with_cap(
             h.shear_force,

@@ -185,6 +185,31 @@ pub trait ContactLaw: Send + Sync + Clone {
     /// this pair's). Called only for `geom.overlap > 0`.
     fn contact(&self, geom: &ContactGeometry, history: &mut ContactHistory) -> ContactOutput;
 
+    /// The first half of [`ContactLaw::contact`]: carries `history` onto the current
+    /// contact frame (for the workspace's laws, [`objective_history`]). The force kernel
+    /// calls it for a block of a particle's pairs before [`ContactLaw::contact_carried`]
+    /// on each, so that the divisions and square roots of the carry of consecutive pairs
+    /// overlap in the processor instead of each waiting at the head of its pair's law.
+    ///
+    /// A law that overrides it must override `contact_carried` too, with `contact` giving
+    /// the bits of `carry_history` followed by `contact_carried`. The default carries
+    /// nothing (the whole law stays in `contact`).
+    #[inline(always)]
+    fn carry_history(&self, geom: &ContactGeometry, history: &mut ContactHistory) {
+        let _ = (geom, history);
+    }
+
+    /// The second half of [`ContactLaw::contact`], for a history already carried by
+    /// [`ContactLaw::carry_history`]. The default is `contact` itself.
+    #[inline(always)]
+    fn contact_carried(
+        &self,
+        geom: &ContactGeometry,
+        history: &mut ContactHistory,
+    ) -> ContactOutput {
+        self.contact(geom, history)
+    }
+
     /// The law of a grain against a surface (rigid wall, platen, membrane facet) with
     /// sliding friction `mu` \[-\] (0 = frictionless): the same stiffness definition with
     /// `R2 = 0` and no rolling resistance (the paper, section 3.1: none against walls,

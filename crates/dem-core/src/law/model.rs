@@ -111,6 +111,26 @@ impl ContactLaw for ContactLawModel {
         }
     }
 
+    #[inline(always)]
+    fn carry_history(&self, geom: &ContactGeometry, history: &mut ContactHistory) {
+        match self {
+            ContactLawModel::RollingResistance(l) => l.carry_history(geom, history),
+            ContactLawModel::LinearSpring(l) => l.carry_history(geom, history),
+        }
+    }
+
+    #[inline(always)]
+    fn contact_carried(
+        &self,
+        geom: &ContactGeometry,
+        history: &mut ContactHistory,
+    ) -> ContactOutput {
+        match self {
+            ContactLawModel::RollingResistance(l) => l.contact_carried(geom, history),
+            ContactLawModel::LinearSpring(l) => l.contact_carried(geom, history),
+        }
+    }
+
     fn surface_law(&self, mu: f64) -> Self {
         match self {
             ContactLawModel::RollingResistance(l) => l.surface_law(mu).into(),

@@ -106,12 +106,22 @@ impl ContactLaw for RollingResistanceLinear {
 
     #[inline(always)]
     fn contact(&self, g: &ContactGeometry, h: &mut ContactHistory) -> ContactOutput {
+        self.carry_history(g, h);
+        self.contact_carried(g, h)
+    }
+
+    #[inline(always)]
+    fn carry_history(&self, g: &ContactGeometry, h: &mut ContactHistory) {
+        objective_history(h, g, self.mu_r > 0.0);
+    }
+
+    #[inline(always)]
+    fn contact_carried(&self, g: &ContactGeometry, h: &mut ContactHistory) -> ContactOutput {
         let rolling = self.mu_r > 0.0;
         let kn = self.normal_stiffness(g.r1, g.r2);
         let ks = kn / self.kn_ks;
         let fn_mag = kn * g.overlap;
         let n = g.normal;
-        objective_history(h, g, rolling);
         let vt = g.rel_velocity - g.rel_velocity.dot(&n) * n;
         let (fs, fdiss, _) = spring_with_cap(
             h.shear_force,

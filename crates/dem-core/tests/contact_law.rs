@@ -9,11 +9,11 @@ mod strategies;
 
 use common::{LoadBody, PlaneBody};
 use dem_core::law::rolling_radius;
+use dem_core::ContactLawModel;
 use dem_core::{
     ContactGeometry, ContactHistory, ContactLaw, Domain, ExternalBody, LinearSpring, Mat3,
     Particles, RollingResistanceLinear, Vec3, World, WorldConfig,
 };
-use dem_core::ContactLawModel;
 use proptest::prelude::*;
 use std::f64::consts::PI;
 

@@ -652,12 +652,19 @@ fn crowded_sphere(grains: &[usize]) -> World<RollingResistanceLinear> {
 fn a_particle_with_more_pairs_than_a_kernel_block_gets_each_pairs_law_bit_for_bit() {
     let all: Vec<usize> = (0..40).collect();
     let mut w = crowded_sphere(&all);
-    assert_eq!(w.pairs().len(), 40, "only the big sphere's pairs are listed");
+    assert_eq!(
+        w.pairs().len(),
+        40,
+        "only the big sphere's pairs are listed"
+    );
     w.set_time_step(2e-7).unwrap();
     for _ in 0..300 {
         w.step().unwrap();
     }
-    assert!(w.contact_count() > 30, "most grains still touch the big sphere");
+    assert!(
+        w.contact_count() > 30,
+        "most grains still touch the big sphere"
+    );
     let mut moment = Vec3::zeros();
     for k in all {
         // The grain alone with the fixed sphere moves with the same bits as in the crowd.
@@ -680,5 +687,8 @@ fn a_particle_with_more_pairs_than_a_kernel_block_gets_each_pairs_law_bit_for_bi
     }
     // The big sphere's torque is the sum of the 40 pair moments (in another order).
     let m = w.particles().torque[0];
-    assert!((m - moment).norm() <= 1e-12 * moment.norm().max(1e-30), "{m} {moment}");
+    assert!(
+        (m - moment).norm() <= 1e-12 * moment.norm().max(1e-30),
+        "{m} {moment}"
+    );
 }

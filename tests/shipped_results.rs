@@ -80,6 +80,13 @@ fn every_shipped_csv_reads_back_with_the_documented_header_and_consistent_record
         ));
         assert!(config.is_file(), "no configuration beside {}", f.display());
         let recs: Vec<Record> = read_csv_file(f).unwrap();
+        // The undrained tests' files (`undrained_monotonic`): `kf_<K_f>` with the fluid's
+        // bulk modulus in the name, `constant_volume` on a rigid boundary.
+        let stem = f.file_stem().unwrap().to_string_lossy().to_string();
+        let fluid_modulus: Option<f64> = stem
+            .strip_prefix("kf_")
+            .map(|k| k.replace('_', ".").parse().expect("kf_<modulus>"));
+        let undrained = fluid_modulus.is_some() || stem.ends_with("constant_volume");
         assert!(recs.len() > 40, "{}: {} records", f.display(), recs.len());
         assert!(
             recs[0].eps_a.abs() < 1e-9,
@@ -127,9 +134,28 @@ fn every_shipped_csv_reads_back_with_the_documented_header_and_consistent_record
                 rel(r.void_ratio, r.porosity / (1.0 - r.porosity)) < 1e-9,
                 "{at}: e"
             );
-            // Drained at 400 kPa: no pore pressure, the cell pressure held on the sides.
-            assert_eq!(r.u, 0.0, "{at}: u");
-            assert!((r.s_r - 4e5).abs() < 0.02 * 4e5, "{at}: s_r {}", r.s_r);
+            if undrained {
+                // The cell pressure held on the sides: the effective lateral stress and the
+                // pore pressure share it.
+                assert!(
+                    (r.s_r + r.u - 4e5).abs() < 0.02 * 4e5,
+                    "{at}: s_r {} + u {}",
+                    r.s_r,
+                    r.u
+                );
+            } else {
+                // Drained at 400 kPa: no pore pressure, the cell pressure held on the sides.
+                assert_eq!(r.u, 0.0, "{at}: u");
+                assert!((r.s_r - 4e5).abs() < 0.02 * 4e5, "{at}: s_r {}", r.s_r);
+            }
+            if let Some(kf) = fluid_modulus {
+                // The fluid's Eq. 13 from the sample's volume change: u = K_f eps_v / n to
+                // the first order (incremental, with the porosity of each step).
+                if r.u.abs() > 5e4 {
+                    let du = kf * r.eps_v / r.porosity;
+                    assert!(rel(r.u, du) < 0.005, "{at}: u {} against K_f eps_v / n {du}", r.u);
+                }
+            }
             assert!(
                 r.z > 0.0 && r.void_ratio_sphere > 0.4 && r.void_ratio_sphere < 1.0,
                 "{at}"

@@ -153,7 +153,11 @@ fn every_shipped_csv_reads_back_with_the_documented_header_and_consistent_record
                 // the first order (incremental, with the porosity of each step).
                 if r.u.abs() > 5e4 {
                     let du = kf * r.eps_v / r.porosity;
-                    assert!(rel(r.u, du) < 0.005, "{at}: u {} against K_f eps_v / n {du}", r.u);
+                    assert!(
+                        rel(r.u, du) < 0.005,
+                        "{at}: u {} against K_f eps_v / n {du}",
+                        r.u
+                    );
                 }
             }
             assert!(

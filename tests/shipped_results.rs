@@ -80,11 +80,12 @@ fn every_shipped_csv_reads_back_with_the_documented_header_and_consistent_record
         ));
         assert!(config.is_file(), "no configuration beside {}", f.display());
         let recs: Vec<Record> = read_csv_file(f).unwrap();
-        // The undrained tests' files (`undrained_monotonic`): `kf_<K_f>` with the fluid's
-        // bulk modulus in the name, `constant_volume` on a rigid boundary.
+        // The undrained tests' files (`undrained_monotonic`): `[<boundary>_]kf_<K_f>` with
+        // the fluid's bulk modulus in the name, `[<boundary>_]constant_volume` on a rigid one.
         let stem = f.file_stem().unwrap().to_string_lossy().to_string();
         let fluid_modulus: Option<f64> = stem
-            .strip_prefix("kf_")
+            .split("kf_")
+            .nth(1)
             .map(|k| k.replace('_', ".").parse().expect("kf_<modulus>"));
         let undrained = fluid_modulus.is_some() || stem.ends_with("constant_volume");
         assert!(recs.len() > 40, "{}: {} records", f.display(), recs.len());

@@ -1334,7 +1334,11 @@ impl<L: ContactLaw> World<L> {
                         // Then the contacts' geometry and the carry of their histories
                         // onto the current frame (the divisions and roots of the law's
                         // head, overlapping across pairs in the same way).
-                        for (q, (pr, &m_eff)) in blk.iter().zip(pair_m_eff[k..e].iter()).enumerate()
+                        for (q, ((pr, hk), &m_eff)) in blk
+                            .iter()
+                            .zip(hist[k - k0..e - k0].iter_mut())
+                            .zip(pair_m_eff[k..e].iter())
+                            .enumerate()
                         {
                             let j = pr.j as usize;
                             let rj = rad[j];
@@ -1362,11 +1366,7 @@ impl<L: ContactLaw> World<L> {
                                 dt,
                             };
                             arms[q] = (li, lj);
-                        }
-                        for (q, hk) in hist[k - k0..e - k0].iter_mut().enumerate() {
-                            if touching[q] {
-                                law.carry_history(&geo[q], hk);
-                            }
+                            law.carry_history(&geo[q], hk);
                         }
                         // Last the laws, in list order (the sums' order of a plain loop).
                         for (q, ((pr, hk), ok)) in blk

@@ -9,10 +9,9 @@ mod strategies;
 
 use common::{LoadBody, PlaneBody};
 use dem_core::law::rolling_radius;
-use dem_core::ContactLawModel;
 use dem_core::{
-    ContactGeometry, ContactHistory, ContactLaw, Domain, ExternalBody, LinearSpring, Mat3,
-    Particles, RollingResistanceLinear, Vec3, World, WorldConfig,
+    ContactGeometry, ContactHistory, ContactLaw, ContactLawModel, Domain, ExternalBody,
+    LinearSpring, Mat3, Particles, RollingResistanceLinear, Vec3, World, WorldConfig,
 };
 use proptest::prelude::*;
 use std::f64::consts::PI;

@@ -64,34 +64,35 @@ pub fn penetration_warning(pi: f64) -> Option<String> {
 }
 
 /// The quasi-static membrane's damping ratio (`MembraneInertia::QuasiStatic`'s
-/// `damping_ratio`) above which the examples warn \[-\]. On the 2,000-grain sample of the
-/// paper's specimen in a 6 mm latex (fast preset), 0.1 made the sample contract 1.3–1.5 %
-/// more (eps_v, absolute) than the validated 0.025 and left the bottom platen's stress 7.7 %
-/// above the cell pressure after the preparation: a membrane damped that hard carries part
-/// of the pressure in its damping force; 0.005 stayed within 0.3 % (docs/speed-accuracy.md,
-/// "Membrane damping ratio"). 0.05 lies between the validated and the measured-bad value
-/// and was not measured itself; the edge depends on the strain rate, so a setting above it
-/// is warned about, not refused.
+/// `damping_ratio`) from which the examples warn \[-\]. On the 2,000-grain sample of the
+/// paper's specimen in a 6 mm latex (fast preset, each setting its own preparation), against
+/// the validated 0.025: 0.05 made the sample contract 0.6 % more at 10 % axial strain (eps_v,
+/// absolute), lowered q_peak 3 % and left the bottom platen's stress 5 % above the cell
+/// pressure after the preparation; 0.1 made it contract 1.3–1.5 % more with the platen 7.7 %
+/// above: a membrane damped that hard carries part of the pressure in its damping force;
+/// 0.005 stayed within 0.3 % (docs/speed-accuracy.md, "Membrane damping ratio"). The edge
+/// depends on the strain rate, so a setting at or above it is warned about, not refused.
 pub const LAG_DAMPING_RATIO: f64 = 0.05;
 
-/// The warning for a quasi-static membrane damped above [`LAG_DAMPING_RATIO`], or `None`
+/// The warning for a quasi-static membrane damped at or above [`LAG_DAMPING_RATIO`], or `None`
 /// (also for [`MembraneInertia::AsGiven`], whose damping is the user's own).
 ///
 /// ```
 /// use triaxial::membrane::{damping_warning, MembraneInertia};
 /// assert!(damping_warning(&MembraneInertia::QuasiStatic { damping_ratio: 0.025 }).is_none());
+/// assert!(damping_warning(&MembraneInertia::QuasiStatic { damping_ratio: 0.05 }).is_some());
 /// assert!(damping_warning(&MembraneInertia::QuasiStatic { damping_ratio: 0.1 })
 ///     .unwrap()
 ///     .contains("0.1"));
 /// ```
 pub fn damping_warning(inertia: &MembraneInertia) -> Option<String> {
     match *inertia {
-        MembraneInertia::QuasiStatic { damping_ratio } if damping_ratio > LAG_DAMPING_RATIO => {
+        MembraneInertia::QuasiStatic { damping_ratio } if damping_ratio >= LAG_DAMPING_RATIO => {
             Some(format!(
-                "warning: membrane damping ratio {damping_ratio} is above {LAG_DAMPING_RATIO}: \
-                 0.1 made a drained sample contract 1.3-1.5 % more than the validated 0.025 \
-                 (the damping carries part of the cell pressure); expect the volume and the \
-                 lateral stress to lag"
+                "warning: membrane damping ratio {damping_ratio} is at or above \
+                 {LAG_DAMPING_RATIO}: 0.05 made a drained sample contract 0.6 % more and 0.1 \
+                 1.3-1.5 % more than the validated 0.025 (the damping carries part of the cell \
+                 pressure); expect the volume and the lateral stress to lag"
             ))
         }
         _ => None,

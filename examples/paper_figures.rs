@@ -202,16 +202,20 @@ fn parse_args() -> Result<Args, String> {
     Ok(a)
 }
 
-/// The run's name in the legend, from the file stem the examples give it.
+/// The run's name in the legend, from the file stem the examples give it (or a shipped
+/// folder's `<boundary>_kf_<K_f>`).
 fn label(stem: &str) -> String {
     match stem {
         "rigid_box" => "rigid box".into(),
         "periodic_cell" => "periodic cell".into(),
         "flexible_membrane" => "membrane".into(),
         "constant_volume" => "constant volume".into(),
-        s => match s.strip_prefix("kf_") {
-            Some(k) => format!("K_f = {} Pa", k.replace('_', ".")),
-            None => s.into(),
+        "membrane_skeleton" => "membrane, u from the strain fit".into(),
+        s => match (s.strip_prefix("kf_"), s.split_once("_kf_")) {
+            (Some(k), _) => format!("K_f = {} Pa", k.replace('_', ".")),
+            // A shipped folder holds several boundaries' runs side by side: `<boundary>_kf_<K_f>`.
+            (None, Some((b, k))) => format!("{}, K_f = {} Pa", label(b), k.replace('_', ".")),
+            (None, None) => s.into(),
         },
     }
 }

@@ -88,43 +88,58 @@ fn every_shipped_csv_reads_back_with_the_documented_header_and_consistent_record
             .nth(1)
             .map(|k| k.replace('_', ".").parse().expect("kf_<modulus>"));
         let undrained = fluid_modulus.is_some() || stem.ends_with("constant_volume");
-        assert!(recs.len() > 40, "{}: {} records", f.display(), recs.len());
+        let config_text = std::fs::read_to_string(&config).unwrap();
+        let setting = |key: &str| {
+            config_text
+                .lines()
+                .find_map(|l| l.strip_prefix(key))
+                .map(|v| v.trim().trim_matches('"').to_string())
+        };
+        // `undrained_cyclic`'s files: a cycle count instead of a target strain.
+        let cycles: Option<f64> = setting("cycles = ").map(|v| v.parse().expect("cycles"));
+        // The volume that drives u: the boundary's (Eq. 8 on the membrane) or the trace of
+        // the strain fit, which is updated every fit interval and so lags u a little.
+        let from_fit = setting("volume_source = ").as_deref() == Some("StrainFit");
+        let min_records = if cycles.is_some() { 10 } else { 40 };
+        assert!(
+            recs.len() > min_records,
+            "{}: {} records",
+            f.display(),
+            recs.len()
+        );
         assert!(
             recs[0].eps_a.abs() < 1e-9,
             "{} starts at eps_a {}",
             f.display(),
             recs[0].eps_a
         );
-        // Each run ends at its configuration's strain, or before it with the error that
-        // stopped it written in the file.
-        let target: f64 = std::fs::read_to_string(&config)
-            .unwrap()
-            .lines()
-            .find_map(|l| l.strip_prefix("strain = "))
-            .and_then(|v| v.trim().parse().ok())
-            .unwrap_or_else(|| panic!("no strain in {}", config.display()));
         let last = recs.last().unwrap();
-        if text.contains("\n# stopped by error:") {
-            assert!(
-                last.eps_a < target,
-                "{} ends at {}",
-                f.display(),
-                last.eps_a
-            );
+        if let Some(cycles) = cycles {
+            // A cyclic test ends at its cycle count or at the stop criterion it names.
+            let stop = text
+                .lines()
+                .find_map(|l| l.strip_prefix("# stop: "))
+                .unwrap_or_else(|| panic!("{}: no stop line", f.display()));
+            match stop {
+                "Cycles" => assert!((last.cycle - cycles).abs() < 0.01, "{}", f.display()),
+                "PorePressureRatio" => assert!(last.r_u >= 0.95, "{}", f.display()),
+                "DoubleAmplitude" | "StepBudget" | "Cavitation" => {}
+                other => panic!("{}: unknown stop {other}", f.display()),
+            }
+            for w in recs.windows(2) {
+                assert!(
+                    w[1].step > w[0].step && w[1].cycle > w[0].cycle,
+                    "{}",
+                    f.display()
+                );
+            }
         } else {
-            assert!(
-                (last.eps_a - target).abs() < 1e-4,
-                "{} ends at {}",
-                f.display(),
-                last.eps_a
-            );
-        }
-        for w in recs.windows(2) {
-            assert!(
-                w[1].step > w[0].step && w[1].eps_a >= w[0].eps_a,
-                "{}",
-                f.display()
-            );
+            // Each monotonic run ends at its configuration's strain, or before it with the
+            // error that stopped it written in the file.
+            let target: f64 = setting("strain = ")
+                .and_then(|v| v.parse().ok())
+                .unwrap_or_else(|| panic!("no strain in {}", config.display()));
+            check_ends_at_strain(f, &text, &recs, target);
         }
         for r in &recs {
             let at = format!("{} step {}", f.display(), r.step);
@@ -137,9 +152,13 @@ fn every_shipped_csv_reads_back_with_the_documented_header_and_consistent_record
             );
             if undrained {
                 // The cell pressure held on the sides: the effective lateral stress and the
-                // pore pressure share it.
+                // pore pressure share it. In a cyclic test the lateral target follows u up
+                // and down within each cycle, faster as liquefaction nears, and the servo
+                // lags it by a few percent (the shipped rigid box: 1.1 % in the first
+                // cycles, 2.1 % at r_u 0.43, 3.7 % at r_u 0.88 with I at 1.2e-3).
+                let tol = if cycles.is_some() { 0.04 } else { 0.02 };
                 assert!(
-                    (r.s_r + r.u - 4e5).abs() < 0.02 * 4e5,
+                    (r.s_r + r.u - 4e5).abs() < tol * 4e5,
                     "{at}: s_r {} + u {}",
                     r.s_r,
                     r.u
@@ -153,9 +172,14 @@ fn every_shipped_csv_reads_back_with_the_documented_header_and_consistent_record
                 // The fluid's Eq. 13 from the sample's volume change: u = K_f eps_v / n to
                 // the first order (incremental, with the porosity of each step).
                 if r.u.abs() > 5e4 {
-                    let du = kf * r.eps_v / r.porosity;
+                    let (eps_v, tol) = if from_fit {
+                        (r.eps_v_fit, 0.01)
+                    } else {
+                        (r.eps_v, 0.005)
+                    };
+                    let du = kf * eps_v / r.porosity;
                     assert!(
-                        rel(r.u, du) < 0.005,
+                        rel(r.u, du) < tol,
                         "{at}: u {} against K_f eps_v / n {du}",
                         r.u
                     );
@@ -169,45 +193,96 @@ fn every_shipped_csv_reads_back_with_the_documented_header_and_consistent_record
     }
 }
 
+/// A monotonic run ends at its target strain, or before it with the error that stopped it
+/// written in the file; its axial strain never goes back.
+fn check_ends_at_strain(f: &Path, text: &str, recs: &[Record], target: f64) {
+    let last = recs.last().unwrap();
+    if text.contains("\n# stopped by error:") {
+        assert!(
+            last.eps_a < target,
+            "{} ends at {}",
+            f.display(),
+            last.eps_a
+        );
+    } else {
+        assert!(
+            (last.eps_a - target).abs() < 1e-4,
+            "{} ends at {}",
+            f.display(),
+            last.eps_a
+        );
+    }
+    for w in recs.windows(2) {
+        assert!(
+            w[1].step > w[0].step && w[1].eps_a >= w[0].eps_a,
+            "{}",
+            f.display()
+        );
+    }
+}
+
 #[test]
 fn paper_figures_draws_the_shipped_figures_from_the_shipped_records() {
     use triaxial::plot::PaperFigure;
-    let out = std::env::temp_dir().join(format!("paper-figures-{}", std::process::id()));
-    let from = results_dir().join("paper-scale-drained-15pct");
-    let stdout = example_stdout(
-        "paper_figures",
-        &[
-            OsStr::new("--figure"),
-            OsStr::new("4,5"),
-            OsStr::new("--from"),
-            from.as_os_str(),
-            OsStr::new("--out"),
-            out.as_os_str(),
-        ],
-    );
-    let shipped =
-        Path::new(env!("CARGO_MANIFEST_DIR")).join("docs/figures/paper-scale-drained-15pct");
-    for fig in [PaperFigure::Fig4, PaperFigure::Fig5] {
-        for file in fig.files() {
-            let path = out.join(&file);
-            assert!(
-                stdout.contains(&format!("wrote {}", path.display())),
-                "{file} not reported"
-            );
-            let svg = std::fs::read_to_string(&path).unwrap();
-            // Every run is named in the legend.
-            for run in ["rigid box", "periodic cell", "membrane"] {
+    // (folder in docs/results and docs/figures, figures, runs the legends must name)
+    let sets: [(&str, &str, &[PaperFigure], &[&str]); 2] = [
+        (
+            "paper-scale-drained-15pct",
+            "4,5",
+            &[PaperFigure::Fig4, PaperFigure::Fig5],
+            &["rigid box", "periodic cell", "membrane"],
+        ),
+        (
+            "paper-scale-cyclic-fast",
+            "10,11",
+            &[PaperFigure::Fig10, PaperFigure::Fig11],
+            &[
+                "membrane, K_f = 8e8 Pa",
+                "membrane, K_f = 2e9 Pa",
+                "membrane, u from the strain fit, K_f = 8e8 Pa",
+                "rigid box, K_f = 8e8 Pa",
+            ],
+        ),
+    ];
+    for (set, list, figures, runs) in sets {
+        let out = std::env::temp_dir().join(format!("paper-figures-{}-{set}", std::process::id()));
+        let from = results_dir().join(set);
+        let stdout = example_stdout(
+            "paper_figures",
+            &[
+                OsStr::new("--figure"),
+                OsStr::new(list),
+                OsStr::new("--from"),
+                from.as_os_str(),
+                OsStr::new("--out"),
+                out.as_os_str(),
+            ],
+        );
+        let shipped = Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("docs/figures")
+            .join(set);
+        for fig in figures {
+            for file in fig.files() {
+                let path = out.join(&file);
                 assert!(
-                    svg.contains(&format!("\n{run}")),
-                    "{file} does not name {run}"
+                    stdout.contains(&format!("wrote {}", path.display())),
+                    "{file} not reported"
                 );
+                let svg = std::fs::read_to_string(&path).unwrap();
+                // Every run is named in the legend (a label starts its line).
+                for run in runs {
+                    assert!(
+                        svg.contains(&format!("\n{run}")),
+                        "{set}/{file} does not name {run}"
+                    );
+                }
+                // The shipped figure is the one the example draws from the shipped records.
+                let kept = std::fs::read_to_string(shipped.join(&file)).unwrap();
+                assert!(kept == svg, "docs/figures/{set}/{file} is not current: draw it again (docs/paper-reproduction.md)");
             }
-            // The shipped figure is the one the example draws from the shipped records.
-            let kept = std::fs::read_to_string(shipped.join(&file)).unwrap();
-            assert!(kept == svg, "docs/figures/paper-scale-drained-15pct/{file} is not current: draw it again (docs/paper-reproduction.md)");
         }
+        std::fs::remove_dir_all(&out).ok();
     }
-    std::fs::remove_dir_all(&out).ok();
 }
 
 #[test]

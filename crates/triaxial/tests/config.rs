@@ -231,6 +231,8 @@ fn every_bad_value_fails_before_any_work_naming_its_key_and_range() {
     assert_eq!(param(dc(&["--e0", "-1"])).0, "e0");
     assert_eq!(param(dc(&["--cell-pressure", "0"])).0, "cell_pressure");
     assert_eq!(param(dc(&["--n", "5"])).0, "sizing.n");
+    assert_eq!(param(dc(&["--record-interval", "0"])).0, "record_interval");
+    assert_eq!(param(dc(&["--fit-interval", "0"])).0, "fit_interval");
     let (name, reason) = param(mono(&["--fluid-moduli", "8e8,0"]));
     assert!(
         name == "fluid_moduli" && reason.contains("drained"),

@@ -288,6 +288,84 @@ fn drained_run_is_identical_with_1_and_2_threads() {
 }
 
 #[test]
+fn record_and_fit_intervals_change_the_records_not_the_drained_trajectory() {
+    let s = rigid();
+    let base = drained(s, 0.002);
+    let reference = s.run_monotonic(&base).unwrap();
+    // The columns of the strain fit, which integrates the fitted rate over its interval.
+    let fit_columns: Vec<usize> = COLUMNS
+        .iter()
+        .skip(1)
+        .enumerate()
+        .filter(|(_, (name, _))| name.ends_with("_fit") || name.starts_with("strain_"))
+        .map(|(k, _)| k)
+        .collect();
+    assert_eq!(fit_columns.len(), 11);
+    let without_fit = |r: &Record| {
+        let mut v = r.values();
+        for &k in &fit_columns {
+            v[k] = 0.0;
+        }
+        v.iter().map(|x| x.to_bits()).collect::<Vec<_>>()
+    };
+    // Records four times as often: the reference's records are among them, bit for bit
+    // (the first and the last are taken at the start and at the end anyway), but for the
+    // inertia number, measured from the strain rate over the interval since the previous
+    // record.
+    let inertia = COLUMNS
+        .iter()
+        .skip(1)
+        .position(|(n, _)| *n == "inertia")
+        .unwrap();
+    let mut dense = base.clone();
+    dense.records.interval = base.records.interval / 4;
+    let d = s.run_monotonic(&dense).unwrap();
+    assert!(d.records.len() > 3 * reference.records.len());
+    for r in &reference.records {
+        let same = d
+            .records
+            .iter()
+            .find(|x| x.step == r.step)
+            .expect("a common step");
+        let (mut a, mut b) = (same.values(), r.values());
+        assert!(
+            (a[inertia] - b[inertia]).abs() <= 1e-3 * b[inertia].abs().max(1e-9) || r.step == 0
+        );
+        a[inertia] = 0.0;
+        b[inertia] = 0.0;
+        assert_eq!(a, b, "step {}", r.step);
+    }
+    // A strain fit every step or every 50 steps: every other column the same bits, the
+    // fitted axial strain apart by no more than the axial strain of one fit interval (the
+    // rectangle rule's start-up, the longer of the two intervals).
+    let (first, last) = (&reference.records[0], reference.records.last().unwrap());
+    let per_step = last.eps_a / (last.step - first.step) as f64;
+    let one_interval = |k: u64| k.max(base.records.fit_interval) as f64 * per_step;
+    for k in [1, 50] {
+        let mut c = base.clone();
+        c.records.fit_interval = k;
+        let f = s.run_monotonic(&c).unwrap();
+        assert_eq!(f.records.len(), reference.records.len());
+        for (a, b) in f.records.iter().zip(&reference.records) {
+            assert_eq!(
+                without_fit(a),
+                without_fit(b),
+                "fit every {k}: step {}",
+                a.step
+            );
+            assert!(
+                (a.eps_a_fit - b.eps_a_fit).abs() <= one_interval(k),
+                "fit every {k}: eps_a_fit {} against {} at eps_a {} (one interval {})",
+                a.eps_a_fit,
+                b.eps_a_fit,
+                b.eps_a,
+                one_interval(k)
+            );
+        }
+    }
+}
+
+#[test]
 fn undrained_with_zero_fluid_modulus_equals_the_drained_test_bitwise() {
     let s = periodic();
     let d = s.run_monotonic(&drained(s, 0.002)).unwrap();

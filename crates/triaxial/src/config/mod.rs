@@ -169,6 +169,19 @@ pub struct DrainedCompareConfig {
     /// sample's 0.7.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub local_damping: Option<f64>,
+    /// Steps between records while shearing ([`crate::RecordConfig::interval`]), >= 1, or
+    /// absent (default): 1,000. A cost knob: a drained test's records do not feed back
+    /// into it, so the grains move the same at any interval (tested); a coarser interval
+    /// reads the peak from fewer points (docs/speed-accuracy.md, "Record and strain-fit
+    /// intervals").
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub record_interval: Option<u64>,
+    /// Steps between strain fits (Eq. 9–11, [`crate::RecordConfig::fit_interval`]), >= 1,
+    /// or absent (default): 10. The fitted strain rate is integrated over the interval, so
+    /// the fit's columns (`eps_a_fit`, `eps_v_fit`, the strain matrix) change with it; a
+    /// drained test's grains do not (tested).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub fit_interval: Option<u64>,
     /// Accept the nearest reachable void ratio when the target is out of the preparation's
     /// reach (default false: an error that gives the reachable range).
     pub nearest: bool,
@@ -205,6 +218,8 @@ impl Default for DrainedCompareConfig {
             preset: None,
             time_step_safety: None,
             local_damping: None,
+            record_interval: None,
+            fit_interval: None,
             vtk_at: None,
         }
     }
@@ -1246,6 +1261,18 @@ impl ExampleConfig for DrainedCompareConfig {
             });
         }
         self.preparation.validate()?;
+        for (name, interval) in [
+            ("record_interval", self.record_interval),
+            ("fit_interval", self.fit_interval),
+        ] {
+            if interval == Some(0) {
+                return Err(TriaxialError::InvalidParameter {
+                    name,
+                    value: 0.0,
+                    reason: "must be >= 1 step",
+                });
+            }
+        }
         for &eps in self.vtk_at.iter().flatten() {
             crate::error::check(
                 "vtk_at",

@@ -100,8 +100,9 @@ pub fn column_name(kind: BoundaryKind) -> &'static str {
 }
 
 /// The drained test of `drained_compare` on a prepared sample: the strain rate of inertia
-/// number `inertia` for the sample's mean grain, records every 1,000 steps, the inertia
-/// cap 1.5 `inertia`, VTK snapshots at `vtk_at` (default: the start, half way and the end).
+/// number `inertia` for the sample's mean grain, records every `record_interval` steps
+/// (default 1,000) with a strain fit every `fit_interval` (default 10), the inertia cap 1.5
+/// `inertia`, VTK snapshots at `vtk_at` (default: the start, half way and the end).
 pub fn drained_compare_test(
     cfg: &DrainedCompareConfig,
     sample: &PreparedSample,
@@ -110,7 +111,10 @@ pub fn drained_compare_test(
     let rate = cfg.inertia / (d * (sample.spec.grain_density / cfg.cell_pressure).sqrt());
     let mut mc = MonotonicConfig::drained(cfg.cell_pressure, rate, cfg.strain);
     mc.progress = true;
-    mc.records.interval = 1000;
+    mc.records.interval = cfg.record_interval.unwrap_or(1000);
+    if let Some(k) = cfg.fit_interval {
+        mc.records.fit_interval = k;
+    }
     mc.quasi_static.max_inertia_number = cfg.inertia * 1.5;
     mc.time_step_safety = cfg.time_step_safety;
     mc.local_damping = cfg.local_damping;

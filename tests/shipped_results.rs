@@ -100,7 +100,12 @@ fn every_shipped_csv_reads_back_with_the_documented_header_and_consistent_record
         // The volume that drives u: the boundary's (Eq. 8 on the membrane) or the trace of
         // the strain fit, which is updated every fit interval and so lags u a little.
         let from_fit = setting("volume_source = ").as_deref() == Some("StrainFit");
-        let min_records = if cycles.is_some() { 10 } else { 40 };
+        // A run made with a record interval of its own may hold few records.
+        let min_records = if cycles.is_some() || setting("record_interval = ").is_some() {
+            10
+        } else {
+            40
+        };
         assert!(
             recs.len() > min_records,
             "{}: {} records",
@@ -225,7 +230,7 @@ fn check_ends_at_strain(f: &Path, text: &str, recs: &[Record], target: f64) {
 fn paper_figures_draws_the_shipped_figures_from_the_shipped_records() {
     use triaxial::plot::PaperFigure;
     // (folder in docs/results and docs/figures, figures, runs the legends must name)
-    let sets: [(&str, &str, &[PaperFigure], &[&str]); 2] = [
+    let sets: [(&str, &str, &[PaperFigure], &[&str]); 3] = [
         (
             "paper-scale-drained-15pct",
             "4,5",
@@ -242,6 +247,12 @@ fn paper_figures_draws_the_shipped_figures_from_the_shipped_records() {
                 "membrane, u from the strain fit, K_f = 8e8 Pa",
                 "rigid box, K_f = 8e8 Pa",
             ],
+        ),
+        (
+            "paper-scale-cyclic-paper",
+            "10,11",
+            &[PaperFigure::Fig10, PaperFigure::Fig11],
+            &["membrane, K_f = 8e8 Pa", "rigid box, K_f = 8e8 Pa"],
         ),
     ];
     for (set, list, figures, runs) in sets {

@@ -93,6 +93,11 @@ impl Preset {
 
     /// The period of a cyclic test under this preset \[s\]: [`PAPER_CYCLIC_PERIOD`] scaled as
     /// 1 / I from the paper preset's inertia number.
+    ///
+    /// Not converged under [`Preset::Fast`]: on the paper-scale loose sample (CSR 0.2,
+    /// K_f 8e8) its period of 0.0167 s took 7.04 cycles to r_u 0.95 on the membrane and
+    /// 11.67 in the rigid box, against 2.73 and 8.02 at the paper's 0.05 s
+    /// (docs/speed-accuracy.md, "Presets"): use `fast` for a cyclic test's trends only.
     pub fn cyclic_period(self) -> f64 {
         PAPER_CYCLIC_PERIOD * Preset::Paper.values().inertia / self.values().inertia
     }

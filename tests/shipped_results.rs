@@ -252,7 +252,11 @@ fn paper_figures_draws_the_shipped_figures_from_the_shipped_records() {
             "paper-scale-cyclic-paper",
             "10,11",
             &[PaperFigure::Fig10, PaperFigure::Fig11],
-            &["membrane, K_f = 8e8 Pa", "rigid box, K_f = 8e8 Pa"],
+            &[
+                "membrane, K_f = 8e8 Pa",
+                "membrane, K_f = 2e9 Pa",
+                "rigid box, K_f = 8e8 Pa",
+            ],
         ),
     ];
     for (set, list, figures, runs) in sets {

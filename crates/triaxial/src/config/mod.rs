@@ -1265,12 +1265,8 @@ impl ExampleConfig for DrainedCompareConfig {
             ("record_interval", self.record_interval),
             ("fit_interval", self.fit_interval),
         ] {
-            if interval == Some(0) {
-                return Err(TriaxialError::InvalidParameter {
-                    name,
-                    value: 0.0,
-                    reason: "must be >= 1 step",
-                });
+            if let Some(k) = interval {
+                crate::error::check(name, k as f64, k >= 1, "must be >= 1 step")?;
             }
         }
         for &eps in self.vtk_at.iter().flatten() {

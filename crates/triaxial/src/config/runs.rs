@@ -112,9 +112,7 @@ pub fn drained_compare_test(
     let mut mc = MonotonicConfig::drained(cfg.cell_pressure, rate, cfg.strain);
     mc.progress = true;
     mc.records.interval = cfg.record_interval.unwrap_or(1000);
-    if let Some(k) = cfg.fit_interval {
-        mc.records.fit_interval = k;
-    }
+    mc.records.fit_interval = cfg.fit_interval.unwrap_or(mc.records.fit_interval);
     mc.quasi_static.max_inertia_number = cfg.inertia * 1.5;
     mc.time_step_safety = cfg.time_step_safety;
     mc.local_damping = cfg.local_damping;

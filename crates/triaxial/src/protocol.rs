@@ -112,6 +112,40 @@ pub enum VolumeSource {
     StrainFit,
 }
 
+/// The longest strain-fit interval \[steps\] ([`RecordConfig::fit_interval`]) with which
+/// the examples run an undrained test whose pore pressure follows the fitted volume
+/// ([`VolumeSource::StrainFit`]: the Biot update then runs once per fit) without a warning.
+/// On the 2,000-grain loose rigid box of the paper's specimen (e0 0.793, fast preset, K_f
+/// 8e8 Pa), 30 steps ran like 1 and 10 (q within 3.5 % of each other up to 1 % axial
+/// strain; at K_f 2e9 Pa, 30 ran like 10), 50 and 100 drove the coupling unstable:
+/// cavitation within 0.04 % of axial strain (docs/speed-accuracy.md, "The undrained coupling interval"). The edge depends on
+/// the scene (the servo's and the fluid's stiffness against the lag), so a longer interval
+/// is warned about, not refused.
+pub const MAX_STRAIN_FIT_COUPLING_INTERVAL: u64 = 30;
+
+/// The warning for an undrained test coupled to the fitted volume every `fit_interval`
+/// steps past [`MAX_STRAIN_FIT_COUPLING_INTERVAL`], or `None` (also for
+/// [`VolumeSource::Boundary`], whose update runs every step whatever the fit interval).
+///
+/// ```
+/// use triaxial::protocol::{coupling_interval_warning, VolumeSource};
+/// assert!(coupling_interval_warning(VolumeSource::StrainFit, 30).is_none());
+/// assert!(coupling_interval_warning(VolumeSource::StrainFit, 50).unwrap().contains("50"));
+/// assert!(coupling_interval_warning(VolumeSource::Boundary, 1000).is_none());
+/// ```
+pub fn coupling_interval_warning(source: VolumeSource, fit_interval: u64) -> Option<String> {
+    (source == VolumeSource::StrainFit && fit_interval > MAX_STRAIN_FIT_COUPLING_INTERVAL).then(
+        || {
+            format!(
+                "warning: fit_interval {fit_interval} with volume_source StrainFit updates the \
+                 pore pressure every {fit_interval} steps, past the {MAX_STRAIN_FIT_COUPLING_INTERVAL} \
+                 steps measured stable: 50 and 100 drove a 2,000-grain rigid box into \
+                 cavitation within 0.04 % axial strain; expect the coupling to oscillate"
+            )
+        },
+    )
+}
+
 /// Drainage condition.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(tag = "drainage", rename_all = "snake_case")]

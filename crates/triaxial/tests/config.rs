@@ -240,6 +240,7 @@ fn every_bad_value_fails_before_any_work_naming_its_key_and_range() {
     );
     assert_eq!(param(mono(&["--fluid-moduli", "-8e8"])).0, "fluid_moduli");
     assert_eq!(param(mono(&["--back-pressure", "-2e5"])).0, "back_pressure");
+    assert_eq!(param(mono(&["--fit-interval", "0"])).0, "fit_interval");
     assert_eq!(param(cyc(&["--csr", "0"])).0, "csr");
     assert_eq!(param(cyc(&["--period", "0"])).0, "period");
     assert_eq!(param(cyc(&["--cycles", "-1"])).0, "cycles");

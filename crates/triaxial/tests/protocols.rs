@@ -649,6 +649,55 @@ fn biot_pore_pressure_follows_k_f_over_n_times_the_chosen_volumetric_strain() {
 }
 
 #[test]
+fn strain_fit_source_updates_the_pore_pressure_once_per_fit_interval() {
+    // With the fitted volume the Biot coupling runs at the fits: u moves only on steps
+    // k apart (the coupling interval of `fit_interval`), and at every fit that sees a
+    // volume change; with the boundary's volume it moves every step.
+    let s = rigid();
+    for (source, k) in [(VolumeSource::StrainFit, 7u64), (VolumeSource::Boundary, 7)] {
+        let mut c = drained(s, 0.0004);
+        c.drainage = Drainage::Biot {
+            fluid: Fluid::Constant { bulk_modulus: 2e8 },
+            config: PorePressureConfig {
+                back_pressure: 300e3,
+                ..Default::default()
+            },
+            source,
+        };
+        c.records.interval = 1;
+        c.records.fit_interval = k;
+        let r = s.run_monotonic(&c).unwrap();
+        let moved: Vec<u64> = r
+            .records
+            .windows(2)
+            .filter(|w| w[1].u.to_bits() != w[0].u.to_bits())
+            .map(|w| w[1].step)
+            .collect();
+        let steps = r.records.len() as u64 - 1;
+        match source {
+            VolumeSource::StrainFit => {
+                assert!(
+                    moved.windows(2).all(|m| (m[1] - m[0]) % k == 0),
+                    "u moved between fits: {moved:?}"
+                );
+                assert!(
+                    moved.len() as u64 >= steps / k - 2,
+                    "{} moves in {steps} steps",
+                    moved.len()
+                );
+            }
+            VolumeSource::Boundary => {
+                assert!(
+                    moved.len() as u64 > steps - steps / 10,
+                    "{} moves",
+                    moved.len()
+                );
+            }
+        }
+    }
+}
+
+#[test]
 fn biot_cyclic_builds_pore_pressure_until_a_stop_fires() {
     let s = periodic();
     let drainage = Drainage::Biot {

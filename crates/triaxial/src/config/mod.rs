@@ -341,6 +341,13 @@ pub struct UndrainedMonotonicConfig {
     /// sample's 0.7.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub local_damping: Option<f64>,
+    /// Steps between strain fits (Eq. 9–11, [`crate::RecordConfig::fit_interval`]), >= 1,
+    /// or absent (default): 10. With `volume_source = "StrainFit"` it is the coupling
+    /// interval of the test: the pore pressure is updated from the fitted volumetric strain
+    /// at each fit, so every this many steps (with the boundary's volume, every step);
+    /// measured in docs/speed-accuracy.md, "The undrained coupling interval".
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub fit_interval: Option<u64>,
     /// Accept the nearest reachable void ratio when the target is out of the preparation's
     /// reach (default false: an error that gives the reachable range).
     pub nearest: bool,
@@ -395,6 +402,7 @@ impl Default for UndrainedMonotonicConfig {
             preset: None,
             time_step_safety: None,
             local_damping: None,
+            fit_interval: None,
         }
     }
 }
@@ -1298,6 +1306,9 @@ impl ExampleConfig for UndrainedMonotonicConfig {
             self.local_damping,
         )?;
         validate_fluid_moduli(&self.fluid_moduli, self.back_pressure)?;
+        if let Some(k) = self.fit_interval {
+            crate::error::check("fit_interval", k as f64, k >= 1, "must be >= 1 step")?;
+        }
         self.preparation.validate()?;
         validate_spec(&self.spec())
     }

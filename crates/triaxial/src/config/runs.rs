@@ -384,6 +384,13 @@ fn run_on_one_sample(
 ///
 /// Errors: [`RunError`] naming the test and the step.
 pub fn run_undrained_monotonic(cfg: &UndrainedMonotonicConfig) -> Result<Vec<TestRun>, RunError> {
+    if let Some(w) = crate::protocol::coupling_interval_warning(
+        cfg.volume_source,
+        cfg.fit_interval
+            .unwrap_or(crate::RecordConfig::default().fit_interval),
+    ) {
+        println!("{w}");
+    }
     let out = PathBuf::from(&cfg.out);
     let sigma_c = cfg.cell_pressure;
     let spec = cfg.spec();
@@ -419,6 +426,7 @@ pub fn run_undrained_monotonic(cfg: &UndrainedMonotonicConfig) -> Result<Vec<Tes
         mc.drainage = drainage;
         mc.progress = true;
         mc.records.interval = 1000;
+        mc.records.fit_interval = cfg.fit_interval.unwrap_or(mc.records.fit_interval);
         if cfg.limit_rate {
             mc.quasi_static.max_inertia_number = cfg.inertia;
             mc.quasi_static.policy = InertiaPolicy::LimitRate;

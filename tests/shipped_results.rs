@@ -230,7 +230,7 @@ fn check_ends_at_strain(f: &Path, text: &str, recs: &[Record], target: f64) {
 fn paper_figures_draws_the_shipped_figures_from_the_shipped_records() {
     use triaxial::plot::PaperFigure;
     // (folder in docs/results and docs/figures, figures, runs the legends must name)
-    let sets: [(&str, &str, &[PaperFigure], &[&str]); 3] = [
+    let sets: [(&str, &str, &[PaperFigure], &[&str]); 4] = [
         (
             "paper-scale-drained-15pct",
             "4,5",
@@ -247,6 +247,12 @@ fn paper_figures_draws_the_shipped_figures_from_the_shipped_records() {
                 "membrane, u from the strain fit, K_f = 8e8 Pa",
                 "rigid box, K_f = 8e8 Pa",
             ],
+        ),
+        (
+            "paper-scale-undrained-paper",
+            "7,8,9",
+            &[PaperFigure::Fig7, PaperFigure::Fig8, PaperFigure::Fig9],
+            &["K_f = 8e8 Pa"],
         ),
         (
             "paper-scale-cyclic-paper",

@@ -213,9 +213,13 @@ fn label(stem: &str) -> String {
         "membrane_skeleton" => "membrane, u from the strain fit".into(),
         s => match (s.strip_prefix("kf_"), s.split_once("_kf_")) {
             (Some(k), _) => format!("K_f = {} Pa", k.replace('_', ".")),
-            // A shipped folder holds several boundaries' runs side by side: `<boundary>_kf_<K_f>`.
+            // A shipped folder holds several boundaries' runs side by side: `<boundary>_kf_<K_f>`
+            // and `<boundary>_constant_volume`.
             (None, Some((b, k))) => format!("{}, K_f = {} Pa", label(b), k.replace('_', ".")),
-            (None, None) => s.into(),
+            (None, None) => match s.strip_suffix("_constant_volume") {
+                Some(b) => format!("{}, constant volume", label(b)),
+                None => s.into(),
+            },
         },
     }
 }

@@ -252,7 +252,11 @@ fn paper_figures_draws_the_shipped_figures_from_the_shipped_records() {
             "paper-scale-undrained-paper",
             "7,8,9",
             &[PaperFigure::Fig7, PaperFigure::Fig8, PaperFigure::Fig9],
-            &["K_f = 8e8 Pa"],
+            &[
+                "membrane, K_f = 8e8 Pa",
+                "rigid box, K_f = 8e8 Pa",
+                "rigid box, constant volume",
+            ],
         ),
         (
             "paper-scale-cyclic-paper",

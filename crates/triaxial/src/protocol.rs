@@ -118,9 +118,9 @@ pub enum VolumeSource {
 /// On the 2,000-grain loose rigid box of the paper's specimen (e0 0.793, fast preset, K_f
 /// 8e8 Pa), 30 steps ran like 1 and 10 (q within 3.5 % of each other up to 1 % axial
 /// strain; at K_f 2e9 Pa, 30 ran like 10), 50 and 100 drove the coupling unstable:
-/// cavitation within 0.04 % of axial strain (docs/speed-accuracy.md, "The undrained coupling interval"). The edge depends on
-/// the scene (the servo's and the fluid's stiffness against the lag), so a longer interval
-/// is warned about, not refused.
+/// cavitation within 0.04 % of axial strain (docs/speed-accuracy.md, "The undrained
+/// coupling interval"). The edge depends on the scene (the servo's and the fluid's
+/// stiffness against the lag), so a longer interval is warned about, not refused.
 pub const MAX_STRAIN_FIT_COUPLING_INTERVAL: u64 = 30;
 
 /// The warning for an undrained test coupled to the fitted volume every `fit_interval`

@@ -1224,6 +1224,14 @@ fn validate_spec(spec: &SampleSpec) -> Result<()> {
     spec.validate()
 }
 
+/// A step interval key (`record_interval`, `fit_interval`): absent, or at least one step.
+fn validate_interval(name: &'static str, interval: Option<u64>) -> Result<()> {
+    match interval {
+        Some(k) => crate::error::check(name, k as f64, k >= 1, "must be >= 1 step").map(drop),
+        None => Ok(()),
+    }
+}
+
 fn validate_fluid_moduli(moduli: &[f64], back_pressure: f64) -> Result<()> {
     if moduli.is_empty() {
         return Err(TriaxialError::Cli {
@@ -1273,9 +1281,7 @@ impl ExampleConfig for DrainedCompareConfig {
             ("record_interval", self.record_interval),
             ("fit_interval", self.fit_interval),
         ] {
-            if let Some(k) = interval {
-                crate::error::check(name, k as f64, k >= 1, "must be >= 1 step")?;
-            }
+            validate_interval(name, interval)?;
         }
         for &eps in self.vtk_at.iter().flatten() {
             crate::error::check(
@@ -1306,9 +1312,7 @@ impl ExampleConfig for UndrainedMonotonicConfig {
             self.local_damping,
         )?;
         validate_fluid_moduli(&self.fluid_moduli, self.back_pressure)?;
-        if let Some(k) = self.fit_interval {
-            crate::error::check("fit_interval", k as f64, k >= 1, "must be >= 1 step")?;
-        }
+        validate_interval("fit_interval", self.fit_interval)?;
         self.preparation.validate()?;
         validate_spec(&self.spec())
     }

@@ -29,6 +29,26 @@ impl Pair {
 /// open cloud must not allocate a huge grid).
 const MAX_CELLS_PER_PARTICLE: usize = 4;
 
+/// Checks that a periodic cell is wide enough for the pair reach `2 r_max + skin` \[m\]
+/// (every width at least twice the reach, so the minimum image is unique); nothing to
+/// check for an open domain.
+///
+/// Errors: [`Error::InvalidCell`] naming the narrowest offending width.
+pub(crate) fn check_cell_reach(domain: &Domain, r_max: f64, skin: f64) -> Result<(), Error> {
+    if let Domain::Periodic(cell) = domain {
+        let reach = 2.0 * r_max + skin;
+        for &w in cell.widths().iter() {
+            if w < 2.0 * reach {
+                return Err(Error::InvalidCell {
+                    reason: "cell width below 2 (2 r_max + skin), the minimum-image limit: use more grains (smaller ones for the same cell), a narrower grading or a smaller skin",
+                    value: w,
+                });
+            }
+        }
+    }
+    Ok(())
+}
+
 /// Builds the sorted list of pairs `(i < j, image)` whose centre distance is below
 /// `r_i + r_j + skin`. Positions must already be wrapped into the cell for a periodic
 /// domain. The result is sorted by `(i, j, image)` and identical for any thread count.
@@ -49,15 +69,10 @@ pub fn build_pairs(
     // Grid in "grid coordinates" g = A (x - o): cell c = floor(g), ncell per axis.
     let (o, a, ncell, periodic) = match domain {
         Domain::Periodic(cell) => {
+            check_cell_reach(domain, r_max, skin)?;
             let w = cell.widths();
             let mut nc = [1usize; 3];
             for k in 0..3 {
-                if w[k] < 2.0 * reach {
-                    return Err(Error::InvalidCell {
-                        reason: "cell width below 2 (2 r_max + skin), the minimum-image limit: use more grains (smaller ones for the same cell), a narrower grading or a smaller skin",
-                        value: w[k],
-                    });
-                }
                 nc[k] = ((w[k] / reach).floor() as usize).max(1);
             }
             let scale = nalgebra::Matrix3::from_diagonal(&Vec3::new(

@@ -433,6 +433,11 @@ pub struct World<L> {
     ref_h: Mat3,
     max_disp2: f64,
     needs_rebuild: bool,
+    /// The pending rebuild was asked for by [`World::set_skin`]: its step-size check is
+    /// skipped once (the skin is list bookkeeping, not physics; the step it guards ran
+    /// with the previous list's estimate).
+    #[serde(skip)]
+    skin_changed: bool,
     rebuilds: u64,
     forces_ready: bool,
     ext_force: Vec<Vec3>,
@@ -542,6 +547,7 @@ impl<L: ContactLaw> World<L> {
             ref_h,
             max_disp2: 0.0,
             needs_rebuild: true,
+            skin_changed: false,
             rebuilds: 0,
             forces_ready: false,
             ext_force: vec![Vec3::zeros(); n],
@@ -611,6 +617,33 @@ impl<L: ContactLaw> World<L> {
         check_config(&c)?;
         if c.safety_factor != self.config.safety_factor {
             self.needs_rebuild = true;
+        }
+        self.config = c;
+        Ok(())
+    }
+
+    /// Sets the Verlet skin \[m\] ([`WorldConfig::skin`]), finite and >= 0. A changed skin
+    /// makes the next step rebuild the neighbour list with it (histories of touching pairs
+    /// are kept: a touching pair is listed with any skin), and the rebuild's check of the
+    /// current step against the new estimate is skipped once: a wider skin lists more
+    /// pairs that do not touch, which lowers the estimate without changing the contacts,
+    /// and a boundary whose policy follows the estimate picks the new limit up at the step
+    /// after. The same skin changes nothing.
+    /// Errors: [`Error::InvalidParameter`] if negative or non-finite; [`Error::InvalidCell`]
+    /// if a periodic cell is narrower than twice the reach `2 r_max + skin` (the
+    /// minimum-image limit).
+    pub fn set_skin(&mut self, skin: f64) -> Result<(), Error> {
+        let c = WorldConfig {
+            skin: Some(skin),
+            ..self.config.clone()
+        };
+        check_config(&c)?;
+        let r_max = self.particles.radius.iter().fold(0.0f64, |a, &b| a.max(b));
+        crate::neighbor::check_cell_reach(&self.domain, r_max, skin)?;
+        if skin.to_bits() != self.skin.to_bits() {
+            self.needs_rebuild = true;
+            self.skin_changed = true;
+            self.skin = skin;
         }
         self.config = c;
         Ok(())
@@ -1198,7 +1231,8 @@ impl<L: ContactLaw> World<L> {
     pub fn compute_forces(&mut self) -> Result<(), Error> {
         if self.needs_rebuild || 2.0 * self.max_disp2.sqrt() + self.cell_change() > self.skin {
             self.rebuild()?;
-            if !self.dt_forced {
+            let skin_changed = std::mem::take(&mut self.skin_changed);
+            if !self.dt_forced && !skin_changed {
                 // Between two estimates the packing may densify: the step is allowed the
                 // default factor's slack (1 / 0.8) above the new estimate, and never less
                 // than the raw estimate.

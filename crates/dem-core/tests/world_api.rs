@@ -386,3 +386,75 @@ fn an_inconsistent_checkpoint_is_an_error_not_a_panic() {
     let mut r = load(&|_| {});
     assert!(r.step().is_ok());
 }
+
+#[test]
+fn the_verlet_skin_changes_the_list_and_the_step_estimate_but_no_force() {
+    // The same pile from the same state, shaken onto the floor with a narrow and a wide
+    // skin at one fixed step: a touching pair is listed with any skin and a listed pair
+    // that does not touch adds nothing, so every bit of the motion must agree.
+    let run = |skin_radii: f64| {
+        let (mut w, mut plane) = pile(11);
+        advance(&mut w, &mut plane, 300);
+        let dt = w.time_step();
+        let r_min = w.particles().min_radius();
+        w.set_skin(skin_radii * r_min).unwrap();
+        assert_eq!(w.skin(), skin_radii * r_min);
+        let builds = w.rebuild_count();
+        // The step the pile ran with, kept (not re-estimated from either list).
+        w.force_time_step(dt).unwrap();
+        advance(&mut w, &mut plane, 900);
+        (
+            state_bits(&w),
+            w.rebuild_count() - builds,
+            w.pairs().len(),
+            w.stable_time_step(),
+        )
+    };
+    let (narrow, narrow_builds, narrow_pairs, narrow_dt) = run(0.1);
+    let (wide, wide_builds, wide_pairs, wide_dt) = run(2.0);
+    assert_eq!(narrow, wide, "the skin moved a grain");
+    assert!(
+        narrow_builds > 2 * wide_builds && wide_builds >= 1,
+        "rebuilds: narrow {narrow_builds}, wide {wide_builds}"
+    );
+    assert!(
+        wide_pairs > 2 * narrow_pairs,
+        "listed pairs: narrow {narrow_pairs}, wide {wide_pairs}"
+    );
+    assert!(
+        wide_dt < narrow_dt,
+        "every listed pair counts in the estimate: {wide_dt} against {narrow_dt}"
+    );
+    // Bad skins are refused by name, and leave the world as it was.
+    let (mut w, _) = pile(11);
+    let skin = w.skin();
+    for bad in [-1e-4, f64::NAN, f64::INFINITY] {
+        match w.set_skin(bad) {
+            Err(Error::InvalidParameter { name, .. }) => assert_eq!(name, "skin"),
+            other => panic!("skin {bad}: {other:?}"),
+        }
+        assert_eq!(w.skin(), skin);
+    }
+    // A periodic cell 0.03 m wide holds a reach 2 r_max + skin of at most 15 mm: with
+    // 2 mm grains a 10 mm skin passes the minimum-image limit, 12 mm does not.
+    let p = Particles::new(
+        vec![Vec3::new(0.005, 0.005, 0.005), Vec3::new(0.02, 0.02, 0.02)],
+        vec![0.002, 0.002],
+        RHO,
+    )
+    .unwrap();
+    let cell = dem_core::PeriodicCell::orthorhombic(Vec3::zeros(), Vec3::repeat(0.03)).unwrap();
+    let mut w = World::new(
+        p,
+        Domain::Periodic(cell),
+        LinearSpring::liggghts_benchmark(),
+        WorldConfig::default(),
+    )
+    .unwrap();
+    w.set_skin(0.010).unwrap();
+    match w.set_skin(0.012) {
+        Err(Error::InvalidCell { value, .. }) => assert_eq!(value, 0.03),
+        other => panic!("skin 12 mm in a 30 mm cell: {other:?}"),
+    }
+    assert_eq!(w.skin(), 0.010);
+}

@@ -238,6 +238,15 @@ pub struct MonotonicConfig {
     /// (a checkpoint keeps it).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub local_damping: Option<f64>,
+    /// Verlet skin during the test in units of the smallest grain radius \[-\]
+    /// ([`dem_core::WorldConfig::skin`] = `skin_radii` x r_min), or `None` (default): the
+    /// sample's own (0.5 r_min). Set on the world when the test starts (a checkpoint keeps
+    /// it). A cost knob that also moves the step: a wider skin rebuilds the neighbour list
+    /// less often but lists more pairs, and the grains' step estimate counts every listed
+    /// pair, so it also shortens the step; finite and > 0, and in a periodic cell at most
+    /// what its minimum image allows (docs/speed-accuracy.md, "Neighbour skin").
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub skin_radii: Option<f64>,
 }
 
 impl MonotonicConfig {
@@ -273,6 +282,7 @@ impl MonotonicConfig {
             true_strain_rate: false,
             time_step_safety: None,
             local_damping: None,
+            skin_radii: None,
         }
     }
 }
@@ -321,6 +331,15 @@ pub struct CyclicConfig {
     /// (a checkpoint keeps it).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub local_damping: Option<f64>,
+    /// Verlet skin during the test in units of the smallest grain radius \[-\]
+    /// ([`dem_core::WorldConfig::skin`] = `skin_radii` x r_min), or `None` (default): the
+    /// sample's own (0.5 r_min). Set on the world when the test starts (a checkpoint keeps
+    /// it). A cost knob that also moves the step: a wider skin rebuilds the neighbour list
+    /// less often but lists more pairs, and the grains' step estimate counts every listed
+    /// pair, so it also shortens the step; finite and > 0, and in a periodic cell at most
+    /// what its minimum image allows (docs/speed-accuracy.md, "Neighbour skin").
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub skin_radii: Option<f64>,
 }
 
 impl CyclicConfig {
@@ -347,6 +366,7 @@ impl CyclicConfig {
             other_cell_pressure: false,
             time_step_safety: None,
             local_damping: None,
+            skin_radii: None,
         }
     }
 }
@@ -1025,18 +1045,36 @@ pub(crate) fn check_time_step_safety(f: f64) -> Result<f64> {
     )
 }
 
-/// Sets a test's time-step safety factor and local damping on the world (nothing for
-/// `None`).
+/// Checks a test's Verlet skin ([`MonotonicConfig::skin_radii`]): finite and > 0. The skin
+/// has no stability edge (a touching pair is listed with any skin, so the forces at a
+/// given step are the same bits); its upper limit is a periodic cell's minimum image,
+/// checked by dem-core when the skin is set ([`dem_core::Error::InvalidCell`]).
+pub(crate) fn check_skin_radii(s: f64) -> Result<f64> {
+    check(
+        "skin_radii",
+        s,
+        s.is_finite() && s > 0.0,
+        "must be finite and > 0 smallest grain radii (default 0.5)",
+    )
+}
+
+/// Sets a test's time-step safety factor, local damping and Verlet skin on the world
+/// (nothing for `None`).
 fn set_test_numerics<L: ContactLaw>(
     world: &mut World<L>,
     safety: Option<f64>,
     local_damping: Option<f64>,
+    skin_radii: Option<f64>,
 ) -> Result<()> {
     if let Some(f) = safety {
         world.set_safety_factor(check_time_step_safety(f)?)?;
     }
     if let Some(a) = local_damping {
         world.set_local_damping(a)?;
+    }
+    if let Some(s) = skin_radii {
+        let r_min = world.particles().min_radius();
+        world.set_skin(check_skin_radii(s)? * r_min)?;
     }
     Ok(())
 }
@@ -1064,7 +1102,12 @@ pub(crate) fn monotonic<L: ContactLaw, B: Boundary<L> + ?Sized, O: Observer<L, B
         let mut state = match resume {
             Some(s) => s,
             None => {
-                set_test_numerics(world, cfg.time_step_safety, cfg.local_damping)?;
+                set_test_numerics(
+                    world,
+                    cfg.time_step_safety,
+                    cfg.local_damping,
+                    cfg.skin_radii,
+                )?;
                 MonotonicState::start(world, drv, cfg)?
             }
         };
@@ -1329,7 +1372,12 @@ pub(crate) fn cyclic<L: ContactLaw, B: Boundary<L> + ?Sized, O: Observer<L, B>>(
         let mut state = match resume {
             Some(s) => s,
             None => {
-                set_test_numerics(world, cfg.time_step_safety, cfg.local_damping)?;
+                set_test_numerics(
+                    world,
+                    cfg.time_step_safety,
+                    cfg.local_damping,
+                    cfg.skin_radii,
+                )?;
                 CyclicState::start(world, drv, cfg)?
             }
         };

@@ -421,6 +421,7 @@ fn every_knob_past_its_measured_stability_edge_is_refused_naming_the_knob_and_it
         ("--time-step-safety", "2.5", "time_step_safety", "2.4"),
         ("--time-step-safety", "0", "time_step_safety", "2.4"),
         ("--local-damping", "1.0", "local_damping", "[0, 1)"),
+        ("--skin-radii", "0", "skin_radii", "> 0"),
         (
             "--membrane.edge-diameters",
             "1.0",

@@ -928,6 +928,49 @@ fn the_test_step_follows_its_safety_factor_and_halves_the_steps_to_a_strain_when
     }
 }
 
+#[test]
+fn a_wider_verlet_skin_lists_more_pairs_so_the_step_shortens_and_the_default_is_half_a_radius() {
+    let s = rigid();
+    let mut c = drained(s, 0.002);
+    let default = s.run_monotonic(&c).unwrap();
+    c.skin_radii = Some(0.5);
+    let half = s.run_monotonic(&c).unwrap();
+    assert_eq!(
+        format!("{:?}", default.records),
+        format!("{:?}", half.records),
+        "0.5 r_min is the sample's own skin: the same bits"
+    );
+    // Every listed pair counts in the grains' step estimate (touching or not), so the
+    // step falls as the skin widens and the steps to the same strain rise with it.
+    let shearing = |r: &TestResult| {
+        let l = r.records.last().unwrap();
+        (l.dt, (l.step - r.records[0].step) as f64)
+    };
+    let mut last = (f64::INFINITY, 0.0);
+    for skin in [0.1, 1.0, 3.0] {
+        c.skin_radii = Some(skin);
+        let (dt, steps) = shearing(&s.run_monotonic(&c).unwrap());
+        assert!(
+            dt < last.0 && steps > last.1,
+            "skin {skin}: dt {dt}, {steps} steps"
+        );
+        let (dt0, steps0) = shearing(&default);
+        let ratio = (steps / steps0) * (dt / dt0);
+        assert!(
+            (ratio - 1.0).abs() < 0.05,
+            "skin {skin}: steps x dt ratio {ratio}"
+        );
+        last = (dt, steps);
+    }
+    for bad in [0.0, -1.0, f64::INFINITY, f64::NAN] {
+        c.skin_radii = Some(bad);
+        match s.run_monotonic(&c) {
+            Err(TriaxialError::InvalidParameter { name, .. }) => assert_eq!(name, "skin_radii"),
+            other => panic!("{bad}: {:?}", other.map(|r| r.records.len())),
+        }
+    }
+}
+
 /// A dense 300-grain box at 400 kPa with the paper's law (rolling resistance on): the
 /// presets' small scene. Lighter samples (the 100 kPa ones above, no rolling resistance)
 /// stick and slip within 1 % of strain, so their peak says nothing of the rate.

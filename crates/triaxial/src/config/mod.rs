@@ -169,6 +169,11 @@ pub struct DrainedCompareConfig {
     /// sample's 0.7.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub local_damping: Option<f64>,
+    /// Verlet skin while shearing in smallest grain radii
+    /// ([`crate::MonotonicConfig::skin_radii`]), finite and > 0, or absent (default): the
+    /// sample's 0.5.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub skin_radii: Option<f64>,
     /// Steps between records while shearing ([`crate::RecordConfig::interval`]), >= 1, or
     /// absent (default): 1,000. A cost knob: a drained test's records do not feed back
     /// into it, so the grains move the same at any interval (tested); a coarser interval
@@ -218,6 +223,7 @@ impl Default for DrainedCompareConfig {
             preset: None,
             time_step_safety: None,
             local_damping: None,
+            skin_radii: None,
             record_interval: None,
             fit_interval: None,
             vtk_at: None,
@@ -341,6 +347,11 @@ pub struct UndrainedMonotonicConfig {
     /// sample's 0.7.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub local_damping: Option<f64>,
+    /// Verlet skin while shearing in smallest grain radii
+    /// ([`crate::MonotonicConfig::skin_radii`]), finite and > 0, or absent (default): the
+    /// sample's 0.5.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub skin_radii: Option<f64>,
     /// Steps between strain fits (Eq. 9–11, [`crate::RecordConfig::fit_interval`]), >= 1,
     /// or absent (default): 10. With `volume_source = "StrainFit"` it is the coupling
     /// interval of the test: the pore pressure is updated from the fitted volumetric strain
@@ -402,6 +413,7 @@ impl Default for UndrainedMonotonicConfig {
             preset: None,
             time_step_safety: None,
             local_damping: None,
+            skin_radii: None,
             fit_interval: None,
         }
     }
@@ -480,6 +492,11 @@ pub struct UndrainedCyclicConfig {
     /// sample's 0.7.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub local_damping: Option<f64>,
+    /// Verlet skin while shearing in smallest grain radii
+    /// ([`crate::MonotonicConfig::skin_radii`]), finite and > 0, or absent (default): the
+    /// sample's 0.5.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub skin_radii: Option<f64>,
     /// Accept the nearest reachable void ratio when the target is out of the preparation's
     /// reach (default false: an error that gives the reachable range).
     pub nearest: bool,
@@ -532,6 +549,7 @@ impl Default for UndrainedCyclicConfig {
             preset: None,
             time_step_safety: None,
             local_damping: None,
+            skin_radii: None,
         }
     }
 }
@@ -1149,9 +1167,13 @@ fn validate_common(
     samples: Option<&str>,
     time_step_safety: Option<f64>,
     local_damping: Option<f64>,
+    skin_radii: Option<f64>,
 ) -> Result<()> {
     if let Some(f) = time_step_safety {
         crate::protocol::check_time_step_safety(f)?;
+    }
+    if let Some(r) = skin_radii {
+        crate::protocol::check_skin_radii(r)?;
     }
     if let Some(a) = local_damping {
         crate::error::check(
@@ -1268,6 +1290,7 @@ impl ExampleConfig for DrainedCompareConfig {
             self.samples.as_deref(),
             self.time_step_safety,
             self.local_damping,
+            self.skin_radii,
         )?;
         if self.boundaries.is_empty() {
             return Err(TriaxialError::Cli {
@@ -1310,6 +1333,7 @@ impl ExampleConfig for UndrainedMonotonicConfig {
             self.samples.as_deref(),
             self.time_step_safety,
             self.local_damping,
+            self.skin_radii,
         )?;
         validate_fluid_moduli(&self.fluid_moduli, self.back_pressure)?;
         validate_interval("fit_interval", self.fit_interval)?;
@@ -1330,6 +1354,7 @@ impl ExampleConfig for UndrainedCyclicConfig {
             self.samples.as_deref(),
             self.time_step_safety,
             self.local_damping,
+            self.skin_radii,
         )?;
         validate_fluid_moduli(&self.fluid_moduli, self.back_pressure)?;
         positive("csr", self.csr, "must be > 0 [-]")?;

@@ -116,6 +116,7 @@ pub fn drained_compare_test(
     mc.quasi_static.max_inertia_number = cfg.inertia * 1.5;
     mc.time_step_safety = cfg.time_step_safety;
     mc.local_damping = cfg.local_damping;
+    mc.skin_radii = cfg.skin_radii;
     mc.vtk_at = cfg
         .vtk_at
         .clone()
@@ -436,6 +437,7 @@ pub fn run_undrained_monotonic(cfg: &UndrainedMonotonicConfig) -> Result<Vec<Tes
         mc.vtk_at = vec![0.5 * cfg.strain, cfg.strain];
         mc.time_step_safety = cfg.time_step_safety;
         mc.local_damping = cfg.local_damping;
+        mc.skin_radii = cfg.skin_radii;
         let comments = vec![format!(
             "undrained_monotonic {name} in {:?}, sigma_c {sigma_c} Pa, back pressure {} Pa, volume source {:?}, {note}",
             cfg.boundary, cfg.back_pressure, cfg.volume_source
@@ -474,6 +476,7 @@ pub fn undrained_cyclic_test(cfg: &UndrainedCyclicConfig, kf: f64) -> CyclicConf
     cc.quasi_static.max_inertia_number = 1e-3;
     cc.time_step_safety = cfg.time_step_safety;
     cc.local_damping = cfg.local_damping;
+    cc.skin_radii = cfg.skin_radii;
     cc
 }
 

@@ -254,6 +254,7 @@ fn paper_figures_draws_the_shipped_figures_from_the_shipped_records() {
             &[PaperFigure::Fig7, PaperFigure::Fig8, PaperFigure::Fig9],
             &[
                 "membrane, K_f = 8e8 Pa",
+                "membrane, K_f = 2e9 Pa",
                 "rigid box, K_f = 8e8 Pa",
                 "rigid box, constant volume",
             ],

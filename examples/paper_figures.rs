@@ -48,7 +48,10 @@
 //! `triaxial::plot::particle_slice`), is drawn from the VTK snapshots the dense drained test
 //! writes at those strains (kept in `drained_dense/` for ParaView), not from records; with
 //! `--from DIR` from the membrane snapshots in `DIR` (`flexible_membrane_<k>.vtk` of any run,
-//! e.g. `drained_compare` with `vtk_at`), each placed by the strain in its title line.
+//! e.g. `drained_compare` with `vtk_at`), each placed by the strain in its title line; with
+//! it the incremental displacement between consecutive snapshots drawn
+//! (`fig6_increment_<a>-<b>pct.svg`: the later `displacement` less the earlier, at the later
+//! positions).
 
 use boundary_conditions::BoundaryKind;
 use std::path::{Path, PathBuf};
@@ -398,10 +401,14 @@ fn draw_fig6_from(out: &Path, dir: &Path) -> bool {
     draw_fig6_slices(out, snapshots)
 }
 
-/// One velocity slice per (strain, snapshot); false when a snapshot is missing (`None` or
-/// unreadable) or cannot be drawn, after drawing the others.
+/// One velocity slice per (strain, snapshot), then one slice of the incremental
+/// displacement between each two consecutive snapshots drawn (`fig6_increment_<a>-<b>pct.svg`,
+/// the later `displacement` less the earlier: less noisy than one step's velocity); false
+/// when a snapshot is missing (`None` or unreadable) or cannot be drawn, after drawing the
+/// others.
 fn draw_fig6_slices(out: &Path, snapshots: Vec<(f64, Option<PathBuf>)>) -> bool {
     let mut ok = true;
+    let mut drawn: Vec<(f64, triaxial::vtk::PolyData)> = Vec::new();
     for (eps, vtk) in snapshots {
         let Some(vtk) = vtk else {
             eprintln!("Fig. 6: no snapshot at eps_a = {eps} (a membrane snapshot written within 5 % of that strain)");
@@ -427,11 +434,62 @@ fn draw_fig6_slices(out: &Path, snapshots: Vec<(f64, Option<PathBuf>)>) -> bool 
             100.0 * eps
         );
         match triaxial::plot::particle_slice(&path, &title, &snap, "velocity", half) {
-            Ok(n) => println!(
-                "Fig. 6: wrote {} ({n} grains; the snapshot for ParaView: {})",
-                path.display(),
-                vtk.display()
-            ),
+            Ok(n) => {
+                println!(
+                    "Fig. 6: wrote {} ({n} grains; the snapshot for ParaView: {})",
+                    path.display(),
+                    vtk.display()
+                );
+                drawn.push((eps, snap));
+            }
+            Err(e) => {
+                eprintln!("error: Fig. 6: {e}");
+                ok = false;
+            }
+        }
+    }
+    for pair in drawn.windows(2) {
+        let ((a, before), (b, after)) = (&pair[0], &pair[1]);
+        let (Some(u0), Some(u1)) = (
+            before.vectors("displacement"),
+            after.vectors("displacement"),
+        ) else {
+            eprintln!(
+                "Fig. 6: no increment from {} % to {} %: a snapshot has no displacement vectors",
+                100.0 * a,
+                100.0 * b
+            );
+            continue;
+        };
+        if u0.len() != u1.len() {
+            eprintln!(
+                "Fig. 6: no increment from {} % to {} %: the snapshots hold {} and {} grains",
+                100.0 * a,
+                100.0 * b,
+                u0.len(),
+                u1.len()
+            );
+            ok = false;
+            continue;
+        }
+        let mut inc = after.clone();
+        inc.arrays.push(triaxial::vtk::PointArray::Vectors(
+            "increment".into(),
+            u0.iter()
+                .zip(u1)
+                .map(|(p, q)| [q[0] - p[0], q[1] - p[1], q[2] - p[2]])
+                .collect(),
+        ));
+        let r = inc.scalars("radius").unwrap_or(&[]);
+        let half = r.iter().sum::<f64>() / r.len().max(1) as f64;
+        let path = out.join(format!("fig6_increment_{}-{}pct.svg", 100.0 * a, 100.0 * b));
+        let title = format!(
+            "Fig. 6: incremental displacement [m] from eps_a = {} % to {} %, slice through the axis (at the later positions)",
+            100.0 * a,
+            100.0 * b
+        );
+        match triaxial::plot::particle_slice(&path, &title, &inc, "increment", half) {
+            Ok(n) => println!("Fig. 6: wrote {} ({n} grains)", path.display()),
             Err(e) => {
                 eprintln!("error: Fig. 6: {e}");
                 ok = false;

@@ -116,8 +116,10 @@ fn write_snapshot(dir: &Path, k: usize, eps_a: f64) {
             v.push([xi * zj, 0.0, -zj]);
         }
     }
+    // The displacement since the start grows with the strain: increments are not zero.
+    let u: Vec<[f64; 3]> = v.iter().map(|w| w.map(|c| c * eps_a)).collect();
     let title = format!("FlexibleMembrane eps_a = {eps_a} step {}", 1000 * k);
-    let text = triaxial::vtk::particles_vtk(&title, &x, &r, &v, &v).unwrap();
+    let text = triaxial::vtk::particles_vtk(&title, &x, &r, &v, &u).unwrap();
     std::fs::write(dir.join(format!("flexible_membrane_{k}.vtk")), text).unwrap();
 }
 
@@ -160,6 +162,9 @@ fn fig6_from_a_folder_places_each_snapshot_by_the_strain_in_its_title() {
         assert!(text.contains("<svg"), "{svg}");
     }
     assert!(!out.join("fig6_velocity_1pct.svg").exists());
+    // The increment between the two drawn ones, from the 3 % to the 10 % snapshot.
+    let inc = std::fs::read_to_string(out.join("fig6_increment_3-10pct.svg")).unwrap();
+    assert!(inc.contains("from eps_a = 3 % to 10 %"), "{inc}");
     // With the 0.05 % snapshot there too, every slice is drawn.
     write_snapshot(&runs, 3, 0.000_500_2);
     let out2 = dir.join("figures2");
@@ -175,5 +180,11 @@ fn fig6_from_a_folder_places_each_snapshot_by_the_strain_in_its_title() {
         ],
     );
     assert!(out2.join("fig6_velocity_0.05pct.svg").exists());
+    for inc in ["0.05-3", "3-10"] {
+        assert!(
+            out2.join(format!("fig6_increment_{inc}pct.svg")).exists(),
+            "{inc}"
+        );
+    }
     std::fs::remove_dir_all(&dir).ok();
 }

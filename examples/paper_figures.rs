@@ -401,6 +401,13 @@ fn draw_fig6_from(out: &Path, dir: &Path) -> bool {
     draw_fig6_slices(out, snapshots)
 }
 
+/// The half width of Fig. 6's slice \[m\]: the snapshot's mean grain radius, so the slice is
+/// one mean diameter thick.
+fn slice_half_width(snap: &triaxial::vtk::PolyData) -> f64 {
+    let r = snap.scalars("radius").unwrap_or(&[]);
+    r.iter().sum::<f64>() / r.len().max(1) as f64
+}
+
 /// One velocity slice per (strain, snapshot), then one slice of the incremental
 /// displacement between each two consecutive snapshots drawn (`fig6_increment_<a>-<b>pct.svg`,
 /// the later `displacement` less the earlier: less noisy than one step's velocity); false
@@ -426,8 +433,7 @@ fn draw_fig6_slices(out: &Path, snapshots: Vec<(f64, Option<PathBuf>)>) -> bool 
                 continue;
             }
         };
-        let r = snap.scalars("radius").unwrap_or(&[]);
-        let half = r.iter().sum::<f64>() / r.len().max(1) as f64;
+        let half = slice_half_width(&snap);
         let path = out.join(format!("fig6_velocity_{}pct.svg", 100.0 * eps));
         let title = format!(
             "Fig. 6: grain velocity [m/s] at eps_a = {} %, slice through the axis",
@@ -480,8 +486,7 @@ fn draw_fig6_slices(out: &Path, snapshots: Vec<(f64, Option<PathBuf>)>) -> bool 
                 .map(|(p, q)| [q[0] - p[0], q[1] - p[1], q[2] - p[2]])
                 .collect(),
         ));
-        let r = inc.scalars("radius").unwrap_or(&[]);
-        let half = r.iter().sum::<f64>() / r.len().max(1) as f64;
+        let half = slice_half_width(&inc);
         let path = out.join(format!("fig6_increment_{}-{}pct.svg", 100.0 * a, 100.0 * b));
         let title = format!(
             "Fig. 6: incremental displacement [m] from eps_a = {} % to {} %, slice through the axis (at the later positions)",

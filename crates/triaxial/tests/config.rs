@@ -152,6 +152,10 @@ fn a_saved_sample_is_reused_only_for_the_same_spec_and_target_and_shears_to_the_
     assert_eq!(again.world.particles(), fresh.world.particles());
     assert_eq!(again.report, fresh.report);
     assert_eq!(again.spec, fresh.spec);
+    // The file read on its own holds the same sample.
+    let loaded = triaxial::config::load_saved_sample(&file).unwrap();
+    assert_eq!(loaded.world.particles(), fresh.world.particles());
+    assert_eq!(loaded.report, fresh.report);
     // A test on the reloaded sample gives the same bits as on the fresh one.
     let cfg = MonotonicConfig::drained(100e3, 2.0, 0.002);
     let (a, b) = (
@@ -184,6 +188,13 @@ fn a_saved_sample_is_reused_only_for_the_same_spec_and_target_and_shears_to_the_
         }
         Err(e) => panic!("expected a parse error, got {e}"),
         Ok(_) => panic!("a broken file was accepted"),
+    }
+    match triaxial::config::load_saved_sample(&file) {
+        Err(TriaxialError::Parse { reason, .. }) => {
+            assert!(reason.contains(&file.display().to_string()), "{reason}")
+        }
+        Err(e) => panic!("expected a parse error, got {e}"),
+        Ok(_) => panic!("a broken file was loaded"),
     }
     assert_eq!(std::fs::read_to_string(&file).unwrap(), "{}");
     // The sample of another spec under this spec's name (a hash collision) is refused.

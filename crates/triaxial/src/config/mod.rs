@@ -733,6 +733,25 @@ fn fnv1a(bytes: &[u8]) -> u64 {
     })
 }
 
+/// The sample in a file written by [`prepare_or_reuse`] (a `--samples` folder's
+/// `<boundary>_<key>.json`), checked ([`PreparedSample::validate`]), for analysing a
+/// prepared sample outside a test (its grains, contacts and boundary). The spec and search
+/// the file was made for are not compared with anything: [`prepare_or_reuse`] does that
+/// before it reuses a file.
+///
+/// Errors: [`TriaxialError::Io`] for a file that cannot be read, [`TriaxialError::Parse`]
+/// (naming the file) for one that is not a saved sample, the errors of
+/// [`PreparedSample::validate`].
+pub fn load_saved_sample(file: &Path) -> Result<PreparedSample> {
+    let text = std::fs::read_to_string(file).map_err(|e| crate::error::io_err(file, e))?;
+    let saved: SavedSample = serde_json::from_str(&text).map_err(|e| TriaxialError::Parse {
+        line: e.line(),
+        reason: format!("{}: not a saved sample ({e})", file.display()),
+    })?;
+    saved.sample.validate()?;
+    Ok(saved.sample)
+}
+
 /// [`prepare_closest`] with a folder of prepared samples, so that one preparation serves
 /// every later run that asks for it. The key also holds the preparation method, so a
 /// sample of the earlier regula-falsi search is prepared again, not loaded. The sample of

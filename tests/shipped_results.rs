@@ -230,12 +230,18 @@ fn check_ends_at_strain(f: &Path, text: &str, recs: &[Record], target: f64) {
 fn paper_figures_draws_the_shipped_figures_from_the_shipped_records() {
     use triaxial::plot::PaperFigure;
     // (folder in docs/results and docs/figures, figures, runs the legends must name)
-    let sets: [(&str, &str, &[PaperFigure], &[&str]); 4] = [
+    let sets: [(&str, &str, &[PaperFigure], &[&str]); 5] = [
         (
             "paper-scale-drained-15pct",
             "4,5",
             &[PaperFigure::Fig4, PaperFigure::Fig5],
             &["rigid box", "periodic cell", "membrane"],
+        ),
+        (
+            "paper-scale-drained-loose-15pct",
+            "4,5",
+            &[PaperFigure::Fig4, PaperFigure::Fig5],
+            &["rigid box", "periodic cell"],
         ),
         (
             "paper-scale-cyclic-fast",

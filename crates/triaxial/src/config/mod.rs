@@ -743,13 +743,19 @@ fn fnv1a(bytes: &[u8]) -> u64 {
 /// (naming the file) for one that is not a saved sample, the errors of
 /// [`PreparedSample::validate`].
 pub fn load_saved_sample(file: &Path) -> Result<PreparedSample> {
-    let text = std::fs::read_to_string(file).map_err(|e| crate::error::io_err(file, e))?;
-    let saved: SavedSample = serde_json::from_str(&text).map_err(|e| TriaxialError::Parse {
-        line: e.line(),
-        reason: format!("{}: not a saved sample ({e})", file.display()),
-    })?;
+    let saved = read_saved_sample(file)?;
     saved.sample.validate()?;
     Ok(saved.sample)
+}
+
+/// The whole saved file of [`prepare_or_reuse`], not yet checked. Errors:
+/// [`TriaxialError::Io`], [`TriaxialError::Parse`] naming the file.
+fn read_saved_sample(file: &Path) -> Result<SavedSample> {
+    let text = std::fs::read_to_string(file).map_err(|e| crate::error::io_err(file, e))?;
+    serde_json::from_str(&text).map_err(|e| TriaxialError::Parse {
+        line: e.line(),
+        reason: format!("{}: not a saved sample ({e})", file.display()),
+    })
 }
 
 /// [`prepare_closest`] with a folder of prepared samples, so that one preparation serves
@@ -802,11 +808,7 @@ pub fn prepare_or_reuse(
         eprintln!("  prepared sample {}: {what}", file.display());
     }
     if file.exists() {
-        let text = std::fs::read_to_string(&file).map_err(|e| crate::error::io_err(&file, e))?;
-        let saved: SavedSample = serde_json::from_str(&text).map_err(|e| TriaxialError::Parse {
-            line: e.line(),
-            reason: format!("{}: not a saved sample ({e})", file.display()),
-        })?;
+        let saved = read_saved_sample(&file)?;
         if saved.method != PREPARATION_METHOD
             || saved.spec != *spec
             || saved.search != search

@@ -583,3 +583,71 @@ proptest! {
         }
     }
 }
+
+/// `steps` geometries through `law` twice: once carrying the history from step to step,
+/// once with a fresh history each step. Returns whether the forces, moments and normal
+/// forces were equal at every step (`==`: a zero's sign aside) and the carried history
+/// stayed fresh.
+fn history_free_over<L: ContactLaw>(law: &L, steps: &[ContactGeometry]) -> bool {
+    let mut carried = ContactHistory::default();
+    steps.iter().all(|g| {
+        let a = law.contact(g, &mut carried);
+        let b = law.contact(g, &mut ContactHistory::default());
+        a.force == b.force
+            && a.moment == b.moment
+            && a.normal_force == b.normal_force
+            && carried.is_fresh()
+    })
+}
+
+proptest! {
+    /// A law without sliding friction or rolling resistance says it carries no history,
+    /// and over a random sequence of contact steps (sliding in every direction, spinning)
+    /// a fresh history each step gives the forces of the carried one; with friction or
+    /// rolling resistance it says it carries one, and the shear spring does remember.
+    #[test]
+    fn a_law_carries_history_exactly_when_it_has_friction_or_rolling_resistance(
+        steps in proptest::collection::vec(
+            (strategies::unit_vector(), 1e-7f64..1e-4, strategies::vector(0.5),
+             strategies::vector(1e-3), -1e-3f64..1e-3),
+            2..12,
+        ),
+        (r1, r2) in (1e-3f64..1e-2, 0.0f64..1e-2),
+        mu in prop_oneof![Just(0.0), 0.05f64..0.8],
+        mu_r in prop_oneof![Just(0.0), 0.01f64..0.5],
+    ) {
+        let geoms: Vec<ContactGeometry> = steps
+            .iter()
+            .map(|&(normal, overlap, rel_velocity, rel_rotation, mean_spin_normal)| {
+                ContactGeometry {
+                    normal,
+                    overlap,
+                    rel_velocity,
+                    rel_rotation,
+                    mean_spin_normal,
+                    r1,
+                    r2,
+                    m_eff: 1e-3,
+                    dt: 1e-6,
+                }
+            })
+            .collect();
+        let paper = RollingResistanceLinear { mu, mu_r, ..Default::default() };
+        let hooke = LinearSpring { mu, mu_r, ..LinearSpring::liggghts_benchmark() };
+        let keeps = mu > 0.0 || mu_r > 0.0;
+        prop_assert_eq!(paper.carries_history(), keeps);
+        prop_assert_eq!(hooke.carries_history(), keeps);
+        prop_assert_eq!(ContactLawModel::from(paper).carries_history(), keeps);
+        prop_assert_eq!(ContactLawModel::from(hooke).carries_history(), keeps);
+        if !keeps {
+            prop_assert!(history_free_over(&paper, &geoms));
+            prop_assert!(history_free_over(&hooke, &geoms));
+            prop_assert!(history_free_over(&ContactLawModel::from(paper), &geoms));
+        } else if mu > 0.0 {
+            // Sticking friction: the second step's shear force includes the first's.
+            let mut h = ContactHistory::default();
+            paper.contact(&geoms[0], &mut h);
+            prop_assert!(!h.is_fresh());
+        }
+    }
+}

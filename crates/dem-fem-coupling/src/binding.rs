@@ -270,6 +270,9 @@ impl<L: ContactLaw> MembraneContacts<L> {
     }
 
     /// What the patch tracker did at the last step (created, migrated, broken).
+    /// All zeros when the law keeps no history (`ContactLaw::carries_history`
+    /// false, e.g. a frictionless membrane): then nothing is tracked, each step's
+    /// contacts start from a default history.
     pub fn last_update(&self) -> PatchUpdate {
         self.last_update
     }
@@ -319,12 +322,25 @@ impl<L: ContactLaw> MembraneContacts<L> {
                 });
             }
         }
-        self.last_update = self.detector.detect(
-            &particles.position,
-            &particles.radius,
-            nodes,
-            &self.triangles,
-        )?;
+        // A frictionless law's shear spring is capped at zero every step: carrying it
+        // from patch to patch would only move zeros (the same forces, measured:
+        // docs/performance.md, "A frictionless membrane tracks no histories").
+        self.last_update = if self.law.carries_history() {
+            self.detector.detect(
+                &particles.position,
+                &particles.radius,
+                nodes,
+                &self.triangles,
+            )?
+        } else {
+            self.detector.detect_without_history(
+                &particles.position,
+                &particles.radius,
+                nodes,
+                &self.triangles,
+            )?;
+            PatchUpdate::default()
+        };
         for f in &mut self.node_forces {
             *f = Vector3::zeros();
         }
@@ -1192,6 +1208,14 @@ mod tests {
         CoupledMembrane<RollingResistanceLinear>,
         f64,
     ) {
+        small_coupled_sheet_with(surface_law(0.5), surface_law(0.5))
+    }
+
+    /// [`small_coupled_sheet`] with the grains' law `grains` and the membrane's `membrane`.
+    fn small_coupled_sheet_with<L: ContactLaw>(
+        grains: L,
+        membrane: L,
+    ) -> (World<L>, CoupledMembrane<L>, f64) {
         use cst_membrane::{MembraneConfig, Mesh};
         let (n, h, rg, s) = (12usize, 0.002, 1e-3, 2.05e-3);
         let (nodes, tris) = sheet(n, h, 0.0);
@@ -1213,7 +1237,7 @@ mod tests {
             gravity: Vector3::new(0.0, 0.0, -2000.0),
             ..WorldConfig::default()
         };
-        let mut w = World::new(p, Domain::Open, surface_law(0.5), cfg).unwrap();
+        let mut w = World::new(p, Domain::Open, grains, cfg).unwrap();
         {
             let p = w.particles_mut();
             for i in 0..p.len() {
@@ -1245,7 +1269,7 @@ mod tests {
                 ..Default::default()
             },
         };
-        let mut body = CoupledMembrane::new(m, surface_law(0.5), config).unwrap();
+        let mut body = CoupledMembrane::new(m, membrane, config).unwrap();
         body.set_local_damping(0.3).unwrap();
         let dt = 0.25
             * body
@@ -1320,6 +1344,92 @@ mod tests {
         assert_eq!(ca.detector().patches(), cb.detector().patches());
         assert_eq!(ca.energy(), cb.energy());
         assert_eq!(ca.last_update(), cb.last_update());
+    }
+
+    /// A law that claims to keep a history whatever its parameters: the tracked
+    /// reference for a frictionless one.
+    #[derive(Debug, Clone)]
+    struct AlwaysTracked(RollingResistanceLinear);
+
+    impl ContactLaw for AlwaysTracked {
+        fn contact(
+            &self,
+            g: &dem_core::ContactGeometry,
+            h: &mut ContactHistory,
+        ) -> dem_core::ContactOutput {
+            self.0.contact(g, h)
+        }
+        fn carry_history(&self, g: &dem_core::ContactGeometry, h: &mut ContactHistory) {
+            self.0.carry_history(g, h)
+        }
+        fn contact_carried(
+            &self,
+            g: &dem_core::ContactGeometry,
+            h: &mut ContactHistory,
+        ) -> dem_core::ContactOutput {
+            self.0.contact_carried(g, h)
+        }
+        fn surface_law(&self, mu: f64) -> Self {
+            Self(self.0.surface_law(mu))
+        }
+        fn stiffness(&self, r1: f64, r2: f64) -> dem_core::Stiffness {
+            self.0.stiffness(r1, r2)
+        }
+        fn stored_energy(&self, r1: f64, r2: f64, overlap: f64, h: &ContactHistory) -> f64 {
+            self.0.stored_energy(r1, r2, overlap, h)
+        }
+        fn validate(&self) -> Result<(), dem_core::Error> {
+            self.0.validate()
+        }
+    }
+
+    #[test]
+    fn a_frictionless_membrane_tracks_no_history_and_gives_the_bits_of_the_tracked_one() {
+        assert!(!surface_law(0.0).carries_history());
+        assert!(surface_law(0.5).carries_history());
+        let (mut wa, mut a, _) = small_coupled_sheet_with(surface_law(0.5), surface_law(0.0));
+        let (mut wb, mut b, _) = small_coupled_sheet_with(
+            AlwaysTracked(surface_law(0.5)),
+            AlwaysTracked(surface_law(0.0)),
+        );
+        let mut tracked = PatchUpdate::default();
+        for _ in 0..400 {
+            wa.step_with(&mut [&mut a]).unwrap();
+            wb.step_with(&mut [&mut b]).unwrap();
+            assert_eq!(a.contacts().last_update(), PatchUpdate::default());
+            let u = b.contacts().last_update();
+            tracked.continued += u.continued;
+            tracked.migrated += u.migrated;
+        }
+        let (ca, cb) = (a.contacts(), b.contacts());
+        // The grains slid over the sheet, across its triangles, under the tracker.
+        assert!(ca.contacts().len() > 20, "{}", ca.contacts().len());
+        assert!(
+            tracked.continued > 1000 && tracked.migrated > 0,
+            "{tracked:?}"
+        );
+        assert_eq!(
+            bits(&wa.particles().position),
+            bits(&wb.particles().position)
+        );
+        assert_eq!(
+            bits(&wa.particles().velocity),
+            bits(&wb.particles().velocity)
+        );
+        assert_eq!(
+            bits(&wa.particles().angular_velocity),
+            bits(&wb.particles().angular_velocity)
+        );
+        assert_eq!(
+            bits(a.membrane().positions()),
+            bits(b.membrane().positions())
+        );
+        assert_eq!(bits(ca.node_forces()), bits(cb.node_forces()));
+        assert_eq!(ca.contacts(), cb.contacts());
+        assert_eq!(ca.energy(), cb.energy());
+        // Only zeros were carried: no history of the tracked run holds anything else.
+        assert!(cb.detector().patches().iter().all(|p| p.history.is_fresh()));
+        assert!(ca.detector().patches().iter().all(|p| p.history.is_fresh()));
     }
 
     #[test]

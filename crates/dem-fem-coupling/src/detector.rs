@@ -93,6 +93,32 @@ impl<H: Clone + Default + Send + Sync> MeshContactDetector<H> {
         self.tracker.update(triangles, &found)
     }
 
+    /// [`detect`](Self::detect) for a contact law that keeps no history: the same
+    /// patches in the same order, each with a default history, without matching
+    /// them to the previous step's ([`PatchTracker::replace`]).
+    ///
+    /// # Errors
+    /// As [`detect`](Self::detect).
+    pub fn detect_without_history(
+        &mut self,
+        centres: &[Vector3<f64>],
+        radii: &[f64],
+        nodes: &[Vector3<f64>],
+        triangles: &[[u32; 3]],
+    ) -> Result<(), CouplingError> {
+        self.broad.update(centres, radii, nodes, triangles)?;
+        let found = contacts_all(
+            centres,
+            radii,
+            nodes,
+            triangles,
+            &self.broad,
+            &self.config.patch,
+            false,
+        )?;
+        self.tracker.replace(triangles, &found)
+    }
+
     /// Current patches, sorted by (sphere, feature key).
     pub fn patches(&self) -> &[ContactPatch<H>] {
         self.tracker.patches()

@@ -577,23 +577,7 @@ impl<H: Clone + Default + Send + Sync> PatchTracker<H> {
         triangles: &[[u32; 3]],
         detected: &[(u32, MeshContact)],
     ) -> Result<PatchUpdate, CouplingError> {
-        for w in detected.windows(2) {
-            if w[1].0 < w[0].0 {
-                return Err(CouplingError::InvalidConfig {
-                    name: "detected contacts sphere order",
-                    value: w[1].0 as f64,
-                    reason: "contacts must be sorted by sphere index",
-                });
-            }
-        }
-        for (_, c) in detected {
-            if c.triangle as usize >= triangles.len() {
-                return Err(CouplingError::TriangleIndexOutOfRange {
-                    triangle: c.triangle,
-                    triangle_count: triangles.len(),
-                });
-            }
-        }
+        check_detected(triangles, detected)?;
         let old = std::mem::take(&mut self.patches);
         // Chunks of about 512 new contacts, cut at sphere boundaries; chunk k holds the
         // spheres from that of its first new contact to that of the next chunk's (the
@@ -667,6 +651,57 @@ impl<H: Clone + Default + Send + Sync> PatchTracker<H> {
             .collect();
         Ok(summary)
     }
+}
+
+impl<H: Clone + Default + Send + Sync> PatchTracker<H> {
+    /// Replaces the patches by `detected` (sorted by sphere, as for
+    /// [`update`](Self::update)), each with a default history and without
+    /// matching them to the old ones: for a contact law that keeps no history
+    /// (`dem_core::ContactLaw::carries_history` false), whose patches would only
+    /// carry zeros. The patches are those `update` would give, in the same order.
+    ///
+    /// # Errors
+    /// As [`update`](Self::update).
+    pub fn replace(
+        &mut self,
+        triangles: &[[u32; 3]],
+        detected: &[(u32, MeshContact)],
+    ) -> Result<(), CouplingError> {
+        check_detected(triangles, detected)?;
+        self.patches.clear();
+        self.patches
+            .extend(detected.iter().map(|&(sphere, contact)| ContactPatch {
+                sphere,
+                contact,
+                history: H::default(),
+            }));
+        Ok(())
+    }
+}
+
+/// The input checks of [`PatchTracker::update`] and [`PatchTracker::replace`].
+fn check_detected(
+    triangles: &[[u32; 3]],
+    detected: &[(u32, MeshContact)],
+) -> Result<(), CouplingError> {
+    for w in detected.windows(2) {
+        if w[1].0 < w[0].0 {
+            return Err(CouplingError::InvalidConfig {
+                name: "detected contacts sphere order",
+                value: w[1].0 as f64,
+                reason: "contacts must be sorted by sphere index",
+            });
+        }
+    }
+    for (_, c) in detected {
+        if c.triangle as usize >= triangles.len() {
+            return Err(CouplingError::TriangleIndexOutOfRange {
+                triangle: c.triangle,
+                triangle_count: triangles.len(),
+            });
+        }
+    }
+    Ok(())
 }
 
 /// Cuts `0..len` (items sorted by `sphere(i)`) into stretches of about `chunk` items,

@@ -53,6 +53,10 @@ impl LinearSpring {
 }
 
 impl ContactLaw for LinearSpring {
+    fn carries_history(&self) -> bool {
+        self.mu != 0.0 || self.mu_r != 0.0
+    }
+
     fn surface_law(&self, mu: f64) -> Self {
         Self {
             mu,

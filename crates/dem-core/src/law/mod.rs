@@ -216,6 +216,17 @@ pub trait ContactLaw: Send + Sync + Clone {
     /// platens or the membrane). Boundaries build their surfaces' laws with it.
     fn surface_law(&self, mu: f64) -> Self;
 
+    /// Whether the law keeps anything in the history it is handed from one step to the
+    /// next. `false` for a law with neither sliding friction nor rolling resistance (a
+    /// frictionless surface law): its shear and rolling springs are capped at zero every
+    /// step, so its forces do not depend on the history (up to the sign of a zero force
+    /// component), and a boundary may hand it a fresh history each step instead of
+    /// carrying one from contact to contact (the grain–membrane patch tracking is then
+    /// skipped: a scene pays only for what it uses). The default, `true`, is always safe.
+    fn carries_history(&self) -> bool {
+        true
+    }
+
     /// Stiffnesses for radii `r1`, `r2` \[m\] (`r2 = 0`: wall/shell).
     fn stiffness(&self, r1: f64, r2: f64) -> Stiffness;
 

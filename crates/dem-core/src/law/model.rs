@@ -138,6 +138,13 @@ impl ContactLaw for ContactLawModel {
         }
     }
 
+    fn carries_history(&self) -> bool {
+        match self {
+            ContactLawModel::RollingResistance(l) => l.carries_history(),
+            ContactLawModel::LinearSpring(l) => l.carries_history(),
+        }
+    }
+
     #[inline(always)]
     fn stiffness(&self, r1: f64, r2: f64) -> Stiffness {
         match self {

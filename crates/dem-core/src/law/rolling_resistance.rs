@@ -96,6 +96,10 @@ impl RollingResistanceLinear {
 }
 
 impl ContactLaw for RollingResistanceLinear {
+    fn carries_history(&self) -> bool {
+        self.mu != 0.0 || self.mu_r != 0.0
+    }
+
     fn surface_law(&self, mu: f64) -> Self {
         Self {
             mu,

@@ -13,6 +13,10 @@
 //!   scale as 1 / factor.
 //!
 //! The sample's preparation is not touched (a preset never forces a new preparation).
+//! Nor is the grains' local damping: it changes the quasi-static response itself by several
+//! per cent at every inertia number measured, with no damping-free limit that a slower test
+//! approaches, so it is a parameter of the model to state with the results, not a knob with
+//! a converged value (docs/speed-accuracy.md, "Local damping").
 //!
 //! ```
 //! use triaxial::config::DrainedCompareConfig;

@@ -1284,6 +1284,24 @@ mod tests {
         v.iter().map(|x| x.map(f64::to_bits).into()).collect()
     }
 
+    /// The grains' positions, velocities and spins and the membrane's node positions of
+    /// two runs, as bits.
+    fn assert_same_bits<L: ContactLaw, M: ContactLaw>(
+        wa: &World<L>,
+        a: &CoupledMembrane<L>,
+        wb: &World<M>,
+        b: &CoupledMembrane<M>,
+    ) {
+        let (pa, pb) = (wa.particles(), wb.particles());
+        assert_eq!(bits(&pa.position), bits(&pb.position));
+        assert_eq!(bits(&pa.velocity), bits(&pb.velocity));
+        assert_eq!(bits(&pa.angular_velocity), bits(&pb.angular_velocity));
+        assert_eq!(
+            bits(a.membrane().positions()),
+            bits(b.membrane().positions())
+        );
+    }
+
     #[test]
     fn a_coupled_membrane_and_its_world_resume_bitwise_through_json() {
         let (mut wa, mut a, _) = small_coupled_sheet();
@@ -1319,22 +1337,7 @@ mod tests {
             ca.detector().broad_phase().builds(),
             cb.detector().broad_phase().builds()
         );
-        assert_eq!(
-            bits(&wa.particles().position),
-            bits(&wb.particles().position)
-        );
-        assert_eq!(
-            bits(&wa.particles().velocity),
-            bits(&wb.particles().velocity)
-        );
-        assert_eq!(
-            bits(&wa.particles().angular_velocity),
-            bits(&wb.particles().angular_velocity)
-        );
-        assert_eq!(
-            bits(a.membrane().positions()),
-            bits(b.membrane().positions())
-        );
+        assert_same_bits(&wa, &a, &wb, &b);
         assert_eq!(
             bits(a.membrane().velocities()),
             bits(b.membrane().velocities())
@@ -1408,22 +1411,7 @@ mod tests {
             tracked.continued > 1000 && tracked.migrated > 0,
             "{tracked:?}"
         );
-        assert_eq!(
-            bits(&wa.particles().position),
-            bits(&wb.particles().position)
-        );
-        assert_eq!(
-            bits(&wa.particles().velocity),
-            bits(&wb.particles().velocity)
-        );
-        assert_eq!(
-            bits(&wa.particles().angular_velocity),
-            bits(&wb.particles().angular_velocity)
-        );
-        assert_eq!(
-            bits(a.membrane().positions()),
-            bits(b.membrane().positions())
-        );
+        assert_same_bits(&wa, &a, &wb, &b);
         assert_eq!(bits(ca.node_forces()), bits(cb.node_forces()));
         assert_eq!(ca.contacts(), cb.contacts());
         assert_eq!(ca.energy(), cb.energy());

@@ -6,7 +6,9 @@ use serde::{Deserialize, Serialize};
 
 use crate::broad_phase::{BroadPhaseConfig, GridBroadPhase};
 use crate::error::CouplingError;
-use crate::mesh_contacts::{contacts_all, ContactPatch, PatchConfig, PatchTracker, PatchUpdate};
+use crate::mesh_contacts::{
+    contacts_all, ContactPatch, MeshContact, PatchConfig, PatchTracker, PatchUpdate,
+};
 
 /// Configuration of a [`MeshContactDetector`].
 #[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
@@ -79,17 +81,7 @@ impl<H: Clone + Default + Send + Sync> MeshContactDetector<H> {
         nodes: &[Vector3<f64>],
         triangles: &[[u32; 3]],
     ) -> Result<PatchUpdate, CouplingError> {
-        self.broad.update(centres, radii, nodes, triangles)?;
-        // The lists were just brought up to date: no need to re-check them.
-        let found = contacts_all(
-            centres,
-            radii,
-            nodes,
-            triangles,
-            &self.broad,
-            &self.config.patch,
-            false,
-        )?;
+        let found = self.find(centres, radii, nodes, triangles)?;
         self.tracker.update(triangles, &found)
     }
 
@@ -106,8 +98,21 @@ impl<H: Clone + Default + Send + Sync> MeshContactDetector<H> {
         nodes: &[Vector3<f64>],
         triangles: &[[u32; 3]],
     ) -> Result<(), CouplingError> {
+        let found = self.find(centres, radii, nodes, triangles)?;
+        self.tracker.replace(triangles, &found)
+    }
+
+    /// The broad phase brought up to date, then the narrow phase's contacts.
+    fn find(
+        &mut self,
+        centres: &[Vector3<f64>],
+        radii: &[f64],
+        nodes: &[Vector3<f64>],
+        triangles: &[[u32; 3]],
+    ) -> Result<Vec<(u32, MeshContact)>, CouplingError> {
         self.broad.update(centres, radii, nodes, triangles)?;
-        let found = contacts_all(
+        // The lists were just brought up to date: no need to re-check them.
+        contacts_all(
             centres,
             radii,
             nodes,
@@ -115,8 +120,7 @@ impl<H: Clone + Default + Send + Sync> MeshContactDetector<H> {
             &self.broad,
             &self.config.patch,
             false,
-        )?;
-        self.tracker.replace(triangles, &found)
+        )
     }
 
     /// Current patches, sorted by (sphere, feature key).

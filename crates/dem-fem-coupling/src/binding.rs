@@ -12,7 +12,10 @@
 //! Positions of grains and nodes are at time t, velocities at t − dt/2.
 //! 1. Detect (broad + narrow + patch tracker; the shear spring, a dem-core
 //!    [`ContactHistory`], lives in the tracker and follows the grain from
-//!    triangle to triangle).
+//!    triangle to triangle). A frictionless law keeps no spring
+//!    ([`ContactLaw::carries_history`] false): then the contacts start from a
+//!    fresh history every step and the tracker's matching is skipped (the same
+//!    forces, tested).
 //! 2. Per patch, dem-core's [`surface_contact`] with the membrane law (R2 = 0,
 //!    sliding friction μ of the law, **no rolling resistance**, paper 3.1), with
 //!    the surface velocity interpolated from the owner triangle's node

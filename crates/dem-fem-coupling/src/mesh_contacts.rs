@@ -651,9 +651,7 @@ impl<H: Clone + Default + Send + Sync> PatchTracker<H> {
             .collect();
         Ok(summary)
     }
-}
 
-impl<H: Clone + Default + Send + Sync> PatchTracker<H> {
     /// Replaces the patches by `detected` (sorted by sphere, as for
     /// [`update`](Self::update)), each with a default history and without
     /// matching them to the old ones: for a contact law that keeps no history

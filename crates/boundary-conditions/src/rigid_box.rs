@@ -7,7 +7,9 @@ use crate::common::{
 };
 use crate::control::{AxialControl, LateralControl, ServoConfig, TimeStepPolicy};
 use crate::error::{check_param, BoundaryError, Result};
-use dem_core::law::{plane_contact, SphereState};
+use dem_core::law::{
+    plane_geometry, release_history, ContactGeometry, SphereState, SurfaceContact,
+};
 use dem_core::ContactLaw;
 use dem_core::{
     BodyEnergy, ContactHistory, Domain, ExternalBody, ForceSink, Particles, Vec3, World,
@@ -153,6 +155,20 @@ struct WallHit {
     particle: usize,
     lost: f64,
     contact: Option<(dem_core::law::SurfaceContact, f64)>,
+}
+
+/// Candidates per block of `add_wall_forces`' two passes (geometry and carry, then laws).
+const WALL_BLOCK: usize = 16;
+
+/// What the first pass of `add_wall_forces` found for one candidate.
+#[derive(Clone, Copy)]
+enum Probe {
+    /// Clear of the wall with a fresh history: no law call, no record.
+    Clear,
+    /// Clear of the wall but with a history to release.
+    Released,
+    /// Touching, its history already carried onto this frame.
+    Touching(ContactGeometry),
 }
 
 fn sphere(p: &Particles, i: usize) -> SphereState {
@@ -454,30 +470,47 @@ impl<L: ContactLaw> RigidBox<L> {
                 point[axis] = pos[w];
                 let mut v_wall = Vec3::zeros();
                 v_wall[axis] = vel[w];
-                for &i in &lists[w] {
-                    let i = i as usize;
-                    // Cheap rejection before the law call: most grains are far from any wall.
-                    let gap = (p.position[i][axis] - pos[w]) * n_in[axis];
-                    let h = &mut history[i];
-                    if gap >= p.radius[i] && h.is_fresh() {
-                        continue;
+                // In blocks of candidates: first every touching candidate's geometry and the
+                // carry of its history onto the current frame, then the laws in candidate
+                // order, so the roots and divisions of the carries overlap across contacts
+                // (the same bits as `plane_contact` on each in turn).
+                let mut probe = [Probe::Clear; WALL_BLOCK];
+                for blk in lists[w].chunks(WALL_BLOCK) {
+                    for (q, &i) in blk.iter().enumerate() {
+                        let i = i as usize;
+                        let h = &mut history[i];
+                        // Cheap rejection before the geometry: most candidates are clear.
+                        let gap = (p.position[i][axis] - pos[w]) * n_in[axis];
+                        probe[q] = if gap >= p.radius[i] && h.is_fresh() {
+                            Probe::Clear
+                        } else if let Some(g) =
+                            plane_geometry(&sphere(p, i), point, n_in, v_wall, dt)
+                        {
+                            law.carry_history(&g, h);
+                            Probe::Touching(g)
+                        } else {
+                            Probe::Released
+                        };
                     }
-                    let (c, lost) = plane_contact(law, &sphere(p, i), point, n_in, v_wall, h, dt);
-                    let contact = c.map(|c| {
-                        let stored = dem_core::ContactLaw::stored_energy(
-                            law,
-                            p.radius[i],
-                            0.0,
-                            c.overlap,
-                            &history[i],
-                        );
-                        (c, stored)
-                    });
-                    hits.push(WallHit {
-                        particle: i,
-                        lost,
-                        contact,
-                    });
+                    for (q, &i) in blk.iter().enumerate() {
+                        let i = i as usize;
+                        let h = &mut history[i];
+                        let (lost, contact) = match &probe[q] {
+                            Probe::Clear => continue,
+                            Probe::Released => (release_history(law, p.radius[i], h), None),
+                            Probe::Touching(g) => {
+                                let out = law.contact_carried(g, h);
+                                let c = SurfaceContact::from_output(p.position[i], g, out);
+                                let stored = law.stored_energy(p.radius[i], 0.0, c.overlap, h);
+                                (0.0, Some((c, stored)))
+                            }
+                        };
+                        hits.push(WallHit {
+                            particle: i,
+                            lost,
+                            contact,
+                        });
+                    }
                 }
             });
         let mut stored = 0.0;

@@ -8,7 +8,9 @@ mod common;
 mod strategies;
 
 use common::{LoadBody, PlaneBody};
-use dem_core::law::rolling_radius;
+use dem_core::law::{
+    plane_contact, plane_geometry, release_history, rolling_radius, SphereState, SurfaceContact,
+};
 use dem_core::{
     ContactGeometry, ContactHistory, ContactLaw, ContactLawModel, Domain, ExternalBody,
     LinearSpring, Mat3, Particles, RollingResistanceLinear, Vec3, World, WorldConfig,
@@ -580,6 +582,67 @@ proptest! {
             split_matches_whole(&hooke, &g, h0);
             split_matches_whole(&ContactLawModel::from(paper), &g, h0);
             split_matches_whole(&ContactLawModel::from(hooke), &g, h0);
+        }
+    }
+}
+
+/// A sphere against a plane through the two-pass route a boundary takes for a block of
+/// candidates (`plane_geometry`, the carry, the carried law, `SurfaceContact::from_output`,
+/// or `release_history` when clear), against `plane_contact`: the same contact, lost
+/// energy and history, bit for bit.
+fn two_passes_match_plane_contact<L: ContactLaw>(
+    law: &L,
+    s: &SphereState,
+    plane: (Vec3, Vec3, Vec3),
+    h0: ContactHistory,
+) {
+    let (point, normal, velocity) = plane;
+    let dt = 1e-6;
+    let (mut whole, mut split) = (h0, h0);
+    let a = plane_contact(law, s, point, normal, velocity, &mut whole, dt);
+    let b = match plane_geometry(s, point, normal, velocity, dt) {
+        Some(g) => {
+            law.carry_history(&g, &mut split);
+            let out = law.contact_carried(&g, &mut split);
+            (Some(SurfaceContact::from_output(s.position, &g, out)), 0.0)
+        }
+        None => (None, release_history(law, s.radius, &mut split)),
+    };
+    assert_eq!(format!("{a:?} {whole:?}"), format!("{b:?} {split:?}"));
+}
+
+proptest! {
+    /// Over random spheres touching or clear of a random plane, fresh and loaded
+    /// histories, with and without rolling resistance: the rigid box's two-pass wall
+    /// contacts give `plane_contact`'s bits (and release a clear contact's history the
+    /// same way, booking the same lost energy).
+    #[test]
+    fn a_plane_contact_in_two_passes_gives_the_bits_of_plane_contact(
+        normal in strategies::unit_vector(),
+        depth in -1e-4f64..1e-4,
+        v in strategies::vector(0.5),
+        w in strategies::vector(100.0),
+        plane_v in strategies::vector(0.1),
+        r in 1e-3f64..1e-2,
+        fs in strategies::vector(50.0),
+        mr in strategies::vector(0.1),
+        mu_r in prop_oneof![Just(0.0), 0.01f64..0.5],
+    ) {
+        let point = Vec3::new(0.01, -0.02, 0.03);
+        let s = SphereState {
+            position: point + (r - depth) * normal,
+            velocity: v,
+            angular_velocity: w,
+            radius: r,
+            mass: 2650.0 * 4.0 / 3.0 * PI * r * r * r,
+        };
+        let h = ContactHistory { shear_force: fs, rolling_moment: mr };
+        let paper = RollingResistanceLinear { mu_r, ..Default::default() };
+        let hooke = LinearSpring { mu_r, ..LinearSpring::liggghts_benchmark() };
+        for h0 in [h, ContactHistory::default()] {
+            two_passes_match_plane_contact(&paper, &s, (point, normal, plane_v), h0);
+            two_passes_match_plane_contact(&hooke, &s, (point, normal, plane_v), h0);
+            two_passes_match_plane_contact(&ContactLawModel::from(paper), &s, (point, normal, plane_v), h0);
         }
     }
 }

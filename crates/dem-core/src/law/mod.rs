@@ -399,17 +399,10 @@ pub fn surface_contact<L: ContactLaw>(
     let dist = d.norm();
     let overlap = sphere.radius - dist;
     if overlap.is_nan() || overlap <= 0.0 || dist == 0.0 {
-        let lost = if history.is_fresh() {
-            0.0
-        } else {
-            law.stored_energy(sphere.radius, 0.0, 0.0, history)
-        };
-        *history = ContactHistory::default();
-        return (None, lost);
+        return (None, release_history(law, sphere.radius, history));
     }
     let n = d / dist;
     let arm = sphere.radius - 0.5 * overlap;
-    let point = sphere.position + arm * n;
     let v1 = sphere.velocity + sphere.angular_velocity.cross(&(arm * n));
     let geom = ContactGeometry {
         normal: n,
@@ -423,18 +416,79 @@ pub fn surface_contact<L: ContactLaw>(
         dt,
     };
     let out = law.contact(&geom, history);
-    let torque = (arm * n).cross(&out.force) + out.moment;
     (
-        Some(SurfaceContact {
-            force: out.force,
-            torque,
-            point,
-            normal: n,
-            overlap,
-            output: out,
-        }),
+        Some(SurfaceContact::from_output(sphere.position, &geom, out)),
         0.0,
     )
+}
+
+/// Resets the history of a surface contact that no longer touches and returns the elastic
+/// energy it held \[J\] (zero for a fresh history), which the caller books as dissipated:
+/// what [`surface_contact`] and [`plane_contact`] do when the sphere is clear of the surface.
+/// `radius` is the sphere's \[m\].
+pub fn release_history<L: ContactLaw>(law: &L, radius: f64, history: &mut ContactHistory) -> f64 {
+    let lost = if history.is_fresh() {
+        0.0
+    } else {
+        law.stored_energy(radius, 0.0, 0.0, history)
+    };
+    *history = ContactHistory::default();
+    lost
+}
+
+impl SurfaceContact {
+    /// The contact of a sphere centred at `centre` \[m\] whose law returned `out` on the
+    /// surface contact `geom` (body 1 the sphere, `r2 = 0`): the contact point at the middle
+    /// of the overlap and the moment about the centre, as [`surface_contact`] and
+    /// [`plane_contact`] build them. For a caller that runs the law's two halves itself
+    /// ([`ContactLaw::carry_history`], then [`ContactLaw::contact_carried`]) on a block of
+    /// contacts, with [`plane_geometry`].
+    #[inline(always)]
+    pub fn from_output(centre: Vec3, geom: &ContactGeometry, out: ContactOutput) -> Self {
+        let arm = geom.r1 - 0.5 * geom.overlap;
+        let lever = arm * geom.normal;
+        Self {
+            force: out.force,
+            torque: lever.cross(&out.force) + out.moment,
+            point: centre + lever,
+            normal: geom.normal,
+            overlap: geom.overlap,
+            output: out,
+        }
+    }
+}
+
+/// The contact geometry of a sphere on the plane through `plane_point` \[m\] with unit
+/// normal `plane_normal` (towards the sphere's side) moving at `plane_velocity` \[m/s\],
+/// for a step `dt` \[s\]; `None` when the sphere does not touch it (overlap <= 0 or NaN).
+/// [`plane_contact`] is this, the law, and [`SurfaceContact::from_output`].
+#[inline(always)]
+pub fn plane_geometry(
+    sphere: &SphereState,
+    plane_point: Vec3,
+    plane_normal: Vec3,
+    plane_velocity: Vec3,
+    dt: f64,
+) -> Option<ContactGeometry> {
+    let s = (sphere.position - plane_point).dot(&plane_normal);
+    let overlap = sphere.radius - s;
+    if overlap.is_nan() || overlap <= 0.0 {
+        return None;
+    }
+    let n = -plane_normal;
+    let arm = sphere.radius - 0.5 * overlap;
+    let v1 = sphere.velocity + sphere.angular_velocity.cross(&(arm * n));
+    Some(ContactGeometry {
+        normal: n,
+        overlap,
+        rel_velocity: v1 - plane_velocity,
+        rel_rotation: sphere.angular_velocity * dt,
+        mean_spin_normal: 0.5 * sphere.angular_velocity.dot(&n) * dt,
+        r1: sphere.radius,
+        r2: 0.0,
+        m_eff: sphere.mass,
+        dt,
+    })
 }
 
 /// Contact of a sphere with an infinite plane through `plane_point` with unit normal
@@ -449,45 +503,16 @@ pub fn plane_contact<L: ContactLaw>(
     history: &mut ContactHistory,
     dt: f64,
 ) -> (Option<SurfaceContact>, f64) {
-    let s = (sphere.position - plane_point).dot(&plane_normal);
-    let overlap = sphere.radius - s;
-    if overlap.is_nan() || overlap <= 0.0 {
-        let lost = if history.is_fresh() {
-            0.0
-        } else {
-            law.stored_energy(sphere.radius, 0.0, 0.0, history)
-        };
-        *history = ContactHistory::default();
-        return (None, lost);
+    match plane_geometry(sphere, plane_point, plane_normal, plane_velocity, dt) {
+        None => (None, release_history(law, sphere.radius, history)),
+        Some(geom) => {
+            let out = law.contact(&geom, history);
+            (
+                Some(SurfaceContact::from_output(sphere.position, &geom, out)),
+                0.0,
+            )
+        }
     }
-    let n = -plane_normal;
-    let arm = sphere.radius - 0.5 * overlap;
-    let point = sphere.position + arm * n;
-    let v1 = sphere.velocity + sphere.angular_velocity.cross(&(arm * n));
-    let geom = ContactGeometry {
-        normal: n,
-        overlap,
-        rel_velocity: v1 - plane_velocity,
-        rel_rotation: sphere.angular_velocity * dt,
-        mean_spin_normal: 0.5 * sphere.angular_velocity.dot(&n) * dt,
-        r1: sphere.radius,
-        r2: 0.0,
-        m_eff: sphere.mass,
-        dt,
-    };
-    let out = law.contact(&geom, history);
-    let torque = (arm * n).cross(&out.force) + out.moment;
-    (
-        Some(SurfaceContact {
-            force: out.force,
-            torque,
-            point,
-            normal: n,
-            overlap,
-            output: out,
-        }),
-        0.0,
-    )
 }
 
 pub(super) fn check(name: &'static str, v: f64, positive: bool) -> Result<(), Error> {

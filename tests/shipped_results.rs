@@ -198,6 +198,35 @@ fn every_shipped_csv_reads_back_with_the_documented_header_and_consistent_record
     }
 }
 
+/// The volume-runaway check (`triaxial::membrane::volume_runaway`, from the boundary volume
+/// and the axial strain alone) flags exactly the shipped drained runs whose boundary volume
+/// parted from the grains' own (the strain fit's trace) by more than 5 % somewhere: the
+/// membranes that folded into the surface voids, and nothing else (no rigid box, no cell,
+/// no membrane that held).
+#[test]
+fn the_volume_runaway_check_flags_exactly_the_shipped_drained_runs_whose_volume_left_the_grains() {
+    let (mut flagged, mut held) = (Vec::new(), 0);
+    for f in shipped_csvs() {
+        let recs: Vec<Record> = read_csv_file(&f).unwrap();
+        if recs.iter().any(|r| r.u != 0.0 || r.cycle != 0.0) {
+            continue;
+        }
+        let eps_a: Vec<f64> = recs.iter().map(|r| r.eps_a).collect();
+        let eps_v: Vec<f64> = recs.iter().map(|r| r.eps_v).collect();
+        let parted = recs.iter().any(|r| r.eps_v - r.eps_v_fit > 0.05);
+        let runaway = triaxial::membrane::volume_runaway(&eps_a, &eps_v);
+        assert_eq!(runaway.is_some(), parted, "{}: {runaway:?}", f.display());
+        if runaway.is_some() {
+            flagged.push(f);
+        } else {
+            held += 1;
+        }
+    }
+    // The folds on record (0.3 mm latex: loose, undamped, 0.25 d meshes) and the rest.
+    assert!(flagged.len() >= 5, "{flagged:?}");
+    assert!(held >= 50, "{held} drained runs without a runaway");
+}
+
 /// A monotonic run ends at its target strain, or before it with the error that stopped it
 /// written in the file; its axial strain never goes back.
 fn check_ends_at_strain(f: &Path, text: &str, recs: &[Record], target: f64) {

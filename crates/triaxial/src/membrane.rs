@@ -63,6 +63,98 @@ pub fn penetration_warning(pi: f64) -> Option<String> {
     })
 }
 
+/// The ratio of the boundary volume's contraction to the axial strain, over
+/// [`VOLUME_RUNAWAY_WINDOW`] of axial strain, above which a drained test's volume is not the
+/// sample's \[-\]. At constant cell pressure a sample shortened by `d eps_a` changes its
+/// volume by a fraction of that (every shipped drained run that did not fold: at most 2.9
+/// times, in the membrane's seating over the first 0.5 %); a membrane folding into the
+/// surface voids makes its Eq. 8 volume contract 34 to 183 times faster than the axial
+/// strain while the grains' own measures do not move (the shipped folds of the 0.3 mm
+/// latex: docs/speed-accuracy.md, "Membrane element size" and "The membrane's edge").
+pub const VOLUME_RUNAWAY_RATIO: f64 = 10.0;
+
+/// The axial-strain window of [`volume_runaway`] \[-\] (0.5 %).
+pub const VOLUME_RUNAWAY_WINDOW: f64 = 0.005;
+
+/// Where a drained monotonic test's boundary volume ran away from the sample's.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct VolumeRunaway {
+    /// Axial strain at the start of the first window over the limit \[-\].
+    pub from_axial_strain: f64,
+    /// Axial strain at its end \[-\].
+    pub to_axial_strain: f64,
+    /// Volumetric strain at its start and end \[-\] (contraction positive).
+    pub volumetric_strain: [f64; 2],
+    /// `d eps_v / d eps_a` over the window \[-\].
+    pub ratio: f64,
+}
+
+/// The first window of at least [`VOLUME_RUNAWAY_WINDOW`] of axial strain over which the
+/// volumetric strain `eps_v` grew more than [`VOLUME_RUNAWAY_RATIO`] times the axial strain
+/// `eps_a` (both \[-\], compression positive, records in test order of a monotonic test),
+/// or `None`. Windows with a non-finite value are skipped; the shorter slice sets the
+/// length.
+///
+/// ```
+/// use triaxial::membrane::volume_runaway;
+/// let eps_a: Vec<f64> = (0..=50).map(|k| k as f64 * 1e-3).collect();
+/// // A dilating sample: no runaway.
+/// let eps_v: Vec<f64> = eps_a.iter().map(|e| 0.2 * e - 8.0 * e * e).collect();
+/// assert!(volume_runaway(&eps_a, &eps_v).is_none());
+/// // Its volume folding in from 3 %: 20 times the axial strain.
+/// let folded: Vec<f64> = eps_a
+///     .iter()
+///     .zip(&eps_v)
+///     .map(|(e, v)| v + 20.0 * (e - 0.03).max(0.0))
+///     .collect();
+/// let r = volume_runaway(&eps_a, &folded).unwrap();
+/// assert!(r.from_axial_strain > 0.025 && r.from_axial_strain < 0.03);
+/// ```
+pub fn volume_runaway(eps_a: &[f64], eps_v: &[f64]) -> Option<VolumeRunaway> {
+    let n = eps_a.len().min(eps_v.len());
+    let mut j = 0;
+    for i in 0..n {
+        j = j.max(i + 1);
+        while j < n && eps_a[j] - eps_a[i] < VOLUME_RUNAWAY_WINDOW {
+            j += 1;
+        }
+        if j >= n {
+            return None;
+        }
+        let (da, dv) = (eps_a[j] - eps_a[i], eps_v[j] - eps_v[i]);
+        let ratio = dv / da;
+        if ratio.is_finite() && ratio > VOLUME_RUNAWAY_RATIO {
+            return Some(VolumeRunaway {
+                from_axial_strain: eps_a[i],
+                to_axial_strain: eps_a[j],
+                volumetric_strain: [eps_v[i], eps_v[j]],
+                ratio,
+            });
+        }
+    }
+    None
+}
+
+/// The warning for a drained monotonic test whose boundary volume ran away
+/// ([`volume_runaway`]), or `None`: on the membrane the Eq. 8 volume, which then measures the
+/// latex folding into the surface voids and no longer the sample.
+pub fn volume_runaway_warning(eps_a: &[f64], eps_v: &[f64]) -> Option<String> {
+    volume_runaway(eps_a, eps_v).map(|r| {
+        format!(
+            "the boundary volume contracted {:.0} times faster than the axial strain between \
+             eps_a = {:.2} % and {:.2} % (eps_v {:+.2} % to {:+.2} %): at constant cell pressure \
+             that is not the sample's volume but the membrane folding into the surface voids; \
+             from there on read the grains' own volume measures (eps_v_fit, eps_v_hull), not \
+             eps_v (docs/speed-accuracy.md, \"Membrane element size\")",
+            r.ratio,
+            100.0 * r.from_axial_strain,
+            100.0 * r.to_axial_strain,
+            100.0 * r.volumetric_strain[0],
+            100.0 * r.volumetric_strain[1]
+        )
+    })
+}
+
 /// The quasi-static membrane's damping ratio (`MembraneInertia::QuasiStatic`'s
 /// `damping_ratio`) from which the examples warn \[-\]. On the 2,000-grain sample of the
 /// paper's specimen in a 6 mm latex (fast preset, each setting its own preparation), against

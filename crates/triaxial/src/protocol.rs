@@ -1278,6 +1278,14 @@ impl MonotonicState {
             obs.record(&r)?;
         }
         self.limiter.report(&mut self.run.result.warnings);
+        if matches!(self.run.coupling, Coupling::Drained) {
+            let recs = &self.run.result.records;
+            let eps_a: Vec<f64> = recs.iter().map(|r| r.eps_a).collect();
+            let eps_v: Vec<f64> = recs.iter().map(|r| r.eps_v).collect();
+            if let Some(w) = crate::membrane::volume_runaway_warning(&eps_a, &eps_v) {
+                self.run.result.warnings.push(w);
+            }
+        }
         Ok(self.run.finish(stop))
     }
 }
